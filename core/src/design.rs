@@ -1,0 +1,80 @@
+//! Design constants derived from a scenario: mu_1, mu_2 (Remark 2) and samples of Omega.
+//!
+//! Remark 2 cannot be used as printed (errata item 2): its epsilon-hat interval
+//! (0, min{d_s/2 - r_c, epsilon}) is empty when d_s = 2 r_c, its mu_max is circular (Psi^e
+//! depends on mu_1, Psi^c on mu_2), and Psi^c is evaluated inside the collision region.
+//! Our reading keeps its intent, "mu exceeds every value the Lyapunov-like function W of
+//! (17) can reach", and bounds W without circularity, using that Psi^e and Psi^c grow with
+//! mu, so their mu -> infinity limits bound them for every mu:
+//!
+//! mu_max = W(t0) bound
+//!        + sum over pairs of (r_z - |tau_ij|)^2 / (r_z - d_s)   (Psi^c switching on at r_z)
+//!        + sum over pairs outside E(t0) of (r_s - epsilon + |tau_ij|)^2 / 2
+//!          (a new edge of weight 1 enters W with |y_ij| <= |x_ij| + |tau_ij|),
+//!
+//! where W(t0) takes the largest sampled G_ij(theta) over Omega. mu_1 = mu_2 =
+//! MU_MARGIN * mu_max.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::scenario::{norm, sub, Scenario};
+
+/// mu_1 = mu_2 = MU_MARGIN * mu_max when the scenario does not set them.
+pub const MU_MARGIN: f64 = 2.0;
+
+/// Samples of Omega used for sampled bounds (not certificates).
+pub const OMEGA_SAMPLES: usize = 4096;
+
+/// Our non-circular reading of Remark 2's mu_max (module docs).
+pub fn remark2_mu_max(s: &Scenario) -> f64 {
+    let r = &s.radii;
+    let n = s.n_agents();
+    let y = |i: usize| sub(&s.agents[i].position, &s.agents[i].offset);
+    let mut total = 0.0;
+    // Psi^e(|y_ij(t0)|) with mu_1 -> infinity, once per formation pair.
+    for &(i, j) in &s.formation_edges {
+        let rhat = r.r_s - norm(&s.tau_ij(i, j));
+        let yij = norm(&sub(&y(i), &y(j)));
+        total += yij * yij / (rhat - yij);
+    }
+    // (1/2) y^T (L(t0, theta) (x) I) y with the largest sampled weight of each edge.
+    let samples = omega_samples(s, OMEGA_SAMPLES, 0);
+    for e in &s.edges {
+        let gmax = samples.iter().map(|t| e.weight.eval(t)).fold(0.0, f64::max);
+        let yij = norm(&sub(&y(e.i), &y(e.j)));
+        total += 0.5 * gmax * yij * yij;
+    }
+    total += 0.5 * s.agents.iter().map(|a| norm(&a.velocity).powi(2)).sum::<f64>();
+    for i in 0..n {
+        for j in i + 1..n {
+            let tau = norm(&s.tau_ij(i, j));
+            let d = norm(&sub(&s.agents[i].position, &s.agents[j].position));
+            if d < r.r_z {
+                total += (d - tau).powi(2) / (d - r.d_s);
+            }
+            total += (r.r_z - tau).powi(2) / (r.r_z - r.d_s);
+            if !s.edges.iter().any(|e| (e.i, e.j) == (i, j)) {
+                total += 0.5 * (r.r_s - r.epsilon + tau).powi(2);
+            }
+        }
+    }
+    total
+}
+
+/// Up to `count` points of Omega drawn uniformly from `bounds` by rejection (fixed seed),
+/// always starting with the realised theta. Deterministic for a given scenario and seed.
+pub fn omega_samples(s: &Scenario, count: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = vec![s.theta.clone()];
+    let max_tries = 50 * count.max(1);
+    let mut tries = 0;
+    while out.len() < count && tries < max_tries {
+        tries += 1;
+        let t: Vec<f64> = s.bounds.iter().map(|&(lo, hi)| rng.random_range(lo..hi)).collect();
+        if s.in_omega(&t) {
+            out.push(t);
+        }
+    }
+    out
+}

@@ -1,0 +1,501 @@
+//! Multivariate real polynomials in the uncertain parameter theta (eq. 3).
+//!
+//! Link weights G_ij(theta) and the constraints s_i(theta) >= 0 that define Omega are
+//! polynomials written as text in scenario files (`"3 + 2*t1"`, `"1 - t1^2 - t2^2"`).
+//! A [`Poly`] is a sparse map from exponent vectors (monomials) to coefficients over a
+//! fixed number of variables; exact zeros are never stored.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Exponents of one monomial, one entry per variable: `[2, 0, 1]` is t0^2 * t2.
+pub type Monomial = Vec<u32>;
+
+/// A real polynomial in `nvars` variables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Poly {
+    nvars: usize,
+    terms: BTreeMap<Monomial, f64>,
+}
+
+/// A polynomial text that does not parse: `position` is the 1-based character column.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("at column {position}: {message}")]
+pub struct PolyParseError {
+    pub position: usize,
+    pub message: String,
+}
+
+impl Poly {
+    /// The zero polynomial.
+    pub fn zero(nvars: usize) -> Self {
+        Poly { nvars, terms: BTreeMap::new() }
+    }
+
+    /// The constant polynomial `c`.
+    pub fn constant(nvars: usize, c: f64) -> Self {
+        let mut p = Poly::zero(nvars);
+        p.add_term(vec![0; nvars], c);
+        p
+    }
+
+    /// The polynomial `t_index`.
+    ///
+    /// # Panics
+    /// If `index >= nvars` (a programming error, never user input).
+    pub fn variable(nvars: usize, index: usize) -> Self {
+        assert!(index < nvars, "variable index {index} out of range for {nvars} variables");
+        let mut exponents = vec![0; nvars];
+        exponents[index] = 1;
+        let mut p = Poly::zero(nvars);
+        p.add_term(exponents, 1.0);
+        p
+    }
+
+    /// Builds a polynomial from (monomial, coefficient) pairs; repeated monomials add up.
+    pub fn from_terms(nvars: usize, terms: impl IntoIterator<Item = (Monomial, f64)>) -> Self {
+        let mut p = Poly::zero(nvars);
+        for (m, c) in terms {
+            assert_eq!(m.len(), nvars, "monomial {m:?} does not have {nvars} exponents");
+            p.add_term(m, c);
+        }
+        p
+    }
+
+    /// Number of variables.
+    pub fn nvars(&self) -> usize {
+        self.nvars
+    }
+
+    /// True when no term is stored.
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// Total degree; 0 for constants and for the zero polynomial.
+    pub fn degree(&self) -> u32 {
+        self.terms.keys().map(|m| m.iter().sum()).max().unwrap_or(0)
+    }
+
+    /// The coefficient of a monomial (0 when absent).
+    pub fn coeff(&self, monomial: &[u32]) -> f64 {
+        self.terms.get(monomial).copied().unwrap_or(0.0)
+    }
+
+    /// The stored terms, in lexicographic order of the exponent vectors.
+    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, f64)> {
+        self.terms.iter().map(|(m, c)| (m, *c))
+    }
+
+    /// Value at `theta` (length `nvars`).
+    pub fn eval(&self, theta: &[f64]) -> f64 {
+        debug_assert_eq!(theta.len(), self.nvars);
+        self.terms
+            .iter()
+            .map(|(m, c)| {
+                m.iter()
+                    .zip(theta)
+                    .fold(*c, |acc, (&e, &t)| acc * t.powi(e as i32))
+            })
+            .sum()
+    }
+
+    /// `self * c`.
+    pub fn scale(&self, c: f64) -> Self {
+        let mut p = Poly::zero(self.nvars);
+        for (m, v) in &self.terms {
+            p.add_term(m.clone(), v * c);
+        }
+        p
+    }
+
+    /// `self^k`.
+    pub fn pow(&self, k: u32) -> Self {
+        let mut acc = Poly::constant(self.nvars, 1.0);
+        for _ in 0..k {
+            acc = &acc * self;
+        }
+        acc
+    }
+
+    fn add_term(&mut self, monomial: Monomial, c: f64) {
+        use std::collections::btree_map::Entry;
+        if c == 0.0 {
+            return;
+        }
+        match self.terms.entry(monomial) {
+            Entry::Occupied(mut e) => {
+                *e.get_mut() += c;
+                if *e.get() == 0.0 {
+                    e.remove();
+                }
+            }
+            Entry::Vacant(e) => {
+                e.insert(c);
+            }
+        }
+    }
+
+    /// Parses `text` with the variable names `names` (index = position in `names`).
+    ///
+    /// Grammar: sums and differences of products of powers; numbers like `3`, `0.5`,
+    /// `1e-3`; `^` takes a non-negative integer exponent; `/` divides by a non-zero
+    /// constant; parentheses group. Multiplication is explicit (`2*t1`, not `2t1`).
+    pub fn parse(text: &str, names: &[String]) -> Result<Poly, PolyParseError> {
+        let mut parser = Parser { chars: text.chars().collect(), pos: 0, names };
+        parser.skip_ws();
+        if parser.peek().is_none() {
+            return Err(parser.error("empty polynomial"));
+        }
+        let p = parser.expr()?;
+        parser.skip_ws();
+        match parser.peek() {
+            None => Ok(p),
+            Some(c) => Err(parser.error(format!("unexpected '{c}'"))),
+        }
+    }
+}
+
+impl Add for &Poly {
+    type Output = Poly;
+    fn add(self, rhs: &Poly) -> Poly {
+        assert_eq!(self.nvars, rhs.nvars, "adding polynomials over different variables");
+        let mut p = self.clone();
+        for (m, c) in &rhs.terms {
+            p.add_term(m.clone(), *c);
+        }
+        p
+    }
+}
+
+impl Sub for &Poly {
+    type Output = Poly;
+    fn sub(self, rhs: &Poly) -> Poly {
+        self + &(-rhs)
+    }
+}
+
+impl Neg for &Poly {
+    type Output = Poly;
+    fn neg(self) -> Poly {
+        self.scale(-1.0)
+    }
+}
+
+impl Mul for &Poly {
+    type Output = Poly;
+    fn mul(self, rhs: &Poly) -> Poly {
+        assert_eq!(self.nvars, rhs.nvars, "multiplying polynomials over different variables");
+        let mut p = Poly::zero(self.nvars);
+        for (ma, ca) in &self.terms {
+            for (mb, cb) in &rhs.terms {
+                let m: Monomial = ma.iter().zip(mb).map(|(a, b)| a + b).collect();
+                p.add_term(m, ca * cb);
+            }
+        }
+        p
+    }
+}
+
+impl fmt::Display for Poly {
+    /// Writes `2*t0^2 - t0*t1 + 0.5` with variables named `t0, t1, ...`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.terms.is_empty() {
+            return write!(f, "0");
+        }
+        let mut terms: Vec<_> = self.terms.iter().collect();
+        // Highest degree first reads naturally.
+        terms.sort_by_key(|(m, _)| std::cmp::Reverse(m.iter().sum::<u32>()));
+        for (k, (m, c)) in terms.into_iter().enumerate() {
+            let sign = if *c < 0.0 { "-" } else { "+" };
+            if k == 0 {
+                if *c < 0.0 {
+                    write!(f, "-")?;
+                }
+            } else {
+                write!(f, " {sign} ")?;
+            }
+            let factors: Vec<String> = m
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| **e > 0)
+                .map(|(i, e)| if *e == 1 { format!("t{i}") } else { format!("t{i}^{e}") })
+                .collect();
+            let magnitude = c.abs();
+            if factors.is_empty() {
+                write!(f, "{magnitude}")?;
+            } else if magnitude == 1.0 {
+                write!(f, "{}", factors.join("*"))?;
+            } else {
+                write!(f, "{magnitude}*{}", factors.join("*"))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+struct Parser<'a> {
+    chars: Vec<char>,
+    pos: usize,
+    names: &'a [String],
+}
+
+impl Parser<'_> {
+    fn error(&self, message: impl Into<String>) -> PolyParseError {
+        PolyParseError { position: self.pos + 1, message: message.into() }
+    }
+
+    fn peek(&self) -> Option<char> {
+        self.chars.get(self.pos).copied()
+    }
+
+    fn skip_ws(&mut self) {
+        while self.peek().is_some_and(char::is_whitespace) {
+            self.pos += 1;
+        }
+    }
+
+    fn eat(&mut self, c: char) -> bool {
+        self.skip_ws();
+        if self.peek() == Some(c) {
+            self.pos += 1;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn nvars(&self) -> usize {
+        self.names.len()
+    }
+
+    /// expr := term (('+' | '-') term)*
+    fn expr(&mut self) -> Result<Poly, PolyParseError> {
+        let mut acc = self.term()?;
+        loop {
+            if self.eat('+') {
+                acc = &acc + &self.term()?;
+            } else if self.eat('-') {
+                acc = &acc - &self.term()?;
+            } else {
+                return Ok(acc);
+            }
+        }
+    }
+
+    /// term := unary (('*' | '/') unary)*
+    fn term(&mut self) -> Result<Poly, PolyParseError> {
+        let mut acc = self.unary()?;
+        loop {
+            if self.eat('*') {
+                acc = &acc * &self.unary()?;
+            } else if self.eat('/') {
+                self.skip_ws();
+                let at = self.pos;
+                let divisor = self.unary()?;
+                if divisor.degree() > 0 {
+                    self.pos = at;
+                    return Err(self.error("division is only by a constant"));
+                }
+                let value = divisor.coeff(&vec![0; self.nvars()]);
+                if value == 0.0 {
+                    self.pos = at;
+                    return Err(self.error("division by zero"));
+                }
+                acc = acc.scale(1.0 / value);
+            } else {
+                return Ok(acc);
+            }
+        }
+    }
+
+    /// unary := ('-' | '+') unary | power
+    fn unary(&mut self) -> Result<Poly, PolyParseError> {
+        if self.eat('-') {
+            return Ok(-&self.unary()?);
+        }
+        if self.eat('+') {
+            return self.unary();
+        }
+        self.power()
+    }
+
+    /// power := atom ('^' integer)?
+    fn power(&mut self) -> Result<Poly, PolyParseError> {
+        let base = self.atom()?;
+        if !self.eat('^') {
+            return Ok(base);
+        }
+        self.skip_ws();
+        let start = self.pos;
+        while self.peek().is_some_and(|c| c.is_ascii_digit()) {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Err(self.error("expected a non-negative integer exponent after '^'"));
+        }
+        let digits: String = self.chars[start..self.pos].iter().collect();
+        let k: u32 = digits.parse().map_err(|_| PolyParseError {
+            position: start + 1,
+            message: format!("exponent {digits} is too large"),
+        })?;
+        if k > 64 {
+            return Err(PolyParseError {
+                position: start + 1,
+                message: format!("exponent {k} is larger than 64"),
+            });
+        }
+        Ok(base.pow(k))
+    }
+
+    /// atom := number | name | '(' expr ')'
+    fn atom(&mut self) -> Result<Poly, PolyParseError> {
+        self.skip_ws();
+        match self.peek() {
+            None => Err(self.error("unexpected end of polynomial")),
+            Some('(') => {
+                self.pos += 1;
+                let inner = self.expr()?;
+                if !self.eat(')') {
+                    return Err(self.error("expected ')'"));
+                }
+                Ok(inner)
+            }
+            Some(c) if c.is_ascii_digit() || c == '.' => self.number(),
+            Some(c) if c.is_alphabetic() || c == '_' => self.name(),
+            Some(c) => Err(self.error(format!("unexpected '{c}'"))),
+        }
+    }
+
+    fn number(&mut self) -> Result<Poly, PolyParseError> {
+        let start = self.pos;
+        while self.peek().is_some_and(|c| c.is_ascii_digit() || c == '.') {
+            self.pos += 1;
+        }
+        // An exponent part: 1e-3, 2E+5.
+        if matches!(self.peek(), Some('e' | 'E')) {
+            let save = self.pos;
+            self.pos += 1;
+            if matches!(self.peek(), Some('+' | '-')) {
+                self.pos += 1;
+            }
+            if self.peek().is_some_and(|c| c.is_ascii_digit()) {
+                while self.peek().is_some_and(|c| c.is_ascii_digit()) {
+                    self.pos += 1;
+                }
+            } else {
+                self.pos = save;
+            }
+        }
+        let text: String = self.chars[start..self.pos].iter().collect();
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(Poly::constant(self.nvars(), v)),
+            _ => Err(PolyParseError { position: start + 1, message: format!("bad number '{text}'") }),
+        }
+    }
+
+    fn name(&mut self) -> Result<Poly, PolyParseError> {
+        let start = self.pos;
+        while self.peek().is_some_and(|c| c.is_alphanumeric() || c == '_') {
+            self.pos += 1;
+        }
+        let name: String = self.chars[start..self.pos].iter().collect();
+        match self.names.iter().position(|n| *n == name) {
+            Some(i) => Ok(Poly::variable(self.nvars(), i)),
+            None => Err(PolyParseError {
+                position: start + 1,
+                message: format!(
+                    "unknown parameter '{name}' (declared: {})",
+                    if self.names.is_empty() { "none".to_string() } else { self.names.join(", ") }
+                ),
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names() -> Vec<String> {
+        vec!["t1".into(), "t2".into()]
+    }
+
+    #[test]
+    fn parses_and_evaluates_weights_of_example_2() {
+        let p = Poly::parse("2*t1^2 - t1*t2 + 0.5", &names()).unwrap();
+        assert_eq!(p.degree(), 2);
+        assert_eq!(p.coeff(&[2, 0]), 2.0);
+        assert_eq!(p.coeff(&[1, 1]), -1.0);
+        assert_eq!(p.coeff(&[0, 0]), 0.5);
+        assert_eq!(p.coeff(&[0, 2]), 0.0);
+        assert!((p.eval(&[0.5, -2.0]) - (0.5 + 1.0 + 0.5)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn products_powers_and_parentheses_expand() {
+        let p = Poly::parse("(1 + t1)^2 - 2*(t1 + t2)/4", &names()).unwrap();
+        // 1 + 2 t1 + t1^2 - 0.5 t1 - 0.5 t2
+        assert_eq!(p.coeff(&[0, 0]), 1.0);
+        assert_eq!(p.coeff(&[1, 0]), 1.5);
+        assert_eq!(p.coeff(&[2, 0]), 1.0);
+        assert_eq!(p.coeff(&[0, 1]), -0.5);
+    }
+
+    #[test]
+    fn cancelling_terms_leave_no_zero_entries() {
+        let p = Poly::parse("t1 - t1 + 3", &names()).unwrap();
+        assert_eq!(p.terms().count(), 1);
+        assert_eq!(p.degree(), 0);
+        let z = Poly::parse("t1*t2 - t2*t1", &names()).unwrap();
+        assert!(z.is_zero());
+    }
+
+    #[test]
+    fn arithmetic_matches_evaluation() {
+        let a = Poly::parse("3 + 2*t1", &names()).unwrap();
+        let b = Poly::parse("t2^2 - t1", &names()).unwrap();
+        let theta = [0.3, -0.7];
+        let (va, vb) = (a.eval(&theta), b.eval(&theta));
+        assert!(((&a * &b).eval(&theta) - va * vb).abs() < 1e-14);
+        assert!(((&a + &b).eval(&theta) - (va + vb)).abs() < 1e-14);
+        assert!(((&a - &b).eval(&theta) - (va - vb)).abs() < 1e-14);
+        assert_eq!((&a * &b).degree(), 3);
+    }
+
+    #[test]
+    fn scientific_numbers_parse() {
+        let p = Poly::parse("1e-3*t1 + 2.5E2", &names()).unwrap();
+        assert_eq!(p.coeff(&[1, 0]), 1e-3);
+        assert_eq!(p.coeff(&[0, 0]), 250.0);
+    }
+
+    #[test]
+    fn display_round_trips_through_parse() {
+        let p = Poly::parse("2*t1^2 - t1*t2 + 0.5 - t2", &names()).unwrap();
+        let text = p.to_string();
+        let renamed: Vec<String> = vec!["t0".into(), "t1".into()];
+        assert_eq!(Poly::parse(&text, &renamed).unwrap(), p);
+    }
+
+    #[test]
+    fn errors_name_the_column_and_the_reason() {
+        let cases = [
+            ("3 + 2*t3", 7, "unknown parameter 't3'"),
+            ("3 + ", 5, "unexpected end"),
+            ("2t1", 2, "unexpected 't'"),
+            ("t1^x", 4, "non-negative integer exponent"),
+            ("(t1 + 1", 8, "expected ')'"),
+            ("t1 / t2", 6, "only by a constant"),
+            ("t1 / 0", 6, "division by zero"),
+            ("", 1, "empty"),
+            ("3 # 4", 3, "unexpected '#'"),
+        ];
+        for (text, column, fragment) in cases {
+            let err = Poly::parse(text, &names()).unwrap_err();
+            assert_eq!(err.position, column, "{text}: {err}");
+            assert!(err.message.contains(fragment), "{text}: {err}");
+        }
+    }
+}
