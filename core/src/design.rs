@@ -45,7 +45,11 @@ pub fn remark2_mu_max(s: &Scenario) -> f64 {
         let yij = norm(&sub(&y(e.i), &y(e.j)));
         total += 0.5 * gmax * yij * yij;
     }
-    total += 0.5 * s.agents.iter().map(|a| norm(&a.velocity).powi(2)).sum::<f64>();
+    total += 0.5
+        * s.agents
+            .iter()
+            .map(|a| norm(&a.velocity).powi(2))
+            .sum::<f64>();
     for i in 0..n {
         for j in i + 1..n {
             let tau = norm(&s.tau_ij(i, j));
@@ -71,7 +75,11 @@ pub fn omega_samples(s: &Scenario, count: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut tries = 0;
     while out.len() < count && tries < max_tries {
         tries += 1;
-        let t: Vec<f64> = s.bounds.iter().map(|&(lo, hi)| rng.random_range(lo..hi)).collect();
+        let t: Vec<f64> = s
+            .bounds
+            .iter()
+            .map(|&(lo, hi)| rng.random_range(lo..hi))
+            .collect();
         if s.in_omega(&t) {
             out.push(t);
         }

@@ -31,7 +31,11 @@ pub fn restricted_min_eigenvalue(l: &DMatrix<f64>) -> f64 {
         .fold(0.0, f64::max);
     let shift = 1.0 + 2.0 * gershgorin;
     let shifted = l + DMatrix::from_element(n, n, shift / n as f64);
-    shifted.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+    shifted
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]
@@ -47,7 +51,9 @@ mod tests {
     #[test]
     fn complete_graph_has_lambda2_n_times_weight() {
         let n = 5;
-        let edges: Vec<_> = (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j, 2.0))).collect();
+        let edges: Vec<_> = (0..n)
+            .flat_map(|i| (i + 1..n).map(move |j| (i, j, 2.0)))
+            .collect();
         let l = laplacian(n, edges);
         assert!((restricted_min_eigenvalue(&l) - 10.0).abs() < 1e-10);
     }

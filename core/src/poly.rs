@@ -30,7 +30,10 @@ pub struct PolyParseError {
 impl Poly {
     /// The zero polynomial.
     pub fn zero(nvars: usize) -> Self {
-        Poly { nvars, terms: BTreeMap::new() }
+        Poly {
+            nvars,
+            terms: BTreeMap::new(),
+        }
     }
 
     /// The constant polynomial `c`.
@@ -45,7 +48,10 @@ impl Poly {
     /// # Panics
     /// If `index >= nvars` (a programming error, never user input).
     pub fn variable(nvars: usize, index: usize) -> Self {
-        assert!(index < nvars, "variable index {index} out of range for {nvars} variables");
+        assert!(
+            index < nvars,
+            "variable index {index} out of range for {nvars} variables"
+        );
         let mut exponents = vec![0; nvars];
         exponents[index] = 1;
         let mut p = Poly::zero(nvars);
@@ -57,7 +63,11 @@ impl Poly {
     pub fn from_terms(nvars: usize, terms: impl IntoIterator<Item = (Monomial, f64)>) -> Self {
         let mut p = Poly::zero(nvars);
         for (m, c) in terms {
-            assert_eq!(m.len(), nvars, "monomial {m:?} does not have {nvars} exponents");
+            assert_eq!(
+                m.len(),
+                nvars,
+                "monomial {m:?} does not have {nvars} exponents"
+            );
             p.add_term(m, c);
         }
         p
@@ -143,7 +153,11 @@ impl Poly {
     /// `1e-3`; `^` takes a non-negative integer exponent; `/` divides by a non-zero
     /// constant; parentheses group. Multiplication is explicit (`2*t1`, not `2t1`).
     pub fn parse(text: &str, names: &[String]) -> Result<Poly, PolyParseError> {
-        let mut parser = Parser { chars: text.chars().collect(), pos: 0, names };
+        let mut parser = Parser {
+            chars: text.chars().collect(),
+            pos: 0,
+            names,
+        };
         parser.skip_ws();
         if parser.peek().is_none() {
             return Err(parser.error("empty polynomial"));
@@ -160,7 +174,10 @@ impl Poly {
 impl Add for &Poly {
     type Output = Poly;
     fn add(self, rhs: &Poly) -> Poly {
-        assert_eq!(self.nvars, rhs.nvars, "adding polynomials over different variables");
+        assert_eq!(
+            self.nvars, rhs.nvars,
+            "adding polynomials over different variables"
+        );
         let mut p = self.clone();
         for (m, c) in &rhs.terms {
             p.add_term(m.clone(), *c);
@@ -186,7 +203,10 @@ impl Neg for &Poly {
 impl Mul for &Poly {
     type Output = Poly;
     fn mul(self, rhs: &Poly) -> Poly {
-        assert_eq!(self.nvars, rhs.nvars, "multiplying polynomials over different variables");
+        assert_eq!(
+            self.nvars, rhs.nvars,
+            "multiplying polynomials over different variables"
+        );
         let mut p = Poly::zero(self.nvars);
         for (ma, ca) in &self.terms {
             for (mb, cb) in &rhs.terms {
@@ -220,7 +240,13 @@ impl fmt::Display for Poly {
                 .iter()
                 .enumerate()
                 .filter(|(_, e)| **e > 0)
-                .map(|(i, e)| if *e == 1 { format!("t{i}") } else { format!("t{i}^{e}") })
+                .map(|(i, e)| {
+                    if *e == 1 {
+                        format!("t{i}")
+                    } else {
+                        format!("t{i}^{e}")
+                    }
+                })
                 .collect();
             let magnitude = c.abs();
             if factors.is_empty() {
@@ -243,7 +269,10 @@ struct Parser<'a> {
 
 impl Parser<'_> {
     fn error(&self, message: impl Into<String>) -> PolyParseError {
-        PolyParseError { position: self.pos + 1, message: message.into() }
+        PolyParseError {
+            position: self.pos + 1,
+            message: message.into(),
+        }
     }
 
     fn peek(&self) -> Option<char> {
@@ -391,7 +420,10 @@ impl Parser<'_> {
         let text: String = self.chars[start..self.pos].iter().collect();
         match text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(Poly::constant(self.nvars(), v)),
-            _ => Err(PolyParseError { position: start + 1, message: format!("bad number '{text}'") }),
+            _ => Err(PolyParseError {
+                position: start + 1,
+                message: format!("bad number '{text}'"),
+            }),
         }
     }
 
@@ -407,7 +439,11 @@ impl Parser<'_> {
                 position: start + 1,
                 message: format!(
                     "unknown parameter '{name}' (declared: {})",
-                    if self.names.is_empty() { "none".to_string() } else { self.names.join(", ") }
+                    if self.names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        self.names.join(", ")
+                    }
                 ),
             }),
         }

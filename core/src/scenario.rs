@@ -39,7 +39,10 @@ impl fmt::Display for ScenarioError {
 }
 
 fn err<T>(field: impl Into<String>, reason: impl Into<String>) -> Result<T, ScenarioError> {
-    Err(ScenarioError { field: field.into(), reason: reason.into() })
+    Err(ScenarioError {
+        field: field.into(),
+        reason: reason.into(),
+    })
 }
 
 /// Radii and distances of the agent model (Fig. 2).
@@ -207,7 +210,10 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let text = std::fs::read_to_string(path).or_else(|e| {
-            err(path.display().to_string(), format!("cannot read the scenario file: {e}"))
+            err(
+                path.display().to_string(),
+                format!("cannot read the scenario file: {e}"),
+            )
         })?;
         Scenario::from_toml_str(&text)
     }
@@ -239,7 +245,10 @@ impl Scenario {
 
     /// The initial weights G_ij(t0, theta) at a given theta, as (i, j, w) with i < j.
     pub fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
-        self.edges.iter().map(|e| (e.i, e.j, e.weight.eval(theta))).collect()
+        self.edges
+            .iter()
+            .map(|e| (e.i, e.j, e.weight.eval(theta)))
+            .collect()
     }
 
     /// True when theta satisfies every s_i(theta) >= 0.
@@ -318,38 +327,61 @@ fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
 
 fn check_dimension(dimension: i64) -> Result<usize, ScenarioError> {
     if !(1..=1000).contains(&dimension) {
-        return err("model.dimension", format!("must be an integer from 1 to 1000, got {dimension}"));
+        return err(
+            "model.dimension",
+            format!("must be an integer from 1 to 1000, got {dimension}"),
+        );
     }
     Ok(dimension as usize)
 }
 
 fn check_radii(m: &RawModel) -> Result<Radii, ScenarioError> {
-    for (name, v) in
-        [("r_a", m.r_a), ("r_s", m.r_s), ("r_z", m.r_z), ("r_c", m.r_c), ("d_s", m.d_s)]
-    {
+    for (name, v) in [
+        ("r_a", m.r_a),
+        ("r_s", m.r_s),
+        ("r_z", m.r_z),
+        ("r_c", m.r_c),
+        ("d_s", m.d_s),
+    ] {
         if !(v.is_finite() && v > 0.0) {
-            return err(format!("model.{name}"), format!("must be a positive number, got {v}"));
+            return err(
+                format!("model.{name}"),
+                format!("must be a positive number, got {v}"),
+            );
         }
     }
     if !(m.epsilon.is_finite() && m.epsilon >= 0.0) {
-        return err("model.epsilon", format!("must be a number >= 0, got {}", m.epsilon));
+        return err(
+            "model.epsilon",
+            format!("must be a number >= 0, got {}", m.epsilon),
+        );
     }
     if m.r_c < m.r_a {
         return err(
             "model.r_c",
-            format!("the collision region r_c = {} must contain the body r_a = {}", m.r_c, m.r_a),
+            format!(
+                "the collision region r_c = {} must contain the body r_a = {}",
+                m.r_c, m.r_a
+            ),
         );
     }
     if m.d_s < 2.0 * m.r_c {
         return err(
             "model.d_s",
-            format!("the safety distance d_s = {} must be at least 2 r_c = {}", m.d_s, 2.0 * m.r_c),
+            format!(
+                "the safety distance d_s = {} must be at least 2 r_c = {}",
+                m.d_s,
+                2.0 * m.r_c
+            ),
         );
     }
     if m.r_z <= m.d_s {
         return err(
             "model.r_z",
-            format!("r_z = {} must exceed d_s = {}, or collision avoidance never acts", m.r_z, m.d_s),
+            format!(
+                "r_z = {} must exceed d_s = {}, or collision avoidance never acts",
+                m.r_z, m.d_s
+            ),
         );
     }
     if m.r_z > m.r_s - m.epsilon {
@@ -365,14 +397,27 @@ fn check_radii(m: &RawModel) -> Result<Radii, ScenarioError> {
     for (name, v) in [("mu_1", m.mu_1), ("mu_2", m.mu_2)] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
-                return err(format!("model.{name}"), format!("must be a positive number, got {v}"));
+                return err(
+                    format!("model.{name}"),
+                    format!("must be a positive number, got {v}"),
+                );
             }
         }
     }
     if m.mu_1.is_some() != m.mu_2.is_some() {
-        return err("model.mu_2", "give both mu_1 and mu_2, or neither (then Remark 2 sets them)");
+        return err(
+            "model.mu_2",
+            "give both mu_1 and mu_2, or neither (then Remark 2 sets them)",
+        );
     }
-    Ok(Radii { r_a: m.r_a, r_s: m.r_s, r_z: m.r_z, r_c: m.r_c, d_s: m.d_s, epsilon: m.epsilon })
+    Ok(Radii {
+        r_a: m.r_a,
+        r_s: m.r_s,
+        r_z: m.r_z,
+        r_c: m.r_c,
+        d_s: m.d_s,
+        epsilon: m.epsilon,
+    })
 }
 
 type Parameters = (Vec<String>, Vec<Poly>, Vec<String>);
@@ -381,10 +426,16 @@ fn check_parameters(u: &RawUncertainty) -> Result<Parameters, ScenarioError> {
     let mut seen = BTreeSet::new();
     for (k, name) in u.parameters.iter().enumerate() {
         let field = format!("uncertainty.parameters[{k}]");
-        let valid = name.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_')
+        let valid = name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_alphanumeric() || c == '_');
         if !valid {
-            return err(field, format!("'{name}' is not a name (letters, digits, '_')"));
+            return err(
+                field,
+                format!("'{name}' is not a name (letters, digits, '_')"),
+            );
         }
         if !seen.insert(name.clone()) {
             return err(field, format!("'{name}' is declared twice"));
@@ -406,7 +457,10 @@ fn check_bounds(u: &RawUncertainty, r: usize) -> Result<Vec<(f64, f64)>, Scenari
     if bounds.len() != r {
         return err(
             "uncertainty.bounds",
-            format!("expected one [low, high] per parameter ({r}), got {}", bounds.len()),
+            format!(
+                "expected one [low, high] per parameter ({r}), got {}",
+                bounds.len()
+            ),
         );
     }
     bounds
@@ -414,7 +468,10 @@ fn check_bounds(u: &RawUncertainty, r: usize) -> Result<Vec<(f64, f64)>, Scenari
         .enumerate()
         .map(|(k, b)| match b.as_slice() {
             [lo, hi] if lo.is_finite() && hi.is_finite() && lo < hi => Ok((*lo, *hi)),
-            _ => err(format!("uncertainty.bounds[{k}]"), format!("expected [low, high] with low < high, got {b:?}")),
+            _ => err(
+                format!("uncertainty.bounds[{k}]"),
+                format!("expected [low, high] with low < high, got {b:?}"),
+            ),
         })
         .collect()
 }
@@ -430,11 +487,18 @@ fn check_theta(
             if t.len() != bounds.len() {
                 return err(
                     "uncertainty.theta",
-                    format!("expected {} values (one per parameter), got {}", bounds.len(), t.len()),
+                    format!(
+                        "expected {} values (one per parameter), got {}",
+                        bounds.len(),
+                        t.len()
+                    ),
                 );
             }
             if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-                return err("uncertainty.theta", format!("values must be finite, got {v}"));
+                return err(
+                    "uncertainty.theta",
+                    format!("values must be finite, got {v}"),
+                );
             }
             t.clone()
         }
@@ -454,7 +518,10 @@ fn check_theta(
 
 fn check_vector(field: String, v: &[f64], n: usize) -> Result<Vec<f64>, ScenarioError> {
     if v.len() != n {
-        return err(field, format!("expected {n} numbers (model.dimension), got {}", v.len()));
+        return err(
+            field,
+            format!("expected {n} numbers (model.dimension), got {}", v.len()),
+        );
     }
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
         return err(field, format!("values must be finite, got {x}"));
@@ -464,7 +531,10 @@ fn check_vector(field: String, v: &[f64], n: usize) -> Result<Vec<f64>, Scenario
 
 fn check_agents(raw: &[RawAgent], n: usize) -> Result<Vec<AgentInit>, ScenarioError> {
     if raw.len() < 2 {
-        return err("agents", format!("need at least 2 agents, got {}", raw.len()));
+        return err(
+            "agents",
+            format!("need at least 2 agents, got {}", raw.len()),
+        );
     }
     raw.iter()
         .enumerate()
@@ -482,7 +552,10 @@ fn check_agents(raw: &[RawAgent], n: usize) -> Result<Vec<AgentInit>, ScenarioEr
 /// A 1-based pair from the file, checked and turned into a 0-based (min, max).
 fn check_pair(field: &str, pair: &[i64], n: usize) -> Result<(usize, usize), ScenarioError> {
     let [a, b] = pair else {
-        return err(field, format!("expected two agent ids [i, j], got {pair:?}"));
+        return err(
+            field,
+            format!("expected two agent ids [i, j], got {pair:?}"),
+        );
     };
     for id in [a, b] {
         if *id < 1 || *id > n as i64 {
@@ -512,7 +585,10 @@ fn check_edges(
         let field = format!("graph.edges[{k}]");
         let (i, j) = check_pair(&format!("{field}.between"), &e.between, agents.len())?;
         if !seen.insert((i, j)) {
-            return err(format!("{field}.between"), format!("duplicate edge [{}, {}]", i + 1, j + 1));
+            return err(
+                format!("{field}.between"),
+                format!("duplicate edge [{}, {}]", i + 1, j + 1),
+            );
         }
         let weight = Poly::parse(&e.weight, names)
             .or_else(|pe| err(format!("{field}.weight"), pe.to_string()))?;
@@ -528,7 +604,12 @@ fn check_edges(
                 ),
             );
         }
-        edges.push(UncertainEdge { i, j, weight, weight_text: e.weight.clone() });
+        edges.push(UncertainEdge {
+            i,
+            j,
+            weight,
+            weight_text: e.weight.clone(),
+        });
     }
     let default = match &g.default_weight {
         Some(text) => Some(
@@ -543,9 +624,12 @@ fn check_edges(
                 continue;
             }
             match (&default, &g.default_weight) {
-                (Some(w), Some(text)) => {
-                    edges.push(UncertainEdge { i, j, weight: w.clone(), weight_text: text.clone() })
-                }
+                (Some(w), Some(text)) => edges.push(UncertainEdge {
+                    i,
+                    j,
+                    weight: w.clone(),
+                    weight_text: text.clone(),
+                }),
                 _ => {
                     return err(
                         "graph.edges",
@@ -576,7 +660,10 @@ fn check_formation(
         let field = format!("formation.edges[{k}]");
         let (i, j) = check_pair(&field, pair, n)?;
         if !set.insert((i, j)) {
-            return err(field, format!("duplicate formation edge [{}, {}]", i + 1, j + 1));
+            return err(
+                field,
+                format!("duplicate formation edge [{}, {}]", i + 1, j + 1),
+            );
         }
         // Assumption 2: the desired topology is contained in the initial graph.
         if !edges.iter().any(|e| (e.i, e.j) == (i, j)) {
@@ -611,7 +698,13 @@ fn first_unreached(n: usize, edges: &[(usize, usize)]) -> Option<usize> {
     reached[0] = true;
     while let Some(v) = stack.pop() {
         for &(a, b) in edges {
-            let other = if a == v { b } else if b == v { a } else { continue };
+            let other = if a == v {
+                b
+            } else if b == v {
+                a
+            } else {
+                continue;
+            };
             if !reached[other] {
                 reached[other] = true;
                 stack.push(other);
@@ -704,7 +797,10 @@ fn assumption3_warnings(s: &Scenario) -> Vec<String> {
 
 fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, usize), ScenarioError> {
     if !(sim.dt.is_finite() && sim.dt > 0.0) {
-        return err("simulation.dt", format!("must be a positive number, got {}", sim.dt));
+        return err(
+            "simulation.dt",
+            format!("must be a positive number, got {}", sim.dt),
+        );
     }
     if !(sim.t_final.is_finite() && sim.t_final >= sim.dt) {
         return err(
@@ -713,10 +809,16 @@ fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, usize), ScenarioEr
         );
     }
     if sim.t_final / sim.dt > 1e9 {
-        return err("simulation.t_final", "more than 1e9 steps: choose a larger dt or a shorter horizon");
+        return err(
+            "simulation.t_final",
+            "more than 1e9 steps: choose a larger dt or a shorter horizon",
+        );
     }
     if sim.record_every < 1 {
-        return err("simulation.record_every", format!("must be >= 1, got {}", sim.record_every));
+        return err(
+            "simulation.record_every",
+            format!("must be >= 1, got {}", sim.record_every),
+        );
     }
     Ok((sim.dt, sim.t_final, sim.record_every as usize))
 }
@@ -730,7 +832,10 @@ fn resolve_mu(s: &mut Scenario, mu1: Option<f64>, mu2: Option<f64>) -> Result<()
     }
     let mu_max = design::remark2_mu_max(s);
     if !(mu_max.is_finite() && mu_max > 0.0) {
-        return err("model.mu_1", format!("Remark 2 gives no usable mu_max ({mu_max}); set mu_1 and mu_2"));
+        return err(
+            "model.mu_1",
+            format!("Remark 2 gives no usable mu_max ({mu_max}); set mu_1 and mu_2"),
+        );
     }
     s.mu1 = design::MU_MARGIN * mu_max;
     s.mu2 = design::MU_MARGIN * mu_max;

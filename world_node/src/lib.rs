@@ -1,1 +1,14 @@
-//! placeholder
+//! The simulated world of the formation system: the double-integrator dynamics (1) with
+//! an exact zero-order-hold step, the switching edge set with the hysteresis of Fig. 2,
+//! the run metrics of Problem 1, and the in-process run (`world_node simulate`).
+//! Pure computation and file output; the `world_node run` binary adds ROS 2.
+
+pub mod dynamics;
+pub mod edges;
+pub mod metrics;
+pub mod sim;
+pub mod world;
+
+pub use edges::{EdgeChanges, EdgeSet, Link};
+pub use sim::{simulate, RunSettings, SimError, SimOptions, Summary};
+pub use world::World;

@@ -1,0 +1,343 @@
+//! A whole run in one process: every agent's input from the same `control_input` the
+//! agent processes call, then the world's step; metrics after each step; `summary.json`
+//! and `trajectory.csv` at the end. The distributed lockstep run produces the same files.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use formation_core::{MuSource, Scenario};
+use serde::{Deserialize, Serialize};
+
+use crate::metrics::RunMetrics;
+use crate::world::{check_theta, World};
+
+/// Overrides of the scenario's run settings.
+#[derive(Clone, Debug, Default)]
+pub struct SimOptions {
+    pub theta: Option<Vec<f64>>,
+    pub dt: Option<f64>,
+    pub t_final: Option<f64>,
+    pub record_every: Option<usize>,
+    /// Where to write `summary.json` and `trajectory.csv`; nothing is written when `None`.
+    pub out_dir: Option<PathBuf>,
+}
+
+/// A run setting that cannot be used, naming the flag.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("{0}")]
+    Theta(#[from] crate::world::ThetaError),
+    #[error("{flag}: {reason}")]
+    Setting { flag: &'static str, reason: String },
+    #[error("{path}: {source}")]
+    Output {
+        path: String,
+        source: std::io::Error,
+    },
+}
+
+/// The resolved settings of a run.
+#[derive(Clone, Debug)]
+pub struct RunSettings {
+    pub theta: Vec<f64>,
+    pub dt: f64,
+    pub steps: u64,
+    pub record_every: usize,
+}
+
+impl RunSettings {
+    /// Applies and checks the overrides.
+    pub fn resolve(s: &Scenario, o: &SimOptions) -> Result<RunSettings, SimError> {
+        let theta = o.theta.clone().unwrap_or_else(|| s.theta.clone());
+        check_theta(s, &theta)?;
+        let dt = o.dt.unwrap_or(s.dt);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SimError::Setting {
+                flag: "--dt",
+                reason: format!("must be a positive number, got {dt}"),
+            });
+        }
+        let t_final = o.t_final.unwrap_or(s.t_final);
+        if !(t_final.is_finite() && t_final >= dt && t_final / dt <= 1e9) {
+            return Err(SimError::Setting {
+                flag: "--t-final",
+                reason: format!("must be a number from dt = {dt} to 1e9 dt, got {t_final}"),
+            });
+        }
+        let record_every = o.record_every.unwrap_or(s.record_every);
+        if record_every == 0 {
+            return Err(SimError::Setting {
+                flag: "--record-every",
+                reason: "must be at least 1".into(),
+            });
+        }
+        Ok(RunSettings {
+            theta,
+            dt,
+            steps: (t_final / dt).round() as u64,
+            record_every,
+        })
+    }
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    pub scenario: String,
+    pub n_agents: usize,
+    pub dimension: usize,
+    pub theta: Vec<f64>,
+    pub dt: f64,
+    pub steps: u64,
+    pub t_final: f64,
+    /// False when the run stopped early (non-finite input); `stop_reason` says why.
+    pub completed: bool,
+    pub stop_reason: Option<String>,
+    pub d_s: f64,
+    pub min_distance: f64,
+    pub min_distance_time: f64,
+    pub collision: bool,
+    pub connected_throughout: bool,
+    pub min_algebraic_connectivity: f64,
+    pub min_algebraic_connectivity_time: f64,
+    pub formation_edges_kept: bool,
+    /// First formation edge seen broken: time and 1-based agent ids.
+    pub first_formation_break: Option<(f64, usize, usize)>,
+    pub final_formation_error: f64,
+    pub final_velocity_disagreement: f64,
+    pub max_input_norm: f64,
+    pub edge_events: usize,
+    pub edges_added: usize,
+    pub edges_removed: usize,
+    pub final_edge_count: usize,
+    pub mu1: f64,
+    pub mu2: f64,
+    /// "scenario" or "remark2" (our reading; README).
+    pub mu_source: String,
+    pub mu_max: Option<f64>,
+    pub lyapunov_initial: f64,
+    pub lyapunov_max: f64,
+    pub collision_barrier_activations: usize,
+    pub warnings: Vec<String>,
+    /// Final states, full precision (JSON floats round-trip exactly).
+    pub final_positions: Vec<Vec<f64>>,
+    pub final_velocities: Vec<Vec<f64>>,
+    pub wall_seconds: f64,
+}
+
+impl Summary {
+    /// Reads a `summary.json`.
+    pub fn load(path: &Path) -> std::io::Result<Summary> {
+        let text = std::fs::read_to_string(path)?;
+        serde_json::from_str(&text).map_err(std::io::Error::other)
+    }
+
+    /// True when every objective of Problem 1 held (within the given tolerance).
+    pub fn objectives_met(&self, tolerance: f64) -> bool {
+        self.completed
+            && !self.collision
+            && self.connected_throughout
+            && self.formation_edges_kept
+            && self.final_formation_error < tolerance
+            && self.final_velocity_disagreement < tolerance
+    }
+}
+
+/// Writes one CSV row per recorded step: t, then per agent position, velocity, input.
+pub struct Recorder {
+    writer: Option<csv::Writer<File>>,
+    every: usize,
+    row: Vec<String>,
+}
+
+impl Recorder {
+    pub fn new(
+        out_dir: Option<&Path>,
+        n: usize,
+        dim: usize,
+        every: usize,
+    ) -> Result<Recorder, SimError> {
+        let Some(dir) = out_dir else {
+            return Ok(Recorder {
+                writer: None,
+                every,
+                row: Vec::new(),
+            });
+        };
+        let path = dir.join("trajectory.csv");
+        let output = |source| SimError::Output {
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(output)?;
+        let mut writer = csv::Writer::from_path(&path).map_err(|e| output(e.into()))?;
+        let mut header = vec!["t".to_string()];
+        for i in 1..=n {
+            for quantity in ["x", "v", "u"] {
+                header.extend((0..dim).map(|k| format!("{quantity}{i}_{k}")));
+            }
+        }
+        writer.write_record(&header).map_err(|e| output(e.into()))?;
+        Ok(Recorder {
+            writer: Some(writer),
+            every,
+            row: Vec::with_capacity(header.len()),
+        })
+    }
+
+    /// Records step k's state and the input applied from it (every `every` steps, and
+    /// always when `force`).
+    pub fn record(&mut self, world: &World, inputs: &[f64], force: bool) -> std::io::Result<()> {
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        if !force && world.step_index() % self.every as u64 != 0 {
+            return Ok(());
+        }
+        let dim = world.dimension();
+        self.row.clear();
+        self.row.push(world.time().to_string());
+        for i in 0..world.n_agents() {
+            let u = &inputs[i * dim..(i + 1) * dim];
+            for part in [world.position(i), world.velocity(i), u] {
+                self.row.extend(part.iter().map(f64::to_string));
+            }
+        }
+        writer
+            .write_record(&self.row)
+            .map_err(std::io::Error::other)
+    }
+
+    pub fn finish(&mut self) -> std::io::Result<()> {
+        match self.writer.as_mut() {
+            Some(w) => w.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Builds the summary from the final world and the metrics.
+pub fn summarize(
+    s: &Scenario,
+    settings: &RunSettings,
+    world: &World,
+    m: &RunMetrics,
+    stop: Option<String>,
+    wall: f64,
+) -> Summary {
+    let per_agent = |flat: &[f64]| {
+        flat.chunks(world.dimension())
+            .map(<[f64]>::to_vec)
+            .collect()
+    };
+    let (mu_source, mu_max) = match s.mu_source {
+        MuSource::Given => ("scenario".to_string(), None),
+        MuSource::Remark2 { mu_max } => ("remark2".to_string(), Some(mu_max)),
+    };
+    Summary {
+        scenario: s.name.clone(),
+        n_agents: s.n_agents(),
+        dimension: s.dimension,
+        theta: settings.theta.clone(),
+        dt: settings.dt,
+        steps: world.step_index(),
+        t_final: world.time(),
+        completed: stop.is_none(),
+        stop_reason: stop,
+        d_s: s.radii.d_s,
+        min_distance: m.min_distance,
+        min_distance_time: m.min_distance_time,
+        collision: m.collision(),
+        connected_throughout: m.connected_throughout,
+        min_algebraic_connectivity: m.min_connectivity,
+        min_algebraic_connectivity_time: m.min_connectivity_time,
+        formation_edges_kept: m.formation_edges_kept,
+        first_formation_break: m.first_formation_break.map(|(t, i, j)| (t, i + 1, j + 1)),
+        final_formation_error: m.formation_error,
+        final_velocity_disagreement: m.velocity_disagreement,
+        max_input_norm: m.max_input_norm,
+        edge_events: m.edge_events(),
+        edges_added: m.edges_added,
+        edges_removed: m.edges_removed,
+        final_edge_count: world.edges().edge_count(),
+        mu1: s.mu1,
+        mu2: s.mu2,
+        mu_source,
+        mu_max,
+        lyapunov_initial: m.lyapunov_initial,
+        lyapunov_max: m.lyapunov_max,
+        collision_barrier_activations: m.collision_barrier_activations,
+        warnings: s.warnings.clone(),
+        final_positions: per_agent(world.positions()),
+        final_velocities: per_agent(world.velocities()),
+        wall_seconds: wall,
+    }
+}
+
+/// Writes `summary.json` into `dir`.
+pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), SimError> {
+    let path = dir.join("summary.json");
+    let output = |source| SimError::Output {
+        path: path.display().to_string(),
+        source,
+    };
+    let text = serde_json::to_string_pretty(summary).map_err(|e| output(e.into()))?;
+    let mut f = File::create(&path).map_err(output)?;
+    writeln!(f, "{text}").map_err(output)
+}
+
+/// Runs the scenario in one process (`world_node simulate`).
+pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
+    let started = Instant::now();
+    let settings = RunSettings::resolve(s, o)?;
+    let mut world = World::new(s, &settings.theta);
+    world.set_dt(settings.dt);
+    let dim = world.dimension();
+    let mut recorder = Recorder::new(
+        o.out_dir.as_deref(),
+        world.n_agents(),
+        dim,
+        settings.record_every,
+    )?;
+    let io = |source| SimError::Output {
+        path: "trajectory.csv".into(),
+        source,
+    };
+    let mut metrics = RunMetrics::new(&world, s.radii.d_s, s.radii.r_z);
+    let mut inputs = vec![0.0; world.n_agents() * dim];
+    let mut stop = None;
+    for _ in 0..settings.steps {
+        world.all_inputs(&mut inputs);
+        if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
+            stop = Some(format!(
+                "agent {} computed a non-finite input at step {} (t = {})",
+                k / dim + 1,
+                world.step_index(),
+                world.time()
+            ));
+            break;
+        }
+        recorder.record(&world, &inputs, false).map_err(io)?;
+        metrics.observe_inputs(&inputs, dim);
+        let changes = world.step(&inputs);
+        metrics.observe_step(&world, &changes);
+    }
+    // The last row: the final state and the input it would get next.
+    world.all_inputs(&mut inputs);
+    recorder.record(&world, &inputs, true).map_err(io)?;
+    recorder.finish().map_err(io)?;
+    let summary = summarize(
+        s,
+        &settings,
+        &world,
+        &metrics,
+        stop,
+        started.elapsed().as_secs_f64(),
+    );
+    if let Some(dir) = &o.out_dir {
+        write_summary(dir, &summary)?;
+    }
+    Ok(summary)
+}

@@ -1,0 +1,203 @@
+//! The simulated world: every agent's state, the switching edge set and the realised link
+//! weights. It integrates (1) and applies the hysteresis of Fig. 2 after each step.
+
+use agent_node::{control_input, ControllerParams, Neighbor, OwnState};
+use formation_core::Scenario;
+
+use crate::dynamics::zoh_step;
+use crate::edges::{EdgeChanges, EdgeSet, Link};
+
+/// A theta given on the command line that cannot be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("--theta: {0}")]
+pub struct ThetaError(pub String);
+
+/// Checks a realised theta against the scenario's parameters and Omega.
+pub fn check_theta(s: &Scenario, theta: &[f64]) -> Result<(), ThetaError> {
+    if theta.len() != s.n_params() {
+        return Err(ThetaError(format!(
+            "expected {} values ({}), got {}",
+            s.n_params(),
+            s.parameters.join(", "),
+            theta.len()
+        )));
+    }
+    if let Some(v) = theta.iter().find(|v| !v.is_finite()) {
+        return Err(ThetaError(format!("values must be finite, got {v}")));
+    }
+    for (c, text) in s.constraints.iter().zip(&s.constraint_texts) {
+        let v = c.eval(theta);
+        if v < 0.0 {
+            return Err(ThetaError(format!(
+                "{theta:?} is outside Omega: '{text}' = {v}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// State of all agents plus the graph, agent-major flat storage (agent i at i*n..(i+1)*n).
+#[derive(Clone, Debug)]
+pub struct World {
+    n: usize,
+    dim: usize,
+    dt: f64,
+    step_index: u64,
+    positions: Vec<f64>,
+    velocities: Vec<f64>,
+    offsets: Vec<f64>,
+    formation: Vec<bool>,
+    edges: EdgeSet,
+    params: ControllerParams,
+}
+
+impl World {
+    /// The world at t0 with the link weights G_ij(t0, theta) at the realised `theta`.
+    pub fn new(s: &Scenario, theta: &[f64]) -> World {
+        let n = s.n_agents();
+        let flat = |f: fn(&formation_core::AgentInit) -> &Vec<f64>| -> Vec<f64> {
+            s.agents.iter().flat_map(|a| f(a).iter().copied()).collect()
+        };
+        let mut formation = vec![false; n * n];
+        for &(i, j) in &s.formation_edges {
+            formation[i * n + j] = true;
+            formation[j * n + i] = true;
+        }
+        World {
+            n,
+            dim: s.dimension,
+            dt: s.dt,
+            step_index: 0,
+            positions: flat(|a| &a.position),
+            velocities: flat(|a| &a.velocity),
+            offsets: flat(|a| &a.offset),
+            formation,
+            edges: EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &s.weights_at(theta)),
+            params: ControllerParams::from_scenario(s),
+        }
+    }
+
+    /// Overrides the integration step (for `--dt`).
+    pub fn set_dt(&mut self, dt: f64) {
+        self.dt = dt;
+    }
+
+    pub fn n_agents(&self) -> usize {
+        self.n
+    }
+    pub fn dimension(&self) -> usize {
+        self.dim
+    }
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    pub fn step_index(&self) -> u64 {
+        self.step_index
+    }
+    /// Simulated time t = t0 + k dt with t0 = 0.
+    pub fn time(&self) -> f64 {
+        self.step_index as f64 * self.dt
+    }
+    pub fn position(&self, i: usize) -> &[f64] {
+        &self.positions[i * self.dim..(i + 1) * self.dim]
+    }
+    pub fn velocity(&self, i: usize) -> &[f64] {
+        &self.velocities[i * self.dim..(i + 1) * self.dim]
+    }
+    pub fn offset(&self, i: usize) -> &[f64] {
+        &self.offsets[i * self.dim..(i + 1) * self.dim]
+    }
+    pub fn positions(&self) -> &[f64] {
+        &self.positions
+    }
+    pub fn velocities(&self) -> &[f64] {
+        &self.velocities
+    }
+    pub fn is_formation_pair(&self, i: usize, j: usize) -> bool {
+        self.formation[i * self.n + j]
+    }
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+    /// Current neighbours N_i^s(t) with their weights, sorted by id.
+    pub fn neighbors(&self, i: usize) -> &[Link] {
+        self.edges.neighbors(i)
+    }
+    pub fn edges(&self) -> &EdgeSet {
+        &self.edges
+    }
+
+    /// |x_i - x_j|.
+    pub fn distance(&self, i: usize, j: usize) -> f64 {
+        let (a, b) = (self.position(i), self.position(j));
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q) * (p - q))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Agents other than i within `radius` of agent i (ascending ids), into `out`.
+    pub fn agents_within(&self, i: usize, radius: f64, out: &mut Vec<usize>) {
+        out.clear();
+        out.extend((0..self.n).filter(|&j| j != i && self.distance(i, j) < radius));
+    }
+
+    /// u_i of (16) for agent i from what it senses: its state and its current neighbours
+    /// (ascending ids, as the agent processes receive them).
+    pub fn agent_input(&self, i: usize, out: &mut [f64]) {
+        let neighbors = self.neighbors(i).iter().map(|l| Neighbor {
+            id: l.j,
+            position: self.position(l.j),
+            velocity: self.velocity(l.j),
+            offset: self.offset(l.j),
+            weight: l.weight,
+            formation: self.is_formation_pair(i, l.j),
+        });
+        let own = OwnState {
+            position: self.position(i),
+            velocity: self.velocity(i),
+            offset: self.offset(i),
+        };
+        control_input(&self.params, &own, neighbors, out);
+    }
+
+    /// Every agent's input, agent-major, into `inputs` (length N n).
+    pub fn all_inputs(&self, inputs: &mut [f64]) {
+        for i in 0..self.n {
+            self.agent_input(i, &mut inputs[i * self.dim..(i + 1) * self.dim]);
+        }
+    }
+
+    /// Integrates (1) over one step with `inputs` held, then updates the edge set.
+    pub fn step(&mut self, inputs: &[f64]) -> EdgeChanges {
+        assert_eq!(
+            inputs.len(),
+            self.n * self.dim,
+            "one input of dimension n per agent"
+        );
+        for i in 0..self.n {
+            let r = i * self.dim..(i + 1) * self.dim;
+            zoh_step(
+                &mut self.positions[r.clone()],
+                &mut self.velocities[r.clone()],
+                &inputs[r],
+                self.dt,
+            );
+        }
+        self.step_index += 1;
+        let positions = &self.positions;
+        let dim = self.dim;
+        self.edges.update(|i, j| {
+            let (a, b) = (
+                &positions[i * dim..(i + 1) * dim],
+                &positions[j * dim..(j + 1) * dim],
+            );
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (p - q) * (p - q))
+                .sum::<f64>()
+                .sqrt()
+        })
+    }
+}
