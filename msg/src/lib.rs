@@ -1,1 +1,132 @@
-//! placeholder
+//! Rust types of the `formation_msgs` ROS 2 interface package.
+//!
+//! The `.msg` files in `msg/msg/` are the one source of truth: `build.rs` parses them
+//! ([`codegen`]) and generates the structs of [`msg`] at build time, fields in file order
+//! (CDR is positional). The same directory is a regular ament interface package that builds
+//! for rclpy (`launch_scripts/setup_venv.sh`).
+//!
+//! The few foreign types the messages use are written by hand here, with the field layout of
+//! their Jazzy definitions: `builtin_interfaces/Time`, `std_msgs/Header` and
+//! `rosgraph_msgs/Clock`.
+
+pub mod codegen;
+
+/// The generated `formation_msgs/msg/*` types.
+pub mod msg {
+    include!(concat!(env!("OUT_DIR"), "/formation_msgs.rs"));
+}
+
+pub use msg::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+
+/// `builtin_interfaces/msg/*`.
+pub mod builtin_interfaces {
+    use serde::{Deserialize, Serialize};
+
+    /// `builtin_interfaces/msg/Time`: `int32 sec`, `uint32 nanosec`.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+    pub struct Time {
+        pub sec: i32,
+        pub nanosec: u32,
+    }
+
+    impl Time {
+        /// The time `t` seconds (t >= 0; saturates at i32::MAX seconds).
+        pub fn from_secs_f64(t: f64) -> Time {
+            if !(t.is_finite() && t > 0.0) {
+                return Time::default();
+            }
+            let total_ns = (t * 1e9).round();
+            let max = i32::MAX as f64 * 1e9;
+            let total_ns = total_ns.min(max);
+            let sec = (total_ns / 1e9).floor();
+            let nanosec = (total_ns - sec * 1e9).clamp(0.0, 999_999_999.0);
+            Time { sec: sec as i32, nanosec: nanosec as u32 }
+        }
+
+        /// Seconds as f64.
+        pub fn as_secs_f64(&self) -> f64 {
+            self.sec as f64 + self.nanosec as f64 * 1e-9
+        }
+    }
+}
+
+/// `std_msgs/msg/*`.
+pub mod std_msgs {
+    use serde::{Deserialize, Serialize};
+
+    /// `std_msgs/msg/Header`: `builtin_interfaces/Time stamp`, `string frame_id`.
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Header {
+        pub stamp: crate::builtin_interfaces::Time,
+        pub frame_id: String,
+    }
+}
+
+/// `rosgraph_msgs/msg/*`.
+pub mod rosgraph_msgs {
+    use serde::{Deserialize, Serialize};
+
+    /// `rosgraph_msgs/msg/Clock`: `builtin_interfaces/Time clock`.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Clock {
+        pub clock: crate::builtin_interfaces::Time,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The generated structs list exactly the .msg fields, in order.
+    #[test]
+    fn generated_types_match_the_msg_files() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
+        let cases: [(&str, &[(&str, &str)]); 5] = [
+            ("AgentState", AgentState::FIELDS),
+            ("ControlInput", ControlInput::FIELDS),
+            ("NeighborSet", NeighborSet::FIELDS),
+            ("Certificate", Certificate::FIELDS),
+            ("GraphState", GraphState::FIELDS),
+        ];
+        for (name, fields) in cases {
+            let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
+            let def = codegen::parse_msg("formation_msgs", name, &text).unwrap();
+            let want: Vec<(&str, &str)> =
+                def.fields.iter().map(|f| (f.name.as_str(), f.ros_type.as_str())).collect();
+            assert_eq!(fields, want.as_slice(), "{name}");
+        }
+    }
+
+    #[test]
+    fn every_message_has_a_header_and_step_where_required() {
+        for fields in [AgentState::FIELDS, ControlInput::FIELDS, NeighborSet::FIELDS, GraphState::FIELDS] {
+            assert_eq!(fields[0], ("header", "std_msgs/Header"));
+            assert_eq!(fields[1], ("step", "uint64"));
+        }
+        assert_eq!(Certificate::FIELDS[0], ("header", "std_msgs/Header"));
+    }
+
+    #[test]
+    fn constructs_and_constants() {
+        let s = AgentState {
+            header: std_msgs::Header::default(),
+            step: 3,
+            id: 1,
+            position: vec![1.0, 2.0],
+            velocity: vec![0.0, 0.0],
+        };
+        assert_eq!(s.position.len(), 2);
+        assert_eq!(GraphState::STATUS_RUNNING, 1);
+        assert_eq!(GraphState::STATUS_REFUSED, 4);
+        assert_eq!(AgentState::NAME, "AgentState");
+        assert_eq!(AgentState::PACKAGE, "formation_msgs");
+    }
+
+    #[test]
+    fn time_conversion() {
+        let t = builtin_interfaces::Time::from_secs_f64(1.25);
+        assert_eq!((t.sec, t.nanosec), (1, 250_000_000));
+        assert_eq!(builtin_interfaces::Time::from_secs_f64(-1.0), builtin_interfaces::Time::default());
+        assert!((t.as_secs_f64() - 1.25).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,34 @@
+//! Generates the Rust message types from `msg/*.msg` (the ROS interface package in this
+//! directory is the one source of truth). See `src/codegen.rs`.
+
+#[path = "src/codegen.rs"]
+#[allow(dead_code)]
+mod codegen;
+
+use std::path::PathBuf;
+
+fn main() {
+    let dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR")).join("msg");
+    println!("cargo:rerun-if-changed=msg");
+    println!("cargo:rerun-if-changed=src/codegen.rs");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "msg"))
+        .collect();
+    files.sort();
+    let mut defs = Vec::new();
+    for path in &files {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let name = path.file_stem().and_then(|s| s.to_str()).expect("message file name");
+        let text = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        match codegen::parse_msg("formation_msgs", name, &text) {
+            Ok(d) => defs.push(d),
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let code = codegen::generate(&defs).unwrap_or_else(|e| panic!("{e}"));
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR")).join("formation_msgs.rs");
+    std::fs::write(&out, code).unwrap_or_else(|e| panic!("cannot write {}: {e}", out.display()));
+}

@@ -1,0 +1,25 @@
+# The connectivity certificate of the initial uncertain topology (Section III.A),
+# published once by the certifier on /formation/certificate (reliable, transient-local).
+std_msgs/Header header
+# Scenario name.
+string scenario
+# True when G(t0, theta) is certified connected on all of Omega; control is gated on it.
+bool certified
+# Short verdict, e.g. "certified" or "refuted".
+string verdict
+# Why it was refused (empty when certified).
+string reason
+# The certified margin c* (eq. 12); NaN when none.
+float64 c_star
+# Bounds on min over Omega of lambda_2(L(theta)); NaN when unknown.
+float64 lambda_lower_bound
+float64 lambda_upper_bound
+# A theta where connectivity fails (empty when none) and lambda_2 there (NaN when none).
+float64[] witness_theta
+float64 witness_lambda
+# The conic solver's status.
+string solver_status
+# The process exit code that goes with this verdict (0 certified).
+int32 exit_code
+# The whole certificate report as JSON.
+string report_json
