@@ -12,6 +12,8 @@ use clap::{Parser, Subcommand};
 use formation_core::Scenario;
 use world_node::{simulate, SimOptions, Summary};
 
+mod run;
+
 #[derive(Parser)]
 #[command(
     name = "world_node",
@@ -27,6 +29,8 @@ struct Cli {
 enum Command {
     /// Runs all agents in this process with the same controller the agent nodes use.
     Simulate(SimulateArgs),
+    /// Runs the world as the ROS 2 node /formation/world (agents are separate processes).
+    Run(run::RunArgs),
 }
 
 #[derive(clap::Args)]
@@ -58,6 +62,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(args) => run_simulate(args),
+        Command::Run(args) => run::main(args),
     }
 }
 

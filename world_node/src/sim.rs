@@ -341,3 +341,115 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     }
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example2() -> Scenario {
+        Scenario::from_toml_str(include_str!("../../scenarios/example2.toml")).unwrap()
+    }
+
+    fn short(t_final: f64) -> SimOptions {
+        SimOptions {
+            t_final: Some(t_final),
+            ..SimOptions::default()
+        }
+    }
+
+    #[test]
+    fn runs_are_deterministic() {
+        let s = example2();
+        let mut a = simulate(&s, &short(5.0)).unwrap();
+        let mut b = simulate(&s, &short(5.0)).unwrap();
+        a.wall_seconds = 0.0;
+        b.wall_seconds = 0.0;
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn the_energy_of_17_never_rises_above_its_initial_value_in_example2() {
+        let s = simulate(&example2(), &short(20.0)).unwrap();
+        assert!(
+            s.lyapunov_max <= s.lyapunov_initial * (1.0 + 1e-9),
+            "{} > {}",
+            s.lyapunov_max,
+            s.lyapunov_initial
+        );
+        assert!(s.lyapunov_initial < s.mu1);
+    }
+
+    #[test]
+    fn overrides_are_checked_before_anything_runs() {
+        let s = example2();
+        let bad = |o: SimOptions| simulate(&s, &o).unwrap_err().to_string();
+        assert!(bad(SimOptions {
+            dt: Some(0.0),
+            ..Default::default()
+        })
+        .starts_with("--dt"));
+        assert!(bad(SimOptions {
+            t_final: Some(f64::NAN),
+            ..Default::default()
+        })
+        .starts_with("--t-final"));
+        assert!(bad(SimOptions {
+            record_every: Some(0),
+            ..Default::default()
+        })
+        .starts_with("--record-every"));
+        assert!(bad(SimOptions {
+            theta: Some(vec![2.0, 0.0]),
+            ..Default::default()
+        })
+        .contains("outside Omega"));
+    }
+
+    #[test]
+    fn steps_follow_dt_and_horizon() {
+        let s = simulate(
+            &example2(),
+            &SimOptions {
+                dt: Some(0.05),
+                t_final: Some(1.0),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(s.steps, 20);
+        assert!((s.t_final - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn world_inputs_are_the_controller_applied_to_the_sensed_neighbours() {
+        let s = example2();
+        let world = World::new(&s, &s.theta);
+        let mut all = vec![0.0; 12];
+        world.all_inputs(&mut all);
+        // Agent 3 (index 2) senses 2, 4, 5 with G23 = 4 + t1, G34 = 3 - t2, G35 = 3 + 2 t1 + t2.
+        let ids: Vec<usize> = world.neighbors(2).iter().map(|l| l.j).collect();
+        assert_eq!(ids, vec![1, 3, 4]);
+        let weights: Vec<f64> = world.neighbors(2).iter().map(|l| l.weight).collect();
+        assert_eq!(weights, vec![4.5, 2.7, 4.3]);
+        let nbs: Vec<agent_node::Neighbor> = ids
+            .iter()
+            .zip(&weights)
+            .map(|(&j, &w)| agent_node::Neighbor {
+                id: j,
+                position: world.position(j),
+                velocity: world.velocity(j),
+                offset: world.offset(j),
+                weight: w,
+                formation: true,
+            })
+            .collect();
+        let own = agent_node::OwnState {
+            position: world.position(2),
+            velocity: world.velocity(2),
+            offset: world.offset(2),
+        };
+        let mut u = [0.0; 2];
+        agent_node::control_input(world.params(), &own, &nbs, &mut u);
+        assert_eq!(&all[4..6], &u);
+    }
+}

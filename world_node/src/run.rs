@@ -1,0 +1,759 @@
+//! `world_node run`: the world as the ROS 2 node `/formation/world`.
+//!
+//! It owns the physics (the library's [`World`]: exact ZOH step, realised theta on the link
+//! weights, hysteresis), publishes every agent's state and neighbour set (the sensing/link
+//! layer), `/clock` and `/formation/graph`, and collects every agent's command.
+//!
+//! - **lockstep** (default): publish step k; wait until every agent's command for step k has
+//!   arrived (timeout `--step-timeout`, `--startup-timeout` for step 0); integrate. The inputs
+//!   are the very numbers `world_node simulate` computes (same function, same inputs, same
+//!   order), so the run is bit-identical to it. After the last step the agents answer step K
+//!   too: that is the trajectory's last row, as in `simulate`.
+//! - **realtime**: after every agent's first command, integrate at `--realtime-factor` times
+//!   wall-clock speed with the latest command of each agent held (zero-order hold). An agent
+//!   silent for `--step-timeout` seconds ends the run.
+//!
+//! Nothing is integrated before a connectivity certificate with `certified = true` arrives
+//! on `/formation/certificate`, unless `--allow-uncertified`. Exit codes:
+//! [`formation_msgs::ros::exit`].
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use formation_core::Scenario;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::ros::{self, exit, qos, types, RosNode, NAMESPACE};
+use formation_msgs::rosgraph_msgs::Clock;
+use formation_msgs::std_msgs::Header;
+use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+use ros2_client::Publisher;
+use tokio::sync::mpsc;
+use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
+use world_node::sim::{summarize, write_summary, Recorder};
+use world_node::{RunSettings, SimOptions, World};
+
+/// How the world advances.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// Wait for every agent's command of step k before integrating (deterministic).
+    Lockstep,
+    /// Integrate at a real-time factor with the latest commands held.
+    Realtime,
+}
+
+/// `world_node run` flags.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML, see scenarios/).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Output folder for summary.json and trajectory.csv (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+    /// lockstep (deterministic, equals `simulate`) or realtime.
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    mode: Mode,
+    /// Run even without a certificate (or against a refusal). For experiments only.
+    #[arg(long)]
+    allow_uncertified: bool,
+    /// Realised theta, comma-separated (default: the scenario's).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    theta: Option<Vec<f64>>,
+    /// Integration step (default: the scenario's).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Horizon (default: the scenario's).
+    #[arg(long = "t-final")]
+    t_final: Option<f64>,
+    /// Write every K-th step to trajectory.csv (default: the scenario's).
+    #[arg(long = "record-every")]
+    record_every: Option<usize>,
+    /// Seconds to wait for a command of one step (lockstep) or between two commands of one
+    /// agent (realtime) before the run ends naming the agent and the step.
+    #[arg(long, default_value_t = 10.0)]
+    step_timeout: f64,
+    /// Seconds to wait for every agent's first command (processes start, discovery).
+    #[arg(long, default_value_t = 120.0)]
+    startup_timeout: f64,
+    /// Seconds to wait for the certificate.
+    #[arg(long, default_value_t = 900.0)]
+    certificate_timeout: f64,
+    /// Real-time factor of the realtime mode (simulated seconds per wall second).
+    #[arg(long, default_value_t = 1.0)]
+    realtime_factor: f64,
+    /// Agents within r_s + this distance are reported in each neighbour set's prefetch list,
+    /// so agents subscribe to them before a link appears (default: r_s / 2).
+    #[arg(long)]
+    prefetch_margin: Option<f64>,
+    /// Publish /formation/graph every K steps.
+    #[arg(long, default_value_t = 10)]
+    graph_every: u64,
+    /// Publish /clock every K steps.
+    #[arg(long, default_value_t = 1)]
+    clock_every: u64,
+}
+
+/// Why a run ended early.
+enum Stop {
+    NonFinite(String),
+    Lost(String),
+    Refused(String),
+    Signal(u8),
+}
+
+enum Event {
+    Cmd(usize, ControlInput),
+    Cert(Certificate),
+    Signal(u8),
+}
+
+fn bad_input(flag: &str, reason: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {flag}: {reason}");
+    ExitCode::from(exit::BAD_INPUT)
+}
+
+/// Entry point of `world_node run`.
+pub fn main(args: RunArgs) -> ExitCode {
+    ros::ensure_ros_distro();
+    init_tracing();
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => return bad_input("--scenario", e),
+    };
+    for w in &scenario.warnings {
+        eprintln!("warning: {w}");
+    }
+    let options = SimOptions {
+        theta: args.theta.clone(),
+        dt: args.dt,
+        t_final: args.t_final,
+        record_every: args.record_every,
+        out_dir: Some(args.out.clone()),
+    };
+    let settings = match RunSettings::resolve(&scenario, &options) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    for (flag, v) in [
+        ("--step-timeout", args.step_timeout),
+        ("--startup-timeout", args.startup_timeout),
+        ("--certificate-timeout", args.certificate_timeout),
+        ("--realtime-factor", args.realtime_factor),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return bad_input(flag, format!("must be a positive number, got {v}"));
+        }
+    }
+    if let Some(m) = args.prefetch_margin {
+        if !(m.is_finite() && m >= 0.0) {
+            return bad_input(
+                "--prefetch-margin",
+                format!("must be a number >= 0, got {m}"),
+            );
+        }
+    }
+    if args.graph_every == 0 {
+        return bad_input("--graph-every", "must be at least 1");
+    }
+    if args.clock_every == 0 {
+        return bad_input("--clock-every", "must be at least 1");
+    }
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        return bad_input("--out", format!("{}: {e}", args.out.display()));
+    }
+    if args.allow_uncertified {
+        eprintln!(
+            "WARNING: --allow-uncertified: the world will integrate WITHOUT a connectivity \
+             certificate; results say nothing about the paper's guarantees"
+        );
+    }
+    match ros::run_local(run(args, scenario, settings)) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: tokio runtime: {e}");
+            ExitCode::from(exit::FAILURE)
+        }
+    }
+}
+
+fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+struct Io {
+    ros: RosNode,
+    states: Vec<Publisher<AgentState>>,
+    neighbors: Vec<Publisher<NeighborSet>>,
+    graph: Publisher<GraphState>,
+    clock: Publisher<Clock>,
+    cmd_subs: Vec<tokio::task::JoinHandle<()>>,
+    rx: mpsc::UnboundedReceiver<Event>,
+    prefetch_radius: f64,
+    within: Vec<usize>,
+}
+
+fn header(t: f64) -> Header {
+    Header {
+        stamp: Time::from_secs_f64(t),
+        frame_id: "world".into(),
+    }
+}
+
+impl Io {
+    fn start(n: usize, prefetch_radius: f64) -> Result<Io, ros::RosError> {
+        let mut ros = RosNode::start(NAMESPACE, "world")?;
+        let (tx, rx) = mpsc::unbounded_channel();
+        let mut states = Vec::with_capacity(n);
+        let mut neighbors = Vec::with_capacity(n);
+        let mut cmd_subs = Vec::with_capacity(n);
+        for i in 0..n {
+            let ns = ros::agent_namespace(i + 1);
+            states.push(ros.publisher(&ns, "state", types::AGENT_STATE, qos::state())?);
+            neighbors.push(ros.publisher(&ns, "neighbors", types::NEIGHBOR_SET, qos::state())?);
+            let sub =
+                ros.subscription::<ControlInput>(&ns, "cmd", types::CONTROL_INPUT, qos::state())?;
+            cmd_subs.push(ros::forward(sub, tx.clone(), move |m| Event::Cmd(i, m)));
+        }
+        let cert = ros.subscription::<Certificate>(
+            NAMESPACE,
+            "certificate",
+            types::CERTIFICATE,
+            qos::state(),
+        )?;
+        cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
+        let graph = ros.publisher(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
+        let clock = ros.publisher("/", "clock", types::CLOCK, qos::clock())?;
+        tokio::task::spawn_local(async move {
+            let code = ros::shutdown_signal().await;
+            let _ = tx.send(Event::Signal(code));
+        });
+        Ok(Io {
+            ros,
+            states,
+            neighbors,
+            graph,
+            clock,
+            cmd_subs,
+            rx,
+            prefetch_radius,
+            within: Vec::new(),
+        })
+    }
+
+    /// Publishes every agent's state and neighbour set at the world's current step.
+    async fn publish_step(&mut self, world: &World, clock_every: u64) -> Result<(), ros::RosError> {
+        let k = world.step_index();
+        let t = world.time();
+        for i in 0..world.n_agents() {
+            let state = AgentState {
+                header: header(t),
+                step: k,
+                id: (i + 1) as u32,
+                position: world.position(i).to_vec(),
+                velocity: world.velocity(i).to_vec(),
+            };
+            let links = world.neighbors(i);
+            world.agents_within(i, self.prefetch_radius, &mut self.within);
+            let mut prefetch: Vec<u32> = self.within.iter().map(|&j| (j + 1) as u32).collect();
+            prefetch.extend(links.iter().map(|l| (l.j + 1) as u32));
+            prefetch.sort_unstable();
+            prefetch.dedup();
+            let set = NeighborSet {
+                header: header(t),
+                step: k,
+                id: (i + 1) as u32,
+                neighbors: links.iter().map(|l| (l.j + 1) as u32).collect(),
+                weights: links.iter().map(|l| l.weight).collect(),
+                prefetch,
+            };
+            // Neighbour set first: the agent then knows whose states to wait for.
+            ros::publish(&self.neighbors[i], set).await?;
+            ros::publish(&self.states[i], state).await?;
+        }
+        if k % clock_every == 0 {
+            // Best effort: a lost clock sample is harmless.
+            let _ = self
+                .clock
+                .async_publish(Clock {
+                    clock: Time::from_secs_f64(t),
+                })
+                .await;
+        }
+        Ok(())
+    }
+
+    async fn publish_graph(
+        &self,
+        world: &World,
+        status: u8,
+        reason: &str,
+        formation: &[(usize, usize)],
+    ) -> Result<(), ros::RosError> {
+        let mut g = GraphState {
+            header: header(world.time()),
+            step: world.step_index(),
+            status,
+            reason: reason.to_string(),
+            n_agents: world.n_agents() as u32,
+            connected: connectivity(world) > CONNECTIVITY_TOLERANCE,
+            min_distance: f64::INFINITY,
+            formation_error: 0.0,
+            ..GraphState::default()
+        };
+        for (i, j, w) in world.edges().edges() {
+            g.edge_i.push((i + 1) as u32);
+            g.edge_j.push((j + 1) as u32);
+            g.edge_weight.push(w);
+        }
+        let n = world.n_agents();
+        for i in 0..n {
+            for j in i + 1..n {
+                g.min_distance = g.min_distance.min(world.distance(i, j));
+            }
+        }
+        for &(i, j) in formation {
+            let e: f64 = (0..world.dimension())
+                .map(|d| {
+                    let v = world.position(i)[d]
+                        - world.position(j)[d]
+                        - (world.offset(i)[d] - world.offset(j)[d]);
+                    v * v
+                })
+                .sum::<f64>()
+                .sqrt();
+            g.formation_error = g.formation_error.max(e);
+        }
+        ros::publish(&self.graph, g).await
+    }
+
+    /// After the final status: wait (up to `limit`) until the agents have left, so that
+    /// reliable samples still in flight reach them.
+    async fn linger(&self, limit: Duration) {
+        let until = Instant::now() + limit;
+        while Instant::now() < until {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            let any_agent = self
+                .states
+                .iter()
+                .any(|p| p.get_subscription_count(&self.ros.node) > 0);
+            if !any_agent {
+                break;
+            }
+        }
+    }
+}
+
+/// Waits for a certificate. Ok(()) when certified (or allowed to run without).
+async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -> Result<(), Stop> {
+    if allow {
+        return Ok(());
+    }
+    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
+    eprintln!("world: waiting for the connectivity certificate on {NAMESPACE}/certificate");
+    loop {
+        match tokio::time::timeout_at(deadline, io.rx.recv()).await {
+            Err(_) => {
+                return Err(Stop::Lost(format!(
+                    "no certificate arrived on {NAMESPACE}/certificate within {timeout} s"
+                )))
+            }
+            Ok(None) => return Err(Stop::Lost("event channel closed".into())),
+            Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
+            Ok(Some(Event::Cmd(..))) => {} // no control before the certificate
+            Ok(Some(Event::Cert(c))) => {
+                let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
+                if c.certified {
+                    eprintln!(
+                        "world: certificate received: {} (c* = {}, lambda_2 >= {})",
+                        c.verdict, c.c_star, c.lambda_lower_bound
+                    );
+                    return Ok(());
+                }
+                return Err(Stop::Refused(refusal_text(&c)));
+            }
+        }
+    }
+}
+
+/// The refusal in one line: verdict, reason, witness.
+pub fn refusal_text(c: &Certificate) -> String {
+    let mut s = format!(
+        "connectivity certificate refused ({}): {}",
+        c.verdict, c.reason
+    );
+    if !c.witness_theta.is_empty() {
+        s.push_str(&format!(
+            "; witness theta = {:?} with lambda_2 = {}",
+            c.witness_theta, c.witness_lambda
+        ));
+    }
+    s
+}
+
+/// Collects every agent's command of step `k` into `inputs`.
+async fn collect(
+    io: &mut Io,
+    k: u64,
+    t: f64,
+    dim: usize,
+    inputs: &mut [f64],
+    got: &mut [bool],
+    timeout: f64,
+) -> Result<(), Stop> {
+    got.iter_mut().for_each(|g| *g = false);
+    let mut pending = got.len();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
+    while pending > 0 {
+        match tokio::time::timeout_at(deadline, io.rx.recv()).await {
+            Err(_) => {
+                let missing: Vec<String> = got
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, g)| !**g)
+                    .map(|(i, _)| (i + 1).to_string())
+                    .collect();
+                return Err(Stop::Lost(format!(
+                    "agent {} sent no command for step {k} (t = {t}) within {timeout} s",
+                    missing.join(", agent ")
+                )));
+            }
+            Ok(None) => return Err(Stop::Lost("event channel closed".into())),
+            Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
+            Ok(Some(Event::Cert(_))) => {}
+            Ok(Some(Event::Cmd(i, m))) => {
+                check_cmd(i, &m, dim, k)?;
+                if m.step == k && !got[i] {
+                    inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
+                    got[i] = true;
+                    pending -= 1;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Validates a command from the network: id, size, step.
+fn check_cmd(i: usize, m: &ControlInput, dim: usize, k: u64) -> Result<(), Stop> {
+    let agent = i + 1;
+    if m.id as usize != agent {
+        return Err(Stop::Lost(format!(
+            "malformed command on {}/cmd at step {k}: id {} (expected {agent})",
+            ros::agent_namespace(agent),
+            m.id
+        )));
+    }
+    if m.u.len() != dim {
+        return Err(Stop::Lost(format!(
+            "malformed command of agent {agent} for step {}: {} components, expected {dim}",
+            m.step,
+            m.u.len()
+        )));
+    }
+    if m.step > k {
+        return Err(Stop::Lost(format!(
+            "agent {agent} sent a command for step {} while the world is at step {k}",
+            m.step
+        )));
+    }
+    Ok(())
+}
+
+async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
+    let started = Instant::now();
+    let n = scenario.n_agents();
+    let dim = scenario.dimension;
+    let margin = args.prefetch_margin.unwrap_or(0.5 * scenario.radii.r_s);
+    let mut io = match Io::start(n, scenario.radii.r_s + margin) {
+        Ok(io) => io,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return exit::FAILURE;
+        }
+    };
+    let mut world = World::new(&scenario, &settings.theta);
+    world.set_dt(settings.dt);
+    let mut recorder = match Recorder::new(Some(&args.out), n, dim, settings.record_every) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return exit::FAILURE;
+        }
+    };
+    let mut metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
+    let mut inputs = vec![0.0; n * dim];
+    let formation = scenario.formation_edges.clone();
+    eprintln!(
+        "world: {} agents, {} steps of dt = {}, mode {:?}, theta = {:?}",
+        n, settings.steps, settings.dt, args.mode, settings.theta
+    );
+
+    // Step 0 is visible to everyone (and inspect.py) while the certificate is pending.
+    let mut outcome: Result<(), Stop> = async {
+        io.publish_step(&world, args.clock_every)
+            .await
+            .map_err(|e| Stop::Lost(e.to_string()))?;
+        io.publish_graph(
+            &world,
+            GraphState::STATUS_WAITING_FOR_CERTIFICATE,
+            "",
+            &formation,
+        )
+        .await
+        .map_err(|e| Stop::Lost(e.to_string()))?;
+        await_certificate(
+            &mut io,
+            args.allow_uncertified,
+            args.certificate_timeout,
+            &args.out,
+        )
+        .await
+    }
+    .await;
+    let mut run_started = Instant::now();
+    if outcome.is_ok() {
+        run_started = Instant::now();
+        outcome = match args.mode {
+            Mode::Lockstep => {
+                lockstep(
+                    &mut io,
+                    &mut world,
+                    &mut recorder,
+                    &mut metrics,
+                    &mut inputs,
+                    &args,
+                    &settings,
+                    &formation,
+                )
+                .await
+            }
+            Mode::Realtime => {
+                realtime(
+                    &mut io,
+                    &mut world,
+                    &mut recorder,
+                    &mut metrics,
+                    &mut inputs,
+                    &args,
+                    &settings,
+                    &formation,
+                )
+                .await
+            }
+        };
+    }
+    let run_wall = run_started.elapsed().as_secs_f64();
+    if let Err(e) = recorder.finish() {
+        eprintln!("error: trajectory.csv: {e}");
+    }
+    let (code, status, reason) = match &outcome {
+        Ok(()) => (exit::OK, GraphState::STATUS_FINISHED, String::new()),
+        Err(Stop::NonFinite(r)) => (exit::STOPPED, GraphState::STATUS_ABORTED, r.clone()),
+        Err(Stop::Lost(r)) => (exit::LOST, GraphState::STATUS_ABORTED, r.clone()),
+        Err(Stop::Refused(r)) => (exit::REFUSED, GraphState::STATUS_REFUSED, r.clone()),
+        Err(Stop::Signal(c)) => (
+            *c,
+            GraphState::STATUS_ABORTED,
+            format!("world stopped by signal (exit {c})"),
+        ),
+    };
+    let stop = if reason.is_empty() {
+        None
+    } else {
+        Some(reason.clone())
+    };
+    let summary = summarize(
+        &scenario,
+        &settings,
+        &world,
+        &metrics,
+        stop,
+        started.elapsed().as_secs_f64(),
+    );
+    if let Err(e) = write_summary(&args.out, &summary) {
+        eprintln!("error: {e}");
+    }
+    let steps = world.step_index();
+    let rate = if run_wall > 0.0 {
+        steps as f64 / run_wall
+    } else {
+        0.0
+    };
+    let _ = std::fs::write(
+        args.out.join("world_run.json"),
+        format!(
+            "{{\"mode\": \"{:?}\", \"processes_expected\": {}, \"steps\": {steps}, \"run_wall_seconds\": {run_wall}, \
+             \"steps_per_second\": {rate}, \"exit_code\": {code}}}\n",
+            args.mode,
+            n + 2
+        ),
+    );
+    if let Err(e) = io.publish_graph(&world, status, &reason, &formation).await {
+        eprintln!("warning: final graph status not published: {e}");
+    }
+    match &outcome {
+        Ok(()) => eprintln!(
+            "world: finished {steps} steps (t = {:.3}) in {run_wall:.2} s: {rate:.0} steps/s; objectives met: {}",
+            world.time(),
+            summary.objectives_met(1e-2)
+        ),
+        Err(_) => eprintln!("world: STOPPED at step {steps} (t = {:.3}): {reason}", world.time()),
+    }
+    io.linger(Duration::from_secs(3)).await;
+    for h in &io.cmd_subs {
+        h.abort();
+    }
+    io.ros.shutdown();
+    code
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn lockstep(
+    io: &mut Io,
+    world: &mut World,
+    recorder: &mut Recorder,
+    metrics: &mut RunMetrics,
+    inputs: &mut [f64],
+    args: &RunArgs,
+    settings: &RunSettings,
+    formation: &[(usize, usize)],
+) -> Result<(), Stop> {
+    let n = world.n_agents();
+    let dim = world.dimension();
+    let mut got = vec![false; n];
+    let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
+    loop {
+        let k = world.step_index();
+        if k > 0 {
+            io.publish_step(world, args.clock_every)
+                .await
+                .map_err(|e| Stop::Lost(e.to_string()))?;
+        }
+        if k > 0 && k % args.graph_every == 0 {
+            io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
+                .await
+                .map_err(|e| Stop::Lost(e.to_string()))?;
+        }
+        let timeout = if k == 0 {
+            args.startup_timeout
+        } else {
+            args.step_timeout
+        };
+        collect(io, k, world.time(), dim, inputs, &mut got, timeout).await?;
+        if k == settings.steps {
+            // The last row: the final state and the input it would get next (as simulate).
+            recorder.record(world, inputs, true).map_err(io_err)?;
+            return Ok(());
+        }
+        if let Some(p) = inputs.iter().position(|u| !u.is_finite()) {
+            recorder.record(world, inputs, true).map_err(io_err)?;
+            return Err(Stop::NonFinite(format!(
+                "agent {} computed a non-finite input at step {k} (t = {})",
+                p / dim + 1,
+                world.time()
+            )));
+        }
+        recorder.record(world, inputs, false).map_err(io_err)?;
+        metrics.observe_inputs(inputs, dim);
+        let changes = world.step(inputs);
+        metrics.observe_step(world, &changes);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn realtime(
+    io: &mut Io,
+    world: &mut World,
+    recorder: &mut Recorder,
+    metrics: &mut RunMetrics,
+    inputs: &mut [f64],
+    args: &RunArgs,
+    settings: &RunSettings,
+    formation: &[(usize, usize)],
+) -> Result<(), Stop> {
+    let n = world.n_agents();
+    let dim = world.dimension();
+    let mut got = vec![false; n];
+    let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
+    // Every agent's first command, then the clock starts.
+    collect(io, 0, 0.0, dim, inputs, &mut got, args.startup_timeout).await?;
+    let period = Duration::from_secs_f64(settings.dt / args.realtime_factor);
+    let start = tokio::time::Instant::now();
+    let mut last_heard = vec![Instant::now(); n];
+    let mut last_step = vec![0u64; n];
+    let mut late_steps = 0u64;
+    loop {
+        // Latest commands, held (zero-order hold).
+        loop {
+            match io.rx.try_recv() {
+                Ok(Event::Cmd(i, m)) => {
+                    check_cmd(i, &m, dim, world.step_index())?;
+                    if m.step >= last_step[i] {
+                        inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
+                        last_step[i] = m.step;
+                        last_heard[i] = Instant::now();
+                    }
+                }
+                Ok(Event::Cert(_)) => {}
+                Ok(Event::Signal(code)) => return Err(Stop::Signal(code)),
+                Err(mpsc::error::TryRecvError::Empty) => break,
+                Err(mpsc::error::TryRecvError::Disconnected) => {
+                    return Err(Stop::Lost("event channel closed".into()))
+                }
+            }
+        }
+        let k = world.step_index();
+        if let Some(i) = (0..n).find(|&i| last_heard[i].elapsed().as_secs_f64() > args.step_timeout)
+        {
+            return Err(Stop::Lost(format!(
+                "agent {} sent no command for {} s (last for step {}, world at step {k}, t = {})",
+                i + 1,
+                args.step_timeout,
+                last_step[i],
+                world.time()
+            )));
+        }
+        if k == settings.steps {
+            recorder.record(world, inputs, true).map_err(io_err)?;
+            if late_steps > 0 {
+                eprintln!("world: {late_steps} of {k} steps started late (behind real time)");
+            }
+            return Ok(());
+        }
+        if let Some(p) = inputs.iter().position(|u| !u.is_finite()) {
+            recorder.record(world, inputs, true).map_err(io_err)?;
+            return Err(Stop::NonFinite(format!(
+                "agent {} sent a non-finite input (world at step {k}, t = {})",
+                p / dim + 1,
+                world.time()
+            )));
+        }
+        recorder.record(world, inputs, false).map_err(io_err)?;
+        metrics.observe_inputs(inputs, dim);
+        let changes = world.step(inputs);
+        metrics.observe_step(world, &changes);
+        let k = world.step_index();
+        let due = start + period.mul_f64(k as f64);
+        if tokio::time::Instant::now() > due + period {
+            late_steps += 1;
+        }
+        tokio::time::sleep_until(due).await;
+        io.publish_step(world, args.clock_every)
+            .await
+            .map_err(|e| Stop::Lost(e.to_string()))?;
+        if k % args.graph_every == 0 {
+            io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
+                .await
+                .map_err(|e| Stop::Lost(e.to_string()))?;
+        }
+    }
+}
