@@ -1,1 +1,575 @@
-//! placeholder
+//! Connectivity certifier for the initial uncertain graph G(t0, theta), theta in Omega
+//! (Section III.A of Han & Panagou: Lemma 2, Lemma 3, Theorem 1, eq. 5-12), on Clarabel.
+//!
+//! [`certify`] answers three questions for a scenario:
+//! 1. the paper's certificate (Theorem 1's c*, `Formulation::Paper`), or its structured,
+//!    sparse equivalent (`Formulation::Structured`, grounded Laplacian);
+//! 2. a certified lower bound on the robust connectivity margin;
+//! 3. a sampled upper bound on that margin and, when the graph is not robustly connected, a
+//!    witness theta in Omega with its eigenvalue.
+//!
+//! The verdict is `certified` only from a solved SDP whose a-posteriori verified objective
+//! exceeds `certify_tol`; `refuted` only with a witness; `inconclusive` otherwise. Sampling
+//! never certifies. See `certifier_node/README.md` for the decisions (choice of M, where c I
+//! is subtracted, the structured form) and the meaning of every reported number.
+//!
+//! Pipeline modules: [`basis`] (M and L_hat, eq. 5), [`monomials`] (phi(r, d), eq. 10),
+//! [`sos`] (SMR / Gram assembly with D(delta), eq. 10-11), [`problems`] (eq. 12 and the
+//! margin program), [`sdp`] (cone packing and the Clarabel call), [`verify`] (a-posteriori
+//! Gram eigenvalues), [`sampling`] (upper bound and witness), [`ring`] (synthetic family).
+//! The library has no ROS dependency.
+
+use openblas_src as _;
+
+pub mod basis;
+pub mod bench;
+pub mod monomials;
+pub mod problems;
+pub mod ring;
+pub mod sampling;
+pub mod sdp;
+pub mod sos;
+pub mod verify;
+
+use std::time::Instant;
+
+use clarabel::solver::SolverStatus;
+use formation_core::graph::{laplacian, restricted_min_eigenvalue};
+use formation_core::Scenario;
+use nalgebra::DMatrix;
+
+use basis::{default_ground_node, reduced_laplacian, BasisKind, SymMatPoly};
+use monomials::{half_degree, power_vector_len};
+use problems::{build_margin, build_theorem1, pattern_of, Built};
+use sampling::{minimise_over_omega, SearchBudget};
+use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
+use verify::{verify_margin, verify_theorem1, Verification};
+
+/// Exit status: certified.
+pub const EXIT_CERTIFIED: i32 = 0;
+/// Exit status: bad input (unreadable or invalid scenario, invalid options or command line).
+pub const EXIT_BAD_INPUT: i32 = 2;
+/// Exit status: refuted (a witness theta in Omega where the graph is not connected).
+pub const EXIT_REFUTED: i32 = 3;
+/// Exit status: inconclusive (neither certified nor refuted).
+pub const EXIT_INCONCLUSIVE: i32 = 4;
+
+/// Which SDP decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulation {
+    /// Paper if its dense Gram matrix has at most `CertifyOptions::auto_dense_limit` rows,
+    /// else structured.
+    Auto,
+    /// Theorem 1 as printed (dense P, R_i, S), plus the dense orthonormal-M margin program.
+    Paper,
+    /// The grounded-Laplacian margin program with sparse R and S (scales to N = 200+).
+    Structured,
+}
+
+impl Formulation {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Formulation::Auto => "auto",
+            Formulation::Paper => "paper",
+            Formulation::Structured => "structured",
+        }
+    }
+}
+
+/// Options of [`certify`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CertifyOptions {
+    pub formulation: Formulation,
+    /// M of Lemma 2 for Theorem 1 in the paper formulation (the margin always uses the
+    /// orthonormal M in the paper formulation, and the grounded one in the structured one).
+    pub basis: BasisKind,
+    /// Degree of P(theta) (rounded up to even: P = Phi(P_bar, ceil(deg/2))). Paper: constant.
+    pub p_degree: u32,
+    /// Degree of the multipliers R_i(theta) (rounded up to even). Paper: constant.
+    pub r_degree: u32,
+    /// Node removed for the grounded Laplacian (0-based); default: the highest-degree node.
+    pub ground_node: Option<usize>,
+    /// Certified iff the verified c* exceeds this.
+    pub certify_tol: f64,
+    /// A sampled theta with restricted lambda_min <= this is a witness (0 up to rounding).
+    pub witness_tol: f64,
+    pub solver: SolveSettings,
+    /// Auto picks the paper formulation up to this dense Gram dimension.
+    pub auto_dense_limit: usize,
+    /// The paper formulation refuses larger dense Gram matrices (memory grows like dim^4).
+    pub max_dense_gram: usize,
+    /// Sampling effort; `None` = [`SearchBudget::for_size`].
+    pub search: Option<SearchBudget>,
+}
+
+impl Default for CertifyOptions {
+    fn default() -> Self {
+        CertifyOptions {
+            formulation: Formulation::Auto,
+            basis: BasisKind::Orthonormal,
+            p_degree: 0,
+            r_degree: 0,
+            ground_node: None,
+            certify_tol: 1e-6,
+            witness_tol: 1e-9,
+            solver: SolveSettings::default(),
+            auto_dense_limit: 80,
+            max_dense_gram: 160,
+            search: None,
+        }
+    }
+}
+
+/// Why [`certify`] could not run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CertifyError {
+    /// An option or the scenario does not fit: `field: reason`.
+    #[error("{field}: {reason}")]
+    BadInput { field: String, reason: String },
+}
+
+impl CertifyError {
+    fn bad(field: &str, reason: impl Into<String>) -> Self {
+        CertifyError::BadInput {
+            field: field.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Tolerances used for the verdict.
+#[derive(Clone, Debug, serde::Serialize, PartialEq)]
+pub struct Tolerances {
+    pub certify_tol: f64,
+    pub witness_tol: f64,
+    pub solver_tol: f64,
+    /// AlmostSolved counts only if the verified value exceeds this (10 x certify_tol) and
+    /// the Gram matrix's smallest eigenvalue is >= -1e-9.
+    pub almost_solved_tol: f64,
+}
+
+/// The answer of [`certify`]; `serde_json` of this is the `--json` output.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CertificateReport {
+    pub scenario: String,
+    pub n_agents: usize,
+    pub n_params: usize,
+    pub certified: bool,
+    /// "certified", "refuted" or "inconclusive".
+    pub verdict: String,
+    /// "paper" or "structured" (what actually ran).
+    pub formulation: String,
+    /// The M of the deciding SDP.
+    pub basis: String,
+    /// Where c I is subtracted.
+    pub c_subtracted: String,
+    /// The deciding SDP's optimum as returned (paper: Theorem 1's c*; structured: the
+    /// grounded margin gamma*), null if the solver returned no point.
+    pub c_star: Option<f64>,
+    /// c* after the a-posteriori eigenvalue checks (what the verdict uses).
+    pub c_star_verified: Option<f64>,
+    /// Certified lower bound on the margin (see `margin_quantity`), null if unsolved.
+    pub lambda_lower_bound: Option<f64>,
+    /// Sampled upper bound on the same quantity (min over the sampled/refined thetas).
+    pub lambda_upper_bound: f64,
+    /// Where the upper bound was found.
+    pub lambda_upper_theta: Vec<f64>,
+    /// What lambda_lower_bound / lambda_upper_bound bound.
+    pub margin_quantity: String,
+    /// Lower bound on min over Omega of lambda_2 (smallest eigenvalue of L on the complement
+    /// of 1); in the structured formulation it follows from interlacing when positive.
+    pub lambda2_lower_bound: Option<f64>,
+    pub witness_theta: Option<Vec<f64>>,
+    /// Smallest eigenvalue of L(witness) on the complement of 1.
+    pub witness_lambda: Option<f64>,
+    /// Clarabel status of the deciding SDP.
+    pub solver_status: String,
+    /// Clarabel status of the margin SDP (paper formulation: a second SDP).
+    pub margin_solver_status: String,
+    pub sdp_size: SdpSize,
+    pub margin_sdp_size: Option<SdpSize>,
+    /// Build + solve time of the SDPs.
+    pub solve_seconds: f64,
+    pub sampling_seconds: f64,
+    pub iterations: u32,
+    pub p_degree: u32,
+    pub r_degree: u32,
+    /// Half degree d_H of the Gram basis phi(r, d_H).
+    pub gram_half_degree: u32,
+    pub verification: Option<Verification>,
+    pub margin_verification: Option<Verification>,
+    pub tolerances: Tolerances,
+    pub notes: Vec<String>,
+}
+
+impl CertificateReport {
+    /// 0 certified, 3 refuted, 4 inconclusive (2 is bad input, decided before a report).
+    pub fn exit_code(&self) -> i32 {
+        match self.verdict.as_str() {
+            "certified" => EXIT_CERTIFIED,
+            "refuted" => EXIT_REFUTED,
+            _ => EXIT_INCONCLUSIVE,
+        }
+    }
+
+    /// A few lines for humans.
+    pub fn summary(&self) -> String {
+        let f = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.6}"));
+        let mut s = String::new();
+        s.push_str(&format!(
+            "scenario {} (N = {}, r = {}): {}\n",
+            self.scenario,
+            self.n_agents,
+            self.n_params,
+            self.verdict.to_uppercase()
+        ));
+        s.push_str(&format!(
+            "  formulation   {} ({})\n",
+            self.formulation, self.basis
+        ));
+        s.push_str(&format!(
+            "  c*            {} (verified {}; {}; certified iff > {:e})\n",
+            f(self.c_star),
+            f(self.c_star_verified),
+            self.c_subtracted,
+            self.tolerances.certify_tol
+        ));
+        s.push_str(&format!("  margin        {}\n", self.margin_quantity));
+        s.push_str(&format!(
+            "                certified lower bound {}, sampled upper bound {:.6} at theta = {:?}\n",
+            f(self.lambda_lower_bound),
+            self.lambda_upper_bound,
+            round_vec(&self.lambda_upper_theta)
+        ));
+        if let Some(l2) = self.lambda2_lower_bound {
+            s.push_str(&format!("  lambda_2      >= {l2:.6} on all of Omega\n"));
+        }
+        match (&self.witness_theta, self.witness_lambda) {
+            (Some(t), Some(l)) => s.push_str(&format!(
+                "  witness       theta = {:?}: smallest eigenvalue of L on 1-perp = {l:.6}\n",
+                round_vec(t)
+            )),
+            _ => s.push_str("  witness       none found\n"),
+        }
+        s.push_str(&format!(
+            "  solver        {} (margin SDP: {}), Gram {} x {}, {} variables, {} constraint rows, {:.3} s\n",
+            self.solver_status,
+            self.margin_solver_status,
+            self.sdp_size.gram_dim,
+            self.sdp_size.gram_dim,
+            self.sdp_size.variables,
+            self.sdp_size.constraints,
+            self.solve_seconds
+        ));
+        for n in &self.notes {
+            s.push_str(&format!("  note: {n}\n"));
+        }
+        s
+    }
+}
+
+fn round_vec(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
+}
+
+/// Smallest eigenvalue of L(theta) on the complement of 1 (Lemma 1's lambda_2 when the
+/// weights are non-negative).
+pub fn restricted_lambda(s: &Scenario, theta: &[f64]) -> f64 {
+    restricted_min_eigenvalue(&laplacian(s.n_agents(), s.weights_at(theta)))
+}
+
+fn grounded_lambda(lg: &SymMatPoly, theta: &[f64]) -> f64 {
+    let m: DMatrix<f64> = lg.eval(theta);
+    min_symmetric_eigenvalue(m)
+}
+
+struct Solved {
+    built: Built,
+    sol: SdpSolution,
+    ver: Option<Verification>,
+}
+
+fn solve_built(mut built: Built, settings: &SolveSettings) -> Solved {
+    let mut sol = built.problem.solve(settings);
+    sol.size.gram_dim = built.gram.dim;
+    let _ = &mut built;
+    Solved {
+        built,
+        sol,
+        ver: None,
+    }
+}
+
+/// Accepts a verified solution: Solved with verified > tol, or AlmostSolved with verified >
+/// 10 tol and a Gram matrix that is PSD up to 1e-9.
+fn accepted(sol: &SdpSolution, ver: &Option<Verification>, tol: f64) -> bool {
+    let Some(v) = ver else { return false };
+    match sol.status {
+        SolverStatus::Solved => v.verified > tol,
+        SolverStatus::AlmostSolved => v.verified > 10.0 * tol && v.gram_min_eigenvalue >= -1e-9,
+        _ => false,
+    }
+}
+
+/// Decides whether G(t0, theta) is connected for every theta in Omega (module docs).
+pub fn certify(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+) -> Result<CertificateReport, CertifyError> {
+    let n = scenario.n_agents();
+    let r = scenario.n_params();
+    if n < 2 {
+        return Err(CertifyError::bad("agents", "need at least 2 agents"));
+    }
+    if let Some(g) = options.ground_node {
+        if g >= n {
+            return Err(CertifyError::bad(
+                "ground_node",
+                format!("node {} is not one of 1..={n}", g + 1),
+            ));
+        }
+    }
+    for (name, v) in [
+        ("certify_tol", options.certify_tol),
+        ("witness_tol", options.witness_tol),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(CertifyError::bad(
+                name,
+                format!("must be a finite number >= 0, got {v}"),
+            ));
+        }
+    }
+    let d_p = half_degree(options.p_degree);
+    let d_r = half_degree(options.r_degree);
+    let constraints = &scenario.constraints;
+    let bounds = &scenario.bounds;
+    let lhat_deg = scenario
+        .edges
+        .iter()
+        .map(|e| e.weight.degree())
+        .max()
+        .unwrap_or(0);
+    let mut deg_h = lhat_deg + 2 * d_p;
+    for s in constraints {
+        deg_h = deg_h.max(2 * d_r + s.degree());
+    }
+    let dense_gram = (n - 1) * power_vector_len(r, half_degree(deg_h));
+    let formulation = match options.formulation {
+        Formulation::Auto if dense_gram <= options.auto_dense_limit => Formulation::Paper,
+        Formulation::Auto => Formulation::Structured,
+        f => f,
+    };
+    if formulation == Formulation::Paper && dense_gram > options.max_dense_gram {
+        return Err(CertifyError::bad(
+            "formulation",
+            format!(
+                "the paper's dense formulation needs a {dense_gram} x {dense_gram} Gram matrix here \
+                 (limit {}; memory grows like its 4th power): use --formulation structured",
+                options.max_dense_gram
+            ),
+        ));
+    }
+    let mut notes: Vec<String> = Vec::new();
+    let tol = options.certify_tol;
+    let start = Instant::now();
+
+    // ---- SDPs.
+    let ground = options
+        .ground_node
+        .unwrap_or_else(|| default_ground_node(scenario));
+    let (main, margin, basis_text, c_text, margin_quantity);
+    let lhat_main: SymMatPoly;
+    match formulation {
+        Formulation::Paper => {
+            lhat_main = reduced_laplacian(scenario, options.basis);
+            let mut m = solve_built(
+                build_theorem1(&lhat_main, constraints, d_p, d_r),
+                &options.solver,
+            );
+            if m.sol.has_point() {
+                m.ver = Some(verify_theorem1(
+                    &m.built,
+                    &m.sol.x,
+                    &lhat_main,
+                    constraints,
+                    bounds,
+                ));
+            }
+            let lhat_orth = if options.basis == BasisKind::Orthonormal {
+                lhat_main.clone()
+            } else {
+                reduced_laplacian(scenario, BasisKind::Orthonormal)
+            };
+            let mut g = solve_built(
+                build_margin(&lhat_orth, constraints, d_r, None),
+                &options.solver,
+            );
+            if g.sol.has_point() {
+                g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
+            }
+            basis_text = options.basis.describe(n);
+            c_text = "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1".to_string();
+            margin_quantity = "min over Omega of lambda_min(M^T L M), M orthonormal = smallest eigenvalue of L on the complement of 1".to_string();
+            main = m;
+            margin = Some(g);
+        }
+        _ => {
+            let kind = BasisKind::Grounded { node: ground };
+            lhat_main = reduced_laplacian(scenario, kind);
+            let pattern = pattern_of(&lhat_main);
+            let mut m = solve_built(
+                build_margin(&lhat_main, constraints, d_r, Some(&pattern)),
+                &options.solver,
+            );
+            if m.sol.has_point() {
+                m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
+            }
+            basis_text = kind.describe(n);
+            c_text = "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string();
+            margin_quantity = format!(
+                "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
+                ground + 1
+            );
+            main = m;
+            margin = None;
+        }
+    }
+    let solve_seconds = start.elapsed().as_secs_f64();
+
+    // ---- Sampling: upper bound and witness.
+    let t_sample = Instant::now();
+    let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
+    let (upper, witness_min) = match formulation {
+        Formulation::Paper => {
+            let f = |t: &[f64]| restricted_lambda(scenario, t);
+            let m = minimise_over_omega(scenario, &f, budget);
+            (m.clone(), m)
+        }
+        _ => {
+            // L_g(theta) is PD iff L is PD on 1-perp, so minimising lambda_min(L_g) also
+            // finds the witnesses; the witness eigenvalue is recomputed on 1-perp.
+            let f = |t: &[f64]| grounded_lambda(&lhat_main, t);
+            let m = minimise_over_omega(scenario, &f, budget);
+            let w = sampling::Minimum {
+                value: restricted_lambda(scenario, &m.theta),
+                ..m.clone()
+            };
+            (m, w)
+        }
+    };
+    let sampling_seconds = t_sample.elapsed().as_secs_f64();
+    let witness = (witness_min.value <= options.witness_tol).then(|| witness_min.clone());
+
+    // ---- Verdict.
+    let certified_sdp = accepted(&main.sol, &main.ver, tol);
+    let (certified, verdict) = match (certified_sdp, &witness) {
+        (true, None) => (true, "certified"),
+        (false, Some(_)) => (false, "refuted"),
+        (true, Some(w)) => {
+            notes.push(format!(
+                "contradiction: the SDP certifies but theta = {:?} gives lambda = {}; reported as inconclusive",
+                w.theta, w.value
+            ));
+            (false, "inconclusive")
+        }
+        (false, None) => (false, "inconclusive"),
+    };
+
+    // Margin bounds.
+    let (margin_sol, margin_ver) = match &margin {
+        Some(g) => (&g.sol, &g.ver),
+        None => (&main.sol, &main.ver),
+    };
+    let margin_ok = matches!(margin_sol.status, SolverStatus::Solved)
+        || (matches!(margin_sol.status, SolverStatus::AlmostSolved)
+            && margin_ver
+                .as_ref()
+                .is_some_and(|v| v.gram_min_eigenvalue >= -1e-9));
+    let lambda_lower_bound = if margin_ok {
+        margin_ver.as_ref().map(|v| v.verified)
+    } else {
+        None
+    };
+    if !margin_ok {
+        notes.push(format!(
+            "margin SDP returned {:?}: no certified lower bound",
+            margin_sol.status
+        ));
+    }
+    let lambda2_lower_bound = match formulation {
+        Formulation::Paper => lambda_lower_bound,
+        // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
+        _ => lambda_lower_bound.filter(|v| *v > 0.0),
+    };
+    if let Some(lb) = lambda_lower_bound {
+        if lb > upper.value + 1e-6 * (1.0 + upper.value.abs()) {
+            notes.push(format!(
+                "inconsistent: certified lower bound {lb} exceeds sampled value {} (numerical trouble)",
+                upper.value
+            ));
+        }
+    }
+    if !main.sol.has_point() {
+        notes.push(format!("deciding SDP returned {:?}", main.sol.status));
+    } else if !certified_sdp {
+        if let Some(v) = &main.ver {
+            notes.push(format!(
+                "not certified: verified c* = {:.3e} <= {:e} (status {:?})",
+                v.verified, tol, main.sol.status
+            ));
+        }
+    }
+    if formulation == Formulation::Structured && lambda_lower_bound.is_some_and(|v| v > 0.0) {
+        notes.push(
+            "lambda_min(L_g) <= lambda_2(L) by interlacing, so the grounded margin also bounds lambda_2 from below"
+                .to_string(),
+        );
+    }
+    if main.built.gram.removed_rows > 0 {
+        notes.push(format!(
+            "{} identically zero Gram rows removed",
+            main.built.gram.removed_rows
+        ));
+    }
+
+    Ok(CertificateReport {
+        scenario: scenario.name.clone(),
+        n_agents: n,
+        n_params: r,
+        certified,
+        verdict: verdict.to_string(),
+        formulation: formulation.name().to_string(),
+        basis: basis_text,
+        c_subtracted: c_text,
+        c_star: main.ver.as_ref().map(|v| v.raw),
+        c_star_verified: main.ver.as_ref().map(|v| v.verified),
+        lambda_lower_bound,
+        lambda_upper_bound: upper.value,
+        lambda_upper_theta: upper.theta.clone(),
+        margin_quantity,
+        lambda2_lower_bound,
+        witness_theta: witness.as_ref().map(|w| w.theta.clone()),
+        witness_lambda: witness.as_ref().map(|w| w.value),
+        solver_status: main.sol.status_text(),
+        margin_solver_status: margin_sol.status_text(),
+        sdp_size: main.sol.size.clone(),
+        margin_sdp_size: margin.as_ref().map(|g| g.sol.size.clone()),
+        solve_seconds,
+        sampling_seconds,
+        iterations: main.sol.iterations,
+        p_degree: 2 * d_p,
+        r_degree: 2 * d_r,
+        gram_half_degree: main.built.d_h,
+        verification: main.ver.clone(),
+        margin_verification: margin.as_ref().and_then(|g| g.ver.clone()),
+        tolerances: Tolerances {
+            certify_tol: tol,
+            witness_tol: options.witness_tol,
+            solver_tol: options.solver.tol,
+            almost_solved_tol: 10.0 * tol,
+        },
+        notes,
+    })
+}

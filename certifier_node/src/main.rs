@@ -1,0 +1,198 @@
+//! `certifier_node`: the connectivity certificate from the command line (thin wrapper over
+//! the library; the ROS 2 `run` subcommand belongs to the runtime issue).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use certifier_node::basis::BasisKind;
+use certifier_node::bench::{bench_one, run_bench};
+use certifier_node::ring::ring_scenario_toml;
+use certifier_node::{certify, CertifyOptions, Formulation, EXIT_BAD_INPUT};
+use clap::{Parser, Subcommand, ValueEnum};
+use formation_core::Scenario;
+
+const EXIT_CODES: &str =
+    "Exit status of `certify`: 0 = certified, 3 = refuted (a witness theta in Omega \
+where the initial graph is not connected), 4 = inconclusive, 2 = bad input (unreadable or invalid \
+scenario file, invalid options).";
+
+#[derive(Parser)]
+#[command(name = "certifier_node", version, about = "Robust connectivity certificate (Han & Panagou, Section III.A) on Clarabel", after_help = EXIT_CODES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormulationArg {
+    /// paper if its dense Gram matrix is small (<= 80 rows), else structured
+    Auto,
+    /// Theorem 1 as printed: dense P, R, Gram matrix (small N only)
+    Paper,
+    /// grounded Laplacian with sparse multipliers and Gram matrix (scales)
+    Structured,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BasisArg {
+    /// orthonormal (Helmert) basis of the complement of 1
+    Orthonormal,
+    /// M = [I; -1^T]
+    Incidence,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Decide whether G(t0, theta) is connected for every theta in Omega.
+    #[command(after_help = EXIT_CODES)]
+    Certify {
+        /// Scenario TOML file.
+        #[arg(long)]
+        scenario: PathBuf,
+        #[arg(long, value_enum, default_value = "auto")]
+        formulation: FormulationArg,
+        /// M of Lemma 2 for Theorem 1 (paper formulation).
+        #[arg(long, value_enum, default_value = "orthonormal")]
+        basis: BasisArg,
+        /// Degree of P(theta) (even; odd rounds up).
+        #[arg(long, default_value_t = 0)]
+        p_degree: u32,
+        /// Degree of the SOS multipliers R_i(theta) (even; odd rounds up).
+        #[arg(long, default_value_t = 0)]
+        r_degree: u32,
+        /// Agent (1-based) removed for the grounded Laplacian (structured); default: highest degree.
+        #[arg(long)]
+        ground: Option<usize>,
+        /// Certified iff the verified c* exceeds this.
+        #[arg(long, default_value_t = 1e-6)]
+        tol: f64,
+        /// Print one JSON object instead of the summary.
+        #[arg(long)]
+        json: bool,
+        /// Show Clarabel's iteration log.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// Print the synthetic ring scenario of size N (scenarios/ring50_certify.toml is N = 50).
+    GenerateRing {
+        #[arg(long)]
+        n: usize,
+    },
+    /// Benchmark table on the ring family (each size in a fresh process; not a test).
+    Bench {
+        /// Sizes to run with the structured formulation.
+        #[arg(long, value_delimiter = ',', default_value = "6,20,50,100,200")]
+        sizes: Vec<usize>,
+        /// Also run the paper formulation for sizes up to this.
+        #[arg(long, default_value_t = 20)]
+        paper_up_to: usize,
+    },
+    /// One benchmark measurement as a JSON line (used by `bench`).
+    #[command(hide = true)]
+    BenchOne {
+        #[arg(long)]
+        n: usize,
+        #[arg(long, value_enum)]
+        formulation: FormulationArg,
+    },
+}
+
+fn formulation(f: FormulationArg) -> Formulation {
+    match f {
+        FormulationArg::Auto => Formulation::Auto,
+        FormulationArg::Paper => Formulation::Paper,
+        FormulationArg::Structured => Formulation::Structured,
+    }
+}
+
+fn bad_input(field: &str, reason: &str) -> ExitCode {
+    eprintln!("error: {field}: {reason}");
+    ExitCode::from(EXIT_BAD_INPUT as u8)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Cmd::Certify {
+            scenario,
+            formulation: f,
+            basis,
+            p_degree,
+            r_degree,
+            ground,
+            tol,
+            json,
+            verbose,
+        } => {
+            let s = match Scenario::load(&scenario) {
+                Ok(s) => s,
+                Err(e) => return bad_input(&e.field, &e.reason),
+            };
+            let mut options = CertifyOptions {
+                formulation: formulation(f),
+                basis: match basis {
+                    BasisArg::Orthonormal => BasisKind::Orthonormal,
+                    BasisArg::Incidence => BasisKind::Incidence,
+                },
+                p_degree,
+                r_degree,
+                certify_tol: tol,
+                ..CertifyOptions::default()
+            };
+            options.solver.verbose = verbose;
+            if let Some(g) = ground {
+                if g == 0 || g > s.n_agents() {
+                    return bad_input(
+                        "--ground",
+                        &format!("agent {g} is not one of 1..={}", s.n_agents()),
+                    );
+                }
+                options.ground_node = Some(g - 1);
+            }
+            let report = match certify(&s, &options) {
+                Ok(r) => r,
+                Err(certifier_node::CertifyError::BadInput { field, reason }) => {
+                    return bad_input(&field, &reason)
+                }
+            };
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).expect("report serialises")
+                );
+            } else {
+                print!("{}", report.summary());
+            }
+            ExitCode::from(report.exit_code() as u8)
+        }
+        Cmd::GenerateRing { n } => match ring_scenario_toml(n) {
+            Ok(t) => {
+                print!("{t}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_input("--n", &e),
+        },
+        Cmd::Bench { sizes, paper_up_to } => {
+            let exe = match std::env::current_exe() {
+                Ok(p) => p,
+                Err(e) => return bad_input("bench", &format!("cannot find own executable: {e}")),
+            };
+            let mut cases = Vec::new();
+            for &n in &sizes {
+                if n <= paper_up_to {
+                    cases.push((n, Formulation::Paper));
+                }
+                cases.push((n, Formulation::Structured));
+            }
+            print!("{}", run_bench(&exe, &cases));
+            ExitCode::SUCCESS
+        }
+        Cmd::BenchOne { n, formulation: f } => match bench_one(n, formulation(f)) {
+            Ok(line) => {
+                println!("{line}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_input("bench-one", &e),
+        },
+    }
+}

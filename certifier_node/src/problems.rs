@@ -1,0 +1,138 @@
+//! The two SDPs: Theorem 1's c* (eq. 12) and the robust margin.
+//!
+//! **Theorem 1** (faithful mode), with L_hat = M^T L M (eq. 5):
+//!   maximise c over P_bar >= 0, R_bar_i >= 0, delta, c
+//!   s.t. trace(P_bar) = 1,
+//!        H(theta) = P L_hat + L_hat P - sum_i R_i s_i  (eq. 9)
+//!        = Phi(S) with S = H_bar + D(delta) - sum Upsilon_i(R_bar_i) and S - c I >= 0 (eq. 12).
+//! P(theta) = Phi(P_bar, d_P), R_i(theta) = Phi(R_bar_i, d_R) (constant by default, d = 0, as
+//! in the paper's examples), H's basis phi(r, d_H) with d_H = ceil(deg H / 2). c is
+//! subtracted in Gram space, as (12) prints it: c I_{(N-1) l(r, d_H)}, i.e. H(theta) -
+//! c phi^T phi I is SOS (the proof of Theorem 1 spells this out).
+//!
+//! **Margin**: maximise gamma s.t. L_hat(theta) - gamma I - sum_i R_i s_i = Phi(S), S >= 0,
+//! R_bar_i >= 0. Here gamma is subtracted in polynomial space, so with orthonormal M every
+//! feasible gamma is a lower bound on min over Omega of lambda_min(M^T L M), the smallest
+//! eigenvalue of L on the complement of 1 (Lemma 3 with P = I / 2, which suffices for a
+//! symmetric L_hat). With the grounded basis the same program bounds lambda_min(L_g) and
+//! keeps the graph's sparsity: R_i and the off-diagonal blocks of S are restricted to L_g's
+//! pattern (the structured formulation).
+
+use std::collections::BTreeSet;
+
+use formation_core::{Monomial, Poly};
+
+use crate::basis::SymMatPoly;
+use crate::monomials::{half_degree, power_vector};
+use crate::sdp::{LinExpr, SdpProblem};
+use crate::sos::{gram_constraint, gram_variable, lyapunov_product, AffMat, GramInfo};
+
+/// An assembled SDP and where its parts are.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub problem: SdpProblem,
+    /// The maximised variable (c or gamma).
+    pub objective_var: usize,
+    pub gram: GramInfo,
+    pub gram_monos: Vec<Monomial>,
+    pub p_block: Option<usize>,
+    pub p_monos: Vec<Monomial>,
+    pub r_blocks: Vec<usize>,
+    pub r_monos: Vec<Monomial>,
+    /// d_H: half degree of the Gram basis.
+    pub d_h: u32,
+}
+
+fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
+    let mut deg = lhat_deg + extra;
+    for s in constraints {
+        deg = deg.max(2 * d_r + s.degree());
+    }
+    deg
+}
+
+/// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S.
+pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u32) -> Built {
+    let n1 = lhat.dim;
+    let r = lhat.nvars;
+    let mut problem = SdpProblem::default();
+    let c = problem.new_var("c");
+    problem.objective = vec![(c, -1.0)];
+    let p_monos = power_vector(r, d_p);
+    let (pm, p_block) = gram_variable(&mut problem, "P", n1, &p_monos, None);
+    // trace(P_bar) = 1.
+    let mut tr = LinExpr::constant(-1.0);
+    for ((i, j), e) in &problem.blocks[p_block].entries {
+        if i == j {
+            tr.add_scaled(e, 1.0);
+        }
+    }
+    problem.equalities.push(tr);
+    let mut h = lyapunov_product(&pm, lhat);
+    let r_monos = power_vector(r, d_r);
+    let mut r_blocks = Vec::new();
+    for (k, s) in constraints.iter().enumerate() {
+        let (rm, blk) = gram_variable(&mut problem, &format!("R{k}"), n1, &r_monos, None);
+        h.add_times_poly(&rm, s, -1.0);
+        r_blocks.push(blk);
+    }
+    h.normalize();
+    let d_h = half_degree(deg_h(lhat.degree(), 2 * d_p, constraints, d_r));
+    let gram_monos = power_vector(r, d_h);
+    let gram = gram_constraint(&mut problem, "S", &h, &gram_monos, None, Some(c));
+    Built {
+        problem,
+        objective_var: c,
+        gram,
+        gram_monos,
+        p_block: Some(p_block),
+        p_monos,
+        r_blocks,
+        r_monos,
+        d_h,
+    }
+}
+
+/// The margin program; `pattern` (off-diagonal pairs a < b) restricts R_i and S.
+pub fn build_margin(
+    lhat: &SymMatPoly,
+    constraints: &[Poly],
+    d_r: u32,
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+) -> Built {
+    let n1 = lhat.dim;
+    let r = lhat.nvars;
+    let mut problem = SdpProblem::default();
+    let gamma = problem.new_var("gamma");
+    problem.objective = vec![(gamma, -1.0)];
+    let mut target = AffMat::new(n1);
+    target.add_data(lhat, 1.0);
+    target.add_identity_var(gamma, &vec![0; r], -1.0);
+    let r_monos = power_vector(r, d_r);
+    let mut r_blocks = Vec::new();
+    for (k, s) in constraints.iter().enumerate() {
+        let (rm, blk) = gram_variable(&mut problem, &format!("R{k}"), n1, &r_monos, pattern);
+        target.add_times_poly(&rm, s, -1.0);
+        r_blocks.push(blk);
+    }
+    target.normalize();
+    let d_h = half_degree(deg_h(lhat.degree(), 0, constraints, d_r));
+    let gram_monos = power_vector(r, d_h);
+    let gram = gram_constraint(&mut problem, "S", &target, &gram_monos, pattern, None);
+    Built {
+        problem,
+        objective_var: gamma,
+        gram,
+        gram_monos,
+        p_block: None,
+        p_monos: Vec::new(),
+        r_blocks,
+        r_monos,
+        d_h,
+    }
+}
+
+/// The off-diagonal sparsity pattern of a symmetric matrix polynomial.
+pub fn pattern_of(m: &SymMatPoly) -> BTreeSet<(usize, usize)> {
+    m.entries.keys().filter(|(a, b)| a != b).copied().collect()
+}

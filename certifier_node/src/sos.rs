@@ -1,0 +1,475 @@
+//! Square matrix representation (SMR) of matrix polynomials, eq. (10)-(11), and the Gram
+//! constraint "a matrix polynomial is SOS" as an affine PSD block.
+//!
+//! A symmetric matrix polynomial F(theta) of size s is SOS iff F = Phi(S) :=
+//! (phi(theta) (x) I_s)^T S (phi(theta) (x) I_s) with S >= 0 (eq. 11). We index the Gram
+//! matrix node-major, row (a, i) = a * l + i for matrix row a and monomial phi_i, which is a
+//! symmetric permutation of the paper's phi (x) I_s order (monomial-major) and changes nothing
+//! but the sparsity pattern Clarabel sees.
+//!
+//! Coefficient matching: for every entry (a, b), a <= b, and monomial alpha,
+//!   sum over Gram entries S[(a,i),(b,j)] with phi_i * phi_j = theta^alpha of m * S = F_ab[alpha]
+//! (m = 2 for the two mirror entries of a diagonal block, else 1). We solve each of these
+//! equations for one of its Gram entries and keep the others free: the free ones are exactly
+//! the paper's delta, the parameterisation D(delta) of the SMR null space (eq. 10-11: Example
+//! 1's C(delta) is the 2 delta / -delta split of t^2 between (t, t) and (1, t^2)). S is then an
+//! affine function of the decision variables, every identity F = Phi(S) holds exactly for any
+//! value of them, and no equality rows are needed; the solver only sees S >= 0.
+//!
+//! Identically zero rows (a diagonal Gram entry that is alone in its coefficient equation
+//! with a zero right-hand side must be 0, so its whole row is 0 in a PSD S) are removed,
+//! repeatedly, before the block is built: they would otherwise make the SDP lack a strictly
+//! feasible point (the cause of the NumericalError noted for dense formulations).
+//!
+//! A `pattern` restricts the off-diagonal blocks (a, b) of S to the listed pairs: other
+//! blocks are structural zeros (a restriction, so still a valid certificate).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use formation_core::{Monomial, Poly};
+
+use crate::basis::SymMatPoly;
+use crate::monomials::mono_add;
+use crate::sdp::{LinExpr, PsdBlock, SdpProblem};
+
+/// A polynomial whose coefficients are affine in the decision variables.
+pub type AffPoly = BTreeMap<Monomial, LinExpr>;
+
+/// A symmetric matrix of [`AffPoly`]; upper triangle (a <= b).
+#[derive(Clone, Debug, Default)]
+pub struct AffMat {
+    pub dim: usize,
+    pub entries: BTreeMap<(usize, usize), AffPoly>,
+}
+
+fn add_to(p: &mut AffPoly, m: Monomial, e: &LinExpr, k: f64) {
+    p.entry(m).or_default().add_scaled(e, k);
+}
+
+impl AffMat {
+    pub fn new(dim: usize) -> Self {
+        AffMat {
+            dim,
+            entries: BTreeMap::new(),
+        }
+    }
+    fn get(&self, a: usize, b: usize) -> Option<&AffPoly> {
+        self.entries.get(&(a.min(b), a.max(b)))
+    }
+    /// `self += k * data`.
+    pub fn add_data(&mut self, data: &SymMatPoly, k: f64) {
+        for (&key, p) in &data.entries {
+            let slot = self.entries.entry(key).or_default();
+            for (m, c) in p.terms() {
+                add_to(slot, m.clone(), &LinExpr::constant(c), k);
+            }
+        }
+    }
+    /// `self += k * other * s(theta)` for a scalar polynomial s.
+    pub fn add_times_poly(&mut self, other: &AffMat, s: &Poly, k: f64) {
+        for (&key, p) in &other.entries {
+            let slot = self.entries.entry(key).or_default();
+            for (m1, e) in p {
+                for (m2, c) in s.terms() {
+                    add_to(slot, mono_add(m1, m2), e, k * c);
+                }
+            }
+        }
+    }
+    /// `self += k * var * I` at monomial `m` (e.g. the constant term).
+    pub fn add_identity_var(&mut self, var: usize, m: &Monomial, k: f64) {
+        for a in 0..self.dim {
+            let slot = self.entries.entry((a, a)).or_default();
+            add_to(slot, m.clone(), &LinExpr::var(var, 1.0), k);
+        }
+    }
+    pub fn normalize(&mut self) {
+        for p in self.entries.values_mut() {
+            for e in p.values_mut() {
+                e.normalize();
+            }
+            p.retain(|_, e| !e.is_zero());
+        }
+        self.entries.retain(|_, p| !p.is_empty());
+    }
+}
+
+/// P L_hat + L_hat^T P for symmetric P (affine) and symmetric data L_hat: the left side of
+/// eq. (6) and the first part of H in eq. (9).
+pub fn lyapunov_product(p: &AffMat, lhat: &SymMatPoly) -> AffMat {
+    let n = p.dim;
+    // Rows of L_hat as lists, for sparsity.
+    let mut lrows: Vec<Vec<(usize, &Poly)>> = vec![Vec::new(); n];
+    for (&(a, b), poly) in &lhat.entries {
+        lrows[a].push((b, poly));
+        if a != b {
+            lrows[b].push((a, poly));
+        }
+    }
+    let mut out = AffMat::new(n);
+    for a in 0..n {
+        for b in a..n {
+            let slot = out.entries.entry((a, b)).or_default();
+            // (P L)_ab = sum_c P_ac L_cb, and (P L)_ba = sum_c P_bc L_ca.
+            for (x, y) in [(a, b), (b, a)] {
+                for &(c, l) in &lrows[y] {
+                    if let Some(pxc) = p.get(x, c) {
+                        for (m1, e) in pxc {
+                            for (m2, coef) in l.terms() {
+                                add_to(slot, mono_add(m1, m2), e, coef);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out.normalize();
+    out
+}
+
+/// A Gram-matrix decision variable X >= 0 with basis `monos` for an s x s matrix polynomial:
+/// adds one variable per upper entry in the pattern, the PSD block, and returns Phi(X)
+/// (eq. 11) and the block's index in `problem.blocks`.
+pub fn gram_variable(
+    problem: &mut SdpProblem,
+    name: &str,
+    s: usize,
+    monos: &[Monomial],
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+) -> (AffMat, usize) {
+    let l = monos.len();
+    let mut block = PsdBlock::new(name, s * l);
+    let mut poly = AffMat::new(s);
+    for a in 0..s {
+        for b in a..s {
+            if a != b && pattern.is_some_and(|p| !p.contains(&(a, b))) {
+                continue;
+            }
+            for i in 0..l {
+                let j0 = if a == b { i } else { 0 };
+                for j in j0..l {
+                    let v = problem.new_var(format!("{name}[{a},{i};{b},{j}]"));
+                    block
+                        .entries
+                        .insert((a * l + i, b * l + j), LinExpr::var(v, 1.0));
+                    let mult = if a == b && i != j { 2.0 } else { 1.0 };
+                    let slot = poly.entries.entry((a, b)).or_default();
+                    add_to(
+                        slot,
+                        mono_add(&monos[i], &monos[j]),
+                        &LinExpr::var(v, 1.0),
+                        mult,
+                    );
+                }
+            }
+        }
+    }
+    problem.blocks.push(block);
+    (poly, problem.blocks.len() - 1)
+}
+
+/// What [`gram_constraint`] built.
+#[derive(Clone, Debug, Default)]
+pub struct GramInfo {
+    /// Index of the PSD block in `problem.blocks`.
+    pub block: usize,
+    /// Gram dimension s * l before and after removing identically zero rows.
+    pub full_dim: usize,
+    pub dim: usize,
+    pub removed_rows: usize,
+    /// Number of free SMR parameters delta.
+    pub deltas: usize,
+    /// Coefficient equations that no Gram entry can absorb (added as equality rows).
+    pub unmatched: usize,
+}
+
+/// Adds "target(theta) = Phi(S) with S - identity_var * I >= 0" (or S >= 0 without
+/// `identity_var`), S parameterised as in the module docs.
+///
+/// `identity_var` is the Gram-space c of Theorem 1 (eq. 12): c I_{(N-1) l} subtracted from
+/// the Gram matrix, which in polynomial space is c * phi^T phi * I = c (1 + |theta|^2 + ...) I.
+pub fn gram_constraint(
+    problem: &mut SdpProblem,
+    name: &str,
+    target: &AffMat,
+    monos: &[Monomial],
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+    identity_var: Option<usize>,
+) -> GramInfo {
+    let s = target.dim;
+    let l = monos.len();
+    let g = |a: usize, i: usize| a * l + i;
+    type Key = (usize, usize, Monomial);
+    // Group the Gram entries by the coefficient equation they enter.
+    let mut groups: BTreeMap<Key, Vec<((usize, usize), f64)>> = BTreeMap::new();
+    for a in 0..s {
+        for b in a..s {
+            if a != b && pattern.is_some_and(|p| !p.contains(&(a, b))) {
+                continue;
+            }
+            for i in 0..l {
+                let j0 = if a == b { i } else { 0 };
+                for j in j0..l {
+                    let mult = if a == b && i != j { 2.0 } else { 1.0 };
+                    groups
+                        .entry((a, b, mono_add(&monos[i], &monos[j])))
+                        .or_default()
+                        .push(((g(a, i), g(b, j)), mult));
+                }
+            }
+        }
+    }
+    let zero = LinExpr::zero();
+    let rhs_of = |key: &Key| -> LinExpr {
+        let mut e = target
+            .entries
+            .get(&(key.0, key.1))
+            .and_then(|p| p.get(&key.2))
+            .cloned()
+            .unwrap_or_else(|| zero.clone());
+        e.normalize();
+        e
+    };
+    // Identically zero rows (only when nothing is subtracted from the diagonal).
+    let mut removed: BTreeSet<usize> = BTreeSet::new();
+    if identity_var.is_none() {
+        loop {
+            let mut changed = false;
+            for (key, entries) in &groups {
+                if key.0 != key.1 {
+                    continue;
+                }
+                let live: Vec<_> = entries
+                    .iter()
+                    .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
+                    .collect();
+                if live.len() == 1 {
+                    let ((r, c), _) = live[0];
+                    if r == c && rhs_of(key).is_zero() {
+                        removed.insert(*r);
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
+    // Compressed indices.
+    let full_dim = s * l;
+    let mut new_index = vec![usize::MAX; full_dim];
+    let mut next = 0;
+    for (k, slot) in new_index.iter_mut().enumerate() {
+        if !removed.contains(&k) {
+            *slot = next;
+            next += 1;
+        }
+    }
+    let mut block = PsdBlock::new(name, next);
+    let mut info = GramInfo {
+        block: 0,
+        full_dim,
+        dim: next,
+        removed_rows: removed.len(),
+        deltas: 0,
+        unmatched: 0,
+    };
+    let mut seen_keys: BTreeSet<(usize, usize, Monomial)> = BTreeSet::new();
+    for (key, entries) in &groups {
+        seen_keys.insert(key.clone());
+        let rhs = rhs_of(key);
+        let live: Vec<_> = entries
+            .iter()
+            .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
+            .collect();
+        if live.is_empty() {
+            if !rhs.is_zero() {
+                problem.equalities.push(rhs);
+                info.unmatched += 1;
+            }
+            continue;
+        }
+        // Entry 0 absorbs rhs - sum of the free ones (the deltas).
+        let (first, m0) = *live[0];
+        let mut e0 = rhs.scaled(1.0 / m0);
+        for &&((r, c), m) in &live[1..] {
+            let d = problem.new_var(format!("{name}.delta[{r},{c}]"));
+            info.deltas += 1;
+            e0.add_var(d, -m / m0);
+            block
+                .entries
+                .insert((new_index[r], new_index[c]), LinExpr::var(d, 1.0));
+        }
+        if !e0.is_zero() {
+            block
+                .entries
+                .insert((new_index[first.0], new_index[first.1]), e0);
+        }
+    }
+    // Target coefficients no Gram entry can produce must vanish.
+    for (&(a, b), p) in &target.entries {
+        for (m, e) in p {
+            if !seen_keys.contains(&(a, b, m.clone())) {
+                let mut e = e.clone();
+                e.normalize();
+                if !e.is_zero() {
+                    problem.equalities.push(e);
+                    info.unmatched += 1;
+                }
+            }
+        }
+    }
+    if let Some(c) = identity_var {
+        for k in 0..block.dim {
+            block.entries.entry((k, k)).or_default().add_var(c, -1.0);
+        }
+    }
+    for e in block.entries.values_mut() {
+        e.normalize();
+    }
+    block.entries.retain(|_, e| !e.is_zero());
+    problem.blocks.push(block);
+    info.block = problem.blocks.len() - 1;
+    info
+}
+
+/// Phi(S) for a numeric Gram matrix S in node-major order (tests and verification).
+pub fn phi_of(
+    smat: &nalgebra::DMatrix<f64>,
+    s: usize,
+    monos: &[Monomial],
+    theta: &[f64],
+) -> nalgebra::DMatrix<f64> {
+    let l = monos.len();
+    let phi: Vec<f64> = monos
+        .iter()
+        .map(|m| {
+            m.iter()
+                .zip(theta)
+                .map(|(&e, &t)| t.powi(e as i32))
+                .product()
+        })
+        .collect();
+    let mut out = nalgebra::DMatrix::zeros(s, s);
+    for a in 0..s {
+        for b in 0..s {
+            let mut v = 0.0;
+            for i in 0..l {
+                for j in 0..l {
+                    v += phi[i] * smat[(a * l + i, b * l + j)] * phi[j];
+                }
+            }
+            out[(a, b)] = v;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::monomials::power_vector;
+    use crate::sdp::SolveSettings;
+
+    fn data(dim: usize, nvars: usize, entries: &[((usize, usize), &str)]) -> SymMatPoly {
+        let names: Vec<String> = (0..nvars).map(|k| format!("t{k}")).collect();
+        SymMatPoly {
+            dim,
+            nvars,
+            entries: entries
+                .iter()
+                .map(|(k, t)| (*k, Poly::parse(t, &names).unwrap()))
+                .collect(),
+        }
+    }
+
+    /// Example 1 of the paper: f = 7 t^4 + 2 t^3 + 4 t^2 + 6 t + 9 with phi = (1, t, t^2):
+    /// any value of the free parameter reproduces f exactly.
+    #[test]
+    fn smr_reproduces_example1_for_any_delta() {
+        let f = data(1, 1, &[((0, 0), "7*t0^4 + 2*t0^3 + 4*t0^2 + 6*t0 + 9")]);
+        let mut target = AffMat::new(1);
+        target.add_data(&f, 1.0);
+        let mut p = SdpProblem::default();
+        let monos = power_vector(1, 2);
+        let info = gram_constraint(&mut p, "S", &target, &monos, None, None);
+        assert_eq!(info.dim, 3);
+        assert_eq!(info.deltas, 1); // Example 1 has exactly one delta.
+        for delta in [-3.0, 0.0, 2.5] {
+            let x = vec![delta; p.nvars];
+            let smat = p.blocks[info.block].eval(&x);
+            for t in [-1.3, 0.0, 0.7, 2.0] {
+                let got = phi_of(&smat, 1, &monos, &[t])[(0, 0)];
+                let want = 7.0 * t.powi(4) + 2.0 * t.powi(3) + 4.0 * t * t + 6.0 * t + 9.0;
+                assert!((got - want).abs() < 1e-9);
+            }
+        }
+    }
+
+    /// A zero diagonal coefficient forces its Gram row out: 1 + 0 * t^2 in basis (1, t).
+    #[test]
+    fn identically_zero_rows_are_removed() {
+        let f = data(2, 1, &[((0, 0), "1"), ((1, 1), "2 + t0^2")]);
+        let mut target = AffMat::new(2);
+        target.add_data(&f, 1.0);
+        let mut p = SdpProblem::default();
+        let info = gram_constraint(&mut p, "S", &target, &power_vector(1, 1), None, None);
+        assert_eq!(info.full_dim, 4);
+        assert_eq!(info.removed_rows, 1);
+        assert_eq!(info.dim, 3);
+    }
+
+    /// max gamma s.t. [[2 + t, 1], [1, 2 - t]] - gamma I = Phi(S) + R (1 - t^2): the
+    /// minimum over |t| <= 1 of lambda_min is 2 - sqrt(2) (at t = +-1: eigenvalues of
+    /// [[3,1],[1,1]] are 2 +- sqrt 2) -- a known answer for the whole assembly.
+    #[test]
+    fn matrix_sos_margin_known_answer() {
+        let f = data(
+            2,
+            1,
+            &[((0, 0), "2 + t0"), ((0, 1), "1"), ((1, 1), "2 - t0")],
+        );
+        let names = vec!["t0".to_string()];
+        let s = Poly::parse("1 - t0^2", &names).unwrap();
+        let mut p = SdpProblem::default();
+        let gamma = p.new_var("gamma");
+        p.objective = vec![(gamma, -1.0)];
+        let (r, _) = gram_variable(&mut p, "R", 2, &power_vector(1, 0), None);
+        let mut target = AffMat::new(2);
+        target.add_data(&f, 1.0);
+        target.add_identity_var(gamma, &vec![0], -1.0);
+        target.add_times_poly(&r, &s, -1.0);
+        target.normalize();
+        gram_constraint(&mut p, "S", &target, &power_vector(1, 1), None, None);
+        let sol = p.solve(&SolveSettings::default());
+        assert!(sol.has_point(), "{:?}", sol.status);
+        let want = 2.0 - 2f64.sqrt();
+        assert!(
+            (sol.x[gamma] - want).abs() < 1e-6,
+            "gamma = {}",
+            sol.x[gamma]
+        );
+    }
+
+    #[test]
+    fn lyapunov_product_matches_dense() {
+        let l = data(2, 1, &[((0, 0), "2 + t0"), ((0, 1), "-1"), ((1, 1), "3")]);
+        let mut p = SdpProblem::default();
+        let (pm, blk) = gram_variable(&mut p, "P", 2, &power_vector(1, 0), None);
+        let h = lyapunov_product(&pm, &l);
+        let x: Vec<f64> = (0..p.nvars).map(|k| 0.3 + k as f64).collect();
+        let pv = p.blocks[blk].eval(&x);
+        let t = 0.4;
+        let lv = l.eval(&[t]);
+        let want = &pv * &lv + &lv * &pv;
+        for (&(a, b), poly) in &h.entries {
+            let got: f64 = poly
+                .iter()
+                .map(|(m, e)| e.eval(&x) * t.powi(m[0] as i32))
+                .sum();
+            assert!((got - want[(a, b)]).abs() < 1e-12);
+        }
+    }
+}
