@@ -102,11 +102,11 @@ where
         } else {
             0.0
         };
-        for k in 0..n {
+        for (k, u) in out.iter_mut().enumerate() {
             let x = own.position[k] - nb.position[k];
             let y = x - (own.offset[k] - nb.offset[k]);
             let rho = own.velocity[k] - nb.velocity[k];
-            out[k] -= ky * y + kx * x + nb.weight * rho;
+            *u -= ky * y + kx * x + nb.weight * rho;
         }
     }
 }

@@ -193,7 +193,7 @@ impl Recorder {
         let Some(writer) = self.writer.as_mut() else {
             return Ok(());
         };
-        if !force && world.step_index() % self.every as u64 != 0 {
+        if !force && !world.step_index().is_multiple_of(self.every as u64) {
             return Ok(());
         }
         let dim = world.dimension();
