@@ -10,6 +10,7 @@
 //! `rosgraph_msgs/Clock`.
 
 pub mod codegen;
+pub mod ros;
 
 /// The generated `formation_msgs/msg/*` types.
 pub mod msg {

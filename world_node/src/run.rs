@@ -182,9 +182,10 @@ pub fn main(args: RunArgs) -> ExitCode {
 
 fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(ros::DEFAULT_LOG_FILTER));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(false)
         .with_writer(std::io::stderr)
         .try_init();
 }
@@ -609,10 +610,17 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         Err(_) => eprintln!("world: STOPPED at step {steps} (t = {:.3}): {reason}", world.time()),
     }
     io.linger(Duration::from_secs(3)).await;
-    for h in &io.cmd_subs {
-        h.abort();
-    }
-    io.ros.shutdown();
+    ros::stop_tasks(std::mem::take(&mut io.cmd_subs)).await;
+    let Io {
+        ros,
+        states,
+        neighbors,
+        graph,
+        clock,
+        ..
+    } = io;
+    drop((states, neighbors, graph, clock));
+    ros.shutdown().await;
     code
 }
 

@@ -1,0 +1,300 @@
+//! The ROS 2 glue the three node binaries share: names, QoS per topic, node start-up,
+//! subscription forwarding into channels, signals and exit codes.
+//!
+//! # Names
+//! Nodes `/formation/world`, `/formation/certifier`, `/formation/agent_I` (I 1-based).
+//! Topics `/formation/agent_I/state`, `/formation/agent_I/cmd`, `/formation/agent_I/neighbors`,
+//! `/formation/certificate`, `/formation/graph`, `/clock`.
+//!
+//! # QoS per topic (all keep-last 1 on the writer, see [`qos`])
+//! | topic | reliability | durability | why |
+//! |---|---|---|---|
+//! | `agent_I/state` | reliable | transient-local | lockstep must not lose a step; a subscription created when a link appears gets the latest state at once |
+//! | `agent_I/neighbors` | reliable | transient-local | as above; the agent may start after the world |
+//! | `agent_I/cmd` | reliable | transient-local | the world's reader may match after the agent's first command |
+//! | `certificate` | reliable | transient-local | published once; late joiners must get it |
+//! | `graph` | reliable | transient-local | the final status (finished/aborted/refused) reaches everyone |
+//! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
+
+use std::time::Duration;
+
+use futures::StreamExt;
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+/// The namespace of every node and topic of the system.
+pub const NAMESPACE: &str = "/formation";
+
+/// Exit codes shared by `world_node run`, `agent_node` and `certifier_node run`.
+pub mod exit {
+    /// The run completed (world), or the process did its part and the world finished.
+    pub const OK: u8 = 0;
+    /// Anything unexpected (ROS start-up failure, output files).
+    pub const FAILURE: u8 = 1;
+    /// Bad command line or scenario; the message names the flag or field.
+    pub const BAD_INPUT: u8 = 2;
+    /// The run stopped early because an input was not finite (as `world_node simulate`).
+    pub const STOPPED: u8 = 3;
+    /// The connectivity certificate refused the initial topology: no control was applied.
+    pub const REFUSED: u8 = 4;
+    /// A process was lost: a missing command past the timeout, no state from the world,
+    /// no certificate in time, or a malformed message. The report names agent and step.
+    pub const LOST: u8 = 5;
+    /// Stopped by SIGINT (128 + 2).
+    pub const SIGINT: u8 = 130;
+    /// Stopped by SIGTERM (128 + 15).
+    pub const SIGTERM: u8 = 143;
+}
+
+/// Node name of agent `id` (1-based).
+pub fn agent_node_name(id: usize) -> String {
+    format!("agent_{id}")
+}
+
+/// Namespace of agent `id`'s topics.
+pub fn agent_namespace(id: usize) -> String {
+    format!("{NAMESPACE}/agent_{id}")
+}
+
+/// QoS profiles of the topics (table in the module docs).
+pub mod qos {
+    use std::time::Duration;
+
+    use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+
+    /// Reliable, transient-local, keep-last `depth`; a full send window waits up to 1 s.
+    pub fn latched(depth: usize) -> QosProfile {
+        QosProfile::publisher_default()
+            .reliability(Reliability::Reliable { when_full: WhenFull::Wait(Duration::from_secs(1)) })
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth })
+    }
+
+    /// Best-effort, volatile, keep-last 1 (the ROS clock convention).
+    pub fn clock() -> QosProfile {
+        QosProfile::subscription_default()
+    }
+
+    /// Agent state, neighbour set, command, certificate and graph all use `latched(1)`.
+    pub fn state() -> QosProfile {
+        latched(1)
+    }
+}
+
+/// Sets `ROS_DISTRO=jazzy` when it is unset (ros2-client warns otherwise).
+pub fn ensure_ros_distro() {
+    if std::env::var_os("ROS_DISTRO").is_none() {
+        // Called first thing in main, before any thread exists.
+        std::env::set_var("ROS_DISTRO", "jazzy");
+    }
+}
+
+/// A started ROS 2 node: the context and the node, with its spinner running on tokio.
+pub struct RosNode {
+    pub node: Node,
+    spinner: tokio::task::JoinHandle<()>,
+    // Dropped last: the participant announces its departure.
+    _context: Context,
+}
+
+/// Starting or using ROS 2 failed.
+#[derive(Debug)]
+pub struct RosError(pub String);
+
+impl std::fmt::Display for RosError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for RosError {}
+
+fn ros_err(what: &str, e: impl std::fmt::Debug) -> RosError {
+    RosError(format!("{what}: {e:?}"))
+}
+
+impl RosNode {
+    /// Creates node `namespace/name` and spawns its spinner on the current tokio `LocalSet`
+    /// (ros2-client's streams are not `Send`: every binary runs a current-thread runtime
+    /// inside a `LocalSet`, see [`run_local`]).
+    pub fn start(namespace: &str, name: &str) -> Result<RosNode, RosError> {
+        let domain = domain_id()?;
+        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
+            .map_err(|e| ros_err("ROS 2 context", e))?;
+        let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
+        let mut node = context
+            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+            .map_err(|e| ros_err("ROS 2 node", e))?;
+        let spinner = node.spinner().map_err(|e| ros_err("node spinner", e))?;
+        let spinner = tokio::task::spawn_local(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::warn!("ROS 2 spinner stopped: {e:?}");
+            }
+        });
+        Ok(RosNode { node, spinner, _context: context })
+    }
+
+    fn topic(
+        &self,
+        namespace: &str,
+        name: &str,
+        type_name: (&str, &str),
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
+        let topic_name = Name::new(namespace, name).map_err(|e| ros_err("topic name", e))?;
+        self.node
+            .create_topic(&topic_name, MessageTypeName::new(type_name.0, type_name.1), qos)
+            .map_err(|e| ros_err(&format!("topic {namespace}/{name}"), e))
+    }
+
+    /// A publisher of `type_name` = (package, Type) on `namespace/name`.
+    pub fn publisher<M: Serialize>(
+        &mut self,
+        namespace: &str,
+        name: &str,
+        type_name: (&str, &str),
+        qos: QosProfile,
+    ) -> Result<Publisher<M>, RosError> {
+        let topic = self.topic(namespace, name, type_name, &qos)?;
+        self.node
+            .create_publisher(&topic, Some(qos))
+            .map_err(|e| ros_err(&format!("publisher {namespace}/{name}"), e))
+    }
+
+    /// A subscription of `type_name` on `namespace/name`.
+    pub fn subscription<M: 'static>(
+        &mut self,
+        namespace: &str,
+        name: &str,
+        type_name: (&str, &str),
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, RosError> {
+        let topic = self.topic(namespace, name, type_name, &qos)?;
+        self.node
+            .create_subscription(&topic, Some(qos))
+            .map_err(|e| ros_err(&format!("subscription {namespace}/{name}"), e))
+    }
+
+    /// Drops the node (which stops its spinner), waits for the spinner, then drops the
+    /// context, in that order, so that RustDDS can announce the departure cleanly.
+    pub async fn shutdown(self) {
+        let RosNode { node, mut spinner, _context } = self;
+        // Dropping the node tells its spinner to stop.
+        drop(node);
+        if tokio::time::timeout(Duration::from_secs(1), &mut spinner).await.is_err() {
+            spinner.abort();
+            let _ = spinner.await;
+        }
+        drop(_context);
+    }
+}
+
+/// The DDS domain: `ROS_DOMAIN_ID` (0 to 232) when set, else 0.
+pub fn domain_id() -> Result<u16, RosError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(v) if v.trim().is_empty() => Ok(0),
+        Ok(v) => match v.trim().parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(RosError(format!("ROS_DOMAIN_ID: expected an integer from 0 to 232, got '{v}'"))),
+        },
+    }
+}
+
+/// Stops the forwarding tasks and waits until their subscriptions are dropped.
+pub async fn stop_tasks(tasks: impl IntoIterator<Item = tokio::task::JoinHandle<()>>) {
+    for t in tasks {
+        t.abort();
+        let _ = t.await;
+    }
+}
+
+/// The default log filter of the node binaries (`RUST_LOG` overrides it): RustDDS and
+/// ros2-client only speak up for warnings; RustDDS's warning about every datagram above
+/// 1500 bytes (harmless on loopback) is silenced.
+pub const DEFAULT_LOG_FILTER: &str =
+    "info,rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn";
+
+/// Moves every sample of `sub` into `tx` (wrapped by `wrap`) until the receiver closes or
+/// the returned task is aborted (which drops the subscription: the DDS reader goes away).
+/// Deserialisation errors are logged and skipped: a malformed sample never panics.
+pub fn forward<M, T, F>(
+    sub: Subscription<M>,
+    tx: tokio::sync::mpsc::UnboundedSender<T>,
+    wrap: F,
+) -> tokio::task::JoinHandle<()>
+where
+    M: DeserializeOwned + 'static,
+    T: 'static,
+    F: Fn(M) -> T + 'static,
+{
+    tokio::task::spawn_local(async move {
+        let stream = sub.async_stream();
+        futures::pin_mut!(stream);
+        while let Some(item) = stream.next().await {
+            match item {
+                Ok((msg, _info)) => {
+                    if tx.send(wrap(msg)).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => tracing::warn!("dropped an undecodable sample: {e:?}"),
+            }
+        }
+    })
+}
+
+/// Resolves on SIGINT or SIGTERM with the matching exit code ([`exit::SIGINT`],
+/// [`exit::SIGTERM`]).
+pub async fn shutdown_signal() -> u8 {
+    use tokio::signal::unix::{signal, SignalKind};
+    let (Ok(mut int), Ok(mut term)) =
+        (signal(SignalKind::interrupt()), signal(SignalKind::terminate()))
+    else {
+        // Without signal handlers the default action (terminate) still applies.
+        futures::future::pending::<()>().await;
+        return exit::FAILURE;
+    };
+    tokio::select! {
+        _ = int.recv() => exit::SIGINT,
+        _ = term.recv() => exit::SIGTERM,
+    }
+}
+
+/// Publishes `msg`, retrying briefly if the writer's buffer is momentarily full.
+pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(p: &Publisher<M>, msg: M) -> Result<(), RosError> {
+    let mut last = None;
+    for _ in 0..50 {
+        match p.async_publish(msg.clone()).await {
+            Ok(()) => return Ok(()),
+            Err(e) => {
+                last = Some(format!("{e:?}"));
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        }
+    }
+    Err(RosError(format!("publish failed: {}", last.unwrap_or_default())))
+}
+
+/// The (package, Type) pair of each message type.
+pub mod types {
+    pub const AGENT_STATE: (&str, &str) = ("formation_msgs", "AgentState");
+    pub const CONTROL_INPUT: (&str, &str) = ("formation_msgs", "ControlInput");
+    pub const NEIGHBOR_SET: (&str, &str) = ("formation_msgs", "NeighborSet");
+    pub const CERTIFICATE: (&str, &str) = ("formation_msgs", "Certificate");
+    pub const GRAPH_STATE: (&str, &str) = ("formation_msgs", "GraphState");
+    pub const CLOCK: (&str, &str) = ("rosgraph_msgs", "Clock");
+}
+
+
+/// Runs `fut` on a current-thread tokio runtime inside a `LocalSet` (what [`RosNode`] and
+/// [`forward`] need). RustDDS runs its own network threads besides.
+pub fn run_local<F: std::future::Future>(fut: F) -> std::io::Result<F::Output> {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let local = tokio::task::LocalSet::new();
+    Ok(local.block_on(&rt, fut))
+}
