@@ -14,8 +14,6 @@ use world_node::{simulate, SimOptions, Summary};
 
 mod run;
 
-mod run;
-
 #[derive(Parser)]
 #[command(
     name = "world_node",
@@ -64,7 +62,6 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(args) => run_simulate(args),
-        Command::Run(args) => run::main(args),
         Command::Run(args) => run::main(args),
     }
 }
