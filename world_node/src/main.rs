@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use formation_core::Scenario;
-use world_node::{simulate, SimOptions, Summary};
+use world_node::{simulate, SimOptions};
 
 mod run;
 
@@ -86,7 +86,11 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     };
     match simulate(&scenario, &options) {
         Ok(summary) => {
-            print_report(&summary, &args.out);
+            print!("{}", summary.report());
+            println!(
+                "  wrote {}/summary.json and trajectory.csv",
+                args.out.display()
+            );
             if summary.completed {
                 ExitCode::SUCCESS
             } else {
@@ -102,63 +106,4 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
             ExitCode::from(EXIT_BAD_INPUT)
         }
     }
-}
-
-fn yes_no(b: bool) -> &'static str {
-    if b {
-        "yes"
-    } else {
-        "NO"
-    }
-}
-
-/// A one-screen report of the run.
-fn print_report(s: &Summary, out: &std::path::Path) {
-    println!(
-        "scenario {}: {} agents in R^{}, theta = {:?}",
-        s.scenario, s.n_agents, s.dimension, s.theta
-    );
-    println!(
-        "  {} steps of dt = {} to t = {:.3} in {:.3} s wall",
-        s.steps, s.dt, s.t_final, s.wall_seconds
-    );
-    if let Some(reason) = &s.stop_reason {
-        println!("  STOPPED EARLY: {reason}");
-    }
-    println!(
-        "  no collision           {}  (min distance {:.4} at t = {:.3}, d_s = {})",
-        yes_no(!s.collision),
-        s.min_distance,
-        s.min_distance_time,
-        s.d_s
-    );
-    println!(
-        "  connected throughout   {}  (min restricted eigenvalue {:.4} at t = {:.3})",
-        yes_no(s.connected_throughout),
-        s.min_algebraic_connectivity,
-        s.min_algebraic_connectivity_time
-    );
-    println!(
-        "  formation edges kept   {}",
-        yes_no(s.formation_edges_kept)
-    );
-    println!("  final formation error  {:.3e}", s.final_formation_error);
-    println!(
-        "  final velocity spread  {:.3e}",
-        s.final_velocity_disagreement
-    );
-    println!("  max |u_i|              {:.4}", s.max_input_norm);
-    println!(
-        "  edge events            {} (+{} / -{}), {} edges at the end",
-        s.edge_events, s.edges_added, s.edges_removed, s.final_edge_count
-    );
-    println!(
-        "  W of (17)              {:.4} at t0, max {:.4}; mu1 = mu2 = {:.4} ({})",
-        s.lyapunov_initial, s.lyapunov_max, s.mu1, s.mu_source
-    );
-    println!(
-        "  collision barrier on   {} times",
-        s.collision_barrier_activations
-    );
-    println!("  wrote {}/summary.json and trajectory.csv", out.display());
 }

@@ -134,6 +134,66 @@ impl Summary {
         serde_json::from_str(&text).map_err(std::io::Error::other)
     }
 
+    /// A one-screen report of the run.
+    pub fn report(&self) -> String {
+        let yes_no = |b: bool| if b { "yes" } else { "NO" };
+        let mut r = format!(
+            "scenario {}: {} agents in R^{}, theta = {:?}\n",
+            self.scenario, self.n_agents, self.dimension, self.theta
+        );
+        let mut line = |text: String| {
+            r.push_str("  ");
+            r.push_str(&text);
+            r.push('\n');
+        };
+        line(format!(
+            "{} steps of dt = {} to t = {:.3} in {:.3} s wall",
+            self.steps, self.dt, self.t_final, self.wall_seconds
+        ));
+        if let Some(reason) = &self.stop_reason {
+            line(format!("STOPPED EARLY: {reason}"));
+        }
+        line(format!(
+            "no collision           {}  (min distance {:.4} at t = {:.3}, d_s = {})",
+            yes_no(!self.collision),
+            self.min_distance,
+            self.min_distance_time,
+            self.d_s
+        ));
+        line(format!(
+            "connected throughout   {}  (min restricted eigenvalue {:.4} at t = {:.3})",
+            yes_no(self.connected_throughout),
+            self.min_algebraic_connectivity,
+            self.min_algebraic_connectivity_time
+        ));
+        line(format!(
+            "formation edges kept   {}",
+            yes_no(self.formation_edges_kept)
+        ));
+        line(format!(
+            "final formation error  {:.3e}",
+            self.final_formation_error
+        ));
+        line(format!(
+            "final velocity spread  {:.3e}",
+            self.final_velocity_disagreement
+        ));
+        line(format!("max |u_i|              {:.4}", self.max_input_norm));
+        line(format!(
+            "edge events            {} (+{} / -{}), {} edges at the end",
+            self.edge_events, self.edges_added, self.edges_removed, self.final_edge_count
+        ));
+        line(format!(
+            "W of (17)              {:.4} at t0, max {:.4}; mu1 = mu2 = {:.4} ({})",
+            self.lyapunov_initial, self.lyapunov_max, self.mu1, self.mu_source
+        ));
+        line(format!(
+            "collision barrier on   {} times",
+            self.collision_barrier_activations
+        ));
+        r
+    }
+
     /// True when every objective of Problem 1 held (within the given tolerance).
     pub fn objectives_met(&self, tolerance: f64) -> bool {
         self.completed
