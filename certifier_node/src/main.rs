@@ -11,6 +11,8 @@ use certifier_node::{certify, CertifyOptions, Formulation, EXIT_BAD_INPUT};
 use clap::{Parser, Subcommand, ValueEnum};
 use formation_core::Scenario;
 
+mod run;
+
 const EXIT_CODES: &str =
     "Exit status of `certify`: 0 = certified, 3 = refuted (a witness theta in Omega \
 where the initial graph is not connected), 4 = inconclusive, 2 = bad input (unreadable or invalid \
@@ -43,6 +45,8 @@ enum BasisArg {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Run as the ROS 2 node /formation/certifier: certify, publish on /formation/certificate.
+    Run(run::RunArgs),
     /// Decide whether G(t0, theta) is connected for every theta in Omega.
     #[command(after_help = EXIT_CODES)]
     Certify {
@@ -113,6 +117,7 @@ fn bad_input(field: &str, reason: &str) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Cmd::Run(args) => run::main(args),
         Cmd::Certify {
             scenario,
             formulation: f,

@@ -1,0 +1,223 @@
+//! `certifier_node run --scenario FILE`: the certifier as the ROS 2 node
+//! `/formation/certifier`.
+//!
+//! Runs [`certify`] on the initial uncertain topology and publishes the result once on
+//! `/formation/certificate` (reliable, transient-local, keep-last 1: a late joiner gets it
+//! on matching). It then stays up for late joiners until the world reports a final status on
+//! `/formation/graph` (finished, aborted or refused), or SIGINT/SIGTERM, or `--exit-after`.
+//!
+//! Exit status: the `certify` codes (0 certified, 3 refuted, 4 inconclusive, 2 bad input),
+//! 1 ROS failure, 130/143 on SIGINT/SIGTERM.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use certifier_node::{certify, CertificateReport, CertifyOptions, EXIT_BAD_INPUT};
+use formation_core::Scenario;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::ros::{self, exit, qos, types, RosNode, NAMESPACE};
+use formation_msgs::std_msgs::Header;
+use formation_msgs::{Certificate, GraphState};
+use tokio::sync::mpsc;
+
+/// `certifier_node run` flags.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML, see scenarios/).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Also write the report as JSON to this file.
+    #[arg(long)]
+    json_out: Option<PathBuf>,
+    /// Leave this many seconds after publishing, whatever the world does (default: stay
+    /// until the world's final status or a signal).
+    #[arg(long)]
+    exit_after: Option<f64>,
+}
+
+enum Event {
+    Graph(GraphState),
+    Signal(u8),
+}
+
+fn nan(v: Option<f64>) -> f64 {
+    v.unwrap_or(f64::NAN)
+}
+
+/// The refusal reason in words, from the report.
+fn reason(r: &CertificateReport) -> String {
+    if r.certified {
+        return String::new();
+    }
+    let mut s = match r.verdict.as_str() {
+        "refuted" => "G(t0, theta) is not connected for every theta in Omega".to_string(),
+        _ => format!("connectivity could not be certified (solver status {})", r.solver_status),
+    };
+    if let (Some(t), Some(l)) = (&r.witness_theta, r.witness_lambda) {
+        s.push_str(&format!(": at theta = {t:?} lambda_2(L(theta)) = {l}"));
+    }
+    s
+}
+
+/// The message for a report.
+pub fn to_message(r: &CertificateReport) -> Certificate {
+    Certificate {
+        header: Header { stamp: Time::from_secs_f64(0.0), frame_id: String::new() },
+        scenario: r.scenario.clone(),
+        certified: r.certified,
+        verdict: r.verdict.clone(),
+        reason: reason(r),
+        c_star: nan(r.c_star_verified.or(r.c_star)),
+        lambda_lower_bound: nan(r.lambda_lower_bound),
+        lambda_upper_bound: r.lambda_upper_bound,
+        witness_theta: r.witness_theta.clone().unwrap_or_default(),
+        witness_lambda: nan(r.witness_lambda),
+        solver_status: r.solver_status.clone(),
+        exit_code: r.exit_code(),
+        report_json: serde_json::to_string(r).unwrap_or_default(),
+    }
+}
+
+/// Entry point of `certifier_node run`.
+pub fn main(args: RunArgs) -> ExitCode {
+    ros::ensure_ros_distro();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(ros::DEFAULT_LOG_FILTER));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(false)
+        .with_writer(std::io::stderr)
+        .try_init();
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: --scenario: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
+    if let Some(t) = args.exit_after {
+        if !(t.is_finite() && t >= 0.0) {
+            eprintln!("error: --exit-after: must be a number >= 0, got {t}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    }
+    match ros::run_local(run(args, scenario)) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: tokio runtime: {e}");
+            ExitCode::from(exit::FAILURE)
+        }
+    }
+}
+
+async fn run(args: RunArgs, scenario: Scenario) -> u8 {
+    let mut node = match RosNode::start(NAMESPACE, "certifier") {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("error: certifier: {e}");
+            return exit::FAILURE;
+        }
+    };
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    let io = (|| -> Result<_, ros::RosError> {
+        let p = node.publisher::<Certificate>(NAMESPACE, "certificate", types::CERTIFICATE, qos::state())?;
+        let g = node.subscription::<GraphState>(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
+        Ok((p, g))
+    })();
+    let (publisher, graph) = match io {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("error: certifier: {e}");
+            return exit::FAILURE;
+        }
+    };
+    let graph_task = ros::forward(graph, tx.clone(), Event::Graph);
+    {
+        let tx = tx.clone();
+        tokio::task::spawn_local(async move {
+            let code = ros::shutdown_signal().await;
+            let _ = tx.send(Event::Signal(code));
+        });
+    }
+    eprintln!("certifier: certifying the initial uncertain topology of '{}'", scenario.name);
+    let started = Instant::now();
+    // The SDP is CPU-bound: off the event loop, so signals are still handled.
+    let solve = tokio::task::spawn_blocking(move || certify(&scenario, &CertifyOptions::default()));
+    tokio::pin!(solve);
+    let report = loop {
+        tokio::select! {
+            r = &mut solve => break r,
+            Some(Event::Signal(code)) = rx.recv() => {
+                eprintln!("certifier: stopped by signal while certifying");
+                return code;
+            }
+        }
+    };
+    let report = match report {
+        Ok(Ok(r)) => r,
+        Ok(Err(e)) => {
+            eprintln!("error: certifier: {e}");
+            return EXIT_BAD_INPUT as u8;
+        }
+        Err(e) => {
+            eprintln!("error: certifier: the certificate computation failed: {e}");
+            return exit::FAILURE;
+        }
+    };
+    eprint!("{}", report.summary());
+    eprintln!("certifier: computed in {:.2} s", started.elapsed().as_secs_f64());
+    if let Some(path) = &args.json_out {
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        if let Err(e) = std::fs::write(path, text + "\n") {
+            eprintln!("warning: --json-out {}: {e}", path.display());
+        }
+    }
+    let msg = to_message(&report);
+    if !report.certified {
+        eprintln!("certifier: REFUSED: {}", msg.reason);
+    }
+    if let Err(e) = ros::publish(&publisher, msg).await {
+        eprintln!("error: certifier: cannot publish the certificate: {e}");
+        return exit::FAILURE;
+    }
+    eprintln!("certifier: published on {NAMESPACE}/certificate (transient-local)");
+    let mut code = report.exit_code() as u8;
+    let deadline = args
+        .exit_after
+        .map(|t| tokio::time::Instant::now() + Duration::from_secs_f64(t));
+    loop {
+        let next = async {
+            match deadline {
+                Some(d) => tokio::time::timeout_at(d, rx.recv()).await.ok(),
+                None => Some(rx.recv().await),
+            }
+        };
+        match next.await {
+            None => break, // --exit-after
+            Some(None) => break,
+            Some(Some(Event::Signal(c))) => {
+                code = c;
+                break;
+            }
+            Some(Some(Event::Graph(g))) => {
+                if matches!(
+                    g.status,
+                    GraphState::STATUS_FINISHED | GraphState::STATUS_ABORTED | GraphState::STATUS_REFUSED
+                ) {
+                    eprintln!("certifier: the world reports status {} at step {}; leaving", g.status, g.step);
+                    break;
+                }
+            }
+        }
+    }
+    // Stay briefly for subscribers still being served.
+    let until = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < until && publisher.get_subscription_count(&node.node) > 0 {
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    ros::stop_tasks([graph_task]).await;
+    drop(publisher);
+    node.shutdown().await;
+    code
+}

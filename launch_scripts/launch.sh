@@ -1,0 +1,236 @@
+#!/usr/bin/env bash
+# Launches the distributed formation system: the certifier, the world and one agent_node
+# process per agent; waits for the world to finish; shuts everything down (also on Ctrl-C,
+# SIGTERM, or when a process dies); leaves DIR/summary.json, DIR/trajectory.csv,
+# DIR/logs/*.log and a one-screen DIR/report.txt (also printed).
+#
+# Usage:
+#   launch_scripts/launch.sh --scenario FILE --out DIR [--mode lockstep|realtime] [--isolated]
+#       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
+#       [--record-every K] [--timeout S] [--no-build]
+#
+#   --isolated   run everything in a network namespace of its own with loopback multicast
+#                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
+#   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
+#   --no-build   do not run `cargo build --release` first.
+#
+# Exit status: the world's (0 completed, 2 bad input, 3 stopped on a non-finite input,
+# 4 certificate refused, 5 an agent or the certificate was lost, 130/143 signal), or 2 for a
+# bad launch.sh argument, or 124 when --timeout expired.
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SELF="$ROOT/launch_scripts/launch.sh"
+ORIG_ARGS=("$@")
+
+usage() { sed -n '2,21p' "$SELF" | sed 's/^# \{0,1\}//' >&2; }
+die() { echo "launch.sh: error: $*" >&2; exit 2; }
+
+SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600
+WORLD_EXTRA=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; SCENARIO="$2"; shift 2 ;;
+    --out) [[ $# -ge 2 ]] || die "--out needs a directory"; OUT="$2"; shift 2 ;;
+    --mode) [[ $# -ge 2 ]] || die "--mode needs lockstep or realtime"; MODE="$2"; shift 2 ;;
+    --isolated) ISOLATED=1; shift ;;
+    --allow-uncertified) ALLOW=1; shift ;;
+    --no-build) BUILD=0; shift ;;
+    --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
+    --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt)
+      [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+[[ -n "$SCENARIO" ]] || die "--scenario FILE is required"
+[[ -f "$SCENARIO" ]] || die "--scenario: no such file: $SCENARIO"
+[[ -n "$OUT" ]] || die "--out DIR is required"
+[[ "$MODE" == lockstep || "$MODE" == realtime ]] || die "--mode: expected lockstep or realtime, got '$MODE'"
+[[ "$TIMEOUT" =~ ^[0-9]+$ && "$TIMEOUT" -gt 0 ]] || die "--timeout: expected a positive integer, got '$TIMEOUT'"
+
+if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
+  [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
+  FORMATION_NETNS=1 exec "$ROOT/launch_scripts/netns.sh" env FORMATION_NETNS=1 "$SELF" "${ORIG_ARGS[@]}"
+fi
+
+export ROS_DISTRO=jazzy
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
+mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
+OUT="$(cd "$OUT" && pwd)"
+BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
+
+if [[ $BUILD -eq 1 ]]; then
+  echo "launch.sh: cargo build --release (no-op when up to date)" >&2
+  (cd "$ROOT" && cargo build --release -q -p world_node -p agent_node -p certifier_node) \
+    || { echo "launch.sh: error: build failed" >&2; exit 1; }
+fi
+for b in world_node agent_node certifier_node; do
+  [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
+done
+
+N="$(python3 -c 'import sys, tomllib; print(len(tomllib.load(open(sys.argv[1], "rb"))["agents"]))' "$SCENARIO" 2>/dev/null)" \
+  || die "--scenario: cannot read the agents of $SCENARIO"
+[[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "--scenario: no agents in $SCENARIO"
+
+COMMON=(--mode "$MODE")
+ALLOW_FLAG=()
+[[ $ALLOW -eq 1 ]] && ALLOW_FLAG=(--allow-uncertified)
+
+declare -A PID_OF=()   # name -> pid
+declare -A CODE_OF=()  # name -> exit code
+NAMES=()
+STOPPING=0
+
+start() { # name, command...
+  local name="$1"; shift
+  "$@" >"$OUT/logs/$name.log" 2>&1 &
+  PID_OF[$name]=$!
+  NAMES+=("$name")
+}
+
+alive() { kill -0 "$1" 2>/dev/null; }
+
+reap() { # collect exit codes of finished processes
+  local name pid
+  for name in "${NAMES[@]}"; do
+    [[ -n "${CODE_OF[$name]:-}" ]] && continue
+    pid=${PID_OF[$name]}
+    if ! alive "$pid"; then
+      wait "$pid" 2>/dev/null
+      CODE_OF[$name]=$?
+    fi
+  done
+}
+
+stop_all() { # TERM everything still running, then KILL after a grace period
+  local grace="${1:-5}" name pid t
+  for name in "${NAMES[@]}"; do
+    pid=${PID_OF[$name]}
+    [[ -z "${CODE_OF[$name]:-}" ]] && alive "$pid" && kill -TERM "$pid" 2>/dev/null
+  done
+  for ((t = 0; t < grace * 10; t++)); do
+    reap
+    local left=0
+    for name in "${NAMES[@]}"; do [[ -z "${CODE_OF[$name]:-}" ]] && left=1; done
+    [[ $left -eq 0 ]] && return
+    sleep 0.1
+  done
+  for name in "${NAMES[@]}"; do
+    pid=${PID_OF[$name]}
+    if [[ -z "${CODE_OF[$name]:-}" ]] && alive "$pid"; then
+      echo "launch.sh: $name (pid $pid) ignored SIGTERM; SIGKILL" >&2
+      kill -KILL "$pid" 2>/dev/null
+    fi
+  done
+  reap
+}
+
+on_signal() {
+  [[ $STOPPING -eq 1 ]] && return
+  STOPPING=1
+  echo "launch.sh: interrupted; stopping all processes" >&2
+  stop_all 5
+  INTERRUPTED=1
+}
+INTERRUPTED=0
+trap on_signal INT TERM
+trap 'stop_all 2' EXIT
+
+START=$(date +%s.%N)
+echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ -n "${FORMATION_NETNS:-}" ]] && echo ', isolated network namespace'), logs in $OUT/logs" >&2
+start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
+start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${WORLD_EXTRA[@]}"
+for ((i = 1; i <= N; i++)); do
+  start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}"
+done
+PROCS=${#NAMES[@]}
+
+# Wait for the world (it ends the run and names a lost agent and step itself).
+DEADLINE=$(( $(date +%s) + TIMEOUT ))
+TIMED_OUT=0
+while [[ $INTERRUPTED -eq 0 ]]; do
+  reap
+  [[ -n "${CODE_OF[world]:-}" ]] && break
+  if [[ $(date +%s) -ge $DEADLINE ]]; then
+    echo "launch.sh: --timeout $TIMEOUT s expired; stopping all processes" >&2
+    TIMED_OUT=1
+    stop_all 5
+    break
+  fi
+  sleep 0.2
+done
+# The others leave on the world's final status; give them a moment, then stop them.
+for ((t = 0; t < 100; t++)); do
+  reap
+  left=0
+  for name in "${NAMES[@]}"; do [[ -z "${CODE_OF[$name]:-}" ]] && left=1; done
+  [[ $left -eq 0 ]] && break
+  sleep 0.1
+done
+stop_all 5
+trap - EXIT
+END=$(date +%s.%N)
+
+WORLD_CODE=${CODE_OF[world]:-1}
+[[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=124
+# Per-process exit codes, as JSON for the report and the tests.
+{
+  echo "{"
+  echo "  \"processes\": $PROCS,"
+  echo "  \"agents\": $N,"
+  echo "  \"mode\": \"$MODE\","
+  echo "  \"isolated\": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),"
+  echo "  \"wall_seconds\": $(python3 -c "print(round($END - $START, 3))"),"
+  echo "  \"exit_code\": $WORLD_CODE,"
+  echo "  \"exit_codes\": {"
+  sep=""
+  for name in "${NAMES[@]}"; do printf '%s    "%s": %s' "$sep" "$name" "${CODE_OF[$name]:-null}"; sep=$',\n'; done
+  echo
+  echo "  }"
+  echo "}"
+} >"$OUT/processes.json"
+
+python3 - "$OUT" <<'PY' | tee "$OUT/report.txt"
+import json, os, sys
+out = sys.argv[1]
+procs = json.load(open(os.path.join(out, "processes.json")))
+def load(name):
+    try:
+        return json.load(open(os.path.join(out, name)))
+    except Exception:
+        return None
+s, w, c = load("summary.json"), load("world_run.json"), load("certificate_report.json")
+codes = procs["exit_codes"]
+print(f"formation run: {procs['agents']} agents, {procs['processes']} processes, mode {procs['mode']}"
+      + (", isolated" if procs["isolated"] else ""))
+if c:
+    line = f"  certificate     {c.get('verdict', '?').upper()}"
+    if c.get("c_star") is not None:
+        line += f" (c* = {c['c_star']:.4g}"
+        if c.get("lambda_lower_bound") is not None:
+            line += f", lambda lower bound {c['lambda_lower_bound']:.4g}"
+        line += ")"
+    print(line)
+    if not c.get("certified") and c.get("witness_theta") is not None:
+        print(f"  witness theta   {c['witness_theta']} (lambda_2 = {c.get('witness_lambda')})")
+if s:
+    yn = lambda b: "yes" if b else "NO"
+    print(f"  steps           {s['steps']} of dt = {s['dt']} to t = {s['t_final']:.3f}")
+    if s.get("stop_reason"):
+        print(f"  STOPPED         {s['stop_reason']}")
+    print(f"  no collision    {yn(not s['collision'])} (min distance {s['min_distance']:.4f}, d_s = {s['d_s']})")
+    print(f"  connected       {yn(s['connected_throughout'])}")
+    print(f"  formation kept  {yn(s['formation_edges_kept'])}; final formation error {s['final_formation_error']:.3e}")
+    print(f"  max |u_i|       {s['max_input_norm']:.4f}")
+if w:
+    print(f"  speed           {w['steps_per_second']:.0f} steps/s over {w['run_wall_seconds']:.2f} s of stepping")
+print(f"  wall time       {procs['wall_seconds']:.2f} s (start to last exit)")
+bad = {k: v for k, v in codes.items() if v not in (0,)}
+print(f"  exit codes      world {codes.get('world')}, certifier {codes.get('certifier')}, "
+      f"agents: {sum(1 for k, v in codes.items() if k.startswith('agent_') and v == 0)} of {procs['agents']} exit 0"
+      + ("" if not bad else f"; non-zero: {bad}"))
+print(f"  files           {out}/summary.json, trajectory.csv, logs/, report.txt")
+PY
+exit "$WORLD_CODE"
