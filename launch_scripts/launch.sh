@@ -7,12 +7,15 @@
 # Usage:
 #   launch_scripts/launch.sh --scenario FILE --out DIR [--mode lockstep|realtime] [--isolated]
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
-#       [--record-every K] [--timeout S] [--no-build]
+#       [--record-every K] [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --no-build   do not run `cargo build --release` first.
+#   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
+#                       rclpy publisher in the interoperability test).
+#   --without-agent I   do not start agent I (to exercise the lost-agent report).
 #
 # Exit status: the world's (0 completed, 2 bad input, 3 stopped on a non-finite input,
 # 4 certificate refused, 5 an agent or the certificate was lost, 130/143 signal), or 2 for a
@@ -23,10 +26,10 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SELF="$ROOT/launch_scripts/launch.sh"
 ORIG_ARGS=("$@")
 
-usage() { sed -n '2,21p' "$SELF" | sed 's/^# \{0,1\}//' >&2; }
+usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$SELF" >&2; }
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
-SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600
+SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 WORLD_EXTRA=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -36,6 +39,8 @@ while [[ $# -gt 0 ]]; do
     --isolated) ISOLATED=1; shift ;;
     --allow-uncertified) ALLOW=1; shift ;;
     --no-build) BUILD=0; shift ;;
+    --no-certifier) CERTIFIER=0; shift ;;
+    --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
     --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt)
       [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
@@ -48,6 +53,7 @@ done
 [[ -n "$OUT" ]] || die "--out DIR is required"
 [[ "$MODE" == lockstep || "$MODE" == realtime ]] || die "--mode: expected lockstep or realtime, got '$MODE'"
 [[ "$TIMEOUT" =~ ^[0-9]+$ && "$TIMEOUT" -gt 0 ]] || die "--timeout: expected a positive integer, got '$TIMEOUT'"
+[[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -140,9 +146,12 @@ trap 'stop_all 2' EXIT
 
 START=$(date +%s.%N)
 echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ -n "${FORMATION_NETNS:-}" ]] && echo ', isolated network namespace'), logs in $OUT/logs" >&2
-start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
+if [[ $CERTIFIER -eq 1 ]]; then
+  start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
+fi
 start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${WORLD_EXTRA[@]}"
 for ((i = 1; i <= N; i++)); do
+  [[ $i -eq $WITHOUT ]] && continue
   start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}"
 done
 PROCS=${#NAMES[@]}

@@ -45,19 +45,16 @@ fn nan(v: Option<f64>) -> f64 {
     v.unwrap_or(f64::NAN)
 }
 
-/// The refusal reason in words, from the report.
+/// The refusal reason in words, from the report (empty when certified).
 fn reason(r: &CertificateReport) -> String {
     if r.certified {
         return String::new();
     }
-    let mut s = match r.verdict.as_str() {
+    // The witness travels in its own fields (witness_theta, witness_lambda).
+    match r.verdict.as_str() {
         "refuted" => "G(t0, theta) is not connected for every theta in Omega".to_string(),
         _ => format!("connectivity could not be certified (solver status {})", r.solver_status),
-    };
-    if let (Some(t), Some(l)) = (&r.witness_theta, r.witness_lambda) {
-        s.push_str(&format!(": at theta = {t:?} lambda_2(L(theta)) = {l}"));
     }
-    s
 }
 
 /// The message for a report.
@@ -175,7 +172,10 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     }
     let msg = to_message(&report);
     if !report.certified {
-        eprintln!("certifier: REFUSED: {}", msg.reason);
+        eprintln!(
+            "certifier: REFUSED: {}; witness theta = {:?} (lambda_2 = {})",
+            msg.reason, msg.witness_theta, msg.witness_lambda
+        );
     }
     if let Err(e) = ros::publish(&publisher, msg).await {
         eprintln!("error: certifier: cannot publish the certificate: {e}");

@@ -1,0 +1,219 @@
+#!/usr/bin/env python3
+"""Inspect a running formation system with the real ROS 2 Jazzy rclpy.
+
+Run it with the venv that launch_scripts/setup_venv.sh creates (it holds the Jazzy wheels
+and the built formation_msgs), in the same network namespace as the system:
+
+    .venv/bin/python launch_scripts/inspect.py list [--wait-for NODE ...] [--json]
+    .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
+    .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
+
+`list` prints the nodes and the topics with their types (rclpy's graph API: there is no
+ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
+the graph). `publish-certificate` publishes a formation_msgs/Certificate from rclpy
+(reliable, transient-local) and keeps it available until the world reports a final status:
+a certificate from outside the Rust code, for interoperability tests.
+
+Exit status: 0 ok, 1 timeout (the wanted nodes/topics/messages did not show up), 2 usage.
+"""
+
+import argparse
+import importlib
+import json
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+def latched_qos(depth=1):
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+    )
+
+
+def clock_qos():
+    return QoSProfile(
+        reliability=ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+    )
+
+
+def message_class(type_name):
+    """'formation_msgs/msg/AgentState' -> the Python class."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def to_plain(msg):
+    """A message as plain Python data (fields in definition order)."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {f: to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
+    if isinstance(msg, (list, tuple)) or type(msg).__name__ == "array" or hasattr(msg, "tolist"):
+        return [to_plain(x) for x in (msg.tolist() if hasattr(msg, "tolist") else msg)]
+    if isinstance(msg, float) and not math.isfinite(msg):
+        return str(msg)  # JSON has no NaN/inf
+    return msg
+
+
+def full_node_names(node):
+    out = []
+    for name, ns in node.get_node_names_and_namespaces():
+        out.append((ns.rstrip("/") + "/" + name) if ns != "/" else "/" + name)
+    return sorted(set(out))
+
+
+def spin_for(node, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
+
+
+def cmd_list(node, args):
+    deadline = time.monotonic() + args.timeout
+    wanted_nodes = set(args.wait_for or [])
+    wanted_topics = set(args.wait_for_topic or [])
+    while True:
+        nodes = full_node_names(node)
+        topics = dict(node.get_topic_names_and_types())
+        missing = (wanted_nodes - set(nodes)) | (wanted_topics - set(topics))
+        if not missing or time.monotonic() > deadline:
+            break
+        spin_for(node, 0.2)
+    if not missing:
+        # Let the topic list settle (discovery is incremental).
+        spin_for(node, args.settle)
+        nodes = full_node_names(node)
+        topics = dict(node.get_topic_names_and_types())
+    result = {
+        "nodes": nodes,
+        "topics": {t: list(types) for t, types in sorted(topics.items())},
+        "missing": sorted(missing),
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print("nodes:")
+        for n in nodes:
+            print(f"  {n}")
+        print("topics:")
+        for t, types in result["topics"].items():
+            print(f"  {t}  [{', '.join(types)}]")
+        if missing:
+            print(f"missing after {args.timeout} s: {', '.join(sorted(missing))}")
+    return 1 if missing else 0
+
+
+def cmd_echo(node, args):
+    deadline = time.monotonic() + args.timeout
+    type_name = args.type
+    while type_name is None:
+        types = dict(node.get_topic_names_and_types()).get(args.topic)
+        if types:
+            type_name = types[0]
+            break
+        if time.monotonic() > deadline:
+            print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
+            return 1
+        spin_for(node, 0.2)
+    cls = message_class(type_name)
+    qos = clock_qos() if args.topic == "/clock" else latched_qos(depth=max(1, args.count))
+    received = []
+    node.create_subscription(cls, args.topic, lambda m: received.append(m), qos)
+    while len(received) < args.count and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    plain = [to_plain(m) for m in received[: args.count]]
+    if args.json:
+        print(json.dumps({"topic": args.topic, "type": type_name, "messages": plain}, indent=2))
+    else:
+        for m in plain:
+            print(f"--- {args.topic} [{type_name}]")
+            print(json.dumps(m, indent=2))
+    if len(plain) < args.count:
+        print(f"only {len(plain)} of {args.count} messages within {args.timeout} s", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_publish_certificate(node, args):
+    from formation_msgs.msg import Certificate, GraphState
+
+    msg = Certificate()
+    msg.header.frame_id = "rclpy"
+    msg.scenario = args.scenario
+    msg.certified = not args.refused
+    msg.verdict = "refuted" if args.refused else "certified"
+    msg.reason = "published by inspect.py (rclpy)" if args.refused else ""
+    msg.c_star = float("nan")
+    msg.lambda_lower_bound = float("nan")
+    msg.lambda_upper_bound = float("nan")
+    msg.witness_theta = [0.25, -0.5] if args.refused else []
+    msg.witness_lambda = -1.0 if args.refused else float("nan")
+    msg.solver_status = "external"
+    msg.exit_code = 3 if args.refused else 0
+    msg.report_json = json.dumps({"source": "rclpy", "certified": msg.certified, "marker": args.marker})
+    pub = node.create_publisher(Certificate, "/formation/certificate", latched_qos())
+    done = []
+    node.create_subscription(
+        GraphState,
+        "/formation/graph",
+        lambda g: done.append(g.status) if g.status >= GraphState.STATUS_FINISHED else None,
+        latched_qos(),
+    )
+    pub.publish(msg)
+    print("published formation_msgs/Certificate on /formation/certificate", file=sys.stderr)
+    deadline = time.monotonic() + args.timeout
+    while not done and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(json.dumps({"published": True, "world_final_status": done[0] if done else None}))
+    return 0 if done else 1
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait (default 30)")
+    sub = p.add_subparsers(dest="command", required=True)
+    pl = sub.add_parser("list", help="nodes and topics with their types")
+    pl.add_argument("--wait-for", action="append", metavar="NODE", help="wait until this node is seen")
+    pl.add_argument("--wait-for-topic", action="append", metavar="TOPIC", help="wait until this topic is seen")
+    pl.add_argument("--settle", type=float, default=1.0, help="extra seconds of discovery (default 1)")
+    pl.add_argument("--json", action="store_true")
+    pe = sub.add_parser("echo", help="print N typed messages of a topic")
+    pe.add_argument("topic")
+    pe.add_argument("-n", "--count", type=int, default=1)
+    pe.add_argument("--type", help="message type, e.g. formation_msgs/msg/AgentState (default: from the graph)")
+    pe.add_argument("--json", action="store_true")
+    pc = sub.add_parser("publish-certificate", help="publish a Certificate from rclpy")
+    pc.add_argument("--refused", action="store_true")
+    pc.add_argument("--scenario", default="external")
+    pc.add_argument("--marker", default="", help="free text copied into report_json")
+    args = p.parse_args()
+    if args.timeout <= 0 or not math.isfinite(args.timeout):
+        p.error("--timeout: must be a positive number")
+    if args.command == "echo" and args.count < 1:
+        p.error("-n/--count: must be at least 1")
+
+    rclpy.init()
+    node = Node("inspect", namespace="/formation_tools")
+    try:
+        code = {"list": cmd_list, "echo": cmd_echo, "publish-certificate": cmd_publish_certificate}[
+            args.command
+        ](node, args)
+    except KeyboardInterrupt:
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
