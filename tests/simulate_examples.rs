@@ -77,6 +77,13 @@ fn example2_reaches_the_formation_without_collision_or_disconnection() {
     assert_eq!(lines.count(), 6001);
     let report = String::from_utf8_lossy(&run.stdout);
     assert!(report.contains("no collision           yes"), "{report}");
+    // The figures of the run.
+    let plot = Command::new(binary("world_node")).arg("plot").arg("--run").arg(&out).output().unwrap();
+    assert!(plot.status.success(), "{}", String::from_utf8_lossy(&plot.stderr));
+    for figure in ["trajectories.svg", "min_distance.svg", "velocity_disagreement.svg"] {
+        let svg = std::fs::read_to_string(out.join(figure)).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("example2"), "{figure}");
+    }
 }
 
 #[test]

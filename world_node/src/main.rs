@@ -1,6 +1,8 @@
 //! `world_node`: the simulated world.
 //!
 //! - `world_node simulate --scenario FILE --out DIR`: the whole run in one process.
+//! - `world_node run --scenario FILE`: the ROS 2 world node of the distributed run.
+//! - `world_node plot --run DIR`: SVG figures of a finished run.
 //!
 //! Exit status: 0 the run completed (whatever the objectives say), 2 bad input,
 //! 3 the run stopped early (non-finite input; see summary.json), 1 other failures.
@@ -31,6 +33,15 @@ enum Command {
     Simulate(SimulateArgs),
     /// Runs the world as the ROS 2 node /formation/world (agents are separate processes).
     Run(run::RunArgs),
+    /// Draws a finished run (trajectories.svg, min_distance.svg, velocity_disagreement.svg).
+    Plot(PlotArgs),
+}
+
+#[derive(clap::Args)]
+struct PlotArgs {
+    /// A run folder holding summary.json and trajectory.csv.
+    #[arg(long)]
+    run: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -63,6 +74,22 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Simulate(args) => run_simulate(args),
         Command::Run(args) => run::main(args),
+        Command::Plot(args) => run_plot(args),
+    }
+}
+
+fn run_plot(args: PlotArgs) -> ExitCode {
+    match world_node::plot::plot_run(&args.run) {
+        Ok(files) => {
+            for f in files {
+                println!("wrote {}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
     }
 }
 
