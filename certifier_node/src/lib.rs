@@ -40,7 +40,7 @@ use nalgebra::DMatrix;
 
 use basis::{default_ground_node, reduced_laplacian, BasisKind, SymMatPoly};
 use monomials::{half_degree, power_vector_len};
-use problems::{build_margin, build_theorem1, pattern_of, Built};
+use problems::{build_margin, build_theorem1, Built, Sparsity};
 use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
 use verify::{verify_margin, verify_theorem1, Verification};
@@ -101,6 +101,8 @@ pub struct CertifyOptions {
     pub max_dense_gram: usize,
     /// Sampling effort; `None` = [`SearchBudget::for_size`].
     pub search: Option<SearchBudget>,
+    /// How the structured formulation exploits sparsity.
+    pub sparsity: Sparsity,
 }
 
 impl Default for CertifyOptions {
@@ -117,6 +119,7 @@ impl Default for CertifyOptions {
             auto_dense_limit: 80,
             max_dense_gram: 160,
             search: None,
+            sparsity: Sparsity::Cliques,
         }
     }
 }
@@ -189,8 +192,10 @@ pub struct CertificateReport {
     pub margin_solver_status: String,
     pub sdp_size: SdpSize,
     pub margin_sdp_size: Option<SdpSize>,
-    /// Build + solve time of the SDPs.
+    /// Build + solve + verification time of the SDPs (wall clock).
     pub solve_seconds: f64,
+    /// The same, CPU time of the certifying thread (robust to a busy machine).
+    pub solve_cpu_seconds: f64,
     pub sampling_seconds: f64,
     pub iterations: u32,
     pub p_degree: u32,
@@ -374,6 +379,7 @@ pub fn certify(
     let mut notes: Vec<String> = Vec::new();
     let tol = options.certify_tol;
     let start = Instant::now();
+    let cpu_start = sdp::thread_cpu_seconds();
 
     // ---- SDPs.
     let ground = options
@@ -403,7 +409,7 @@ pub fn certify(
                 reduced_laplacian(scenario, BasisKind::Orthonormal)
             };
             let mut g = solve_built(
-                build_margin(&lhat_orth, constraints, d_r, None),
+                build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense),
                 &options.solver,
             );
             if g.sol.has_point() {
@@ -418,9 +424,8 @@ pub fn certify(
         _ => {
             let kind = BasisKind::Grounded { node: ground };
             lhat_main = reduced_laplacian(scenario, kind);
-            let pattern = pattern_of(&lhat_main);
             let mut m = solve_built(
-                build_margin(&lhat_main, constraints, d_r, Some(&pattern)),
+                build_margin(&lhat_main, constraints, d_r, options.sparsity),
                 &options.solver,
             );
             if m.sol.has_point() {
@@ -437,6 +442,7 @@ pub fn certify(
         }
     }
     let solve_seconds = start.elapsed().as_secs_f64();
+    let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
 
     // ---- Sampling: upper bound and witness.
     let t_sample = Instant::now();
@@ -557,6 +563,7 @@ pub fn certify(
         sdp_size: main.sol.size.clone(),
         margin_sdp_size: margin.as_ref().map(|g| g.sol.size.clone()),
         solve_seconds,
+        solve_cpu_seconds,
         sampling_seconds,
         iterations: main.sol.iterations,
         p_degree: 2 * d_p,

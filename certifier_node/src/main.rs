@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use certifier_node::basis::BasisKind;
 use certifier_node::bench::{bench_one, run_bench};
+use certifier_node::problems::Sparsity;
 use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify, CertifyOptions, Formulation, EXIT_BAD_INPUT};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -43,6 +44,16 @@ enum BasisArg {
     Incidence,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum SparsityArg {
+    /// node-aligned clique blocks from a chordal extension of L_g's pattern
+    Cliques,
+    /// one sparse cone; Clarabel's chordal decomposition splits it
+    Pattern,
+    /// dense multipliers and Gram matrix
+    Dense,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run as the ROS 2 node /formation/certifier: certify, publish on /formation/certificate.
@@ -67,6 +78,9 @@ enum Cmd {
         /// Agent (1-based) removed for the grounded Laplacian (structured); default: highest degree.
         #[arg(long)]
         ground: Option<usize>,
+        /// How the structured formulation exploits sparsity.
+        #[arg(long, value_enum, default_value = "cliques")]
+        sparsity: SparsityArg,
         /// Certified iff the verified c* exceeds this.
         #[arg(long, default_value_t = 1e-6)]
         tol: f64,
@@ -125,6 +139,7 @@ fn main() -> ExitCode {
             p_degree,
             r_degree,
             ground,
+            sparsity,
             tol,
             json,
             verbose,
@@ -142,6 +157,11 @@ fn main() -> ExitCode {
                 p_degree,
                 r_degree,
                 certify_tol: tol,
+                sparsity: match sparsity {
+                    SparsityArg::Cliques => Sparsity::Cliques,
+                    SparsityArg::Pattern => Sparsity::Pattern,
+                    SparsityArg::Dense => Sparsity::Dense,
+                },
                 ..CertifyOptions::default()
             };
             options.solver.verbose = verbose;

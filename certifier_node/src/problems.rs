@@ -25,7 +25,10 @@ use formation_core::{Monomial, Poly};
 use crate::basis::SymMatPoly;
 use crate::monomials::{half_degree, power_vector};
 use crate::sdp::{LinExpr, SdpProblem};
-use crate::sos::{gram_constraint, gram_variable, lyapunov_product, AffMat, GramInfo};
+use crate::sos::{
+    chordal_extension, gram_constraint, gram_variable, lyapunov_product, AffMat, GramInfo,
+    GramLayout,
+};
 
 /// An assembled SDP and where its parts are.
 #[derive(Clone, Debug)]
@@ -79,7 +82,14 @@ pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u3
     h.normalize();
     let d_h = half_degree(deg_h(lhat.degree(), 2 * d_p, constraints, d_r));
     let gram_monos = power_vector(r, d_h);
-    let gram = gram_constraint(&mut problem, "S", &h, &gram_monos, None, Some(c));
+    let gram = gram_constraint(
+        &mut problem,
+        "S",
+        &h,
+        &gram_monos,
+        GramLayout::Dense,
+        Some(c),
+    );
     Built {
         problem,
         objective_var: c,
@@ -93,15 +103,39 @@ pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u3
     }
 }
 
-/// The margin program; `pattern` (off-diagonal pairs a < b) restricts R_i and S.
+/// How the margin program exploits sparsity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sparsity {
+    /// Dense R_i and S.
+    Dense,
+    /// R_i and the off-diagonal blocks of S restricted to L_hat's pattern, one PSD cone
+    /// each; Clarabel's chordal decomposition splits them.
+    Pattern,
+    /// Same restriction, but S is written as a sum of clique blocks over a chordal
+    /// extension of L_hat's pattern computed here on the node graph (minimum degree), so the
+    /// cones are node-aligned (N-1 nodes, not (N-1) l Gram rows).
+    Cliques,
+}
+
+/// The margin program.
 pub fn build_margin(
     lhat: &SymMatPoly,
     constraints: &[Poly],
     d_r: u32,
-    pattern: Option<&BTreeSet<(usize, usize)>>,
+    sparsity: Sparsity,
 ) -> Built {
     let n1 = lhat.dim;
     let r = lhat.nvars;
+    let base = pattern_of(lhat);
+    let (pattern, cliques) = match sparsity {
+        Sparsity::Dense => (None, Vec::new()),
+        Sparsity::Pattern => (Some(base), Vec::new()),
+        Sparsity::Cliques => {
+            let (ext, cliques) = chordal_extension(n1, &base);
+            (Some(ext), cliques)
+        }
+    };
     let mut problem = SdpProblem::default();
     let gamma = problem.new_var("gamma");
     problem.objective = vec![(gamma, -1.0)];
@@ -111,14 +145,28 @@ pub fn build_margin(
     let r_monos = power_vector(r, d_r);
     let mut r_blocks = Vec::new();
     for (k, s) in constraints.iter().enumerate() {
-        let (rm, blk) = gram_variable(&mut problem, &format!("R{k}"), n1, &r_monos, pattern);
+        let (rm, blk) = gram_variable(
+            &mut problem,
+            &format!("R{k}"),
+            n1,
+            &r_monos,
+            pattern.as_ref(),
+        );
         target.add_times_poly(&rm, s, -1.0);
         r_blocks.push(blk);
     }
     target.normalize();
     let d_h = half_degree(deg_h(lhat.degree(), 0, constraints, d_r));
     let gram_monos = power_vector(r, d_h);
-    let gram = gram_constraint(&mut problem, "S", &target, &gram_monos, pattern, None);
+    let layout = match (&pattern, sparsity) {
+        (None, _) => GramLayout::Dense,
+        (Some(p), Sparsity::Cliques) => GramLayout::Cliques {
+            pattern: p,
+            cliques: &cliques,
+        },
+        (Some(p), _) => GramLayout::Sparse(p),
+    };
+    let gram = gram_constraint(&mut problem, "S", &target, &gram_monos, layout, None);
     Built {
         problem,
         objective_var: gamma,

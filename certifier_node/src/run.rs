@@ -53,14 +53,20 @@ fn reason(r: &CertificateReport) -> String {
     // The witness travels in its own fields (witness_theta, witness_lambda).
     match r.verdict.as_str() {
         "refuted" => "G(t0, theta) is not connected for every theta in Omega".to_string(),
-        _ => format!("connectivity could not be certified (solver status {})", r.solver_status),
+        _ => format!(
+            "connectivity could not be certified (solver status {})",
+            r.solver_status
+        ),
     }
 }
 
 /// The message for a report.
 pub fn to_message(r: &CertificateReport) -> Certificate {
     Certificate {
-        header: Header { stamp: Time::from_secs_f64(0.0), frame_id: String::new() },
+        header: Header {
+            stamp: Time::from_secs_f64(0.0),
+            frame_id: String::new(),
+        },
         scenario: r.scenario.clone(),
         certified: r.certified,
         verdict: r.verdict.clone(),
@@ -118,8 +124,14 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     };
     let (tx, mut rx) = mpsc::unbounded_channel();
     let io = (|| -> Result<_, ros::RosError> {
-        let p = node.publisher::<Certificate>(NAMESPACE, "certificate", types::CERTIFICATE, qos::state())?;
-        let g = node.subscription::<GraphState>(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
+        let p = node.publisher::<Certificate>(
+            NAMESPACE,
+            "certificate",
+            types::CERTIFICATE,
+            qos::state(),
+        )?;
+        let g =
+            node.subscription::<GraphState>(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
         Ok((p, g))
     })();
     let (publisher, graph) = match io {
@@ -137,7 +149,10 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
             let _ = tx.send(Event::Signal(code));
         });
     }
-    eprintln!("certifier: certifying the initial uncertain topology of '{}'", scenario.name);
+    eprintln!(
+        "certifier: certifying the initial uncertain topology of '{}'",
+        scenario.name
+    );
     let started = Instant::now();
     // The SDP is CPU-bound: off the event loop, so signals are still handled.
     let solve = tokio::task::spawn_blocking(move || certify(&scenario, &CertifyOptions::default()));
@@ -163,7 +178,10 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
         }
     };
     eprint!("{}", report.summary());
-    eprintln!("certifier: computed in {:.2} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "certifier: computed in {:.2} s",
+        started.elapsed().as_secs_f64()
+    );
     if let Some(path) = &args.json_out {
         let text = serde_json::to_string_pretty(&report).unwrap_or_default();
         if let Err(e) = std::fs::write(path, text + "\n") {
@@ -203,9 +221,14 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
             Some(Some(Event::Graph(g))) => {
                 if matches!(
                     g.status,
-                    GraphState::STATUS_FINISHED | GraphState::STATUS_ABORTED | GraphState::STATUS_REFUSED
+                    GraphState::STATUS_FINISHED
+                        | GraphState::STATUS_ABORTED
+                        | GraphState::STATUS_REFUSED
                 ) {
-                    eprintln!("certifier: the world reports status {} at step {}; leaving", g.status, g.step);
+                    eprintln!(
+                        "certifier: the world reports status {} at step {}; leaving",
+                        g.status, g.step
+                    );
                     break;
                 }
             }

@@ -194,6 +194,8 @@ pub struct SdpSolution {
     pub objective: f64,
     pub iterations: u32,
     pub seconds: f64,
+    /// CPU time of the solving thread.
+    pub cpu_seconds: f64,
     pub size: SdpSize,
 }
 
@@ -302,7 +304,9 @@ impl SdpProblem {
 
     /// Solves with Clarabel.
     pub fn solve(&self, settings: &SolveSettings) -> SdpSolution {
+        single_threaded_blas();
         let start = Instant::now();
+        let cpu_start = thread_cpu_seconds();
         let (a, b, cones, size) = self.assemble();
         let mut q = vec![0.0; self.nvars];
         for &(v, c) in &self.objective {
@@ -318,6 +322,17 @@ impl SdpProblem {
             .tol_gap_rel(settings.tol)
             .tol_feas(settings.tol)
             .max_threads(1)
+            .chordal_decomposition_merge_method(
+                std::env::var("CERT_MERGE").unwrap_or("clique_graph".into()),
+            )
+            .chordal_decomposition_compact(std::env::var("CERT_COMPACT").map_or(true, |v| v == "1"))
+            .direct_solve_method(std::env::var("CERT_SOLVER").unwrap_or("auto".into()))
+            .iterative_refinement_max_iter(
+                std::env::var("CERT_IR").map_or(10, |v| v.parse().unwrap()),
+            )
+            .iterative_refinement_reltol(
+                std::env::var("CERT_IRTOL").map_or(1e-13, |v| v.parse().unwrap()),
+            )
             .build()
             .expect("valid Clarabel settings");
         let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, s) {
@@ -329,11 +344,17 @@ impl SdpProblem {
                     objective: f64::NAN,
                     iterations: 0,
                     seconds: start.elapsed().as_secs_f64(),
+                    cpu_seconds: 0.0,
                     size,
                 }
             }
         };
         solver.solve();
+        if std::env::var("CERT_TIMERS").is_ok() {
+            if let Some(t) = &solver.timers {
+                t.print();
+            }
+        }
         let sol = &solver.solution;
         SdpSolution {
             status: sol.status,
@@ -341,9 +362,35 @@ impl SdpProblem {
             objective: sol.obj_val,
             iterations: sol.iterations,
             seconds: start.elapsed().as_secs_f64(),
+            cpu_seconds: thread_cpu_seconds() - cpu_start,
             size,
         }
     }
+}
+
+extern "C" {
+    fn openblas_set_num_threads(num_threads: std::os::raw::c_int);
+}
+
+/// The PSD cones' BLAS/LAPACK calls are on blocks of a few dozen rows, where OpenBLAS's
+/// threads only spin (measured: sched_yield in the profile); one thread is faster.
+fn single_threaded_blas() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    // SAFETY: a plain setter of OpenBLAS's global thread count, called once before use.
+    ONCE.call_once(|| unsafe { openblas_set_num_threads(1) });
+}
+
+/// CPU time of the calling thread (Linux /proc/thread-self/schedstat; 0 elsewhere), so
+/// that measurements are meaningful on a shared machine.
+pub fn thread_cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|t| {
+            t.split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<f64>().ok())
+        })
+        .map_or(0.0, |ns| ns * 1e-9)
 }
 
 fn drop_zeros(a: CscMatrix<f64>) -> CscMatrix<f64> {

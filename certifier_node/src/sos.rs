@@ -172,8 +172,8 @@ pub fn gram_variable(
 /// What [`gram_constraint`] built.
 #[derive(Clone, Debug, Default)]
 pub struct GramInfo {
-    /// Index of the PSD block in `problem.blocks`.
-    pub block: usize,
+    /// Indices of the PSD blocks in `problem.blocks` (one, or one per clique).
+    pub blocks: Vec<usize>,
     /// Gram dimension s * l before and after removing identically zero rows.
     pub full_dim: usize,
     pub dim: usize,
@@ -182,6 +182,25 @@ pub struct GramInfo {
     pub deltas: usize,
     /// Coefficient equations that no Gram entry can absorb (added as equality rows).
     pub unmatched: usize,
+    /// Dimensions of the clique blocks (empty without a decomposition).
+    pub clique_dims: Vec<usize>,
+}
+
+/// How the Gram matrix is laid out.
+#[derive(Clone, Debug, Default)]
+pub enum GramLayout<'a> {
+    /// One dense block.
+    #[default]
+    Dense,
+    /// One block; off-diagonal node pairs outside `pattern` are structural zeros (Clarabel's
+    /// chordal decomposition sees them).
+    Sparse(&'a BTreeSet<(usize, usize)>),
+    /// S = sum over cliques C of E_C^T X_C E_C with X_C >= 0 (Agler's theorem; exact for a
+    /// chordal pattern). `pattern` must be chordal with maximal cliques `cliques` (node sets).
+    Cliques {
+        pattern: &'a BTreeSet<(usize, usize)>,
+        cliques: &'a [Vec<usize>],
+    },
 }
 
 /// Adds "target(theta) = Phi(S) with S - identity_var * I >= 0" (or S >= 0 without
@@ -189,17 +208,27 @@ pub struct GramInfo {
 ///
 /// `identity_var` is the Gram-space c of Theorem 1 (eq. 12): c I_{(N-1) l} subtracted from
 /// the Gram matrix, which in polynomial space is c * phi^T phi * I = c (1 + |theta|^2 + ...) I.
+/// It needs a single block (Dense or Sparse layout).
 pub fn gram_constraint(
     problem: &mut SdpProblem,
     name: &str,
     target: &AffMat,
     monos: &[Monomial],
-    pattern: Option<&BTreeSet<(usize, usize)>>,
+    layout: GramLayout<'_>,
     identity_var: Option<usize>,
 ) -> GramInfo {
     let s = target.dim;
     let l = monos.len();
     let g = |a: usize, i: usize| a * l + i;
+    let pattern = match &layout {
+        GramLayout::Dense => None,
+        GramLayout::Sparse(p) => Some(*p),
+        GramLayout::Cliques { pattern, .. } => Some(*pattern),
+    };
+    assert!(
+        identity_var.is_none() || !matches!(layout, GramLayout::Cliques { .. }),
+        "Gram-space identity needs a single block"
+    );
     type Key = (usize, usize, Monomial);
     // Group the Gram entries by the coefficient equation they enter.
     let mut groups: BTreeMap<Key, Vec<((usize, usize), f64)>> = BTreeMap::new();
@@ -257,33 +286,65 @@ pub fn gram_constraint(
             }
         }
     }
-    // Compressed indices.
+    // Containers: (block position, local index of each global Gram row or MAX).
     let full_dim = s * l;
-    let mut new_index = vec![usize::MAX; full_dim];
-    let mut next = 0;
-    for (k, slot) in new_index.iter_mut().enumerate() {
-        if !removed.contains(&k) {
-            *slot = next;
-            next += 1;
+    let node_sets: Vec<Vec<usize>> = match &layout {
+        GramLayout::Cliques { cliques, .. } => cliques.to_vec(),
+        _ => vec![(0..s).collect()],
+    };
+    let mut local: Vec<Vec<usize>> = Vec::new();
+    let mut blocks: Vec<PsdBlock> = Vec::new();
+    // For each node, the containers holding it.
+    let mut holders: Vec<Vec<usize>> = vec![Vec::new(); s];
+    for (k, nodes) in node_sets.iter().enumerate() {
+        let mut idx = vec![usize::MAX; full_dim];
+        let mut next = 0;
+        let mut sorted = nodes.clone();
+        sorted.sort_unstable();
+        for &a in &sorted {
+            holders[a].push(k);
+            for i in 0..l {
+                if !removed.contains(&g(a, i)) {
+                    idx[g(a, i)] = next;
+                    next += 1;
+                }
+            }
         }
+        let block_name = if node_sets.len() == 1 {
+            name.to_string()
+        } else {
+            format!("{name}.C{k}")
+        };
+        blocks.push(PsdBlock::new(block_name, next));
+        local.push(idx);
     }
-    let mut block = PsdBlock::new(name, next);
     let mut info = GramInfo {
-        block: 0,
+        blocks: Vec::new(),
         full_dim,
-        dim: next,
+        dim: full_dim - removed.len(),
         removed_rows: removed.len(),
         deltas: 0,
         unmatched: 0,
+        clique_dims: Vec::new(),
     };
     let mut seen_keys: BTreeSet<(usize, usize, Monomial)> = BTreeSet::new();
     for (key, entries) in &groups {
         seen_keys.insert(key.clone());
         let rhs = rhs_of(key);
-        let live: Vec<_> = entries
-            .iter()
-            .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
-            .collect();
+        // Expand to container entries: (container, local row, local col, multiplicity).
+        let mut live: Vec<(usize, usize, usize, f64)> = Vec::new();
+        for &((r, c), m) in entries {
+            if removed.contains(&r) || removed.contains(&c) {
+                continue;
+            }
+            for &k in &holders[key.0] {
+                if key.0 != key.1 && !holders[key.1].contains(&k) {
+                    continue;
+                }
+                let (lr, lc) = (local[k][r], local[k][c]);
+                live.push((k, lr.min(lc), lr.max(lc), m));
+            }
+        }
         if live.is_empty() {
             if !rhs.is_zero() {
                 problem.equalities.push(rhs);
@@ -292,20 +353,16 @@ pub fn gram_constraint(
             continue;
         }
         // Entry 0 absorbs rhs - sum of the free ones (the deltas).
-        let (first, m0) = *live[0];
+        let (k0, r0, c0, m0) = live[0];
         let mut e0 = rhs.scaled(1.0 / m0);
-        for &&((r, c), m) in &live[1..] {
-            let d = problem.new_var(format!("{name}.delta[{r},{c}]"));
+        for &(k, r, c, m) in &live[1..] {
+            let d = problem.new_var(format!("{name}.delta[{k}:{r},{c}]"));
             info.deltas += 1;
             e0.add_var(d, -m / m0);
-            block
-                .entries
-                .insert((new_index[r], new_index[c]), LinExpr::var(d, 1.0));
+            blocks[k].entries.insert((r, c), LinExpr::var(d, 1.0));
         }
         if !e0.is_zero() {
-            block
-                .entries
-                .insert((new_index[first.0], new_index[first.1]), e0);
+            blocks[k0].entries.insert((r0, c0), e0);
         }
     }
     // Target coefficients no Gram entry can produce must vanish.
@@ -321,18 +378,78 @@ pub fn gram_constraint(
             }
         }
     }
-    if let Some(c) = identity_var {
-        for k in 0..block.dim {
-            block.entries.entry((k, k)).or_default().add_var(c, -1.0);
+    let decomposed = node_sets.len() > 1;
+    for mut block in blocks {
+        if let Some(c) = identity_var {
+            for k in 0..block.dim {
+                block.entries.entry((k, k)).or_default().add_var(c, -1.0);
+            }
+        }
+        for e in block.entries.values_mut() {
+            e.normalize();
+        }
+        block.entries.retain(|_, e| !e.is_zero());
+        if decomposed {
+            info.clique_dims.push(block.dim);
+        }
+        problem.blocks.push(block);
+        info.blocks.push(problem.blocks.len() - 1);
+    }
+    info
+}
+
+/// A chordal extension of the graph on `n` nodes with off-diagonal `pattern` (pairs a < b),
+/// by greedy minimum-degree elimination (ties: lowest index), and its maximal cliques.
+/// Returns (extended pattern, cliques).
+pub fn chordal_extension(
+    n: usize,
+    pattern: &BTreeSet<(usize, usize)>,
+) -> (BTreeSet<(usize, usize)>, Vec<Vec<usize>>) {
+    let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for &(a, b) in pattern {
+        adj[a].insert(b);
+        adj[b].insert(a);
+    }
+    let mut extended = pattern.clone();
+    let mut eliminated = vec![false; n];
+    let mut candidates: Vec<Vec<usize>> = Vec::new();
+    for _ in 0..n {
+        let v = (0..n)
+            .filter(|&v| !eliminated[v])
+            .min_by_key(|&v| (adj[v].len(), v))
+            .expect("a node is left");
+        let nb: Vec<usize> = adj[v].iter().copied().collect();
+        for (x, &a) in nb.iter().enumerate() {
+            for &b in &nb[x + 1..] {
+                if adj[a].insert(b) {
+                    adj[b].insert(a);
+                    extended.insert((a.min(b), a.max(b)));
+                }
+            }
+        }
+        for &a in &nb {
+            adj[a].remove(&v);
+        }
+        let mut clique = nb;
+        clique.push(v);
+        clique.sort_unstable();
+        candidates.push(clique);
+        eliminated[v] = true;
+        adj[v].clear();
+    }
+    // Keep the maximal ones.
+    let mut cliques: Vec<Vec<usize>> = Vec::new();
+    candidates.sort_by_key(|c| std::cmp::Reverse(c.len()));
+    for c in candidates {
+        let contained = cliques
+            .iter()
+            .any(|big| c.iter().all(|x| big.binary_search(x).is_ok()));
+        if !contained {
+            cliques.push(c);
         }
     }
-    for e in block.entries.values_mut() {
-        e.normalize();
-    }
-    block.entries.retain(|_, e| !e.is_zero());
-    problem.blocks.push(block);
-    info.block = problem.blocks.len() - 1;
-    info
+    cliques.sort();
+    (extended, cliques)
 }
 
 /// Phi(S) for a numeric Gram matrix S in node-major order (tests and verification).
@@ -394,12 +511,12 @@ mod tests {
         target.add_data(&f, 1.0);
         let mut p = SdpProblem::default();
         let monos = power_vector(1, 2);
-        let info = gram_constraint(&mut p, "S", &target, &monos, None, None);
+        let info = gram_constraint(&mut p, "S", &target, &monos, GramLayout::Dense, None);
         assert_eq!(info.dim, 3);
         assert_eq!(info.deltas, 1); // Example 1 has exactly one delta.
         for delta in [-3.0, 0.0, 2.5] {
             let x = vec![delta; p.nvars];
-            let smat = p.blocks[info.block].eval(&x);
+            let smat = p.blocks[info.blocks[0]].eval(&x);
             for t in [-1.3, 0.0, 0.7, 2.0] {
                 let got = phi_of(&smat, 1, &monos, &[t])[(0, 0)];
                 let want = 7.0 * t.powi(4) + 2.0 * t.powi(3) + 4.0 * t * t + 6.0 * t + 9.0;
@@ -415,7 +532,14 @@ mod tests {
         let mut target = AffMat::new(2);
         target.add_data(&f, 1.0);
         let mut p = SdpProblem::default();
-        let info = gram_constraint(&mut p, "S", &target, &power_vector(1, 1), None, None);
+        let info = gram_constraint(
+            &mut p,
+            "S",
+            &target,
+            &power_vector(1, 1),
+            GramLayout::Dense,
+            None,
+        );
         assert_eq!(info.full_dim, 4);
         assert_eq!(info.removed_rows, 1);
         assert_eq!(info.dim, 3);
@@ -442,7 +566,14 @@ mod tests {
         target.add_identity_var(gamma, &vec![0], -1.0);
         target.add_times_poly(&r, &s, -1.0);
         target.normalize();
-        gram_constraint(&mut p, "S", &target, &power_vector(1, 1), None, None);
+        gram_constraint(
+            &mut p,
+            "S",
+            &target,
+            &power_vector(1, 1),
+            GramLayout::Dense,
+            None,
+        );
         let sol = p.solve(&SolveSettings::default());
         assert!(sol.has_point(), "{:?}", sol.status);
         let want = 2.0 - 2f64.sqrt();

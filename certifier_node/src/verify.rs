@@ -70,6 +70,27 @@ pub fn matrix_norm_max(m: &SymMatPoly, bounds: &[(f64, f64)]) -> f64 {
     rows.into_iter().fold(0.0, f64::max)
 }
 
+/// lambda_min of the Gram matrix; for a clique decomposition S = sum_C E_C^T X_C E_C, the
+/// bound S >= -(sum_C max(0, -lambda_min(X_C))) I (each E_C^T E_C <= I), reported as a
+/// (conservative) smallest eigenvalue.
+pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
+    let eigs: Vec<f64> = built
+        .gram
+        .blocks
+        .iter()
+        .map(|&b| built.problem.blocks[b].min_eigenvalue(x))
+        .collect();
+    if eigs.len() == 1 {
+        return eigs[0];
+    }
+    let negative: f64 = eigs.iter().map(|e| (-e).max(0.0)).sum();
+    if negative > 0.0 {
+        -negative
+    } else {
+        eigs.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
 fn r_correction(
     built: &Built,
     x: &[f64],
@@ -95,7 +116,7 @@ pub fn verify_margin(
     bounds: &[(f64, f64)],
 ) -> Verification {
     let raw = x[built.objective_var];
-    let gram = built.problem.blocks[built.gram.block].min_eigenvalue(x);
+    let gram = gram_min_eigenvalue(built, x);
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let w_h = basis_weight_max(&built.gram_monos, bounds);
     let verified = raw - (-gram).max(0.0) * w_h - r_corr;
@@ -117,7 +138,7 @@ pub fn verify_theorem1(
     bounds: &[(f64, f64)],
 ) -> Verification {
     let raw = x[built.objective_var];
-    let gram = built.problem.blocks[built.gram.block].min_eigenvalue(x);
+    let gram = gram_min_eigenvalue(built, x);
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let p_eig = built
         .p_block
