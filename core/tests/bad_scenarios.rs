@@ -6,6 +6,7 @@ use formation_core::Scenario;
 const BASE: &str = include_str!("../../scenarios/example2.toml");
 
 /// (what is wrong, text to replace, replacement, expected field, expected reason fragment)
+#[rustfmt::skip]
 const CASES: &[(&str, &str, &str, &str, &str)] = &[
     ("TOML syntax", "r_s = 8.0", "r_s = = 8.0", "line 20, column 7", "extra `=`"),
     ("unknown key", "r_z = 2.5", "r_zz = 2.5", "scenario", "unknown field `r_zz`"),
@@ -49,14 +50,21 @@ fn the_base_scenario_is_valid() {
 fn every_malformed_scenario_names_its_field_and_reason() {
     assert!(CASES.len() >= 15);
     for (what, from, to, field, reason) in CASES {
-        assert!(BASE.contains(from), "{what}: the base scenario has no '{from}'");
+        assert!(
+            BASE.contains(from),
+            "{what}: the base scenario has no '{from}'"
+        );
         let text = BASE.replacen(from, to, 1);
         let error = match Scenario::from_toml_str(&text) {
             Ok(_) => panic!("{what}: accepted"),
             Err(e) => e,
         };
         let shown = error.to_string();
-        assert!(error.field.contains(field), "{what}: field '{}' (wanted '{field}'): {shown}", error.field);
+        assert!(
+            error.field.contains(field),
+            "{what}: field '{}' (wanted '{field}'): {shown}",
+            error.field
+        );
         assert!(shown.contains(reason), "{what}: '{shown}' lacks '{reason}'");
     }
 }
