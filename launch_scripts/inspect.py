@@ -17,16 +17,23 @@ a certificate from outside the Rust code, for interoperability tests.
 Exit status: 0 ok, 1 timeout (the wanted nodes/topics/messages did not show up), 2 usage.
 """
 
-import argparse
-import importlib
-import json
-import math
+import os
 import sys
-import time
 
-import rclpy
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+# This file is named like the standard library's `inspect`, which rclpy imports: drop this
+# script's own directory from the module path first so that the standard one is found.
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 
 def latched_qos(depth=1):

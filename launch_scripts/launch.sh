@@ -65,6 +65,8 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
 SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
+# No stale results from an earlier run in the same folder.
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 
 if [[ $BUILD -eq 1 ]]; then

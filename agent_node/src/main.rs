@@ -432,8 +432,8 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
                 }
                 GraphState::STATUS_ABORTED => {
                     eprintln!(
-                        "agent {id}: the world aborted the run at step {}: {}",
-                        g.step, g.reason
+                        "agent {id}: the world aborted the run at step {} ({sent} commands sent, last for step {:?}): {}",
+                        g.step, agent.last_sent, g.reason
                     );
                     break exit::LOST;
                 }

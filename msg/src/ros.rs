@@ -248,8 +248,20 @@ where
     })
 }
 
-/// Resolves on SIGINT or SIGTERM with the matching exit code ([`exit::SIGINT`],
-/// [`exit::SIGTERM`]).
+/// Set to the exit code of the first SIGINT/SIGTERM (0 while none arrived).
+static STOP_REQUESTED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// The exit code of a SIGINT/SIGTERM received so far, if any.
+pub fn stop_requested() -> Option<u8> {
+    match STOP_REQUESTED.load(std::sync::atomic::Ordering::SeqCst) {
+        0 => None,
+        c => Some(c),
+    }
+}
+
+/// Resolves on the first SIGINT or SIGTERM with the matching exit code ([`exit::SIGINT`],
+/// [`exit::SIGTERM`]) and records it ([`stop_requested`]). A second signal exits the process
+/// at once with that code (the escape hatch if a clean shutdown is stuck).
 pub async fn shutdown_signal() -> u8 {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut int), Ok(mut term)) =
@@ -259,26 +271,51 @@ pub async fn shutdown_signal() -> u8 {
         futures::future::pending::<()>().await;
         return exit::FAILURE;
     };
-    tokio::select! {
+    let first = tokio::select! {
         _ = int.recv() => exit::SIGINT,
         _ = term.recv() => exit::SIGTERM,
-    }
+    };
+    STOP_REQUESTED.store(first, std::sync::atomic::Ordering::SeqCst);
+    tokio::task::spawn_local(async move {
+        let second = tokio::select! {
+            _ = int.recv() => exit::SIGINT,
+            _ = term.recv() => exit::SIGTERM,
+        };
+        eprintln!("second signal: exiting now");
+        std::process::exit(second as i32);
+    });
+    first
 }
 
-/// Publishes `msg`, retrying briefly if the writer's buffer is momentarily full.
-pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(p: &Publisher<M>, msg: M) -> Result<(), RosError> {
-    let mut last = None;
-    for _ in 0..50 {
+/// Publishes `msg`. A reliable writer whose send window is full waits (up to 1 s per
+/// attempt, see [`qos::latched`]); this retries for up to `PUBLISH_PATIENCE` in all, and
+/// gives up early when a stop signal arrived.
+pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
+    p: &Publisher<M>,
+    msg: M,
+) -> Result<(), RosError> {
+    let until = std::time::Instant::now() + PUBLISH_PATIENCE;
+    loop {
         match p.async_publish(msg.clone()).await {
             Ok(()) => return Ok(()),
             Err(e) => {
-                last = Some(format!("{e:?}"));
+                if let Some(code) = stop_requested() {
+                    return Err(RosError(format!("publish abandoned: stop signal (exit {code})")));
+                }
+                if std::time::Instant::now() >= until {
+                    return Err(RosError(format!(
+                        "publish failed for {} s: {e:?}",
+                        PUBLISH_PATIENCE.as_secs()
+                    )));
+                }
                 tokio::time::sleep(Duration::from_millis(10)).await;
             }
         }
     }
-    Err(RosError(format!("publish failed: {}", last.unwrap_or_default())))
 }
+
+/// How long [`publish`] keeps trying.
+pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
 
 /// The (package, Type) pair of each message type.
 pub mod types {

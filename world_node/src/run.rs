@@ -198,6 +198,9 @@ struct Io {
     clock: Publisher<Clock>,
     cmd_subs: Vec<tokio::task::JoinHandle<()>>,
     rx: mpsc::UnboundedReceiver<Event>,
+    /// Commands that arrived while the world still waited for the certificate (agents may
+    /// receive it first): kept for step 0, applied only once the world runs.
+    backlog: std::collections::VecDeque<Event>,
     prefetch_radius: f64,
     within: Vec<usize>,
 }
@@ -245,9 +248,21 @@ impl Io {
             clock,
             cmd_subs,
             rx,
+            backlog: std::collections::VecDeque::new(),
             prefetch_radius,
             within: Vec::new(),
         })
+    }
+
+    /// The next event: the backlog first, then the network, until `deadline`.
+    async fn next_event(
+        &mut self,
+        deadline: tokio::time::Instant,
+    ) -> Result<Option<Event>, tokio::time::error::Elapsed> {
+        if let Some(e) = self.backlog.pop_front() {
+            return Ok(Some(e));
+        }
+        tokio::time::timeout_at(deadline, self.rx.recv()).await
     }
 
     /// Publishes every agent's state and neighbour set at the world's current step.
@@ -361,6 +376,7 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
     eprintln!("world: waiting for the connectivity certificate on {NAMESPACE}/certificate");
     loop {
+        // Straight from the network: the backlog is only filled here.
         match tokio::time::timeout_at(deadline, io.rx.recv()).await {
             Err(_) => {
                 return Err(Stop::Lost(format!(
@@ -369,7 +385,8 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
             }
             Ok(None) => return Err(Stop::Lost("event channel closed".into())),
             Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
-            Ok(Some(Event::Cmd(..))) => {} // no control before the certificate
+            // No control before the certificate; kept for step 0.
+            Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
             Ok(Some(Event::Cert(c))) => {
                 let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
                 if c.certified {
@@ -414,7 +431,7 @@ async fn collect(
     let mut pending = got.len();
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
     while pending > 0 {
-        match tokio::time::timeout_at(deadline, io.rx.recv()).await {
+        match io.next_event(deadline).await {
             Err(_) => {
                 let missing: Vec<String> = got
                     .iter()
