@@ -1,0 +1,222 @@
+//! Helpers of the ROS 2 tests (`tests/ros_*.rs`): they drive `launch_scripts/launch.sh` and
+//! the node binaries under `target/release/` as a user would, always inside a network
+//! namespace of their own (`--isolated`, `launch_scripts/netns.sh`), and wait on exit codes
+//! and files with timeouts, never on sleeps.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `target/release/NAME`.
+pub fn bin(name: &str) -> PathBuf {
+    root().join("target").join("release").join(name)
+}
+
+/// Builds the three node binaries once per test binary (a no-op when up to date).
+pub fn ensure_built() {
+    static BUILD: Once = Once::new();
+    BUILD.call_once(|| {
+        let out = Command::new(env!("CARGO"))
+            .args(["build", "--release", "-q", "-p", "world_node", "-p", "agent_node", "-p", "certifier_node"])
+            .current_dir(root())
+            .output()
+            .expect("run cargo build");
+        assert!(
+            out.status.success(),
+            "cargo build --release of the node binaries failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    });
+}
+
+/// The tests isolate every run in a network namespace, which needs root.
+pub fn require_root() {
+    let out = Command::new("id").arg("-u").output().expect("id -u");
+    let uid = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    assert_eq!(uid, "0", "the ROS tests run the system in a network namespace (unshare -n): run them as root");
+}
+
+/// A fresh output folder `target/ros-tests/NAME`.
+pub fn out_dir(name: &str) -> PathBuf {
+    let dir = root().join("target").join("ros-tests").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create the test output folder");
+    dir
+}
+
+/// Waits for `child` up to `timeout`; on expiry sends SIGTERM (launch.sh then stops every
+/// process it started), waits 15 s more, then SIGKILL, and panics naming `what`.
+pub fn wait_with_timeout(mut child: Child, timeout: Duration, what: &str) -> Output {
+    let deadline = Instant::now() + timeout;
+    loop {
+        match child.try_wait().expect("wait for the child") {
+            Some(_) => return child.wait_with_output().expect("collect output"),
+            None if Instant::now() >= deadline => {
+                let pid = child.id().to_string();
+                let _ = Command::new("kill").args(["-TERM", &pid]).status();
+                let grace = Instant::now() + Duration::from_secs(15);
+                while child.try_wait().ok().flatten().is_none() && Instant::now() < grace {
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("collect output");
+                panic!(
+                    "{what} did not finish within {timeout:?}\nstdout:\n{}\nstderr:\n{}",
+                    String::from_utf8_lossy(&out.stdout),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            None => std::thread::sleep(Duration::from_millis(100)),
+        }
+    }
+}
+
+/// The result of one `launch.sh` run.
+pub struct Launch {
+    pub code: i32,
+    pub out: PathBuf,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Launch {
+    pub fn json(&self, file: &str) -> Value {
+        read_json(&self.out.join(file))
+    }
+    pub fn log(&self, name: &str) -> String {
+        std::fs::read_to_string(self.out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
+    }
+    /// Everything worth seeing when an assertion fails.
+    pub fn describe(&self) -> String {
+        format!(
+            "launch.sh exit {}\nstdout:\n{}\nstderr:\n{}\nworld.log (tail):\n{}",
+            self.code,
+            self.stdout,
+            self.stderr,
+            tail(&self.log("world"), 30)
+        )
+    }
+}
+
+pub fn tail(text: &str, lines: usize) -> String {
+    let v: Vec<&str> = text.lines().collect();
+    v[v.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Runs `launch.sh --isolated --no-build --scenario SCENARIO --out OUT ARGS...`.
+pub fn launch(scenario: &str, out: &Path, args: &[&str], timeout: Duration) -> Launch {
+    ensure_built();
+    require_root();
+    let child = Command::new(root().join("launch_scripts/launch.sh"))
+        .arg("--isolated")
+        .arg("--no-build")
+        .arg("--scenario")
+        .arg(root().join(scenario))
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .current_dir(root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start launch.sh");
+    let output = wait_with_timeout(child, timeout, "launch.sh");
+    Launch {
+        code: output.status.code().unwrap_or(-1),
+        out: out.to_path_buf(),
+        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+    }
+}
+
+/// Runs `bash -c SCRIPT` inside a fresh network namespace (`launch_scripts/netns.sh`), in
+/// the repository root, with `ROOT` set.
+pub fn in_netns(script: &str, timeout: Duration) -> Output {
+    ensure_built();
+    require_root();
+    let child = Command::new(root().join("launch_scripts/netns.sh"))
+        .args(["bash", "-c", script])
+        .env("ROOT", root())
+        .current_dir(root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start netns.sh");
+    wait_with_timeout(child, timeout, "the namespaced script")
+}
+
+/// `world_node simulate` on the same scenario (the in-process reference run).
+pub fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Value {
+    ensure_built();
+    let status = Command::new(bin("world_node"))
+        .arg("simulate")
+        .arg("--scenario")
+        .arg(root().join(scenario))
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::null())
+        .status()
+        .expect("run world_node simulate");
+    assert!(status.success(), "world_node simulate failed: {status}");
+    read_json(&out.join("summary.json"))
+}
+
+pub fn read_json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A JSON array of arrays of numbers.
+pub fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|row| row.as_array().expect("row").iter().map(|x| x.as_f64().expect("number")).collect())
+        .collect()
+}
+
+/// Largest |a - b| over two equally shaped matrices.
+pub fn max_abs_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    assert_eq!(a.len(), b.len(), "different agent counts");
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            assert_eq!(x.len(), y.len(), "different dimensions");
+            x.iter().zip(y).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Asserts the objectives of Problem 1 that hold at any horizon: no collision, connected
+/// throughout, every formation edge kept, the run complete.
+pub fn assert_safe_and_connected(summary: &Value, context: &str) {
+    assert_eq!(summary["completed"], Value::Bool(true), "run incomplete: {}\n{context}", summary["stop_reason"]);
+    assert_eq!(summary["collision"], Value::Bool(false), "collision\n{context}");
+    assert_eq!(summary["connected_throughout"], Value::Bool(true), "graph disconnected\n{context}");
+    assert_eq!(summary["formation_edges_kept"], Value::Bool(true), "a formation edge broke\n{context}");
+    let dmin = summary["min_distance"].as_f64().expect("min_distance");
+    let ds = summary["d_s"].as_f64().expect("d_s");
+    assert!(dmin > ds, "min distance {dmin} <= d_s {ds}\n{context}");
+}
+
+/// Every process exited with `code` (processes.json of launch.sh).
+pub fn assert_all_exit(l: &Launch, expect: &[(&str, i64)], default: i64) {
+    let p = l.json("processes.json");
+    let codes = p["exit_codes"].as_object().expect("exit_codes");
+    for (name, code) in codes {
+        let want = expect.iter().find(|(n, _)| n == name).map_or(default, |(_, c)| *c);
+        assert_eq!(code.as_i64(), Some(want), "process {name} exited {code}, expected {want}\n{}", l.describe());
+    }
+}
