@@ -103,6 +103,9 @@ pub struct CertifyOptions {
     pub search: Option<SearchBudget>,
     /// How the structured formulation exploits sparsity.
     pub sparsity: Sparsity,
+    /// Structured formulation: coefficients that must vanish get no free Gram entries
+    /// (see `sos::gram_constraint`); a restriction that shrinks the cliques.
+    pub term_sparsity: bool,
 }
 
 impl Default for CertifyOptions {
@@ -119,7 +122,8 @@ impl Default for CertifyOptions {
             auto_dense_limit: 80,
             max_dense_gram: 160,
             search: None,
-            sparsity: Sparsity::Cliques,
+            sparsity: Sparsity::Pattern,
+            term_sparsity: false,
         }
     }
 }
@@ -148,7 +152,7 @@ pub struct Tolerances {
     pub witness_tol: f64,
     pub solver_tol: f64,
     /// AlmostSolved counts only if the verified value exceeds this (10 x certify_tol) and
-    /// the Gram matrix's smallest eigenvalue is >= -1e-9.
+    /// the Gram matrix's smallest eigenvalue is > -1e-6.
     pub almost_solved_tol: f64,
 }
 
@@ -295,10 +299,49 @@ struct Solved {
     ver: Option<Verification>,
 }
 
-fn solve_built(mut built: Built, settings: &SolveSettings) -> Solved {
-    let mut sol = built.problem.solve(settings);
+/// Solves; a solve that does not end `Solved` is retried with iterative refinement on and
+/// equilibration off (what rescued the dense N = 20 instance, which stops with
+/// NumericalError at iteration 1 under equilibration), then with both on. The first
+/// `Solved` wins, else the first point (AlmostSolved), else the last status.
+fn solve_built(built: Built, settings: &SolveSettings) -> Solved {
+    let attempts = [
+        settings.clone(),
+        SolveSettings {
+            refinement: true,
+            equilibrate: false,
+            ..settings.clone()
+        },
+        SolveSettings {
+            refinement: true,
+            equilibrate: true,
+            ..settings.clone()
+        },
+    ];
+    let (mut seconds, mut cpu) = (0.0, 0.0);
+    let mut best: Option<SdpSolution> = None;
+    for (k, attempt) in attempts.iter().enumerate() {
+        if k > 0 && *attempt == attempts[0] {
+            continue;
+        }
+        let sol = built.problem.solve(attempt);
+        seconds += sol.seconds;
+        cpu += sol.cpu_seconds;
+        let done = sol.status == SolverStatus::Solved;
+        let better = match &best {
+            None => true,
+            Some(b) => done || (sol.has_point() && !b.has_point()),
+        };
+        if better {
+            best = Some(sol);
+        }
+        if done {
+            break;
+        }
+    }
+    let mut sol = best.expect("at least one attempt");
+    sol.seconds = seconds;
+    sol.cpu_seconds = cpu;
     sol.size.gram_dim = built.gram.dim;
-    let _ = &mut built;
     Solved {
         built,
         sol,
@@ -306,13 +349,14 @@ fn solve_built(mut built: Built, settings: &SolveSettings) -> Solved {
     }
 }
 
-/// Accepts a verified solution: Solved with verified > tol, or AlmostSolved with verified >
-/// 10 tol and a Gram matrix that is PSD up to 1e-9.
+/// Accepts a verified solution for the verdict: Solved with verified > tol, or
+/// AlmostSolved with verified > 10 tol and a Gram matrix whose smallest eigenvalue is above
+/// -1e-6 (the verified value already pays for any negative eigenvalue, see [`verify`]).
 fn accepted(sol: &SdpSolution, ver: &Option<Verification>, tol: f64) -> bool {
     let Some(v) = ver else { return false };
     match sol.status {
         SolverStatus::Solved => v.verified > tol,
-        SolverStatus::AlmostSolved => v.verified > 10.0 * tol && v.gram_min_eigenvalue >= -1e-9,
+        SolverStatus::AlmostSolved => v.verified > 10.0 * tol && v.gram_min_eigenvalue > -1e-6,
         _ => false,
     }
 }
@@ -377,6 +421,20 @@ pub fn certify(
         ));
     }
     let mut notes: Vec<String> = Vec::new();
+    let top_from_p = lhat_deg + 2 * d_p;
+    let top_from_r = constraints
+        .iter()
+        .map(|s| 2 * d_r + s.degree())
+        .max()
+        .unwrap_or(0);
+    if formulation == Formulation::Paper && top_from_p % 2 == 1 && top_from_p > top_from_r {
+        notes.push(format!(
+            "deg H = {top_from_p} is odd and comes from P L_hat alone: its degree-{} Gram diagonal \
+             is forced to 0, so the Gram-space c* cannot exceed 0; raise r_degree to {}",
+            top_from_p + 1,
+            top_from_p + 1 - constraints.iter().map(|s| s.degree()).min().unwrap_or(0)
+        ));
+    }
     let tol = options.certify_tol;
     let start = Instant::now();
     let cpu_start = sdp::thread_cpu_seconds();
@@ -409,7 +467,7 @@ pub fn certify(
                 reduced_laplacian(scenario, BasisKind::Orthonormal)
             };
             let mut g = solve_built(
-                build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense),
+                build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
                 &options.solver,
             );
             if g.sol.has_point() {
@@ -425,7 +483,13 @@ pub fn certify(
             let kind = BasisKind::Grounded { node: ground };
             lhat_main = reduced_laplacian(scenario, kind);
             let mut m = solve_built(
-                build_margin(&lhat_main, constraints, d_r, options.sparsity),
+                build_margin(
+                    &lhat_main,
+                    constraints,
+                    d_r,
+                    options.sparsity,
+                    options.term_sparsity,
+                ),
                 &options.solver,
             );
             if m.sol.has_point() {
@@ -488,11 +552,19 @@ pub fn certify(
         Some(g) => (&g.sol, &g.ver),
         None => (&main.sol, &main.ver),
     };
+    // The verified margin is a valid bound whenever the solver returned a point (the
+    // verification pays for any infeasibility); AlmostSolved is kept with a note.
     let margin_ok = matches!(margin_sol.status, SolverStatus::Solved)
         || (matches!(margin_sol.status, SolverStatus::AlmostSolved)
             && margin_ver
                 .as_ref()
-                .is_some_and(|v| v.gram_min_eigenvalue >= -1e-9));
+                .is_some_and(|v| v.gram_min_eigenvalue > -1e-6));
+    if matches!(margin_sol.status, SolverStatus::AlmostSolved) && margin_ok {
+        notes.push(
+            "margin SDP ended AlmostSolved; its bound is the verified (eigenvalue-corrected) value"
+                .to_string(),
+        );
+    }
     let lambda_lower_bound = if margin_ok {
         margin_ver.as_ref().map(|v| v.verified)
     } else {

@@ -50,6 +50,8 @@ enum SparsityArg {
     Cliques,
     /// one sparse cone; Clarabel's chordal decomposition splits it
     Pattern,
+    /// one sparse cone on a node-aligned chordal extension of L_g's pattern
+    ChordalPattern,
     /// dense multipliers and Gram matrix
     Dense,
 }
@@ -87,6 +89,12 @@ enum Cmd {
         /// Print one JSON object instead of the summary.
         #[arg(long)]
         json: bool,
+        /// Turn Clarabel's equilibration off (first attempt; retries change settings anyway).
+        #[arg(long)]
+        no_equilibrate: bool,
+        /// Coefficients that must vanish get no free Gram entries (structured; a restriction).
+        #[arg(long)]
+        term_sparsity: bool,
         /// Show Clarabel's iteration log.
         #[arg(long)]
         verbose: bool,
@@ -140,6 +148,8 @@ fn main() -> ExitCode {
             r_degree,
             ground,
             sparsity,
+            no_equilibrate,
+            term_sparsity,
             tol,
             json,
             verbose,
@@ -161,10 +171,13 @@ fn main() -> ExitCode {
                     SparsityArg::Cliques => Sparsity::Cliques,
                     SparsityArg::Pattern => Sparsity::Pattern,
                     SparsityArg::Dense => Sparsity::Dense,
+                    SparsityArg::ChordalPattern => Sparsity::ChordalPattern,
                 },
                 ..CertifyOptions::default()
             };
             options.solver.verbose = verbose;
+            options.solver.equilibrate = !no_equilibrate;
+            options.term_sparsity = term_sparsity;
             if let Some(g) = ground {
                 if g == 0 || g > s.n_agents() {
                     return bad_input(

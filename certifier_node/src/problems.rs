@@ -89,6 +89,7 @@ pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u3
         &gram_monos,
         GramLayout::Dense,
         Some(c),
+        false,
     );
     Built {
         problem,
@@ -112,6 +113,10 @@ pub enum Sparsity {
     /// R_i and the off-diagonal blocks of S restricted to L_hat's pattern, one PSD cone
     /// each; Clarabel's chordal decomposition splits them.
     Pattern,
+    /// One sparse cone per PSD matrix as in `Pattern`, but on the node-aligned chordal
+    /// extension of L_hat's pattern (fill pairs get free Gram entries and multiplier
+    /// entries), so Clarabel's decomposition finds node-aligned cliques.
+    ChordalPattern,
     /// Same restriction, but S is written as a sum of clique blocks over a chordal
     /// extension of L_hat's pattern computed here on the node graph (minimum degree), so the
     /// cones are node-aligned (N-1 nodes, not (N-1) l Gram rows).
@@ -124,6 +129,7 @@ pub fn build_margin(
     constraints: &[Poly],
     d_r: u32,
     sparsity: Sparsity,
+    term_sparse: bool,
 ) -> Built {
     let n1 = lhat.dim;
     let r = lhat.nvars;
@@ -131,6 +137,7 @@ pub fn build_margin(
     let (pattern, cliques) = match sparsity {
         Sparsity::Dense => (None, Vec::new()),
         Sparsity::Pattern => (Some(base), Vec::new()),
+        Sparsity::ChordalPattern => (Some(chordal_extension(n1, &base).0), Vec::new()),
         Sparsity::Cliques => {
             let (ext, cliques) = chordal_extension(n1, &base);
             (Some(ext), cliques)
@@ -166,7 +173,15 @@ pub fn build_margin(
         },
         (Some(p), _) => GramLayout::Sparse(p),
     };
-    let gram = gram_constraint(&mut problem, "S", &target, &gram_monos, layout, None);
+    let gram = gram_constraint(
+        &mut problem,
+        "S",
+        &target,
+        &gram_monos,
+        layout,
+        None,
+        term_sparse,
+    );
     Built {
         problem,
         objective_var: gamma,

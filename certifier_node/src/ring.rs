@@ -2,7 +2,7 @@
 //!
 //! N agents on a circle, edges (i, i+1) and (i, i+2) mod N (0-based), numbered e = 0, 1, ..
 //! in order of i, offset 1 before offset 2; G_e = 2 + 0.5 t[e mod 3] + 0.3 t[(e+1) mod 3]
-//! + 0.2 t[(e+2) mod 3]; Omega the unit ball of R^3 (s = 1 - t0^2 - t1^2 - t2^2). Every
+//! plus 0.2 t[(e+2) mod 3]; Omega the unit ball of R^3 (s = 1 - t0^2 - t1^2 - t2^2). Every
 //! weight is at least 2 - |(0.5, 0.3, 0.2)| = 1.384 on Omega, so the family is robustly
 //! connected and the certifier must certify it.
 //!

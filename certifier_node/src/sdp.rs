@@ -168,10 +168,16 @@ pub struct SdpSize {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SolveSettings {
     pub equilibrate: bool,
+    /// Clarabel's chordal decomposition of sparse PSD cones.
     pub chordal: bool,
     pub max_iter: u32,
+    /// Clarabel's tol_feas, tol_gap_abs and tol_gap_rel.
     pub tol: f64,
     pub verbose: bool,
+    /// Iterative refinement of the KKT solves. Off by default: it cost a third of the
+    /// solve time on the ring family and the a-posteriori verification is what the verdict
+    /// relies on. [`crate::certify`] retries with it on when a solve does not end `Solved`.
+    pub refinement: bool,
 }
 
 impl Default for SolveSettings {
@@ -182,6 +188,7 @@ impl Default for SolveSettings {
             max_iter: 200,
             tol: 1e-8,
             verbose: false,
+            refinement: false,
         }
     }
 }
@@ -322,17 +329,7 @@ impl SdpProblem {
             .tol_gap_rel(settings.tol)
             .tol_feas(settings.tol)
             .max_threads(1)
-            .chordal_decomposition_merge_method(
-                std::env::var("CERT_MERGE").unwrap_or("clique_graph".into()),
-            )
-            .chordal_decomposition_compact(std::env::var("CERT_COMPACT").map_or(true, |v| v == "1"))
-            .direct_solve_method(std::env::var("CERT_SOLVER").unwrap_or("auto".into()))
-            .iterative_refinement_max_iter(
-                std::env::var("CERT_IR").map_or(10, |v| v.parse().unwrap()),
-            )
-            .iterative_refinement_reltol(
-                std::env::var("CERT_IRTOL").map_or(1e-13, |v| v.parse().unwrap()),
-            )
+            .iterative_refinement_enable(settings.refinement)
             .build()
             .expect("valid Clarabel settings");
         let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, s) {
@@ -350,7 +347,7 @@ impl SdpProblem {
             }
         };
         solver.solve();
-        if std::env::var("CERT_TIMERS").is_ok() {
+        if settings.verbose {
             if let Some(t) = &solver.timers {
                 t.print();
             }

@@ -216,6 +216,7 @@ pub fn gram_constraint(
     monos: &[Monomial],
     layout: GramLayout<'_>,
     identity_var: Option<usize>,
+    term_sparse: bool,
 ) -> GramInfo {
     let s = target.dim;
     let l = monos.len();
@@ -230,8 +231,10 @@ pub fn gram_constraint(
         "Gram-space identity needs a single block"
     );
     type Key = (usize, usize, Monomial);
+    // ((row, col) of S, multiplicity).
+    type GramEntry = ((usize, usize), f64);
     // Group the Gram entries by the coefficient equation they enter.
-    let mut groups: BTreeMap<Key, Vec<((usize, usize), f64)>> = BTreeMap::new();
+    let mut groups: BTreeMap<Key, Vec<GramEntry>> = BTreeMap::new();
     for a in 0..s {
         for b in a..s {
             if a != b && pattern.is_some_and(|p| !p.contains(&(a, b))) {
@@ -344,6 +347,13 @@ pub fn gram_constraint(
                 let (lr, lc) = (local[k][r], local[k][c]);
                 live.push((k, lr.min(lc), lr.max(lc), m));
             }
+        }
+        // Term sparsity: a coefficient that must vanish gets no free Gram entries (all of
+        // its entries are 0). A restriction, so the certificate stays valid; it removes the
+        // cross-monomial blocks (theta_k, theta_l) between nodes, which is what lets the
+        // chordal decomposition split S into much smaller cliques.
+        if term_sparse && rhs.is_zero() {
+            continue;
         }
         if live.is_empty() {
             if !rhs.is_zero() {
@@ -511,7 +521,7 @@ mod tests {
         target.add_data(&f, 1.0);
         let mut p = SdpProblem::default();
         let monos = power_vector(1, 2);
-        let info = gram_constraint(&mut p, "S", &target, &monos, GramLayout::Dense, None);
+        let info = gram_constraint(&mut p, "S", &target, &monos, GramLayout::Dense, None, false);
         assert_eq!(info.dim, 3);
         assert_eq!(info.deltas, 1); // Example 1 has exactly one delta.
         for delta in [-3.0, 0.0, 2.5] {
@@ -539,6 +549,7 @@ mod tests {
             &power_vector(1, 1),
             GramLayout::Dense,
             None,
+            false,
         );
         assert_eq!(info.full_dim, 4);
         assert_eq!(info.removed_rows, 1);
@@ -573,6 +584,7 @@ mod tests {
             &power_vector(1, 1),
             GramLayout::Dense,
             None,
+            false,
         );
         let sol = p.solve(&SolveSettings::default());
         assert!(sol.has_point(), "{:?}", sol.status);

@@ -1,0 +1,474 @@
+//! Known answers for the certifier (issue #3, "Correctness checks"). No test is timing-based.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use certifier_node::basis::BasisKind;
+use certifier_node::ring::ring_scenario_toml;
+use certifier_node::{certify, CertificateReport, CertifyOptions, Formulation};
+use formation_core::Scenario;
+
+fn scenario_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name)
+}
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(&scenario_path(name)).unwrap()
+}
+
+fn run(s: &Scenario, formulation: Formulation, basis: BasisKind) -> CertificateReport {
+    let options = CertifyOptions {
+        formulation,
+        basis,
+        ..CertifyOptions::default()
+    };
+    certify(s, &options).unwrap()
+}
+
+fn paper(s: &Scenario) -> CertificateReport {
+    run(s, Formulation::Paper, BasisKind::Orthonormal)
+}
+
+fn structured(s: &Scenario) -> CertificateReport {
+    run(s, Formulation::Structured, BasisKind::Orthonormal)
+}
+
+/// A small scenario on Example 3's radii (r_s = 5, r_z = 2.5): `positions` double as the
+/// offsets (y = 0), `edges` are 1-based with weight texts, E^f = `formation`.
+fn custom(
+    positions: &[[f64; 2]],
+    edges: &[(usize, usize, &str)],
+    formation: &[(usize, usize)],
+    params: &[&str],
+    constraints: &[&str],
+) -> Scenario {
+    let mut t = String::from("name = \"custom\"\n[model]\ndimension = 2\nr_a = 0.75\nr_s = 5.0\nr_z = 2.5\nr_c = 0.9375\nd_s = 1.875\nepsilon = 0.1\n");
+    t.push_str("[uncertainty]\n");
+    let q = |v: &[&str]| {
+        v.iter()
+            .map(|x| format!("\"{x}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    t.push_str(&format!(
+        "parameters = [{}]\nconstraints = [{}]\n",
+        q(params),
+        q(constraints)
+    ));
+    t.push_str("[graph]\nedges = [\n");
+    for (i, j, w) in edges {
+        t.push_str(&format!(
+            "  {{ between = [{i}, {j}], weight = \"{w}\" }},\n"
+        ));
+    }
+    t.push_str("]\n[formation]\nedges = [");
+    t.push_str(
+        &formation
+            .iter()
+            .map(|(i, j)| format!("[{i}, {j}]"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
+    t.push_str("]\n");
+    for p in positions {
+        t.push_str(&format!(
+            "[[agents]]\nposition = [{}, {}]\nvelocity = [0.0, 0.0]\noffset = [{}, {}]\n",
+            p[0], p[1], p[0], p[1]
+        ));
+    }
+    t.push_str("[simulation]\ndt = 0.01\nt_final = 1.0\n");
+    Scenario::from_toml_str(&t).unwrap_or_else(|e| panic!("{e}\n{t}"))
+}
+
+/// K4 with constant weight 2 (square of side 3): L = 2 (4 I - J), lambda_2 = 8; no
+/// uncertain parameter. Theorem 1 with orthonormal M: L_hat = 8 I, so P L_hat + L_hat P =
+/// 16 P with trace P = 1 gives c* = 16 / 3. Grounded: L_g = 2 (4 I_3 - J_3), lambda_min = 2.
+fn complete4() -> Scenario {
+    let sq = [[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]];
+    let edges: Vec<(usize, usize, &str)> = vec![
+        (1, 2, "2"),
+        (1, 3, "2"),
+        (1, 4, "2"),
+        (2, 3, "2"),
+        (2, 4, "2"),
+        (3, 4, "2"),
+    ];
+    custom(&sq, &edges, &[(1, 2), (2, 3), (3, 4)], &[], &[])
+}
+
+/// Path 1-2-3 (3 apart) with w12 = 1 + 0.5 t, w23 = 1, t in [-1, 1]. lambda_2 of a path
+/// with weights a, b is a + b - sqrt(a^2 - a b + b^2), increasing in a: the margin is at
+/// t = -1, 1.5 - sqrt(0.75).
+fn path_interval() -> Scenario {
+    custom(
+        &[[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]],
+        &[(1, 2, "1 + 0.5*t"), (2, 3, "1")],
+        &[(1, 2), (2, 3)],
+        &["t"],
+        &["1 - t^2"],
+    )
+}
+
+/// The same path with the bridge 1-2 weighted t: disconnected at t = 0, negative below;
+/// the minimum over [-1, 1] is -sqrt(3) at t = -1.
+fn path_bridge() -> Scenario {
+    custom(
+        &[[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]],
+        &[(1, 2, "t"), (2, 3, "1")],
+        &[(1, 2), (2, 3)],
+        &["t"],
+        &["1 - t^2"],
+    )
+}
+
+#[test]
+fn complete_graph_constant_weights() {
+    let s = complete4();
+    let p = paper(&s);
+    assert_eq!(p.verdict, "certified");
+    assert!(
+        (p.c_star.unwrap() - 16.0 / 3.0).abs() < 1e-5,
+        "{:?}",
+        p.c_star
+    );
+    assert!((p.lambda_lower_bound.unwrap() - 8.0).abs() < 1e-5);
+    assert!((p.lambda_upper_bound - 8.0).abs() < 1e-9);
+    let g = structured(&s);
+    assert_eq!(g.verdict, "certified");
+    assert!((g.lambda_lower_bound.unwrap() - 2.0).abs() < 1e-5);
+    assert!((g.lambda_upper_bound - 2.0).abs() < 1e-9);
+    assert_eq!(p.exit_code(), 0);
+}
+
+#[test]
+fn path_with_one_interval_weight() {
+    let s = path_interval();
+    let want = 1.5 - 0.75f64.sqrt();
+    let p = paper(&s);
+    assert_eq!(p.verdict, "certified");
+    assert!(
+        (p.lambda_lower_bound.unwrap() - want).abs() < 1e-5,
+        "{:?}",
+        p.lambda_lower_bound
+    );
+    assert!((p.lambda_upper_bound - want).abs() < 1e-6);
+    assert!(p.lambda_lower_bound.unwrap() <= p.lambda_upper_bound + 1e-9);
+    let g = structured(&s);
+    assert_eq!(g.verdict, "certified");
+    assert!(g.lambda_lower_bound.unwrap() <= g.lambda_upper_bound + 1e-9);
+    assert!((g.lambda_lower_bound.unwrap() - g.lambda_upper_bound).abs() < 1e-5);
+}
+
+#[test]
+fn bridge_weight_crossing_zero_is_refuted() {
+    let s = path_bridge();
+    for r in [paper(&s), structured(&s)] {
+        assert_eq!(r.verdict, "refuted", "{}", r.formulation);
+        assert!(!r.certified);
+        assert_eq!(r.exit_code(), 3);
+        let w = r.witness_theta.clone().unwrap();
+        assert!(s.in_omega(&w));
+        assert!(w[0] < 0.0);
+        assert!(r.witness_lambda.unwrap() <= 0.0);
+        assert!(r.c_star.unwrap() <= 0.0);
+    }
+    let p = paper(&s);
+    assert!(
+        (p.witness_lambda.unwrap() + 3f64.sqrt()).abs() < 1e-6,
+        "{:?}",
+        p.witness_lambda
+    );
+    assert!((p.lambda_lower_bound.unwrap() + 3f64.sqrt()).abs() < 1e-5);
+}
+
+#[test]
+fn example2_as_printed_is_refuted() {
+    let s = load("example2_printed.toml");
+    let orth = paper(&s);
+    assert_eq!(orth.verdict, "refuted");
+    assert!(!orth.certified);
+    let c = orth.c_star.unwrap();
+    assert!(
+        c <= 0.0 && (c + 0.002).abs() < 5e-4,
+        "orthonormal M: c* = {c}"
+    );
+    let inc = run(&s, Formulation::Paper, BasisKind::Incidence);
+    let c = inc.c_star.unwrap();
+    assert!(
+        c <= 0.0 && (c + 0.0004).abs() < 2e-4,
+        "M = [I; -1^T]: c* = {c}"
+    );
+    assert_eq!(inc.verdict, "refuted");
+    // Witness near (-0.894, -0.447) (where G35 = -sqrt 5) with eigenvalue about -2.571.
+    let w = orth.witness_theta.clone().unwrap();
+    assert!(s.in_omega(&w));
+    assert!(
+        (w[0] + 0.894).abs() < 0.05 && (w[1] + 0.447).abs() < 0.05,
+        "{w:?}"
+    );
+    assert!(
+        (orth.witness_lambda.unwrap() + 2.571).abs() < 2e-3,
+        "{:?}",
+        orth.witness_lambda
+    );
+    // The margin is negative and bracketed.
+    let (lb, ub) = (orth.lambda_lower_bound.unwrap(), orth.lambda_upper_bound);
+    assert!(lb <= ub + 1e-9 && (ub - lb) < 1e-4, "{lb} {ub}");
+    let g = structured(&s);
+    assert_eq!(g.verdict, "refuted");
+    assert!(g.c_star.unwrap() < 0.0);
+    assert!(g.witness_lambda.unwrap() < -2.5);
+}
+
+#[test]
+fn example2_corrected_is_certified_with_margin_045309() {
+    let s = load("example2.toml");
+    let r = paper(&s);
+    assert_eq!(r.verdict, "certified");
+    assert!(r.certified);
+    assert_eq!(r.solver_status, "Solved");
+    assert!(r.c_star_verified.unwrap() > 1e-6);
+    let (lb, ub) = (r.lambda_lower_bound.unwrap(), r.lambda_upper_bound);
+    assert!((lb - 0.45309).abs() < 1e-4, "lower {lb}");
+    assert!((ub - 0.45309).abs() < 1e-4, "upper {ub}");
+    assert!(lb <= ub + 1e-9);
+    assert!(r.witness_theta.is_none());
+    // The a-posteriori check of the returned Gram matrix.
+    let v = r.verification.clone().unwrap();
+    assert!(v.gram_min_eigenvalue > -1e-7, "{v:?}");
+    assert!(v.p_min_eigenvalue.unwrap() > -1e-7);
+    assert_eq!(structured(&s).verdict, "certified");
+}
+
+/// Numbers of the notes with G35 = 2: c* = 0.4594 (M = [I; -1^T]), 0.3488 (orthonormal),
+/// robust margin 0.72453.
+#[test]
+fn example2_with_constant_g35_reproduces_the_notes() {
+    let text = std::fs::read_to_string(scenario_path("example2_printed.toml"))
+        .unwrap()
+        .replace("weight = \"2*t1 + t2\"", "weight = \"2\"");
+    let s = Scenario::from_toml_str(&text).unwrap();
+    let inc = run(&s, Formulation::Paper, BasisKind::Incidence);
+    let orth = paper(&s);
+    assert!(
+        (inc.c_star.unwrap() - 0.4594).abs() < 1e-4,
+        "{:?}",
+        inc.c_star
+    );
+    assert!(
+        (orth.c_star.unwrap() - 0.3488).abs() < 1e-4,
+        "{:?}",
+        orth.c_star
+    );
+    assert!((orth.lambda_lower_bound.unwrap() - 0.72453).abs() < 1e-5);
+    assert!((orth.lambda_upper_bound - 0.72453).abs() < 1e-5);
+}
+
+/// Configurable degrees. With c subtracted in Gram space (eq. 12), H's highest-degree
+/// diagonal terms must be able to carry c: P of degree 2 with a constant multiplier makes
+/// deg H = 3, whose degree-4 Gram diagonal is forced to 0, so c* = 0 exactly (reported with
+/// a note); a degree-2 multiplier restores it.
+#[test]
+fn degree_two_p_needs_degree_two_multipliers() {
+    let s = load("example2.toml");
+    let c0 = paper(&s).c_star.unwrap();
+    let options = |p_degree, r_degree| CertifyOptions {
+        formulation: Formulation::Paper,
+        p_degree,
+        r_degree,
+        ..CertifyOptions::default()
+    };
+    let r = certify(&s, &options(2, 0)).unwrap();
+    assert_eq!((r.p_degree, r.gram_half_degree), (2, 2));
+    assert!(r.c_star.unwrap().abs() < 1e-6);
+    assert_eq!(r.verdict, "inconclusive");
+    assert!(
+        r.notes.iter().any(|n| n.contains("r_degree")),
+        "{:?}",
+        r.notes
+    );
+    let r = certify(&s, &options(2, 2)).unwrap();
+    assert_eq!((r.p_degree, r.r_degree, r.gram_half_degree), (2, 2, 2));
+    assert_eq!(r.verdict, "certified");
+    assert!(c0 > 0.0 && r.c_star.unwrap() > 0.0);
+    // The margin is a property of the graph, not of the degrees.
+    assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
+}
+
+#[test]
+fn formulations_agree_on_every_test_scenario() {
+    let ring6 = Scenario::from_toml_str(&ring_scenario_toml(6).unwrap()).unwrap();
+    let scenarios = vec![
+        ("example2", load("example2.toml")),
+        ("example2_printed", load("example2_printed.toml")),
+        ("complete4", complete4()),
+        ("path_interval", path_interval()),
+        ("path_bridge", path_bridge()),
+        ("ring6", ring6),
+    ];
+    for (name, s) in scenarios {
+        let p = paper(&s);
+        let g = structured(&s);
+        assert_eq!(
+            p.verdict, g.verdict,
+            "{name}: paper {} vs structured {}",
+            p.verdict, g.verdict
+        );
+        assert_eq!(p.formulation, "paper");
+        assert_eq!(g.formulation, "structured");
+    }
+}
+
+#[test]
+fn ring_family_structured_bounds_meet() {
+    for n in [6, 20] {
+        let s = Scenario::from_toml_str(&ring_scenario_toml(n).unwrap()).unwrap();
+        let r = structured(&s);
+        assert_eq!(r.verdict, "certified", "N = {n}");
+        let (lb, ub) = (r.lambda_lower_bound.unwrap(), r.lambda_upper_bound);
+        assert!(
+            lb > 0.0 && lb <= ub + 1e-9 && ub - lb < 1e-5 * (1.0 + ub),
+            "N = {n}: {lb} {ub}"
+        );
+        // Interlacing: the grounded margin bounds lambda_2 from below.
+        assert_eq!(r.lambda2_lower_bound, Some(lb));
+        assert_eq!(r.sdp_size.gram_dim, 4 * (n - 1));
+    }
+}
+
+#[test]
+fn shipped_ring50_loads_and_auto_picks_structured() {
+    let s = load("ring50_certify.toml");
+    assert_eq!(s.n_agents(), 50);
+    assert_eq!(s.edges.len(), 100);
+    let r = certify(&s, &CertifyOptions::default()).unwrap();
+    assert_eq!(r.formulation, "structured");
+    assert_eq!(r.verdict, "certified");
+    assert_eq!(r.sdp_size.gram_dim, 196);
+}
+
+#[test]
+fn paper_formulation_refuses_huge_dense_instances() {
+    let s = load("ring50_certify.toml");
+    let options = CertifyOptions {
+        formulation: Formulation::Paper,
+        ..CertifyOptions::default()
+    };
+    let e = certify(&s, &options).unwrap_err();
+    assert!(e.to_string().starts_with("formulation:"), "{e}");
+}
+
+// ---- The binary.
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_certifier_node"))
+}
+
+#[test]
+fn cli_json_has_the_documented_fields_and_exit_codes() {
+    let out = bin()
+        .args(["certify", "--scenario"])
+        .arg(scenario_path("example2.toml"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "certified",
+        "verdict",
+        "formulation",
+        "c_star",
+        "lambda_lower_bound",
+        "lambda_upper_bound",
+        "witness_theta",
+        "witness_lambda",
+        "solver_status",
+        "sdp_size",
+        "solve_seconds",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["certified"], true);
+    assert!(v["witness_theta"].is_null());
+    for key in ["gram_dim", "variables", "constraints"] {
+        assert!(v["sdp_size"][key].as_u64().unwrap() > 0, "{key}");
+    }
+
+    let out = bin()
+        .args(["certify", "--formulation", "structured", "--scenario"])
+        .arg(scenario_path("example2_printed.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("REFUTED"));
+
+    // Inconclusive: an absurd certification tolerance, and no witness exists.
+    let out = bin()
+        .args(["certify", "--tol", "1e9", "--scenario"])
+        .arg(scenario_path("example2.toml"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "inconclusive");
+}
+
+#[test]
+fn cli_bad_input_is_reported_without_panic() {
+    let out = bin()
+        .args(["certify", "--scenario", "/nonexistent/x.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error: /nonexistent/x.toml: cannot read"),
+        "{err}"
+    );
+
+    let dir = std::env::temp_dir().join(format!("certifier_bad_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(scenario_path("example2.toml"))
+        .unwrap()
+        .replace("weight = \"3 + 2*t1\"", "weight = \"3 + 2*t9\"");
+    std::fs::write(&bad, text).unwrap();
+    let out = bin()
+        .args(["certify", "--scenario"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: graph.edges[0].weight:"), "{err}");
+    assert!(!err.contains("panicked"));
+
+    let out = bin()
+        .args(["certify", "--formulation", "paper", "--scenario"])
+        .arg(scenario_path("ring50_certify.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: formulation:"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn cli_generate_ring_matches_shipped_file() {
+    let out = bin().args(["generate-ring", "--n", "50"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let shipped = std::fs::read_to_string(scenario_path("ring50_certify.toml")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stdout), shipped);
+}
+
+#[test]
+fn help_documents_exit_codes() {
+    let out = bin().args(["certify", "--help"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("0 = certified") && text.contains("3 = refuted"));
+    assert!(text.contains("4 = inconclusive") && text.contains("2 = bad input"));
+}
