@@ -716,6 +716,7 @@ async fn realtime(
     let mut last_heard = vec![Instant::now(); n];
     let mut last_step = vec![0u64; n];
     let mut late_steps = 0u64;
+    let mut stale = 0u64;
     loop {
         // Latest commands, held (zero-order hold).
         loop {
@@ -749,11 +750,14 @@ async fn realtime(
         }
         if k == settings.steps {
             recorder.record(world, inputs, true).map_err(io_err)?;
-            if late_steps > 0 {
-                eprintln!("world: {late_steps} of {k} steps started late (behind real time)");
-            }
+            eprintln!(
+                "world: realtime: {late_steps} of {k} steps behind real time; {stale} of {} \
+                 agent-steps held a command older than the current step",
+                k * n as u64
+            );
             return Ok(());
         }
+        stale += last_step.iter().filter(|&&s| s < k).count() as u64;
         if let Some(p) = inputs.iter().position(|u| !u.is_finite()) {
             recorder.record(world, inputs, true).map_err(io_err)?;
             return Err(Stop::NonFinite(format!(
@@ -767,11 +771,8 @@ async fn realtime(
         let changes = world.step(inputs);
         metrics.observe_step(world, &changes);
         let k = world.step_index();
-        let due = start + period.mul_f64(k as f64);
-        if tokio::time::Instant::now() > due + period {
-            late_steps += 1;
-        }
-        tokio::time::sleep_until(due).await;
+        // Publish the new state at once: the agents have the whole period to answer it
+        // before the next step takes the latest commands.
         io.publish_step(world, args.clock_every)
             .await
             .map_err(|e| Stop::Lost(e.to_string()))?;
@@ -780,5 +781,10 @@ async fn realtime(
                 .await
                 .map_err(|e| Stop::Lost(e.to_string()))?;
         }
+        let due = start + period.mul_f64(k as f64);
+        if tokio::time::Instant::now() > due {
+            late_steps += 1;
+        }
+        tokio::time::sleep_until(due).await;
     }
 }

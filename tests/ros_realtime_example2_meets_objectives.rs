@@ -1,0 +1,35 @@
+//! Real-time mode: Example 2's 8 processes, the world integrating at 4x real time with each
+//! agent's latest command held (zero-order hold), agents computing on the latest data. Not
+//! equal to the in-process run (timing decides which command is applied); the objectives
+//! are checked: no collision, connected throughout, formation edges kept, formation reached.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn realtime_example2_meets_objectives() {
+    let out = out_dir("realtime_example2");
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--mode", "realtime", "--realtime-factor", "4"],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    assert_all_exit(&l, &[], 0);
+    let s = l.json("summary.json");
+    let ctx = l.describe();
+    assert_safe_and_connected(&s, &ctx);
+    assert_eq!(s["steps"], 6000);
+    let err = s["final_formation_error"].as_f64().unwrap();
+    assert!(err < 1e-2, "formation not reached in real time: error {err}\n{ctx}");
+    let vel = s["final_velocity_disagreement"].as_f64().unwrap();
+    assert!(vel < 1e-2, "velocities did not agree: {vel}\n{ctx}");
+    // It really ran in real time: 60 simulated seconds at 4x take about 15 s.
+    let w = l.json("world_run.json");
+    let wall = w["run_wall_seconds"].as_f64().unwrap();
+    assert!(wall >= 14.5, "60 s at 4x real time took only {wall} s");
+}
