@@ -81,7 +81,7 @@ enum Cmd {
         #[arg(long)]
         ground: Option<usize>,
         /// How the structured formulation exploits sparsity.
-        #[arg(long, value_enum, default_value = "cliques")]
+        #[arg(long, value_enum, default_value = "pattern")]
         sparsity: SparsityArg,
         /// Certified iff the verified c* exceeds this.
         #[arg(long, default_value_t = 1e-6)]

@@ -111,13 +111,55 @@ impl PsdBlock {
         }
         m
     }
-    /// Smallest eigenvalue of the block at `x` (+inf for an empty block).
+    /// Smallest eigenvalue of the block at `x` (+inf for an empty block); above
+    /// `EXACT_EIGEN_LIMIT` rows a certified lower bound from Cholesky instead (see
+    /// [`psd_lower_bound`]), which is all the verification needs and 10x cheaper.
     pub fn min_eigenvalue(&self, x: &[f64]) -> f64 {
         if self.dim == 0 {
             return f64::INFINITY;
         }
-        min_symmetric_eigenvalue(self.eval(x))
+        let m = self.eval(x);
+        if self.dim > EXACT_EIGEN_LIMIT {
+            psd_lower_bound(m)
+        } else {
+            min_symmetric_eigenvalue(m)
+        }
     }
+}
+
+/// Blocks up to this size get their exact smallest eigenvalue.
+pub const EXACT_EIGEN_LIMIT: usize = 200;
+
+/// A lower bound on lambda_min(m) that is <= 0 whenever it is not exact: the smallest shift
+/// tau in {0, 1e-14, ..., 1e-4} * max|m_ii| for which the Cholesky factorisation of m + tau I
+/// succeeds, minus a backward-error slack 4 n (n + 1) u max|m_ii| (u = 2^-53), so that
+/// m + (tau + slack) I is positive semidefinite. Falls back to the exact eigenvalue.
+pub fn psd_lower_bound(m: DMatrix<f64>) -> f64 {
+    let n = m.nrows();
+    let d = (0..n)
+        .map(|i| m[(i, i)].abs())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let slack = 4.0 * (n * (n + 1)) as f64 * f64::EPSILON * 0.5 * d;
+    for k in [
+        None,
+        Some(-14),
+        Some(-12),
+        Some(-10),
+        Some(-8),
+        Some(-6),
+        Some(-4),
+    ] {
+        let tau = k.map_or(0.0, |e| d * 10f64.powi(e));
+        let mut shifted = m.clone();
+        for i in 0..n {
+            shifted[(i, i)] += tau;
+        }
+        if nalgebra::Cholesky::new(shifted).is_some() {
+            return -(tau + slack);
+        }
+    }
+    min_symmetric_eigenvalue(m)
 }
 
 /// Smallest eigenvalue of a dense symmetric matrix.
@@ -420,6 +462,28 @@ mod tests {
         assert_eq!(svec_index(1, 1), 2);
         assert_eq!(svec_index(0, 2), 3);
         assert_eq!(svec_index(2, 2), 5);
+    }
+
+    #[test]
+    fn cholesky_lower_bound_brackets_the_eigenvalue() {
+        let n = 40;
+        let mut m = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            m[(i, i)] = 2.0;
+            if i + 1 < n {
+                m[(i, i + 1)] = -1.0;
+                m[(i + 1, i)] = -1.0;
+            }
+        }
+        let exact = min_symmetric_eigenvalue(m.clone()); // 2 - 2 cos(pi / 41) > 0
+        let lb = psd_lower_bound(m.clone());
+        assert!(lb <= exact && lb > -1e-10, "{lb} {exact}");
+        // Indefinite: shift by -0.5 gives a negative eigenvalue; the bound must stay below it.
+        for i in 0..n {
+            m[(i, i)] -= 0.5;
+        }
+        let exact = min_symmetric_eigenvalue(m.clone());
+        assert!(psd_lower_bound(m) <= exact);
     }
 
     #[test]
