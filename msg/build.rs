@@ -8,7 +8,8 @@ mod codegen;
 use std::path::PathBuf;
 
 fn main() {
-    let dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR")).join("msg");
+    let dir =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR")).join("msg");
     println!("cargo:rerun-if-changed=msg");
     println!("cargo:rerun-if-changed=src/codegen.rs");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -20,7 +21,10 @@ fn main() {
     let mut defs = Vec::new();
     for path in &files {
         println!("cargo:rerun-if-changed={}", path.display());
-        let name = path.file_stem().and_then(|s| s.to_str()).expect("message file name");
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("message file name");
         let text = std::fs::read_to_string(path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
         match codegen::parse_msg("formation_msgs", name, &text) {

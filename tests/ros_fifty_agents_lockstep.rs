@@ -18,7 +18,14 @@ fn fifty_agents_lockstep_to_horizon() {
     let l = launch(
         "scenarios/example3.toml",
         &out,
-        &["--mode", "lockstep", "--t-final", HORIZON, "--startup-timeout", "300"],
+        &[
+            "--mode",
+            "lockstep",
+            "--t-final",
+            HORIZON,
+            "--startup-timeout",
+            "300",
+        ],
         Duration::from_secs(600),
     );
     assert_eq!(l.code, 0, "{}", l.describe());

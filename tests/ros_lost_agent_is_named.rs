@@ -20,7 +20,10 @@ fn missing_agent_is_named_at_step_zero() {
     assert_eq!(l.code, 5, "{}", l.describe());
     let s = l.json("summary.json");
     let reason = s["stop_reason"].as_str().expect("stop_reason");
-    assert!(reason.contains("agent 6 sent no command for step 0"), "{reason}");
+    assert!(
+        reason.contains("agent 6 sent no command for step 0"),
+        "{reason}"
+    );
     assert_eq!(s["steps"], 0);
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("agent 6"), "{report}");
@@ -50,14 +53,30 @@ wait $L; echo $? >"$O.rc"
     );
     let o = in_netns(&script, Duration::from_secs(180));
     let log = std::fs::read_to_string(format!("{}.launch.log", out.display())).unwrap_or_default();
-    let ctx = format!("stderr:\n{}\nlaunch.log:\n{log}", String::from_utf8_lossy(&o.stderr));
-    assert!(std::path::Path::new(&format!("{}.killed", out.display())).exists(), "agent 3 was not killed\n{ctx}");
-    let rc: i32 = std::fs::read_to_string(format!("{}.rc", out.display())).unwrap().trim().parse().unwrap();
+    let ctx = format!(
+        "stderr:\n{}\nlaunch.log:\n{log}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        std::path::Path::new(&format!("{}.killed", out.display())).exists(),
+        "agent 3 was not killed\n{ctx}"
+    );
+    let rc: i32 = std::fs::read_to_string(format!("{}.rc", out.display()))
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
     assert_eq!(rc, 5, "{ctx}");
     let s = read_json(&out.join("summary.json"));
     let reason = s["stop_reason"].as_str().expect("stop_reason");
-    assert!(reason.starts_with("agent 3 sent no command for step "), "{reason}");
+    assert!(
+        reason.starts_with("agent 3 sent no command for step "),
+        "{reason}"
+    );
     let steps = s["steps"].as_u64().unwrap();
     assert!(steps > 0 && steps < 6000, "stopped at step {steps}");
-    assert!(reason.contains(&format!("step {steps} ")), "the reason names another step than {steps}: {reason}");
+    assert!(
+        reason.contains(&format!("step {steps} ")),
+        "the reason names another step than {steps}: {reason}"
+    );
 }

@@ -12,7 +12,12 @@ use common::*;
 #[test]
 fn printed_example2_is_refused() {
     let out = out_dir("printed_example2_refused");
-    let l = launch("scenarios/example2_printed.toml", &out, &[], Duration::from_secs(300));
+    let l = launch(
+        "scenarios/example2_printed.toml",
+        &out,
+        &[],
+        Duration::from_secs(300),
+    );
     // launch.sh returns the world's code: 4 = certificate refused.
     assert_eq!(l.code, 4, "{}", l.describe());
     // certifier: 3 (refuted, as `certifier_node certify`); world and every agent: 4.
@@ -21,25 +26,53 @@ fn printed_example2_is_refused() {
     let s = l.json("summary.json");
     assert_eq!(s["steps"], 0, "the world integrated although refused");
     assert_eq!(s["completed"], false);
-    assert_eq!(s["max_input_norm"].as_f64(), Some(0.0), "a control input was applied");
+    assert_eq!(
+        s["max_input_norm"].as_f64(),
+        Some(0.0),
+        "a control input was applied"
+    );
     let reason = s["stop_reason"].as_str().expect("stop_reason");
-    assert!(reason.contains("refused") && reason.contains("witness theta"), "{reason}");
+    assert!(
+        reason.contains("refused") && reason.contains("witness theta"),
+        "{reason}"
+    );
 
     // The witness: a theta in the unit disc where the graph falls apart.
     let cert = l.json("certificate_report.json");
     assert_eq!(cert["verdict"], "refuted");
-    let w: Vec<f64> = cert["witness_theta"].as_array().expect("witness").iter().map(|x| x.as_f64().unwrap()).collect();
+    let w: Vec<f64> = cert["witness_theta"]
+        .as_array()
+        .expect("witness")
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert_eq!(w.len(), 2);
-    assert!(w[0] * w[0] + w[1] * w[1] <= 1.0 + 1e-9, "witness {w:?} outside Omega");
-    assert!(2.0 * w[0] + w[1] <= 1e-9, "at the witness G35 = 2 t1 + t2 must not be positive: {w:?}");
+    assert!(
+        w[0] * w[0] + w[1] * w[1] <= 1.0 + 1e-9,
+        "witness {w:?} outside Omega"
+    );
+    assert!(
+        2.0 * w[0] + w[1] <= 1e-9,
+        "at the witness G35 = 2 t1 + t2 must not be positive: {w:?}"
+    );
     let report = std::fs::read_to_string(out.join("report.txt")).expect("report.txt");
-    assert!(report.contains("REFUTED") && report.contains("witness theta"), "{report}");
+    assert!(
+        report.contains("REFUTED") && report.contains("witness theta"),
+        "{report}"
+    );
 
     // No agent ever sent a command (the trajectory holds its header only).
     let traj = std::fs::read_to_string(out.join("trajectory.csv")).expect("trajectory.csv");
-    assert_eq!(traj.lines().count(), 1, "trajectory rows were written: {traj}");
+    assert_eq!(
+        traj.lines().count(),
+        1,
+        "trajectory rows were written: {traj}"
+    );
     for i in 1..=6 {
         let log = l.log(&format!("agent_{i}"));
-        assert!(log.contains("REFUSED") || log.contains("refusal"), "agent {i} did not report the refusal:\n{log}");
+        assert!(
+            log.contains("REFUSED") || log.contains("refusal"),
+            "agent {i} did not report the refusal:\n{log}"
+        );
     }
 }

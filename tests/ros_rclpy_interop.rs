@@ -29,7 +29,10 @@ fn venv_python() -> Option<PathBuf> {
             py.display()
         );
     }
-    eprintln!("SKIPPED: no venv at {} (launch_scripts/setup_venv.sh) and FORMATION_REQUIRE_RCLPY unset", py.display());
+    eprintln!(
+        "SKIPPED: no venv at {} (launch_scripts/setup_venv.sh) and FORMATION_REQUIRE_RCLPY unset",
+        py.display()
+    );
     None
 }
 
@@ -52,7 +55,12 @@ fn rclpy_sees_nodes_topics_and_decodes_messages() {
     for i in 1..=6 {
         waits.push_str(&format!(" --wait-for /formation/agent_{i}"));
     }
-    for t in ["/formation/certificate", "/formation/graph", "/clock", "/formation/agent_6/cmd"] {
+    for t in [
+        "/formation/certificate",
+        "/formation/graph",
+        "/clock",
+        "/formation/agent_6/cmd",
+    ] {
         waits.push_str(&format!(" --wait-for-topic {t}"));
     }
     // A real-time run long enough to be inspected; stopped with SIGTERM afterwards.
@@ -73,35 +81,90 @@ wait $L; echo $? >"$O/launch.rc"
     );
     let o = in_netns(&script, Duration::from_secs(240));
     let launch_log = std::fs::read_to_string(out.join("launch.log")).unwrap_or_default();
-    let ctx = format!("script stderr:\n{}\nlaunch.log:\n{launch_log}", String::from_utf8_lossy(&o.stderr));
+    let ctx = format!(
+        "script stderr:\n{}\nlaunch.log:\n{launch_log}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 
     // The graph as rclpy sees it.
-    assert_eq!(read_code(&out.join("list.rc")), 0, "inspect.py list: {}\n{ctx}", std::fs::read_to_string(out.join("list.json")).unwrap_or_default());
+    assert_eq!(
+        read_code(&out.join("list.rc")),
+        0,
+        "inspect.py list: {}\n{ctx}",
+        std::fs::read_to_string(out.join("list.json")).unwrap_or_default()
+    );
     let list = read_json(&out.join("list.json"));
-    let nodes: Vec<&str> = list["nodes"].as_array().unwrap().iter().filter_map(Value::as_str).collect();
-    for n in ["/formation/world", "/formation/certifier"].into_iter().map(String::from).chain((1..=6).map(|i| format!("/formation/agent_{i}"))) {
-        assert!(nodes.contains(&n.as_str()), "rclpy does not see node {n}: {nodes:?}");
+    let nodes: Vec<&str> = list["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    for n in ["/formation/world", "/formation/certifier"]
+        .into_iter()
+        .map(String::from)
+        .chain((1..=6).map(|i| format!("/formation/agent_{i}")))
+    {
+        assert!(
+            nodes.contains(&n.as_str()),
+            "rclpy does not see node {n}: {nodes:?}"
+        );
     }
     let topics = &list["topics"];
     let has = |topic: &str, ty: &str| {
-        topics[topic].as_array().is_some_and(|v| v.iter().any(|t| t == ty))
+        topics[topic]
+            .as_array()
+            .is_some_and(|v| v.iter().any(|t| t == ty))
     };
     for i in 1..=6 {
-        assert!(has(&format!("/formation/agent_{i}/state"), "formation_msgs/msg/AgentState"), "{topics}");
-        assert!(has(&format!("/formation/agent_{i}/cmd"), "formation_msgs/msg/ControlInput"), "{topics}");
-        assert!(has(&format!("/formation/agent_{i}/neighbors"), "formation_msgs/msg/NeighborSet"), "{topics}");
+        assert!(
+            has(
+                &format!("/formation/agent_{i}/state"),
+                "formation_msgs/msg/AgentState"
+            ),
+            "{topics}"
+        );
+        assert!(
+            has(
+                &format!("/formation/agent_{i}/cmd"),
+                "formation_msgs/msg/ControlInput"
+            ),
+            "{topics}"
+        );
+        assert!(
+            has(
+                &format!("/formation/agent_{i}/neighbors"),
+                "formation_msgs/msg/NeighborSet"
+            ),
+            "{topics}"
+        );
     }
-    assert!(has("/formation/certificate", "formation_msgs/msg/Certificate"), "{topics}");
-    assert!(has("/formation/graph", "formation_msgs/msg/GraphState"), "{topics}");
+    assert!(
+        has("/formation/certificate", "formation_msgs/msg/Certificate"),
+        "{topics}"
+    );
+    assert!(
+        has("/formation/graph", "formation_msgs/msg/GraphState"),
+        "{topics}"
+    );
     assert!(has("/clock", "rosgraph_msgs/msg/Clock"), "{topics}");
 
     // AgentState decoded by rclpy equals the world's own record of that step.
-    assert_eq!(read_code(&out.join("state.rc")), 0, "inspect.py echo state\n{ctx}");
+    assert_eq!(
+        read_code(&out.join("state.rc")),
+        0,
+        "inspect.py echo state\n{ctx}"
+    );
     let states = read_json(&out.join("state.json"));
     let msgs = states["messages"].as_array().expect("messages");
     assert_eq!(msgs.len(), 5);
-    let traj = std::fs::read_to_string(out.join("run/trajectory.csv")).expect("trajectory.csv of the run");
-    let rows: Vec<Vec<f64>> = traj.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let traj =
+        std::fs::read_to_string(out.join("run/trajectory.csv")).expect("trajectory.csv of the run");
+    let rows: Vec<Vec<f64>> = traj
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
     let mut last_step = 0;
     for m in msgs {
         assert_eq!(m["id"], 1);
@@ -109,20 +172,45 @@ wait $L; echo $? >"$O/launch.rc"
         let step = m["step"].as_u64().expect("step");
         assert!(step >= last_step, "steps out of order");
         last_step = step;
-        let pos: Vec<f64> = m["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-        let vel: Vec<f64> = m["velocity"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let pos: Vec<f64> = m["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let vel: Vec<f64> = m["velocity"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         assert_eq!(pos.len(), 2);
         assert_eq!(vel.len(), 2);
         // trajectory.csv: t, then per agent x (2), v (2), u (2); row k is step k.
-        let row = rows.get(step as usize).unwrap_or_else(|| panic!("no trajectory row for step {step}"));
-        assert_eq!(&row[1..3], pos.as_slice(), "position of agent 1 at step {step}");
-        assert_eq!(&row[3..5], vel.as_slice(), "velocity of agent 1 at step {step}");
-        let t = m["header"]["stamp"]["sec"].as_f64().unwrap() + m["header"]["stamp"]["nanosec"].as_f64().unwrap() * 1e-9;
+        let row = rows
+            .get(step as usize)
+            .unwrap_or_else(|| panic!("no trajectory row for step {step}"));
+        assert_eq!(
+            &row[1..3],
+            pos.as_slice(),
+            "position of agent 1 at step {step}"
+        );
+        assert_eq!(
+            &row[3..5],
+            vel.as_slice(),
+            "velocity of agent 1 at step {step}"
+        );
+        let t = m["header"]["stamp"]["sec"].as_f64().unwrap()
+            + m["header"]["stamp"]["nanosec"].as_f64().unwrap() * 1e-9;
         assert!((t - row[0]).abs() < 1e-6, "stamp {t} vs t = {}", row[0]);
     }
 
     // The Certificate decoded by rclpy carries the certifier's numbers.
-    assert_eq!(read_code(&out.join("cert.rc")), 0, "inspect.py echo certificate\n{ctx}");
+    assert_eq!(
+        read_code(&out.join("cert.rc")),
+        0,
+        "inspect.py echo certificate\n{ctx}"
+    );
     let cert = &read_json(&out.join("cert.json"))["messages"][0];
     let report = read_json(&out.join("run/certificate_report.json"));
     assert_eq!(cert["certified"], true);
@@ -131,8 +219,12 @@ wait $L; echo $? >"$O/launch.rc"
     assert_eq!(cert["exit_code"], 0);
     assert_eq!(cert["witness_theta"].as_array().map(Vec::len), Some(0));
     assert_eq!(cert["c_star"].as_f64(), report["c_star_verified"].as_f64());
-    assert_eq!(cert["lambda_lower_bound"].as_f64(), report["lambda_lower_bound"].as_f64());
-    let inner: Value = serde_json::from_str(cert["report_json"].as_str().unwrap()).expect("report_json");
+    assert_eq!(
+        cert["lambda_lower_bound"].as_f64(),
+        report["lambda_lower_bound"].as_f64()
+    );
+    let inner: Value =
+        serde_json::from_str(cert["report_json"].as_str().unwrap()).expect("report_json");
     assert_eq!(inner["verdict"], "certified");
 
     // SIGTERM to launch.sh stops everything cleanly: every process exited, none orphaned.
@@ -165,7 +257,10 @@ wait $L; echo $? >"$O/launch.rc"
     let o = in_netns(&script, Duration::from_secs(240));
     let launch_log = std::fs::read_to_string(out.join("launch.log")).unwrap_or_default();
     let world_log = std::fs::read_to_string(out.join("run/logs/world.log")).unwrap_or_default();
-    let ctx = format!("stderr:\n{}\nlaunch.log:\n{launch_log}\nworld.log:\n{world_log}", String::from_utf8_lossy(&o.stderr));
+    let ctx = format!(
+        "stderr:\n{}\nlaunch.log:\n{launch_log}\nworld.log:\n{world_log}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert_eq!(read_code(&out.join("launch.rc")), 0, "{ctx}");
     assert!(world_log.contains("certificate received"), "{ctx}");
     // The world stored the report it received: the one rclpy sent.
@@ -173,7 +268,8 @@ wait $L; echo $? >"$O/launch.rc"
     assert_eq!(received["source"], "rclpy", "{received}");
     assert_eq!(received["marker"], marker.as_str());
     for i in 1..=6 {
-        let log = std::fs::read_to_string(out.join(format!("run/logs/agent_{i}.log"))).unwrap_or_default();
+        let log = std::fs::read_to_string(out.join(format!("run/logs/agent_{i}.log")))
+            .unwrap_or_default();
         assert!(log.contains("certificate received"), "agent {i}:\n{log}");
     }
     let summary = read_json(&out.join("run/summary.json"));

@@ -25,7 +25,10 @@ fn realtime_example2_meets_objectives() {
     assert_safe_and_connected(&s, &ctx);
     assert_eq!(s["steps"], 6000);
     let err = s["final_formation_error"].as_f64().unwrap();
-    assert!(err < 1e-2, "formation not reached in real time: error {err}\n{ctx}");
+    assert!(
+        err < 1e-2,
+        "formation not reached in real time: error {err}\n{ctx}"
+    );
     let vel = s["final_velocity_disagreement"].as_f64().unwrap();
     assert!(vel < 1e-2, "velocities did not agree: {vel}\n{ctx}");
     // It really ran in real time: 60 simulated seconds at 4x take about 15 s.

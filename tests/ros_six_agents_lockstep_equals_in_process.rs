@@ -14,7 +14,12 @@ use common::*;
 fn six_agents_lockstep_equals_in_process() {
     let out = out_dir("six_agents_lockstep");
     let sim_out = out_dir("six_agents_lockstep_simulate");
-    let l = launch("scenarios/example2.toml", &out, &["--mode", "lockstep"], Duration::from_secs(300));
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--mode", "lockstep"],
+        Duration::from_secs(300),
+    );
     assert_eq!(l.code, 0, "{}", l.describe());
 
     // 8 processes, all exited 0; the certificate certified the corrected Example 2.
@@ -27,8 +32,13 @@ fn six_agents_lockstep_equals_in_process() {
     let distributed = l.json("summary.json");
     let context = l.describe();
     assert_safe_and_connected(&distributed, &context);
-    let err = distributed["final_formation_error"].as_f64().expect("final_formation_error");
-    assert!(err < 1e-6, "formation not reached: final formation error {err}\n{context}");
+    let err = distributed["final_formation_error"]
+        .as_f64()
+        .expect("final_formation_error");
+    assert!(
+        err < 1e-6,
+        "formation not reached: final formation error {err}\n{context}"
+    );
     assert_eq!(distributed["steps"], 6000);
 
     let reference = simulate("scenarios/example2.toml", &sim_out, &[]);
@@ -36,8 +46,17 @@ fn six_agents_lockstep_equals_in_process() {
         let d = max_abs_diff(&matrix(&distributed[key]), &matrix(&reference[key]));
         assert!(d <= 1e-12, "{key} differ from world_node simulate by {d:e}");
     }
-    for key in ["steps", "min_distance", "edge_events", "max_input_norm", "final_formation_error"] {
-        assert_eq!(distributed[key], reference[key], "{key} differs from world_node simulate");
+    for key in [
+        "steps",
+        "min_distance",
+        "edge_events",
+        "max_input_norm",
+        "final_formation_error",
+    ] {
+        assert_eq!(
+            distributed[key], reference[key],
+            "{key} differs from world_node simulate"
+        );
     }
     let a = std::fs::read(out.join("trajectory.csv")).expect("distributed trajectory.csv");
     let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate trajectory.csv");

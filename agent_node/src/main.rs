@@ -138,6 +138,17 @@ struct Agent {
     others: BTreeMap<usize, (JoinHandle<()>, Option<AgentState>)>,
     last_sent: Option<u64>,
     u: Vec<f64>,
+    stats: Stats,
+}
+
+/// How the state subscriptions followed the prefetch list.
+#[derive(Default, Debug)]
+struct Stats {
+    opened: u64,
+    closed: u64,
+    /// Times u_i had to wait because a neighbour's state had not arrived at all yet (the
+    /// prefetch horizon was too short for that link).
+    waits_for_new_neighbor: u64,
 }
 
 /// A message that cannot be used, with the reason.
@@ -228,6 +239,7 @@ impl Agent {
         for j in stale {
             if let Some((task, _)) = self.others.remove(&j) {
                 task.abort(); // drops the subscription
+                self.stats.closed += 1;
             }
         }
         for j in want {
@@ -239,6 +251,7 @@ impl Agent {
                 Ok(sub) => {
                     let task = ros::forward(sub, tx.clone(), move |m| Event::Other(j, m));
                     self.others.insert(j, (task, None));
+                    self.stats.opened += 1;
                 }
                 Err(e) => {
                     tracing::warn!("agent {}: cannot subscribe to {ns}/state: {e}", self.me + 1)
@@ -261,9 +274,10 @@ impl Agent {
         let mut list = Vec::with_capacity(set.neighbors.len());
         for (&j1, &w) in set.neighbors.iter().zip(&set.weights) {
             let j = j1 as usize - 1;
-            let state = match self.others.get(&j).and_then(|(_, s)| s.as_ref()) {
-                Some(s) => s,
-                None => return None, // not yet received: wait (both modes)
+            // Not yet received (a subscription that is still being matched): wait.
+            let Some(state) = self.others.get(&j).and_then(|(_, s)| s.as_ref()) else {
+                self.stats.waits_for_new_neighbor += 1;
+                return None;
             };
             if mode == Mode::Lockstep && state.step != k {
                 return None;
@@ -345,6 +359,7 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
         others: BTreeMap::new(),
         last_sent: None,
         u: vec![0.0; dim],
+        stats: Stats::default(),
     };
     let mut certified = args.allow_uncertified;
     let mut sent = 0u64;
@@ -465,6 +480,10 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
             sent += 1;
         }
     };
+    eprintln!(
+        "agent {id}: state subscriptions: {} opened, {} closed; {} waits for a neighbour's first state",
+        agent.stats.opened, agent.stats.closed, agent.stats.waits_for_new_neighbor
+    );
     // Let the last command's reliable delivery finish before the participant goes away.
     tokio::time::sleep(Duration::from_millis(200)).await;
     ros::stop_tasks(tasks).await;

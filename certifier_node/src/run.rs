@@ -160,9 +160,12 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     let report = loop {
         tokio::select! {
             r = &mut solve => break r,
-            Some(Event::Signal(code)) = rx.recv() => {
-                eprintln!("certifier: stopped by signal while certifying");
-                return code;
+            ev = rx.recv() => {
+                if let Some(Event::Signal(code)) = ev {
+                    eprintln!("certifier: stopped by signal while certifying");
+                    return code;
+                }
+                // Graph updates while certifying: nothing to do yet.
             }
         }
     };

@@ -27,7 +27,10 @@ pub enum BaseType {
     /// `string` or `string<=N` (the bound is not enforced on the Rust side).
     String { bound: Option<usize> },
     /// A nested message type; `package` is `None` for a same-package type.
-    Nested { package: Option<String>, name: String },
+    Nested {
+        package: Option<String>,
+        name: String,
+    },
 }
 
 /// How a field repeats its base type.
@@ -110,14 +113,17 @@ const PRIMITIVES: &[(&str, &str)] = &[
 ];
 
 const RUST_KEYWORDS: &[&str] = &[
-    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum",
-    "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move",
-    "mut", "pub", "ref", "return", "static", "struct", "super", "trait", "true", "type",
-    "unsafe", "use", "where", "while", "yield",
+    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
+    "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub",
+    "ref", "return", "static", "struct", "super", "trait", "true", "type", "unsafe", "use",
+    "where", "while", "yield",
 ];
 
 fn primitive_rust(name: &str) -> Option<&'static str> {
-    PRIMITIVES.iter().find(|(ros, _)| *ros == name).map(|(_, rust)| *rust)
+    PRIMITIVES
+        .iter()
+        .find(|(ros, _)| *ros == name)
+        .map(|(_, rust)| *rust)
 }
 
 fn is_identifier(s: &str) -> bool {
@@ -137,9 +143,16 @@ pub fn parse_type(token: &str) -> Result<FieldType, String> {
             let array = if inner.is_empty() {
                 Array::Unbounded
             } else if let Some(n) = inner.strip_prefix("<=") {
-                Array::Bounded(n.parse().map_err(|_| format!("'{token}': bad array bound"))?)
+                Array::Bounded(
+                    n.parse()
+                        .map_err(|_| format!("'{token}': bad array bound"))?,
+                )
             } else {
-                Array::Fixed(inner.parse().map_err(|_| format!("'{token}': bad array size"))?)
+                Array::Fixed(
+                    inner
+                        .parse()
+                        .map_err(|_| format!("'{token}': bad array size"))?,
+                )
             };
             (&token[..open], array)
         }
@@ -148,7 +161,10 @@ pub fn parse_type(token: &str) -> Result<FieldType, String> {
         BaseType::String { bound: None }
     } else if let Some(n) = base_text.strip_prefix("string<=") {
         BaseType::String {
-            bound: Some(n.parse().map_err(|_| format!("'{token}': bad string bound"))?),
+            bound: Some(
+                n.parse()
+                    .map_err(|_| format!("'{token}': bad string bound"))?,
+            ),
         }
     } else if base_text == "wstring" || base_text.starts_with("wstring<=") {
         return Err(format!("'{token}': wstring is not supported"));
@@ -158,10 +174,15 @@ pub fn parse_type(token: &str) -> Result<FieldType, String> {
         if !is_identifier(pkg) || !is_identifier(name) {
             return Err(format!("'{token}': not a type name"));
         }
-        BaseType::Nested { package: Some(pkg.to_string()), name: name.to_string() }
-    } else if is_identifier(base_text) && base_text.starts_with(|c: char| c.is_ascii_uppercase())
-    {
-        BaseType::Nested { package: None, name: base_text.to_string() }
+        BaseType::Nested {
+            package: Some(pkg.to_string()),
+            name: name.to_string(),
+        }
+    } else if is_identifier(base_text) && base_text.starts_with(|c: char| c.is_ascii_uppercase()) {
+        BaseType::Nested {
+            package: None,
+            name: base_text.to_string(),
+        }
     } else {
         return Err(format!("'{token}': unknown type"));
     };
@@ -171,7 +192,11 @@ pub fn parse_type(token: &str) -> Result<FieldType, String> {
 /// Parses the text of one `.msg` file.
 pub fn parse_msg(package: &str, name: &str, text: &str) -> Result<MsgDef, ParseError> {
     let file = format!("{package}/msg/{name}.msg");
-    let fail = |line: usize, reason: String| ParseError { file: file.clone(), line, reason };
+    let fail = |line: usize, reason: String| ParseError {
+        file: file.clone(),
+        line,
+        reason,
+    };
     let mut def = MsgDef {
         package: package.to_string(),
         name: name.to_string(),
@@ -217,10 +242,16 @@ pub fn parse_msg(package: &str, name: &str, text: &str) -> Result<MsgDef, ParseE
             let cname = cname.trim();
             let value = value.trim();
             if !is_identifier(cname) || cname.chars().any(|c| c.is_ascii_lowercase()) {
-                return Err(fail(line_no, format!("constant '{cname}' must be UPPER_CASE")));
+                return Err(fail(
+                    line_no,
+                    format!("constant '{cname}' must be UPPER_CASE"),
+                ));
             }
             if ty.array != Array::Single || matches!(ty.base, BaseType::Nested { .. }) {
-                return Err(fail(line_no, format!("constant '{cname}' must be primitive or string")));
+                return Err(fail(
+                    line_no,
+                    format!("constant '{cname}' must be primitive or string"),
+                ));
             }
             if value.is_empty() {
                 return Err(fail(line_no, format!("constant '{cname}' has no value")));
@@ -300,11 +331,17 @@ fn constant_value(c: &Constant) -> Result<(String, String), String> {
             v => return Err(format!("constant {} = {v} is not a bool", c.name)),
         },
         "f32" | "f64" => {
-            let v: f64 = c.value.parse().map_err(|_| format!("constant {} is not a number", c.name))?;
+            let v: f64 = c
+                .value
+                .parse()
+                .map_err(|_| format!("constant {} is not a number", c.name))?;
             format!("{v:?}")
         }
         _ => {
-            let v: i128 = c.value.parse().map_err(|_| format!("constant {} is not an integer", c.name))?;
+            let v: i128 = c
+                .value
+                .parse()
+                .map_err(|_| format!("constant {} is not an integer", c.name))?;
             v.to_string()
         }
     };
@@ -327,7 +364,9 @@ pub fn generate(defs: &[MsgDef]) -> Result<String, String> {
             out.push_str("///\n");
         }
         let _ = writeln!(out, "/// ROS 2 type `{}/msg/{}`.", def.package, def.name);
-        out.push_str("#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]\n");
+        out.push_str(
+            "#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]\n",
+        );
         let _ = writeln!(out, "pub struct {} {{", def.name);
         for f in &def.fields {
             write_doc(&mut out, "    ", &f.doc);
@@ -340,9 +379,19 @@ pub fn generate(defs: &[MsgDef]) -> Result<String, String> {
         }
         out.push_str("}\n\n");
         let _ = writeln!(out, "impl {} {{", def.name);
-        let _ = writeln!(out, "    /// The ROS package.\n    pub const PACKAGE: &'static str = {:?};", def.package);
-        let _ = writeln!(out, "    /// The message name.\n    pub const NAME: &'static str = {:?};", def.name);
-        out.push_str("    /// (field name, type as written in the .msg file), in file (wire) order.\n");
+        let _ = writeln!(
+            out,
+            "    /// The ROS package.\n    pub const PACKAGE: &'static str = {:?};",
+            def.package
+        );
+        let _ = writeln!(
+            out,
+            "    /// The message name.\n    pub const NAME: &'static str = {:?};",
+            def.name
+        );
+        out.push_str(
+            "    /// (field name, type as written in the .msg file), in file (wire) order.\n",
+        );
         out.push_str("    pub const FIELDS: &'static [(&'static str, &'static str)] = &[\n");
         for f in &def.fields {
             let _ = writeln!(out, "        ({:?}, {:?}),", f.name, f.ros_type);
@@ -369,14 +418,23 @@ mod tests {
         assert_eq!(t.array, Array::Unbounded);
         assert_eq!(parse_type("uint8[4]").unwrap().array, Array::Fixed(4));
         assert_eq!(parse_type("int32[<=7]").unwrap().array, Array::Bounded(7));
-        assert_eq!(parse_type("string<=12").unwrap().base, BaseType::String { bound: Some(12) });
+        assert_eq!(
+            parse_type("string<=12").unwrap().base,
+            BaseType::String { bound: Some(12) }
+        );
         assert_eq!(
             parse_type("std_msgs/Header").unwrap().base,
-            BaseType::Nested { package: Some("std_msgs".into()), name: "Header".into() }
+            BaseType::Nested {
+                package: Some("std_msgs".into()),
+                name: "Header".into()
+            }
         );
         assert_eq!(
             parse_type("AgentState[]").unwrap().base,
-            BaseType::Nested { package: None, name: "AgentState".into() }
+            BaseType::Nested {
+                package: None,
+                name: "AgentState".into()
+            }
         );
         assert!(parse_type("float65").is_err());
         assert!(parse_type("float64[").is_err());

@@ -24,7 +24,9 @@ pub mod builtin_interfaces {
     use serde::{Deserialize, Serialize};
 
     /// `builtin_interfaces/msg/Time`: `int32 sec`, `uint32 nanosec`.
-    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+    #[derive(
+        Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize,
+    )]
     pub struct Time {
         pub sec: i32,
         pub nanosec: u32,
@@ -41,7 +43,10 @@ pub mod builtin_interfaces {
             let total_ns = total_ns.min(max);
             let sec = (total_ns / 1e9).floor();
             let nanosec = (total_ns - sec * 1e9).clamp(0.0, 999_999_999.0);
-            Time { sec: sec as i32, nanosec: nanosec as u32 }
+            Time {
+                sec: sec as i32,
+                nanosec: nanosec as u32,
+            }
         }
 
         /// Seconds as f64.
@@ -92,15 +97,23 @@ mod tests {
         for (name, fields) in cases {
             let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
             let def = codegen::parse_msg("formation_msgs", name, &text).unwrap();
-            let want: Vec<(&str, &str)> =
-                def.fields.iter().map(|f| (f.name.as_str(), f.ros_type.as_str())).collect();
+            let want: Vec<(&str, &str)> = def
+                .fields
+                .iter()
+                .map(|f| (f.name.as_str(), f.ros_type.as_str()))
+                .collect();
             assert_eq!(fields, want.as_slice(), "{name}");
         }
     }
 
     #[test]
     fn every_message_has_a_header_and_step_where_required() {
-        for fields in [AgentState::FIELDS, ControlInput::FIELDS, NeighborSet::FIELDS, GraphState::FIELDS] {
+        for fields in [
+            AgentState::FIELDS,
+            ControlInput::FIELDS,
+            NeighborSet::FIELDS,
+            GraphState::FIELDS,
+        ] {
             assert_eq!(fields[0], ("header", "std_msgs/Header"));
             assert_eq!(fields[1], ("step", "uint64"));
         }
@@ -127,7 +140,10 @@ mod tests {
     fn time_conversion() {
         let t = builtin_interfaces::Time::from_secs_f64(1.25);
         assert_eq!((t.sec, t.nanosec), (1, 250_000_000));
-        assert_eq!(builtin_interfaces::Time::from_secs_f64(-1.0), builtin_interfaces::Time::default());
+        assert_eq!(
+            builtin_interfaces::Time::from_secs_f64(-1.0),
+            builtin_interfaces::Time::default()
+        );
         assert!((t.as_secs_f64() - 1.25).abs() < 1e-12);
     }
 }

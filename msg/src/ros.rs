@@ -69,7 +69,9 @@ pub mod qos {
     /// Reliable, transient-local, keep-last `depth`; a full send window waits up to 1 s.
     pub fn latched(depth: usize) -> QosProfile {
         QosProfile::publisher_default()
-            .reliability(Reliability::Reliable { when_full: WhenFull::Wait(Duration::from_secs(1)) })
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Wait(Duration::from_secs(1)),
+            })
             .durability(Durability::TransientLocal)
             .history(History::KeepLast { depth })
     }
@@ -135,7 +137,11 @@ impl RosNode {
                 tracing::warn!("ROS 2 spinner stopped: {e:?}");
             }
         });
-        Ok(RosNode { node, spinner, _context: context })
+        Ok(RosNode {
+            node,
+            spinner,
+            _context: context,
+        })
     }
 
     fn topic(
@@ -147,7 +153,11 @@ impl RosNode {
     ) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
         let topic_name = Name::new(namespace, name).map_err(|e| ros_err("topic name", e))?;
         self.node
-            .create_topic(&topic_name, MessageTypeName::new(type_name.0, type_name.1), qos)
+            .create_topic(
+                &topic_name,
+                MessageTypeName::new(type_name.0, type_name.1),
+                qos,
+            )
             .map_err(|e| ros_err(&format!("topic {namespace}/{name}"), e))
     }
 
@@ -182,10 +192,17 @@ impl RosNode {
     /// Drops the node (which stops its spinner), waits for the spinner, then drops the
     /// context, in that order, so that RustDDS can announce the departure cleanly.
     pub async fn shutdown(self) {
-        let RosNode { node, mut spinner, _context } = self;
+        let RosNode {
+            node,
+            mut spinner,
+            _context,
+        } = self;
         // Dropping the node tells its spinner to stop.
         drop(node);
-        if tokio::time::timeout(Duration::from_secs(1), &mut spinner).await.is_err() {
+        if tokio::time::timeout(Duration::from_secs(1), &mut spinner)
+            .await
+            .is_err()
+        {
             spinner.abort();
             let _ = spinner.await;
         }
@@ -200,7 +217,9 @@ pub fn domain_id() -> Result<u16, RosError> {
         Ok(v) if v.trim().is_empty() => Ok(0),
         Ok(v) => match v.trim().parse::<u16>() {
             Ok(d) if d <= 232 => Ok(d),
-            _ => Err(RosError(format!("ROS_DOMAIN_ID: expected an integer from 0 to 232, got '{v}'"))),
+            _ => Err(RosError(format!(
+                "ROS_DOMAIN_ID: expected an integer from 0 to 232, got '{v}'"
+            ))),
         },
     }
 }
@@ -264,9 +283,10 @@ pub fn stop_requested() -> Option<u8> {
 /// at once with that code (the escape hatch if a clean shutdown is stuck).
 pub async fn shutdown_signal() -> u8 {
     use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut int), Ok(mut term)) =
-        (signal(SignalKind::interrupt()), signal(SignalKind::terminate()))
-    else {
+    let (Ok(mut int), Ok(mut term)) = (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) else {
         // Without signal handlers the default action (terminate) still applies.
         futures::future::pending::<()>().await;
         return exit::FAILURE;
@@ -300,7 +320,9 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
             Ok(()) => return Ok(()),
             Err(e) => {
                 if let Some(code) = stop_requested() {
-                    return Err(RosError(format!("publish abandoned: stop signal (exit {code})")));
+                    return Err(RosError(format!(
+                        "publish abandoned: stop signal (exit {code})"
+                    )));
                 }
                 if std::time::Instant::now() >= until {
                     return Err(RosError(format!(
@@ -327,11 +349,12 @@ pub mod types {
     pub const CLOCK: (&str, &str) = ("rosgraph_msgs", "Clock");
 }
 
-
 /// Runs `fut` on a current-thread tokio runtime inside a `LocalSet` (what [`RosNode`] and
 /// [`forward`] need). RustDDS runs its own network threads besides.
 pub fn run_local<F: std::future::Future>(fut: F) -> std::io::Result<F::Output> {
-    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
     let local = tokio::task::LocalSet::new();
     Ok(local.block_on(&rt, fut))
 }

@@ -26,7 +26,17 @@ pub fn ensure_built() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
         let out = Command::new(env!("CARGO"))
-            .args(["build", "--release", "-q", "-p", "world_node", "-p", "agent_node", "-p", "certifier_node"])
+            .args([
+                "build",
+                "--release",
+                "-q",
+                "-p",
+                "world_node",
+                "-p",
+                "agent_node",
+                "-p",
+                "certifier_node",
+            ])
             .current_dir(root())
             .output()
             .expect("run cargo build");
@@ -42,7 +52,10 @@ pub fn ensure_built() {
 pub fn require_root() {
     let out = Command::new("id").arg("-u").output().expect("id -u");
     let uid = String::from_utf8_lossy(&out.stdout).trim().to_string();
-    assert_eq!(uid, "0", "the ROS tests run the system in a network namespace (unshare -n): run them as root");
+    assert_eq!(
+        uid, "0",
+        "the ROS tests run the system in a network namespace (unshare -n): run them as root"
+    );
 }
 
 /// A fresh output folder `target/ros-tests/NAME`.
@@ -93,7 +106,8 @@ impl Launch {
         read_json(&self.out.join(file))
     }
     pub fn log(&self, name: &str) -> String {
-        std::fs::read_to_string(self.out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
+        std::fs::read_to_string(self.out.join("logs").join(format!("{name}.log")))
+            .unwrap_or_default()
     }
     /// Everything worth seeing when an assertion fails.
     pub fn describe(&self) -> String {
@@ -183,7 +197,13 @@ pub fn matrix(v: &Value) -> Vec<Vec<f64>> {
     v.as_array()
         .expect("array")
         .iter()
-        .map(|row| row.as_array().expect("row").iter().map(|x| x.as_f64().expect("number")).collect())
+        .map(|row| {
+            row.as_array()
+                .expect("row")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect()
+        })
         .collect()
 }
 
@@ -202,10 +222,27 @@ pub fn max_abs_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
 /// Asserts the objectives of Problem 1 that hold at any horizon: no collision, connected
 /// throughout, every formation edge kept, the run complete.
 pub fn assert_safe_and_connected(summary: &Value, context: &str) {
-    assert_eq!(summary["completed"], Value::Bool(true), "run incomplete: {}\n{context}", summary["stop_reason"]);
-    assert_eq!(summary["collision"], Value::Bool(false), "collision\n{context}");
-    assert_eq!(summary["connected_throughout"], Value::Bool(true), "graph disconnected\n{context}");
-    assert_eq!(summary["formation_edges_kept"], Value::Bool(true), "a formation edge broke\n{context}");
+    assert_eq!(
+        summary["completed"],
+        Value::Bool(true),
+        "run incomplete: {}\n{context}",
+        summary["stop_reason"]
+    );
+    assert_eq!(
+        summary["collision"],
+        Value::Bool(false),
+        "collision\n{context}"
+    );
+    assert_eq!(
+        summary["connected_throughout"],
+        Value::Bool(true),
+        "graph disconnected\n{context}"
+    );
+    assert_eq!(
+        summary["formation_edges_kept"],
+        Value::Bool(true),
+        "a formation edge broke\n{context}"
+    );
     let dmin = summary["min_distance"].as_f64().expect("min_distance");
     let ds = summary["d_s"].as_f64().expect("d_s");
     assert!(dmin > ds, "min distance {dmin} <= d_s {ds}\n{context}");
@@ -216,7 +253,15 @@ pub fn assert_all_exit(l: &Launch, expect: &[(&str, i64)], default: i64) {
     let p = l.json("processes.json");
     let codes = p["exit_codes"].as_object().expect("exit_codes");
     for (name, code) in codes {
-        let want = expect.iter().find(|(n, _)| n == name).map_or(default, |(_, c)| *c);
-        assert_eq!(code.as_i64(), Some(want), "process {name} exited {code}, expected {want}\n{}", l.describe());
+        let want = expect
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(default, |(_, c)| *c);
+        assert_eq!(
+            code.as_i64(),
+            Some(want),
+            "process {name} exited {code}, expected {want}\n{}",
+            l.describe()
+        );
     }
 }

@@ -295,7 +295,7 @@ impl Io {
             ros::publish(&self.neighbors[i], set).await?;
             ros::publish(&self.states[i], state).await?;
         }
-        if k % clock_every == 0 {
+        if k.is_multiple_of(clock_every) {
             // Best effort: a lost clock sample is harmless.
             let _ = self
                 .clock
@@ -663,7 +663,7 @@ async fn lockstep(
                 .await
                 .map_err(|e| Stop::Lost(e.to_string()))?;
         }
-        if k > 0 && k % args.graph_every == 0 {
+        if k > 0 && k.is_multiple_of(args.graph_every) {
             io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
                 .await
                 .map_err(|e| Stop::Lost(e.to_string()))?;
@@ -776,7 +776,7 @@ async fn realtime(
         io.publish_step(world, args.clock_every)
             .await
             .map_err(|e| Stop::Lost(e.to_string()))?;
-        if k % args.graph_every == 0 {
+        if k.is_multiple_of(args.graph_every) {
             io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
                 .await
                 .map_err(|e| Stop::Lost(e.to_string()))?;
