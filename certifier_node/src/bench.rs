@@ -36,18 +36,8 @@ pub fn bench_one(n: usize, formulation: Formulation) -> Result<String, String> {
 pub fn run_bench(exe: &Path, cases: &[(usize, Formulation)]) -> String {
     let mut out = String::new();
     out.push_str(&format!(
-        "{:>4}  {:<10}  {:>5}  {:>6}  {:>8}  {:>8}  {:>9}  {:>12}  {:>12}  {:>11}  {:<12}\n",
-        "N",
-        "form.",
-        "Gram",
-        "vars",
-        "solve s",
-        "total s",
-        "peak MiB",
-        "c*",
-        "lower bound",
-        "upper bound",
-        "verdict"
+        "{:>4}  {:<10}  {:>5}  {:>6}  {:>5}  {:>8}  {:>8}  {:>8}  {:>9}  {:>10}  {:>11}  {:>11}  {:<10}\n",
+        "N", "form.", "Gram", "vars", "cones", "solve s", "cpu s", "total s", "peak MiB", "c*", "lower bound", "upper bound", "verdict"
     ));
     for &(n, f) in cases {
         let result = Command::new(exe)
@@ -86,12 +76,14 @@ pub fn run_bench(exe: &Path, cases: &[(usize, Formulation)]) -> String {
                 .map_or("n/a".to_string(), |x| format!("{x:.6}"))
         };
         out.push_str(&format!(
-            "{:>4}  {:<10}  {:>5}  {:>6}  {:>8.3}  {:>8.3}  {:>9.1}  {:>12}  {:>12}  {:>11}  {:<12}\n",
+            "{:>4}  {:<10}  {:>5}  {:>6}  {:>5}  {:>8.3}  {:>8.3}  {:>8.3}  {:>9.1}  {:>10}  {:>11}  {:>11}  {:<10}\n",
             n,
             v["formulation"].as_str().unwrap_or("?"),
             v["sdp_size"]["gram_dim"].as_u64().unwrap_or(0),
             v["sdp_size"]["variables"].as_u64().unwrap_or(0),
+            v["sdp_size"]["psd_dims"].as_array().map_or(0, |a| a.len()),
             v["solve_seconds"].as_f64().unwrap_or(f64::NAN),
+            v["solve_cpu_seconds"].as_f64().unwrap_or(f64::NAN),
             v["solve_seconds"].as_f64().unwrap_or(0.0) + v["sampling_seconds"].as_f64().unwrap_or(0.0),
             v["peak_memory_mib"].as_f64().unwrap_or(f64::NAN),
             num("c_star"),

@@ -122,8 +122,8 @@ impl Default for CertifyOptions {
             auto_dense_limit: 80,
             max_dense_gram: 160,
             search: None,
-            sparsity: Sparsity::Pattern,
-            term_sparsity: false,
+            sparsity: Sparsity::Cliques,
+            term_sparsity: true,
         }
     }
 }
@@ -171,6 +171,8 @@ pub struct CertificateReport {
     pub basis: String,
     /// Where c I is subtracted.
     pub c_subtracted: String,
+    /// How the deciding SDP's PSD blocks are laid out (dense, sparsity, cliques).
+    pub structure: String,
     /// The deciding SDP's optimum as returned (paper: Theorem 1's c*; structured: the
     /// grounded margin gamma*), null if the solver returned no point.
     pub c_star: Option<f64>,
@@ -244,6 +246,7 @@ impl CertificateReport {
             self.c_subtracted,
             self.tolerances.certify_tol
         ));
+        s.push_str(&format!("  structure     {}\n", self.structure));
         s.push_str(&format!("  margin        {}\n", self.margin_quantity));
         s.push_str(&format!(
             "                certified lower bound {}, sampled upper bound {:.6} at theta = {:?}\n",
@@ -506,6 +509,38 @@ pub fn certify(
         }
     }
     let solve_seconds = start.elapsed().as_secs_f64();
+    let structure = match formulation {
+        Formulation::Paper => format!(
+            "dense P_bar, R_bar_i and Gram matrix ({} rows), one PSD cone each",
+            main.built.gram.dim
+        ),
+        _ => {
+            let g = &main.built.gram;
+            let layout = match options.sparsity {
+                Sparsity::Dense => "dense R_i and S".to_string(),
+                Sparsity::Pattern => "R_i and S restricted to L_g's pattern, one sparse cone each (Clarabel's chordal decomposition)".to_string(),
+                Sparsity::ChordalPattern => "R_i and S on a node-aligned chordal extension of L_g's pattern, one sparse cone each".to_string(),
+                Sparsity::GramChordal | Sparsity::Cliques => format!(
+                    "R_i restricted to L_g's pattern; S = sum of {} clique blocks (largest {} rows){}",
+                    g.clique_dims.len(),
+                    g.clique_dims.iter().copied().max().unwrap_or(0),
+                    if options.sparsity == Sparsity::Cliques {
+                        " over a minimum-degree chordal extension of L_g's node graph"
+                    } else {
+                        " over a chordal extension of the Gram rows' graph"
+                    }
+                ),
+            };
+            format!(
+                "{layout}; term sparsity {}",
+                if options.term_sparsity {
+                    "on (vanishing coefficients get no free Gram entries)"
+                } else {
+                    "off"
+                }
+            )
+        }
+    };
     let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
 
     // ---- Sampling: upper bound and witness.
@@ -621,6 +656,7 @@ pub fn certify(
         formulation: formulation.name().to_string(),
         basis: basis_text,
         c_subtracted: c_text,
+        structure,
         c_star: main.ver.as_ref().map(|v| v.raw),
         c_star_verified: main.ver.as_ref().map(|v| v.verified),
         lambda_lower_bound,

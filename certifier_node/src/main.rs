@@ -52,6 +52,8 @@ enum SparsityArg {
     Pattern,
     /// one sparse cone on a node-aligned chordal extension of L_g's pattern
     ChordalPattern,
+    /// clique blocks from a chordal extension of the Gram rows' own sparsity graph
+    GramChordal,
     /// dense multipliers and Gram matrix
     Dense,
 }
@@ -81,7 +83,7 @@ enum Cmd {
         #[arg(long)]
         ground: Option<usize>,
         /// How the structured formulation exploits sparsity.
-        #[arg(long, value_enum, default_value = "pattern")]
+        #[arg(long, value_enum, default_value = "cliques")]
         sparsity: SparsityArg,
         /// Certified iff the verified c* exceeds this.
         #[arg(long, default_value_t = 1e-6)]
@@ -92,9 +94,10 @@ enum Cmd {
         /// Turn Clarabel's equilibration off (first attempt; retries change settings anyway).
         #[arg(long)]
         no_equilibrate: bool,
-        /// Coefficients that must vanish get no free Gram entries (structured; a restriction).
+        /// Keep free Gram entries for coefficients that must vanish (structured; default is
+        /// term sparsity: they get none, a restriction that shrinks the cliques).
         #[arg(long)]
-        term_sparsity: bool,
+        no_term_sparsity: bool,
         /// Show Clarabel's iteration log.
         #[arg(long)]
         verbose: bool,
@@ -149,7 +152,7 @@ fn main() -> ExitCode {
             ground,
             sparsity,
             no_equilibrate,
-            term_sparsity,
+            no_term_sparsity,
             tol,
             json,
             verbose,
@@ -172,12 +175,13 @@ fn main() -> ExitCode {
                     SparsityArg::Pattern => Sparsity::Pattern,
                     SparsityArg::Dense => Sparsity::Dense,
                     SparsityArg::ChordalPattern => Sparsity::ChordalPattern,
+                    SparsityArg::GramChordal => Sparsity::GramChordal,
                 },
                 ..CertifyOptions::default()
             };
             options.solver.verbose = verbose;
             options.solver.equilibrate = !no_equilibrate;
-            options.term_sparsity = term_sparsity;
+            options.term_sparsity = !no_term_sparsity;
             if let Some(g) = ground {
                 if g == 0 || g > s.n_agents() {
                     return bad_input(

@@ -117,6 +117,10 @@ pub enum Sparsity {
     /// extension of L_hat's pattern (fill pairs get free Gram entries and multiplier
     /// entries), so Clarabel's decomposition finds node-aligned cliques.
     ChordalPattern,
+    /// Same restriction, S written as a sum of clique blocks over a chordal extension of
+    /// the Gram rows' own sparsity graph (index level, so with term sparsity the
+    /// (theta_k, theta_l) blocks between nodes never enter a clique).
+    GramChordal,
     /// Same restriction, but S is written as a sum of clique blocks over a chordal
     /// extension of L_hat's pattern computed here on the node graph (minimum degree), so the
     /// cones are node-aligned (N-1 nodes, not (N-1) l Gram rows).
@@ -138,6 +142,7 @@ pub fn build_margin(
         Sparsity::Dense => (None, Vec::new()),
         Sparsity::Pattern => (Some(base), Vec::new()),
         Sparsity::ChordalPattern => (Some(chordal_extension(n1, &base).0), Vec::new()),
+        Sparsity::GramChordal => (Some(base), Vec::new()),
         Sparsity::Cliques => {
             let (ext, cliques) = chordal_extension(n1, &base);
             (Some(ext), cliques)
@@ -167,6 +172,7 @@ pub fn build_margin(
     let gram_monos = power_vector(r, d_h);
     let layout = match (&pattern, sparsity) {
         (None, _) => GramLayout::Dense,
+        (Some(p), Sparsity::GramChordal) => GramLayout::Chordal(p),
         (Some(p), Sparsity::Cliques) => GramLayout::Cliques {
             pattern: p,
             cliques: &cliques,

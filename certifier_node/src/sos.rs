@@ -195,6 +195,10 @@ pub enum GramLayout<'a> {
     /// One block; off-diagonal node pairs outside `pattern` are structural zeros (Clarabel's
     /// chordal decomposition sees them).
     Sparse(&'a BTreeSet<(usize, usize)>),
+    /// S = sum over the cliques of a chordal extension (minimum degree, computed here) of the
+    /// Gram rows' own sparsity graph of E_C^T X_C E_C with X_C >= 0 (Agler's theorem; fill
+    /// entries of S stay 0 through free splits across cliques).
+    Chordal(&'a BTreeSet<(usize, usize)>),
     /// S = sum over cliques C of E_C^T X_C E_C with X_C >= 0 (Agler's theorem; exact for a
     /// chordal pattern). `pattern` must be chordal with maximal cliques `cliques` (node sets).
     Cliques {
@@ -225,9 +229,11 @@ pub fn gram_constraint(
         GramLayout::Dense => None,
         GramLayout::Sparse(p) => Some(*p),
         GramLayout::Cliques { pattern, .. } => Some(*pattern),
+        GramLayout::Chordal(p) => Some(*p),
     };
     assert!(
-        identity_var.is_none() || !matches!(layout, GramLayout::Cliques { .. }),
+        identity_var.is_none()
+            || !matches!(layout, GramLayout::Cliques { .. } | GramLayout::Chordal(_)),
         "Gram-space identity needs a single block"
     );
     type Key = (usize, usize, Monomial);
@@ -289,37 +295,89 @@ pub fn gram_constraint(
             }
         }
     }
-    // Containers: (block position, local index of each global Gram row or MAX).
+    // Term sparsity: a coefficient that must vanish gets no free Gram entries (all of its
+    // entries are 0). A restriction, so the certificate stays valid; it removes the
+    // cross-monomial blocks (theta_k, theta_l) between nodes, so that S splits into much
+    // smaller cliques.
+    if term_sparse {
+        groups.retain(|key, _| !rhs_of(key).is_zero());
+    }
+    // Containers: row sets of the PSD blocks.
     let full_dim = s * l;
-    let node_sets: Vec<Vec<usize>> = match &layout {
-        GramLayout::Cliques { cliques, .. } => cliques.to_vec(),
-        _ => vec![(0..s).collect()],
+    let mut fill: Vec<(usize, usize)> = Vec::new();
+    let row_sets: Vec<Vec<usize>> = match &layout {
+        GramLayout::Cliques { cliques, .. } => cliques
+            .iter()
+            .map(|c| {
+                let mut rows: Vec<usize> = c
+                    .iter()
+                    .flat_map(|&a| (0..l).map(move |i| g(a, i)))
+                    .collect();
+                rows.retain(|r| !removed.contains(r));
+                rows.sort_unstable();
+                rows
+            })
+            .collect(),
+        GramLayout::Chordal(_) => {
+            let mut edges: BTreeSet<(usize, usize)> = BTreeSet::new();
+            for entries in groups.values() {
+                for &((r, c), _) in entries {
+                    if r != c && !removed.contains(&r) && !removed.contains(&c) {
+                        edges.insert((r.min(c), r.max(c)));
+                    }
+                }
+            }
+            let (ext, cliques) = chordal_extension(full_dim, &edges);
+            fill = ext.difference(&edges).copied().collect();
+            cliques
+                .into_iter()
+                .map(|mut c| {
+                    c.retain(|r| !removed.contains(r));
+                    c
+                })
+                .filter(|c| !c.is_empty())
+                .collect()
+        }
+        _ => vec![(0..full_dim).filter(|r| !removed.contains(r)).collect()],
     };
     let mut local: Vec<Vec<usize>> = Vec::new();
     let mut blocks: Vec<PsdBlock> = Vec::new();
-    // For each node, the containers holding it.
-    let mut holders: Vec<Vec<usize>> = vec![Vec::new(); s];
-    for (k, nodes) in node_sets.iter().enumerate() {
+    // For each Gram row, the containers holding it.
+    let mut holders: Vec<Vec<usize>> = vec![Vec::new(); full_dim];
+    for (k, rows) in row_sets.iter().enumerate() {
         let mut idx = vec![usize::MAX; full_dim];
-        let mut next = 0;
-        let mut sorted = nodes.clone();
-        sorted.sort_unstable();
-        for &a in &sorted {
-            holders[a].push(k);
-            for i in 0..l {
-                if !removed.contains(&g(a, i)) {
-                    idx[g(a, i)] = next;
-                    next += 1;
-                }
-            }
+        for (next, &r) in rows.iter().enumerate() {
+            holders[r].push(k);
+            idx[r] = next;
         }
-        let block_name = if node_sets.len() == 1 {
+        let block_name = if row_sets.len() == 1 {
             name.to_string()
         } else {
             format!("{name}.C{k}")
         };
-        blocks.push(PsdBlock::new(block_name, next));
+        blocks.push(PsdBlock::new(block_name, rows.len()));
         local.push(idx);
+    }
+    // Agler: fill entries of a chordal extension are 0 in S, split freely across cliques.
+    for &(r, c) in &fill {
+        let ks: Vec<usize> = holders[r]
+            .iter()
+            .copied()
+            .filter(|k| holders[c].contains(k))
+            .collect();
+        if ks.len() > 1 {
+            let mut e0 = LinExpr::zero();
+            for &k in &ks[1..] {
+                let d = problem.new_var(format!("{name}.fill[{k}:{r},{c}]"));
+                e0.add_var(d, -1.0);
+                let (lr, lc) = (local[k][r], local[k][c]);
+                blocks[k]
+                    .entries
+                    .insert((lr.min(lc), lr.max(lc)), LinExpr::var(d, 1.0));
+            }
+            let (lr, lc) = (local[ks[0]][r], local[ks[0]][c]);
+            blocks[ks[0]].entries.insert((lr.min(lc), lr.max(lc)), e0);
+        }
     }
     let mut info = GramInfo {
         blocks: Vec::new(),
@@ -340,20 +398,13 @@ pub fn gram_constraint(
             if removed.contains(&r) || removed.contains(&c) {
                 continue;
             }
-            for &k in &holders[key.0] {
-                if key.0 != key.1 && !holders[key.1].contains(&k) {
+            for &k in &holders[r] {
+                if r != c && !holders[c].contains(&k) {
                     continue;
                 }
                 let (lr, lc) = (local[k][r], local[k][c]);
                 live.push((k, lr.min(lc), lr.max(lc), m));
             }
-        }
-        // Term sparsity: a coefficient that must vanish gets no free Gram entries (all of
-        // its entries are 0). A restriction, so the certificate stays valid; it removes the
-        // cross-monomial blocks (theta_k, theta_l) between nodes, which is what lets the
-        // chordal decomposition split S into much smaller cliques.
-        if term_sparse && rhs.is_zero() {
-            continue;
         }
         if live.is_empty() {
             if !rhs.is_zero() {
@@ -388,7 +439,7 @@ pub fn gram_constraint(
             }
         }
     }
-    let decomposed = node_sets.len() > 1;
+    let decomposed = row_sets.len() > 1;
     for mut block in blocks {
         if let Some(c) = identity_var {
             for k in 0..block.dim {
