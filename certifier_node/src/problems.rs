@@ -179,6 +179,7 @@ pub fn build_margin(
         },
         (Some(p), _) => GramLayout::Sparse(p),
     };
+    mark_implied_multipliers(&mut problem, &target, &r_blocks, &r_monos, &gram_monos);
     let gram = gram_constraint(
         &mut problem,
         "S",
@@ -199,6 +200,71 @@ pub fn build_margin(
         r_monos,
         d_h,
     }
+}
+
+/// Marks the multipliers' PSD blocks that S >= 0 implies: if for some basis monomial beta
+/// (with 2 beta = beta + beta the only split in the basis) every coefficient (a, b, 2 beta) of
+/// the target is exactly k * R_bar[a, b] with the same k > 0, then the rows (a, beta) of S
+/// form k * R_bar, a principal submatrix, and S >= 0 gives R_bar >= 0 (constant multipliers
+/// with s = 1 - |theta|^2: S's (theta_j, theta_j) block is R). Returns how many were marked.
+pub fn mark_implied_multipliers(
+    problem: &mut SdpProblem,
+    target: &AffMat,
+    r_blocks: &[usize],
+    r_monos: &[Monomial],
+    gram_monos: &[Monomial],
+) -> usize {
+    if r_monos.len() != 1 {
+        return 0;
+    }
+    let mut marked = 0;
+    for &blk in r_blocks {
+        let implied = gram_monos.iter().enumerate().any(|(i, beta)| {
+            if beta.iter().all(|&e| e == 0) {
+                return false;
+            }
+            let two: Monomial = beta.iter().map(|e| 2 * e).collect();
+            let splits = (0..gram_monos.len())
+                .flat_map(|x| (x..gram_monos.len()).map(move |y| (x, y)))
+                .filter(|&(x, y)| crate::monomials::mono_add(&gram_monos[x], &gram_monos[y]) == two)
+                .count();
+            if splits != 1 || i >= gram_monos.len() {
+                return false;
+            }
+            let mut k: Option<f64> = None;
+            problem.blocks[blk].entries.iter().all(|(&(a, b), e)| {
+                let [(v, one)] = e.terms.as_slice() else {
+                    return false;
+                };
+                if *one != 1.0 || e.constant != 0.0 {
+                    return false;
+                }
+                let Some(coef) = target.entries.get(&(a, b)).and_then(|p| p.get(&two)) else {
+                    return false;
+                };
+                let mut coef = coef.clone();
+                coef.normalize();
+                let [(w, c)] = coef.terms.as_slice() else {
+                    return false;
+                };
+                if w != v || coef.constant != 0.0 || *c <= 0.0 {
+                    return false;
+                }
+                match k {
+                    None => {
+                        k = Some(*c);
+                        true
+                    }
+                    Some(k0) => (k0 - c).abs() <= 1e-15 * k0,
+                }
+            })
+        });
+        if implied {
+            problem.blocks[blk].implied = true;
+            marked += 1;
+        }
+    }
+    marked
 }
 
 /// The off-diagonal sparsity pattern of a symmetric matrix polynomial.

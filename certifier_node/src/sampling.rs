@@ -42,7 +42,7 @@ impl SearchBudget {
             (4096.0 * (30.0 / n as f64).powi(2)) as usize
         }
         .max(128);
-        let starts = if n <= 60 {
+        let starts = if n <= 30 {
             4
         } else if n <= 120 {
             2

@@ -91,6 +91,9 @@ pub struct PsdBlock {
     pub name: String,
     pub dim: usize,
     pub entries: BTreeMap<(usize, usize), LinExpr>,
+    /// False when the block's PSD-ness is implied by another block (it is then not sent
+    /// to the solver, but still checked by the verification).
+    pub implied: bool,
 }
 
 impl PsdBlock {
@@ -99,6 +102,7 @@ impl PsdBlock {
             name: name.into(),
             dim,
             entries: BTreeMap::new(),
+            implied: false,
         }
     }
     /// The block's value at `x`, as a dense symmetric matrix.
@@ -301,7 +305,7 @@ impl SdpProblem {
         }
         let empty = LinExpr::zero();
         for block in &self.blocks {
-            if block.dim == 0 {
+            if block.dim == 0 || block.implied {
                 continue;
             }
             for col in 0..block.dim {
@@ -340,7 +344,12 @@ impl SdpProblem {
         // Drop zeros created by cancellation (rebuild).
         let a = drop_zeros(CscMatrix::new(m, self.nvars, colptr, rowval, nzval));
         let size = SdpSize {
-            psd_dims: self.blocks.iter().map(|b| b.dim).collect(),
+            psd_dims: self
+                .blocks
+                .iter()
+                .filter(|b| !b.implied)
+                .map(|b| b.dim)
+                .collect(),
             gram_dim: 0,
             variables: self.nvars,
             constraints: m,

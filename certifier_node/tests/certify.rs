@@ -335,6 +335,15 @@ fn ring_family_structured_bounds_meet() {
         // Interlacing: the grounded margin bounds lambda_2 from below.
         assert_eq!(r.lambda2_lower_bound, Some(lb));
         assert_eq!(r.sdp_size.gram_dim, 4 * (n - 1));
+        // R's cone is implied by S >= 0 (S's (theta_k, theta_k) block is R) and not sent to
+        // Clarabel; the verification still finds it PSD.
+        let v = r.verification.clone().unwrap();
+        assert!(v.r_min_eigenvalues[0] > 0.0, "{v:?}");
+        assert!(
+            r.sdp_size.psd_dims.iter().all(|&d| d > n - 1),
+            "{:?}",
+            r.sdp_size.psd_dims
+        );
     }
 }
 
