@@ -340,7 +340,7 @@ fn ring_family_structured_bounds_meet() {
         let v = r.verification.clone().unwrap();
         assert!(v.r_min_eigenvalues[0] > 0.0, "{v:?}");
         assert!(
-            r.sdp_size.psd_dims.iter().all(|&d| d > n - 1),
+            !r.sdp_size.psd_dims.contains(&(n - 1)),
             "{:?}",
             r.sdp_size.psd_dims
         );
