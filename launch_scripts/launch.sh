@@ -7,7 +7,8 @@
 # Usage:
 #   launch_scripts/launch.sh --scenario FILE --out DIR [--mode lockstep|realtime] [--isolated]
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
-#       [--record-every K] [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
+#       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
+#       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -42,7 +43,7 @@ while [[ $# -gt 0 ]]; do
     --no-certifier) CERTIFIER=0; shift ;;
     --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
-    --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt)
+    --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt|--clock-every|--graph-every|--prefetch-margin)
       [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;

@@ -89,8 +89,9 @@ pub struct RunArgs {
     /// Publish /formation/graph every K steps.
     #[arg(long, default_value_t = 10)]
     graph_every: u64,
-    /// Publish /clock every K steps.
-    #[arg(long, default_value_t = 1)]
+    /// Publish /clock every K steps (every ros2-client node reads /clock, so each sample
+    /// costs one delivery per process; 10 gives 10 Hz of sim time at dt = 0.01).
+    #[arg(long, default_value_t = 10)]
     clock_every: u64,
 }
 
