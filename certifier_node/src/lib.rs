@@ -119,7 +119,7 @@ impl Default for CertifyOptions {
             certify_tol: 1e-6,
             witness_tol: 1e-9,
             solver: SolveSettings::default(),
-            auto_dense_limit: 80,
+            auto_dense_limit: 40,
             max_dense_gram: 160,
             search: None,
             sparsity: Sparsity::Cliques,

@@ -28,7 +28,7 @@ struct Cli {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum FormulationArg {
-    /// paper if its dense Gram matrix is small (<= 80 rows), else structured
+    /// paper if its dense Gram matrix is small (<= 40 rows), else structured
     Auto,
     /// Theorem 1 as printed: dense P, R, Gram matrix (small N only)
     Paper,
