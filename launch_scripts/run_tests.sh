@@ -1,9 +1,21 @@
 #!/usr/bin/env bash
 # The project's test command (README, .ci/run): set-up, then every test of the workspace
 # in release mode. The rclpy interoperability tests must run, not skip: FORMATION_REQUIRE_RCLPY.
+# Ends with one line totalling every test binary's result.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 "$ROOT/launch_scripts/setup.sh"
 export FORMATION_REQUIRE_RCLPY=1
-cargo test --release --workspace "$@"
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+status=0
+cargo test --release --workspace "$@" 2>&1 | tee "$log" || status=$?
+awk '/^test result:/ {
+       for (i = 2; i <= NF; i++) {
+         if ($i == "passed;") passed += $(i - 1)
+         if ($i == "failed;") failed += $(i - 1)
+       }
+     }
+     END { printf "tests: %d passed, %d failed\n", passed, failed }' "$log"
+exit "$status"
