@@ -40,7 +40,7 @@ use nalgebra::DMatrix;
 
 use basis::{default_ground_node, reduced_laplacian, BasisKind, SymMatPoly};
 use monomials::{half_degree, power_vector_len};
-use problems::{build_margin, build_theorem1, Built, Sparsity};
+use problems::{build_margin, build_theorem1_in, Built, CSpace, Sparsity};
 use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
 use verify::{verify_margin, verify_theorem1, Verification};
@@ -106,6 +106,8 @@ pub struct CertifyOptions {
     /// Structured formulation: coefficients that must vanish get no free Gram entries
     /// (see `sos::gram_constraint`); a restriction that shrinks the cliques.
     pub term_sparsity: bool,
+    /// Where Theorem 1's c I is subtracted (default: Gram space, as eq. 12 prints it).
+    pub c_space: CSpace,
 }
 
 impl Default for CertifyOptions {
@@ -124,6 +126,7 @@ impl Default for CertifyOptions {
             search: None,
             sparsity: Sparsity::Cliques,
             term_sparsity: true,
+            c_space: CSpace::Gram,
         }
     }
 }
@@ -430,7 +433,11 @@ pub fn certify(
         .map(|s| 2 * d_r + s.degree())
         .max()
         .unwrap_or(0);
-    if formulation == Formulation::Paper && top_from_p % 2 == 1 && top_from_p > top_from_r {
+    if formulation == Formulation::Paper
+        && options.c_space == CSpace::Gram
+        && top_from_p % 2 == 1
+        && top_from_p > top_from_r
+    {
         notes.push(format!(
             "deg H = {top_from_p} is odd and comes from P L_hat alone: its degree-{} Gram diagonal \
              is forced to 0, so the Gram-space c* cannot exceed 0; raise r_degree to {}",
@@ -452,7 +459,7 @@ pub fn certify(
         Formulation::Paper => {
             lhat_main = reduced_laplacian(scenario, options.basis);
             let mut m = solve_built(
-                build_theorem1(&lhat_main, constraints, d_p, d_r),
+                build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
                 &options.solver,
             );
             if m.sol.has_point() {
@@ -477,7 +484,11 @@ pub fn certify(
                 g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
             }
             basis_text = options.basis.describe(n);
-            c_text = "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1".to_string();
+            c_text = match options.c_space {
+                CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
+                CSpace::Polynomial => "c I subtracted in polynomial space: H(theta) - c I is SOS, trace(P_bar) = 1 (not eq. 12 as printed)",
+            }
+            .to_string();
             margin_quantity = "min over Omega of lambda_min(M^T L M), M orthonormal = smallest eigenvalue of L on the complement of 1".to_string();
             main = m;
             margin = Some(g);

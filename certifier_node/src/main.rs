@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use certifier_node::basis::BasisKind;
 use certifier_node::bench::{bench_one, run_bench};
-use certifier_node::problems::Sparsity;
+use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify, CertifyOptions, Formulation, EXIT_BAD_INPUT};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -58,6 +58,14 @@ enum SparsityArg {
     Dense,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum CSpaceArg {
+    /// S_H - c I >= 0, as eq. (12) prints it: H - c phi^T phi I is SOS
+    Gram,
+    /// H - c I is SOS
+    Polynomial,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run as the ROS 2 node /formation/certifier: certify, publish on /formation/certificate.
@@ -73,6 +81,9 @@ enum Cmd {
         /// M of Lemma 2 for Theorem 1 (paper formulation).
         #[arg(long, value_enum, default_value = "orthonormal")]
         basis: BasisArg,
+        /// Where Theorem 1's c I is subtracted.
+        #[arg(long, value_enum, default_value = "gram")]
+        c_space: CSpaceArg,
         /// Degree of P(theta) (even; odd rounds up).
         #[arg(long, default_value_t = 0)]
         p_degree: u32,
@@ -147,6 +158,7 @@ fn main() -> ExitCode {
             scenario,
             formulation: f,
             basis,
+            c_space,
             p_degree,
             r_degree,
             ground,
@@ -170,6 +182,10 @@ fn main() -> ExitCode {
                 p_degree,
                 r_degree,
                 certify_tol: tol,
+                c_space: match c_space {
+                    CSpaceArg::Gram => CSpace::Gram,
+                    CSpaceArg::Polynomial => CSpace::Polynomial,
+                },
                 sparsity: match sparsity {
                     SparsityArg::Cliques => Sparsity::Cliques,
                     SparsityArg::Pattern => Sparsity::Pattern,

@@ -44,6 +44,8 @@ pub struct Built {
     pub r_monos: Vec<Monomial>,
     /// d_H: half degree of the Gram basis.
     pub d_h: u32,
+    /// The objective variable is subtracted from the Gram matrix (Theorem 1 as printed).
+    pub c_in_gram: bool,
 }
 
 fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
@@ -55,7 +57,30 @@ fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
 }
 
 /// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S.
+/// Where Theorem 1's c I is subtracted (README: "Where c I is subtracted").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CSpace {
+    /// S_H - c I >= 0 for the Gram matrix S_H of H, as eq. (12) prints it (the default):
+    /// H(theta) - c phi^T phi I is SOS.
+    Gram,
+    /// H(theta) - c I is SOS (c subtracted from the constant coefficient only).
+    Polynomial,
+}
+
+/// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S (c in Gram space, as printed).
 pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u32) -> Built {
+    build_theorem1_in(lhat, constraints, d_p, d_r, CSpace::Gram)
+}
+
+/// Theorem 1 with a choice of where c I is subtracted.
+pub fn build_theorem1_in(
+    lhat: &SymMatPoly,
+    constraints: &[Poly],
+    d_p: u32,
+    d_r: u32,
+    c_space: CSpace,
+) -> Built {
     let n1 = lhat.dim;
     let r = lhat.nvars;
     let mut problem = SdpProblem::default();
@@ -79,6 +104,9 @@ pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u3
         h.add_times_poly(&rm, s, -1.0);
         r_blocks.push(blk);
     }
+    if c_space == CSpace::Polynomial {
+        h.add_identity_var(c, &vec![0; r], -1.0);
+    }
     h.normalize();
     let d_h = half_degree(deg_h(lhat.degree(), 2 * d_p, constraints, d_r));
     let gram_monos = power_vector(r, d_h);
@@ -88,10 +116,11 @@ pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u3
         &h,
         &gram_monos,
         GramLayout::Dense,
-        Some(c),
+        (c_space == CSpace::Gram).then_some(c),
         false,
     );
     Built {
+        c_in_gram: c_space == CSpace::Gram,
         problem,
         objective_var: c,
         gram,
@@ -190,6 +219,7 @@ pub fn build_margin(
         term_sparse,
     );
     Built {
+        c_in_gram: false,
         problem,
         objective_var: gamma,
         gram,

@@ -148,7 +148,14 @@ pub fn verify_theorem1(
             * basis_weight_max(&built.p_monos, bounds)
             * matrix_norm_max(lhat, bounds)
     });
-    let verified = raw - (-gram).max(0.0) - p_corr - r_corr;
+    // Gram-space c: S_H - c I >= -eps I costs eps; polynomial-space c: H - c I = Phi(S) with
+    // S >= -eps I costs eps w_H^max.
+    let w_h = if built.c_in_gram {
+        1.0
+    } else {
+        basis_weight_max(&built.gram_monos, bounds)
+    };
+    let verified = raw - (-gram).max(0.0) * w_h - p_corr - r_corr;
     Verification {
         raw,
         verified,

@@ -481,3 +481,62 @@ fn help_documents_exit_codes() {
     assert!(text.contains("0 = certified") && text.contains("3 = refuted"));
     assert!(text.contains("4 = inconclusive") && text.contains("2 = bad input"));
 }
+
+/// Where c I is subtracted: Gram space (eq. 12, the default) means H - c (1 + |theta|^2) I is
+/// SOS; polynomial space means H - c I is SOS. On the unit disc the latter is exactly twice
+/// the former (the notes' observation), for both choices of M.
+#[test]
+fn c_in_polynomial_space_is_twice_gram_space_on_example2() {
+    use certifier_node::problems::CSpace;
+    let s = load("example2.toml");
+    for basis in [BasisKind::Orthonormal, BasisKind::Incidence] {
+        let c = |c_space| {
+            let options = CertifyOptions {
+                formulation: Formulation::Paper,
+                basis,
+                c_space,
+                ..CertifyOptions::default()
+            };
+            certify(&s, &options).unwrap()
+        };
+        let (gram, poly) = (c(CSpace::Gram), c(CSpace::Polynomial));
+        assert!(gram.c_subtracted.contains("Gram space"));
+        assert!(poly.c_subtracted.contains("polynomial space"));
+        let (cg, cp) = (gram.c_star.unwrap(), poly.c_star.unwrap());
+        assert!((cp - 2.0 * cg).abs() < 1e-6, "{basis:?}: {cp} vs 2 * {cg}");
+        assert_eq!(gram.verdict, "certified");
+        assert_eq!(poly.verdict, "certified");
+    }
+}
+
+/// Omega as a box with two constraints (one multiplier each) on Example 2's graph: the
+/// corners of [-0.5, 0.5]^2 are inside, G35 = 3 + 2 t1 + t2 >= 1.5 there.
+#[test]
+fn box_omega_with_two_multipliers() {
+    let text = std::fs::read_to_string(scenario_path("example2.toml"))
+        .unwrap()
+        .replace(
+            "constraints = [\"1 - t1^2 - t2^2\"]",
+            "constraints = [\"0.25 - t1^2\", \"0.25 - t2^2\"]",
+        )
+        .replace(
+            "bounds = [[-1, 1], [-1, 1]]",
+            "bounds = [[-0.5, 0.5], [-0.5, 0.5]]",
+        )
+        .replace("theta = [0.5, 0.3]", "theta = [0.1, 0.3]");
+    let s = Scenario::from_toml_str(&text).unwrap();
+    assert_eq!(s.constraints.len(), 2);
+    let p = paper(&s);
+    let g = structured(&s);
+    assert_eq!(p.verdict, "certified");
+    assert_eq!(g.verdict, "certified");
+    for r in [&p, &g] {
+        let (lb, ub) = (r.lambda_lower_bound.unwrap(), r.lambda_upper_bound);
+        assert!(
+            lb <= ub + 1e-9 && ub - lb < 1e-4,
+            "{}: {lb} {ub}",
+            r.formulation
+        );
+        assert_eq!(r.verification.as_ref().unwrap().r_min_eigenvalues.len(), 2);
+    }
+}
