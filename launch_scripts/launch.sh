@@ -20,7 +20,8 @@
 #
 # Exit status: the world's (0 completed, 2 bad input, 3 stopped on a non-finite input,
 # 4 certificate refused, 5 an agent or the certificate was lost, 130/143 signal), or 2 for a
-# bad launch.sh argument, or 124 when --timeout expired.
+# bad launch.sh argument, 5 when the certifier died without a verdict, 124 when --timeout
+# expired.
 set -uo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -162,9 +163,20 @@ PROCS=${#NAMES[@]}
 # Wait for the world (it ends the run and names a lost agent and step itself).
 DEADLINE=$(( $(date +%s) + TIMEOUT ))
 TIMED_OUT=0
+CERT_DIED=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
   [[ -n "${CODE_OF[world]:-}" ]] && break
+  # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
+  # a certificate that never comes: stop the run. (A lost agent is the world's to report:
+  # it names the agent and the step.)
+  c="${CODE_OF[certifier]:-}"
+  if [[ -n "$c" && "$c" != 0 && "$c" != 3 && "$c" != 4 ]]; then
+    echo "launch.sh: the certifier died (exit $c) before the run finished; stopping all processes (see $OUT/logs/certifier.log)" >&2
+    CERT_DIED=1
+    stop_all 5
+    break
+  fi
   if [[ $(date +%s) -ge $DEADLINE ]]; then
     echo "launch.sh: --timeout $TIMEOUT s expired; stopping all processes" >&2
     TIMED_OUT=1
@@ -187,6 +199,7 @@ END=$(date +%s.%N)
 
 WORLD_CODE=${CODE_OF[world]:-1}
 [[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=124
+[[ $CERT_DIED -eq 1 ]] && WORLD_CODE=5
 # Per-process exit codes, as JSON for the report and the tests.
 {
   echo "{"

@@ -80,3 +80,48 @@ wait $L; echo $? >"$O.rc"
         "the reason names another step than {steps}: {reason}"
     );
 }
+
+#[test]
+fn dead_certifier_stops_the_run() {
+    // The real world and agents, and a certifier that dies without a verdict.
+    let out = out_dir("dead_certifier");
+    let bins = out_dir("dead_certifier_bin");
+    for b in ["world_node", "agent_node"] {
+        std::os::unix::fs::symlink(bin(b), bins.join(b)).expect("symlink");
+    }
+    let fake = bins.join("certifier_node");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\necho 'certifier: simulated crash' >&2\nexit 1\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let l = launch_with_env(
+        "scenarios/example2.toml",
+        &out,
+        &[],
+        &[("FORMATION_BIN_DIR", &bins)],
+        Duration::from_secs(120),
+    );
+    assert_eq!(l.code, 5, "{}", l.describe());
+    assert!(
+        l.stderr.contains("the certifier died (exit 1)"),
+        "{}",
+        l.describe()
+    );
+    // The world may be stopped before it even wrote a summary (the fake certifier dies at
+    // once); if it wrote one, it integrated nothing.
+    if out.join("summary.json").exists() {
+        assert_eq!(
+            l.json("summary.json")["steps"],
+            0,
+            "the world integrated without a certificate"
+        );
+    }
+    assert!(!l.log("world").contains("certificate received"));
+    // Everyone was stopped, nobody left running (every process has an exit code).
+    let p = l.json("processes.json");
+    for (name, code) in p["exit_codes"].as_object().unwrap() {
+        assert!(code.is_i64(), "{name} has no exit code: {p}");
+    }
+}

@@ -128,9 +128,21 @@ pub fn tail(text: &str, lines: usize) -> String {
 
 /// Runs `launch.sh --isolated --no-build --scenario SCENARIO --out OUT ARGS...`.
 pub fn launch(scenario: &str, out: &Path, args: &[&str], timeout: Duration) -> Launch {
+    launch_with_env(scenario, out, args, &[], timeout)
+}
+
+/// [`launch`] with extra environment variables.
+pub fn launch_with_env(
+    scenario: &str,
+    out: &Path,
+    args: &[&str],
+    env: &[(&str, &Path)],
+    timeout: Duration,
+) -> Launch {
     ensure_built();
     require_root();
     let child = Command::new(root().join("launch_scripts/launch.sh"))
+        .envs(env.iter().map(|(k, v)| (*k, *v)))
         .arg("--isolated")
         .arg("--no-build")
         .arg("--scenario")
