@@ -70,6 +70,11 @@ OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
 rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
+if [[ -n "${FORMATION_NETNS:-}" ]]; then
+  # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
+  echo $$ >"$OUT/netns.pid"
+  echo "$ROS_DOMAIN_ID" >"$OUT/netns.domain"
+fi
 
 if [[ $BUILD -eq 1 ]]; then
   echo "launch.sh: cargo build --release (no-op when up to date)" >&2
@@ -195,6 +200,7 @@ for ((t = 0; t < 100; t++)); do
 done
 stop_all 5
 trap - EXIT
+rm -f "$OUT/netns.pid" "$OUT/netns.domain"
 END=$(date +%s.%N)
 
 WORLD_CODE=${CODE_OF[world]:-1}

@@ -5,14 +5,27 @@
 # CAP_SYS_ADMIN) for `unshare -n`.
 #
 # Usage: launch_scripts/netns.sh COMMAND [ARGS...]
+#        launch_scripts/netns.sh --join OUT_DIR COMMAND [ARGS...]
 #
 # Also sets ROS_DISTRO=jazzy and, unless already set, a ROS_DOMAIN_ID for this run.
+# --join runs COMMAND inside the namespace (and with the ROS_DOMAIN_ID) of a running
+# `launch.sh --isolated --out OUT_DIR`, e.g. to inspect it:
+#   launch_scripts/netns.sh --join out/example2 .venv/bin/python launch_scripts/inspect.py list
 set -euo pipefail
 if [[ $# -eq 0 ]]; then
-  echo "usage: $0 COMMAND [ARGS...]" >&2
+  echo "usage: $0 [--join OUT_DIR] COMMAND [ARGS...]" >&2
   exit 2
 fi
 export ROS_DISTRO=jazzy
+if [[ "$1" == --join ]]; then
+  [[ $# -ge 3 ]] || { echo "usage: $0 --join OUT_DIR COMMAND [ARGS...]" >&2; exit 2; }
+  dir="$2"; shift 2
+  [[ -f "$dir/netns.pid" ]] || { echo "netns.sh: --join: no running isolated launch in $dir (no netns.pid)" >&2; exit 2; }
+  pid="$(cat "$dir/netns.pid")"
+  [[ -e "/proc/$pid/ns/net" ]] || { echo "netns.sh: --join: the launch of $dir (pid $pid) is gone" >&2; exit 2; }
+  export ROS_DOMAIN_ID="$(cat "$dir/netns.domain" 2>/dev/null || echo 0)"
+  exec nsenter --net="/proc/$pid/ns/net" -- "$@"
+fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
 exec unshare --net --kill-child=SIGTERM -- bash -c '
   set -e

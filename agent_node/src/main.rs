@@ -2,7 +2,8 @@
 //! `/formation/agent_I`, one OS process per agent.
 //!
 //! Subscribes to its own state and neighbour set (published by the world, which models the
-//! sensing/link layer), to `/formation/certificate` and `/formation/graph`, and to the state
+//! sensing/link layer), to `/formation/certificate` and `/formation/graph` (of which it reads
+//! only the run status: finished, aborted, refused), and to the state
 //! topics of the agents in its neighbour set's prefetch list only (agents within
 //! r_s + margin, neighbours included): subscriptions follow that list as it changes, ahead of
 //! the links themselves, and transient-local durability hands a new subscription the latest
