@@ -647,6 +647,82 @@ mod tests {
         );
     }
 
+    /// A 5-cycle is not chordal: minimum degree adds 2 chords and leaves 3 triangles; a
+    /// path is already chordal (cliques = its edges).
+    #[test]
+    fn chordal_extension_of_cycle_and_path() {
+        let cycle: BTreeSet<(usize, usize)> = [(0, 1), (1, 2), (2, 3), (3, 4), (0, 4)]
+            .into_iter()
+            .collect();
+        let (ext, cliques) = chordal_extension(5, &cycle);
+        assert_eq!(ext.len(), 7);
+        assert_eq!(cliques.len(), 3);
+        assert!(cliques.iter().all(|c| c.len() == 3));
+        for &(a, b) in &ext {
+            assert!(cliques.iter().any(|c| c.contains(&a) && c.contains(&b)));
+        }
+        let path: BTreeSet<(usize, usize)> = [(0, 1), (1, 2), (2, 3)].into_iter().collect();
+        let (ext, cliques) = chordal_extension(4, &path);
+        assert_eq!(ext, path);
+        assert_eq!(cliques, vec![vec![0, 1], vec![1, 2], vec![2, 3]]);
+    }
+
+    /// The clique layout (Agler) gives the same optimum as one dense block on the 2 x 2
+    /// known-answer problem with a path pattern.
+    #[test]
+    fn clique_layout_matches_dense_on_known_answer() {
+        let f = data(
+            3,
+            1,
+            &[
+                ((0, 0), "2 + t0"),
+                ((0, 1), "1"),
+                ((1, 1), "2 - t0"),
+                ((1, 2), "1"),
+                ((2, 2), "3"),
+            ],
+        );
+        let names = vec!["t0".to_string()];
+        let s = Poly::parse("1 - t0^2", &names).unwrap();
+        let solve = |clique: bool| {
+            let pattern: BTreeSet<(usize, usize)> = [(0, 1), (1, 2)].into_iter().collect();
+            let cliques = vec![vec![0, 1], vec![1, 2]];
+            let mut p = SdpProblem::default();
+            let gamma = p.new_var("gamma");
+            p.objective = vec![(gamma, -1.0)];
+            let (r, _) = gram_variable(&mut p, "R", 3, &power_vector(1, 0), Some(&pattern));
+            let mut target = AffMat::new(3);
+            target.add_data(&f, 1.0);
+            target.add_identity_var(gamma, &vec![0], -1.0);
+            target.add_times_poly(&r, &s, -1.0);
+            target.normalize();
+            let layout = if clique {
+                GramLayout::Cliques {
+                    pattern: &pattern,
+                    cliques: &cliques,
+                }
+            } else {
+                GramLayout::Sparse(&pattern)
+            };
+            let info = gram_constraint(
+                &mut p,
+                "S",
+                &target,
+                &power_vector(1, 1),
+                layout,
+                None,
+                false,
+            );
+            let sol = p.solve(&SolveSettings::default());
+            assert!(sol.has_point());
+            (sol.x[gamma], info.blocks.len())
+        };
+        let (dense, nb) = solve(false);
+        let (clq, nc) = solve(true);
+        assert_eq!((nb, nc), (1, 2));
+        assert!((dense - clq).abs() < 1e-6, "{dense} vs {clq}");
+    }
+
     #[test]
     fn lyapunov_product_matches_dense() {
         let l = data(2, 1, &[((0, 0), "2 + t0"), ((0, 1), "-1"), ((1, 1), "3")]);

@@ -540,3 +540,65 @@ fn box_omega_with_two_multipliers() {
         assert_eq!(r.verification.as_ref().unwrap().r_min_eigenvalues.len(), 2);
     }
 }
+
+/// Two agents, one edge: lambda_2 = 2 w. w = 1 + 0.5 t on [-1, 1]: margin 1 (paper); the
+/// grounded Laplacian is the 1 x 1 matrix w, margin 0.5. w = t: refuted at t = -1, -2.
+#[test]
+fn two_agents_one_edge() {
+    let pair = |w: &str| {
+        custom(
+            &[[0.0, 0.0], [3.0, 0.0]],
+            &[(1, 2, w)],
+            &[(1, 2)],
+            &["t"],
+            &["1 - t^2"],
+        )
+    };
+    let s = pair("1 + 0.5*t");
+    let p = paper(&s);
+    let g = structured(&s);
+    assert_eq!(
+        (p.verdict.as_str(), g.verdict.as_str()),
+        ("certified", "certified")
+    );
+    assert!((p.lambda_lower_bound.unwrap() - 1.0).abs() < 1e-6);
+    assert!((g.lambda_lower_bound.unwrap() - 0.5).abs() < 1e-6);
+    let s = pair("t");
+    for r in [paper(&s), structured(&s)] {
+        assert_eq!(r.verdict, "refuted");
+        assert!(
+            (r.witness_lambda.unwrap() + 2.0).abs() < 1e-6,
+            "{:?}",
+            r.witness_lambda
+        );
+    }
+}
+
+/// Term sparsity and the clique layout are restrictions of the structured program; on the
+/// ring family they lose nothing measurable against the plain sparse pattern.
+#[test]
+fn structured_layouts_agree_on_ring6() {
+    use certifier_node::problems::Sparsity;
+    let s = Scenario::from_toml_str(&ring_scenario_toml(6).unwrap()).unwrap();
+    let mut values = Vec::new();
+    for (sparsity, term_sparsity) in [
+        (Sparsity::Pattern, false),
+        (Sparsity::Cliques, false),
+        (Sparsity::Cliques, true),
+        (Sparsity::GramChordal, true),
+        (Sparsity::Dense, false),
+    ] {
+        let options = CertifyOptions {
+            formulation: Formulation::Structured,
+            sparsity,
+            term_sparsity,
+            ..CertifyOptions::default()
+        };
+        let r = certify(&s, &options).unwrap();
+        assert_eq!(r.verdict, "certified", "{sparsity:?}");
+        values.push(r.lambda_lower_bound.unwrap());
+    }
+    for v in &values {
+        assert!((v - values[0]).abs() < 1e-6, "{values:?}");
+    }
+}
