@@ -27,7 +27,13 @@ use nalgebra::DMatrix;
 pub enum BasisKind {
     Orthonormal,
     Incidence,
-    Grounded { node: usize },
+    Grounded {
+        node: usize,
+    },
+    /// Path incidence: column k = e_k - e_(k+1). img = ker(1^T) and M^T L M keeps the
+    /// graph's locality (band plus the couplings of long edges); M^T M is the tridiagonal
+    /// (-1, 2, -1), not I, so the lambda_2 program must use it (see `problems`).
+    PathIncidence,
 }
 
 impl BasisKind {
@@ -37,6 +43,9 @@ impl BasisKind {
                 "orthonormal Helmert basis of ker(1^T) (M^T M = I)".to_string()
             }
             BasisKind::Incidence => format!("M = [I_{}; -1^T] (node {n} eliminated)", n - 1),
+            BasisKind::PathIncidence => {
+                "path incidence basis, column k = e_k - e_(k+1) (M^T M tridiagonal)".to_string()
+            }
             BasisKind::Grounded { node } => {
                 format!(
                     "grounded Laplacian: node {} removed (E = [I; 0], not orthonormal to 1)",
@@ -94,6 +103,12 @@ pub fn basis_rows(kind: BasisKind, n: usize) -> Vec<Vec<(usize, f64)>> {
                 row.push((v, 1.0));
             }
             rows[n - 1] = (0..n - 1).map(|k| (k, -1.0)).collect();
+        }
+        BasisKind::PathIncidence => {
+            for k in 0..n - 1 {
+                rows[k].push((k, 1.0));
+                rows[k + 1].push((k, -1.0));
+            }
         }
         BasisKind::Grounded { node } => {
             for (v, row) in rows.iter_mut().enumerate() {
@@ -154,6 +169,25 @@ pub fn reduced_laplacian(s: &Scenario, kind: BasisKind) -> SymMatPoly {
     }
 }
 
+/// M^T M as a constant matrix polynomial in `nvars` variables.
+pub fn basis_gram(kind: BasisKind, n: usize, nvars: usize) -> SymMatPoly {
+    let m = basis_matrix(kind, n);
+    let g = m.transpose() * &m;
+    let mut entries = BTreeMap::new();
+    for a in 0..n - 1 {
+        for b in a..n - 1 {
+            if g[(a, b)].abs() > 1e-14 {
+                entries.insert((a, b), Poly::constant(nvars, g[(a, b)]));
+            }
+        }
+    }
+    SymMatPoly {
+        dim: n - 1,
+        nvars,
+        entries,
+    }
+}
+
 /// The default node to ground: the one of largest degree in the initial graph (ties: lowest
 /// index). Removing it removes the most edges from L_g.
 pub fn default_ground_node(s: &Scenario) -> usize {
@@ -183,6 +217,7 @@ mod tests {
         for n in [2, 3, 6, 11] {
             check_kernel(BasisKind::Orthonormal, n);
             check_kernel(BasisKind::Incidence, n);
+            check_kernel(BasisKind::PathIncidence, n);
             let m = basis_matrix(BasisKind::Orthonormal, n);
             let gram = m.transpose() * &m;
             assert!((gram - DMatrix::identity(n - 1, n - 1)).abs().max() < 1e-12);

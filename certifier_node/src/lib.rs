@@ -77,6 +77,16 @@ impl Formulation {
     }
 }
 
+/// What the structured formulation bounds (and certifies with).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StructuredMargin {
+    /// lambda_min(L_g), the grounded Laplacian (default; robust, a weak lambda_2 bound).
+    Grounded,
+    /// lambda_2 itself through the path-incidence M: L_hat - gamma M^T M - sum R_i s_i SOS.
+    Lambda2,
+}
+
 /// Options of [`certify`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CertifyOptions {
@@ -108,6 +118,8 @@ pub struct CertifyOptions {
     pub term_sparsity: bool,
     /// Where Theorem 1's c I is subtracted (default: Gram space, as eq. 12 prints it).
     pub c_space: CSpace,
+    /// What the structured formulation bounds.
+    pub structured_margin: StructuredMargin,
 }
 
 impl Default for CertifyOptions {
@@ -127,6 +139,7 @@ impl Default for CertifyOptions {
             sparsity: Sparsity::Cliques,
             term_sparsity: true,
             c_space: CSpace::Gram,
+            structured_margin: StructuredMargin::Grounded,
         }
     }
 }
@@ -494,11 +507,16 @@ pub fn certify(
             margin = Some(g);
         }
         _ => {
-            let kind = BasisKind::Grounded { node: ground };
+            let kind = match options.structured_margin {
+                StructuredMargin::Grounded => BasisKind::Grounded { node: ground },
+                StructuredMargin::Lambda2 => BasisKind::PathIncidence,
+            };
             lhat_main = reduced_laplacian(scenario, kind);
+            let metric = (kind == BasisKind::PathIncidence).then(|| basis::basis_gram(kind, n, r));
             let mut m = solve_built(
-                build_margin(
+                problems::build_margin_metric(
                     &lhat_main,
+                    metric.as_ref(),
                     constraints,
                     d_r,
                     options.sparsity,
@@ -510,11 +528,16 @@ pub fn certify(
                 m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
             }
             basis_text = kind.describe(n);
-            c_text = "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string();
-            margin_quantity = format!(
-                "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
-                ground + 1
-            );
+            if metric.is_some() {
+                c_text = "gamma M^T M subtracted in polynomial space: M^T L M - gamma M^T M - sum R_i s_i is SOS (P = I)".to_string();
+                margin_quantity = "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), via the path-incidence M".to_string();
+            } else {
+                c_text = "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string();
+                margin_quantity = format!(
+                    "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
+                    ground + 1
+                );
+            }
             main = m;
             margin = None;
         }
@@ -557,23 +580,22 @@ pub fn certify(
     // ---- Sampling: upper bound and witness.
     let t_sample = Instant::now();
     let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
-    let (upper, witness_min) = match formulation {
-        Formulation::Paper => {
-            let f = |t: &[f64]| restricted_lambda(scenario, t);
-            let m = minimise_over_omega(scenario, &f, budget);
-            (m.clone(), m)
-        }
-        _ => {
-            // L_g(theta) is PD iff L is PD on 1-perp, so minimising lambda_min(L_g) also
-            // finds the witnesses; the witness eigenvalue is recomputed on 1-perp.
-            let f = |t: &[f64]| grounded_lambda(&lhat_main, t);
-            let m = minimise_over_omega(scenario, &f, budget);
-            let w = sampling::Minimum {
-                value: restricted_lambda(scenario, &m.theta),
-                ..m.clone()
-            };
-            (m, w)
-        }
+    let grounded = formulation == Formulation::Structured
+        && options.structured_margin == StructuredMargin::Grounded;
+    let (upper, witness_min) = if !grounded {
+        let f = |t: &[f64]| restricted_lambda(scenario, t);
+        let m = minimise_over_omega(scenario, &f, budget);
+        (m.clone(), m)
+    } else {
+        // L_g(theta) is PD iff L is PD on 1-perp, so minimising lambda_min(L_g) also
+        // finds the witnesses; the witness eigenvalue is recomputed on 1-perp.
+        let f = |t: &[f64]| grounded_lambda(&lhat_main, t);
+        let m = minimise_over_omega(scenario, &f, budget);
+        let w = sampling::Minimum {
+            value: restricted_lambda(scenario, &m.theta),
+            ..m.clone()
+        };
+        (m, w)
     };
     let sampling_seconds = t_sample.elapsed().as_secs_f64();
     let witness = (witness_min.value <= options.witness_tol).then(|| witness_min.clone());
@@ -623,7 +645,7 @@ pub fn certify(
         ));
     }
     let lambda2_lower_bound = match formulation {
-        Formulation::Paper => lambda_lower_bound,
+        _ if !grounded => lambda_lower_bound,
         // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
         _ => lambda_lower_bound.filter(|v| *v > 0.0),
     };
@@ -645,7 +667,7 @@ pub fn certify(
             ));
         }
     }
-    if formulation == Formulation::Structured && lambda_lower_bound.is_some_and(|v| v > 0.0) {
+    if grounded && lambda_lower_bound.is_some_and(|v| v > 0.0) {
         notes.push(
             "lambda_min(L_g) <= lambda_2(L) by interlacing, so the grounded margin also bounds lambda_2 from below"
                 .to_string(),

@@ -8,7 +8,7 @@ use certifier_node::basis::BasisKind;
 use certifier_node::bench::{bench_one, run_bench};
 use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
-use certifier_node::{certify, CertifyOptions, Formulation, EXIT_BAD_INPUT};
+use certifier_node::{certify, CertifyOptions, Formulation, StructuredMargin, EXIT_BAD_INPUT};
 use clap::{Parser, Subcommand, ValueEnum};
 use formation_core::Scenario;
 
@@ -66,6 +66,14 @@ enum CSpaceArg {
     Polynomial,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum MarginArg {
+    /// lambda_min of the grounded Laplacian (robust; a weak lambda_2 bound)
+    Grounded,
+    /// lambda_2 through the path-incidence basis (metric M^T M)
+    Lambda2,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run as the ROS 2 node /formation/certifier: certify, publish on /formation/certificate.
@@ -93,6 +101,9 @@ enum Cmd {
         /// Agent (1-based) removed for the grounded Laplacian (structured); default: highest degree.
         #[arg(long)]
         ground: Option<usize>,
+        /// What the structured formulation bounds and certifies with.
+        #[arg(long, value_enum, default_value = "grounded")]
+        margin: MarginArg,
         /// How the structured formulation exploits sparsity.
         #[arg(long, value_enum, default_value = "cliques")]
         sparsity: SparsityArg,
@@ -162,6 +173,7 @@ fn main() -> ExitCode {
             p_degree,
             r_degree,
             ground,
+            margin,
             sparsity,
             no_equilibrate,
             no_term_sparsity,
@@ -182,6 +194,10 @@ fn main() -> ExitCode {
                 p_degree,
                 r_degree,
                 certify_tol: tol,
+                structured_margin: match margin {
+                    MarginArg::Grounded => StructuredMargin::Grounded,
+                    MarginArg::Lambda2 => StructuredMargin::Lambda2,
+                },
                 c_space: match c_space {
                     CSpaceArg::Gram => CSpace::Gram,
                     CSpaceArg::Polynomial => CSpace::Polynomial,

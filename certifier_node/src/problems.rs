@@ -46,6 +46,9 @@ pub struct Built {
     pub d_h: u32,
     /// The objective variable is subtracted from the Gram matrix (Theorem 1 as printed).
     pub c_in_gram: bool,
+    /// lambda_min of the margin's metric G (1 for G = I): verification penalties on |y|^2
+    /// become penalties on |x|^2 = y^T G y after division by it.
+    pub metric_min_eigenvalue: f64,
 }
 
 fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
@@ -121,6 +124,7 @@ pub fn build_theorem1_in(
     );
     Built {
         c_in_gram: c_space == CSpace::Gram,
+        metric_min_eigenvalue: 1.0,
         problem,
         objective_var: c,
         gram,
@@ -164,9 +168,27 @@ pub fn build_margin(
     sparsity: Sparsity,
     term_sparse: bool,
 ) -> Built {
+    build_margin_metric(lhat, None, constraints, d_r, sparsity, term_sparse)
+}
+
+/// The margin program with a metric: maximise gamma s.t. L_hat - gamma G - sum R_i s_i =
+/// Phi(S) (G = I when `metric` is None). With img M = ker(1^T) and G = M^T M, gamma is a lower
+/// bound on lambda_2 for any such M, orthonormal or not: x = M y gives
+/// x^T L x = y^T L_hat y >= gamma y^T G y = gamma |x|^2.
+pub fn build_margin_metric(
+    lhat: &SymMatPoly,
+    metric: Option<&SymMatPoly>,
+    constraints: &[Poly],
+    d_r: u32,
+    sparsity: Sparsity,
+    term_sparse: bool,
+) -> Built {
     let n1 = lhat.dim;
     let r = lhat.nvars;
-    let base = pattern_of(lhat);
+    let mut base = pattern_of(lhat);
+    if let Some(g) = metric {
+        base.extend(pattern_of(g));
+    }
     let (pattern, cliques) = match sparsity {
         Sparsity::Dense => (None, Vec::new()),
         Sparsity::Pattern => (Some(base), Vec::new()),
@@ -182,7 +204,16 @@ pub fn build_margin(
     problem.objective = vec![(gamma, -1.0)];
     let mut target = AffMat::new(n1);
     target.add_data(lhat, 1.0);
-    target.add_identity_var(gamma, &vec![0; r], -1.0);
+    let metric_min_eigenvalue = match metric {
+        None => {
+            target.add_identity_var(gamma, &vec![0; r], -1.0);
+            1.0
+        }
+        Some(g) => {
+            target.add_matrix_var(gamma, g, -1.0);
+            crate::sdp::min_symmetric_eigenvalue(g.eval(&vec![0.0; r]))
+        }
+    };
     let r_monos = power_vector(r, d_r);
     let mut r_blocks = Vec::new();
     for (k, s) in constraints.iter().enumerate() {
@@ -220,6 +251,7 @@ pub fn build_margin(
     );
     Built {
         c_in_gram: false,
+        metric_min_eigenvalue,
         problem,
         objective_var: gamma,
         gram,

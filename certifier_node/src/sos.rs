@@ -83,6 +83,15 @@ impl AffMat {
             add_to(slot, m.clone(), &LinExpr::var(var, 1.0), k);
         }
     }
+    /// `self += k * var * G` for a constant symmetric matrix G (e.g. M^T M).
+    pub fn add_matrix_var(&mut self, var: usize, g: &SymMatPoly, k: f64) {
+        for (&key, p) in &g.entries {
+            let slot = self.entries.entry(key).or_default();
+            for (m, c) in p.terms() {
+                add_to(slot, m.clone(), &LinExpr::var(var, 1.0), k * c);
+            }
+        }
+    }
     pub fn normalize(&mut self) {
         for p in self.entries.values_mut() {
             for e in p.values_mut() {

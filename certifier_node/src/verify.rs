@@ -119,7 +119,7 @@ pub fn verify_margin(
     let gram = gram_min_eigenvalue(built, x);
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let w_h = basis_weight_max(&built.gram_monos, bounds);
-    let verified = raw - (-gram).max(0.0) * w_h - r_corr;
+    let verified = raw - ((-gram).max(0.0) * w_h + r_corr) / built.metric_min_eigenvalue;
     Verification {
         raw,
         verified,

@@ -602,3 +602,26 @@ fn structured_layouts_agree_on_ring6() {
         assert!((v - values[0]).abs() < 1e-6, "{values:?}");
     }
 }
+
+/// The structured lambda_2 program (path-incidence M, metric M^T M) reproduces the
+/// orthonormal-M margin on Example 2 both ways (experimental option: fragile for large N).
+#[test]
+fn structured_lambda2_margin_on_example2() {
+    use certifier_node::StructuredMargin;
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        structured_margin: StructuredMargin::Lambda2,
+        ..CertifyOptions::default()
+    };
+    let r = certify(&load("example2.toml"), &options).unwrap();
+    assert_eq!(r.verdict, "certified");
+    assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
+    assert_eq!(r.lambda2_lower_bound, r.lambda_lower_bound);
+    let r = certify(&load("example2_printed.toml"), &options).unwrap();
+    assert_eq!(r.verdict, "refuted");
+    let lb = r.lambda_lower_bound.unwrap();
+    assert!(
+        lb <= r.lambda_upper_bound + 1e-9 && (lb + 2.5711).abs() < 1e-3,
+        "{lb}"
+    );
+}
