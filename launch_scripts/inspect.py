@@ -25,6 +25,11 @@ import sys
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
+# Fast DDS's shared-memory transport is host-wide (/dev/shm), not scoped by network
+# namespace, and useless against RustDDS (UDP only): use UDP alone, so that parallel
+# isolated runs cannot meet through shared memory.
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import json  # noqa: E402
@@ -177,10 +182,19 @@ def cmd_publish_certificate(node, args):
     )
     pub.publish(msg)
     print("published formation_msgs/Certificate on /formation/certificate", file=sys.stderr)
+    # Transient-local hands the sample to late joiners; it is also republished every
+    # --republish seconds, because a Fast DDS writer's late-joiner delivery to one RustDDS
+    # reader was seen to fail once in about six runs (the nodes ignore duplicates).
+    count = 1
+    next_publish = time.monotonic() + args.republish
     deadline = time.monotonic() + args.timeout
     while not done and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
-    print(json.dumps({"published": True, "world_final_status": done[0] if done else None}))
+        if args.republish > 0 and time.monotonic() >= next_publish:
+            pub.publish(msg)
+            count += 1
+            next_publish += args.republish
+    print(json.dumps({"published": count, "world_final_status": done[0] if done else None}))
     return 0 if done else 1
 
 
@@ -202,6 +216,7 @@ def main():
     pc.add_argument("--refused", action="store_true")
     pc.add_argument("--scenario", default="external")
     pc.add_argument("--marker", default="", help="free text copied into report_json")
+    pc.add_argument("--republish", type=float, default=2.0, help="republish every S seconds (0: once)")
     args = p.parse_args()
     if args.timeout <= 0 or not math.isfinite(args.timeout):
         p.error("--timeout: must be a positive number")

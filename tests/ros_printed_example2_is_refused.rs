@@ -76,3 +76,27 @@ fn printed_example2_is_refused() {
         );
     }
 }
+
+#[test]
+fn printed_example2_runs_loudly_with_allow_uncertified() {
+    let out = out_dir("printed_example2_allow_uncertified");
+    let l = launch(
+        "scenarios/example2_printed.toml",
+        &out,
+        &["--allow-uncertified", "--t-final", "1"],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    // The certifier still refutes (exit 3); world and agents run anyway.
+    assert_all_exit(&l, &[("certifier", 3)], 0);
+    assert_eq!(l.json("summary.json")["steps"], 100);
+    assert!(
+        l.log("world").contains("WARNING: --allow-uncertified"),
+        "{}",
+        l.log("world")
+    );
+    for i in 1..=6 {
+        let log = l.log(&format!("agent_{i}"));
+        assert!(log.contains("WARNING"), "agent {i} ran silently:\n{log}");
+    }
+}

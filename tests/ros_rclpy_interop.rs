@@ -73,6 +73,8 @@ L=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 60 list {waits} --json >"$O/list.json" 2>"$O/list.err"; echo $? >"$O/list.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_1/state -n 5 --json >"$O/state.json" 2>"$O/state.err"; echo $? >"$O/state.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/certificate --json >"$O/cert.json" 2>"$O/cert.err"; echo $? >"$O/cert.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_3/neighbors --json >"$O/nbrs.json" 2>"$O/nbrs.err"; echo $? >"$O/nbrs.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/graph --json >"$O/graph.json" 2>"$O/graph.err"; echo $? >"$O/graph.rc"
 kill -TERM $L
 wait $L; echo $? >"$O/launch.rc"
 "#,
@@ -226,6 +228,59 @@ wait $L; echo $? >"$O/launch.rc"
     let inner: Value =
         serde_json::from_str(cert["report_json"].as_str().unwrap()).expect("report_json");
     assert_eq!(inner["verdict"], "certified");
+
+    // NeighborSet and GraphState decode consistently: agent 3 is linked to 2, 4 and 5 from
+    // t0 (the initial tree), with positive realised weights, and the graph lists the edges.
+    assert_eq!(
+        read_code(&out.join("nbrs.rc")),
+        0,
+        "inspect.py echo neighbors
+{ctx}"
+    );
+    let n = &read_json(&out.join("nbrs.json"))["messages"][0];
+    assert_eq!(n["id"], 3);
+    let ids: Vec<u64> = n["neighbors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    let weights: Vec<f64> = n["weights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(ids.len(), weights.len());
+    for j in [2, 4, 5] {
+        assert!(ids.contains(&j), "agent 3's neighbours {ids:?} lack {j}");
+    }
+    assert!(weights.iter().all(|w| *w > 0.0), "{weights:?}");
+    let prefetch: Vec<u64> = n["prefetch"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    assert!(
+        ids.iter().all(|j| prefetch.contains(j)),
+        "prefetch {prefetch:?} must contain {ids:?}"
+    );
+    assert_eq!(
+        read_code(&out.join("graph.rc")),
+        0,
+        "inspect.py echo graph
+{ctx}"
+    );
+    let g = &read_json(&out.join("graph.json"))["messages"][0];
+    assert_eq!(g["n_agents"], 6);
+    let ne = g["edge_i"].as_array().unwrap().len();
+    assert!(
+        ne >= 5
+            && g["edge_j"].as_array().unwrap().len() == ne
+            && g["edge_weight"].as_array().unwrap().len() == ne
+    );
+    assert_eq!(g["connected"], true);
 
     // SIGTERM to launch.sh stops everything cleanly: every process exited, none orphaned.
     assert_eq!(read_code(&out.join("launch.rc")), 143, "{ctx}");
