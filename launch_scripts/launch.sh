@@ -260,7 +260,8 @@ if w:
 print(f"  wall time       {procs['wall_seconds']:.2f} s (start to last exit)")
 bad = {k: v for k, v in codes.items() if v not in (0,)}
 print(f"  exit codes      world {codes.get('world')}, certifier {codes.get('certifier')}, "
-      f"agents: {sum(1 for k, v in codes.items() if k.startswith('agent_') and v == 0)} of {procs['agents']} exit 0"
+      f"agents: {sum(1 for k, v in codes.items() if k.startswith('agent_') and v == 0)} of "
+      f"{sum(1 for k in codes if k.startswith('agent_'))} started exit 0"
       + ("" if not bad else f"; non-zero: {bad}"))
 print(f"  files           {out}/summary.json, trajectory.csv, logs/, report.txt")
 PY
