@@ -466,6 +466,16 @@ mod tests {
     }
 
     #[test]
+    fn summary_json_round_trips_the_final_states_exactly() {
+        let dir = std::env::temp_dir().join(format!("summary_rt_{}", std::process::id()));
+        let options = SimOptions { out_dir: Some(dir.clone()), ..short(3.0) };
+        let summary = simulate(&example2(), &options).unwrap();
+        let loaded = Summary::load(&dir.join("summary.json")).unwrap();
+        assert_eq!(loaded, summary);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn steps_follow_dt_and_horizon() {
         let s = simulate(
             &example2(),
