@@ -77,14 +77,7 @@ enum Event {
 }
 
 fn main() -> ExitCode {
-    ros::ensure_ros_distro();
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(ros::DEFAULT_LOG_FILTER));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(false)
-        .with_writer(std::io::stderr)
-        .try_init();
+    ros::init_node_process();
     let args = Args::parse();
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,

@@ -84,14 +84,7 @@ pub fn to_message(r: &CertificateReport) -> Certificate {
 
 /// Entry point of `certifier_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
-    ros::ensure_ros_distro();
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(ros::DEFAULT_LOG_FILTER));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(false)
-        .with_writer(std::io::stderr)
-        .try_init();
+    ros::init_node_process();
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {

@@ -95,6 +95,19 @@ pub fn ensure_ros_distro() {
     }
 }
 
+/// What every node process does first: `ROS_DISTRO` (see [`ensure_ros_distro`]) and logging
+/// to stderr with [`DEFAULT_LOG_FILTER`] (`RUST_LOG` overrides it).
+pub fn init_node_process() {
+    ensure_ros_distro();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG_FILTER));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(false)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
 /// A started ROS 2 node: the context and the node, with its spinner running on tokio.
 pub struct RosNode {
     pub node: Node,

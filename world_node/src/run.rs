@@ -116,8 +116,7 @@ fn bad_input(flag: &str, reason: impl std::fmt::Display) -> ExitCode {
 
 /// Entry point of `world_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
-    ros::ensure_ros_distro();
-    init_tracing();
+    ros::init_node_process();
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => return bad_input("--scenario", e),
@@ -179,16 +178,6 @@ pub fn main(args: RunArgs) -> ExitCode {
             ExitCode::from(exit::FAILURE)
         }
     }
-}
-
-fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(ros::DEFAULT_LOG_FILTER));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(false)
-        .with_writer(std::io::stderr)
-        .try_init();
 }
 
 struct Io {
