@@ -12,7 +12,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use formation_core::Scenario;
-use world_node::{simulate, SimOptions};
+use world_node::sim::Overrides;
+use world_node::simulate;
 
 mod run;
 
@@ -52,18 +53,8 @@ struct SimulateArgs {
     /// Output folder for summary.json and trajectory.csv (created if needed).
     #[arg(long)]
     out: PathBuf,
-    /// Realised theta, comma-separated (default: the scenario's).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    theta: Option<Vec<f64>>,
-    /// Integration step (default: the scenario's).
-    #[arg(long)]
-    dt: Option<f64>,
-    /// Horizon (default: the scenario's).
-    #[arg(long = "t-final")]
-    t_final: Option<f64>,
-    /// Write every K-th step to trajectory.csv (default: the scenario's, else 1).
-    #[arg(long = "record-every")]
-    record_every: Option<usize>,
+    #[command(flatten)]
+    overrides: Overrides,
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -104,13 +95,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     for w in &scenario.warnings {
         eprintln!("warning: {w}");
     }
-    let options = SimOptions {
-        theta: args.theta,
-        dt: args.dt,
-        t_final: args.t_final,
-        record_every: args.record_every,
-        out_dir: Some(args.out.clone()),
-    };
+    let options = args.overrides.options(Some(args.out.clone()));
     match simulate(&scenario, &options) {
         Ok(summary) => {
             print!("{}", summary.report());

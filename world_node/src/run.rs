@@ -30,8 +30,9 @@ use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, Neighbor
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
+use world_node::sim::Overrides;
 use world_node::sim::{summarize, write_summary, Recorder};
-use world_node::{RunSettings, SimOptions, World};
+use world_node::{RunSettings, World};
 
 /// How the world advances.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -57,18 +58,8 @@ pub struct RunArgs {
     /// Run even without a certificate (or against a refusal). For experiments only.
     #[arg(long)]
     allow_uncertified: bool,
-    /// Realised theta, comma-separated (default: the scenario's).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    theta: Option<Vec<f64>>,
-    /// Integration step (default: the scenario's).
-    #[arg(long)]
-    dt: Option<f64>,
-    /// Horizon (default: the scenario's).
-    #[arg(long = "t-final")]
-    t_final: Option<f64>,
-    /// Write every K-th step to trajectory.csv (default: the scenario's).
-    #[arg(long = "record-every")]
-    record_every: Option<usize>,
+    #[command(flatten)]
+    overrides: Overrides,
     /// Seconds to wait for a command of one step (lockstep) or between two commands of one
     /// agent (realtime) before the run ends naming the agent and the step.
     #[arg(long, default_value_t = 10.0)]
@@ -124,13 +115,7 @@ pub fn main(args: RunArgs) -> ExitCode {
     for w in &scenario.warnings {
         eprintln!("warning: {w}");
     }
-    let options = SimOptions {
-        theta: args.theta.clone(),
-        dt: args.dt,
-        t_final: args.t_final,
-        record_every: args.record_every,
-        out_dir: Some(args.out.clone()),
-    };
+    let options = args.overrides.options(Some(args.out.clone()));
     let settings = match RunSettings::resolve(&scenario, &options) {
         Ok(s) => s,
         Err(e) => {

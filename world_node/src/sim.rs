@@ -24,6 +24,37 @@ pub struct SimOptions {
     pub out_dir: Option<PathBuf>,
 }
 
+/// The run settings a user may override on the command line, shared by `world_node
+/// simulate` and `world_node run` (flattened into both).
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct Overrides {
+    /// Realised theta, comma-separated (default: the scenario's).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub theta: Option<Vec<f64>>,
+    /// Integration step (default: the scenario's).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Horizon (default: the scenario's).
+    #[arg(long = "t-final")]
+    pub t_final: Option<f64>,
+    /// Write every K-th step to trajectory.csv (default: the scenario's, else 1).
+    #[arg(long = "record-every")]
+    pub record_every: Option<usize>,
+}
+
+impl Overrides {
+    /// The options of a run writing into `out_dir`.
+    pub fn options(&self, out_dir: Option<PathBuf>) -> SimOptions {
+        SimOptions {
+            theta: self.theta.clone(),
+            dt: self.dt,
+            t_final: self.t_final,
+            record_every: self.record_every,
+            out_dir,
+        }
+    }
+}
+
 /// A run setting that cannot be used, naming the flag.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -468,7 +499,10 @@ mod tests {
     #[test]
     fn summary_json_round_trips_the_final_states_exactly() {
         let dir = std::env::temp_dir().join(format!("summary_rt_{}", std::process::id()));
-        let options = SimOptions { out_dir: Some(dir.clone()), ..short(3.0) };
+        let options = SimOptions {
+            out_dir: Some(dir.clone()),
+            ..short(3.0)
+        };
         let summary = simulate(&example2(), &options).unwrap();
         let loaded = Summary::load(&dir.join("summary.json")).unwrap();
         assert_eq!(loaded, summary);
