@@ -1,34 +1,21 @@
 //! `world_node simulate` on the shipped scenarios, driven as a user would: the binary, its
-//! files and its exit status. Build the binaries first (`cargo build --release --workspace`).
+//! files and its exit status.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn binary(name: &str) -> PathBuf {
-    // target/<profile>/deps/<this test> -> target/<profile>/<name>
-    let exe = std::env::current_exe().expect("test executable path");
-    let path = exe.parent().and_then(Path::parent).expect("target dir").join(name);
-    assert!(path.exists(), "{} is missing: run `cargo build --release --workspace` first", path.display());
-    path
-}
+mod common;
 
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use common::{bin, ensure_built, out_dir, read_json, root};
 
 fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Output {
-    Command::new(binary("world_node"))
+    ensure_built();
+    Command::new(bin("world_node"))
         .arg("simulate")
         .arg("--scenario")
-        .arg(repo(scenario))
+        .arg(root().join(scenario))
         .arg("--out")
         .arg(out)
         .args(extra)
@@ -37,26 +24,49 @@ fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Output {
 }
 
 fn summary(out: &Path) -> Value {
-    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json written");
-    serde_json::from_str(&text).expect("summary.json is JSON")
+    read_json(&out.join("summary.json"))
 }
 
 fn f(v: &Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or_else(|| panic!("summary.{key} is not a number: {}", v[key]))
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("summary.{key} is not a number: {}", v[key]))
 }
 
 fn b(v: &Value, key: &str) -> bool {
-    v[key].as_bool().unwrap_or_else(|| panic!("summary.{key} is not a bool: {}", v[key]))
+    v[key]
+        .as_bool()
+        .unwrap_or_else(|| panic!("summary.{key} is not a bool: {}", v[key]))
 }
 
 fn assert_objectives(s: &Value) {
     assert!(b(s, "completed"), "{s}");
-    assert!(!b(s, "collision"), "collision: min distance {}", s["min_distance"]);
+    assert!(
+        !b(s, "collision"),
+        "collision: min distance {}",
+        s["min_distance"]
+    );
     assert!(f(s, "min_distance") > f(s, "d_s"));
-    assert!(b(s, "connected_throughout"), "lost connectivity: {}", s["min_algebraic_connectivity"]);
-    assert!(b(s, "formation_edges_kept"), "formation edge broke: {}", s["first_formation_break"]);
-    assert!(f(s, "final_formation_error") < 1e-3, "formation error {}", s["final_formation_error"]);
-    assert!(f(s, "final_velocity_disagreement") < 1e-3, "velocity spread {}", s["final_velocity_disagreement"]);
+    assert!(
+        b(s, "connected_throughout"),
+        "lost connectivity: {}",
+        s["min_algebraic_connectivity"]
+    );
+    assert!(
+        b(s, "formation_edges_kept"),
+        "formation edge broke: {}",
+        s["first_formation_break"]
+    );
+    assert!(
+        f(s, "final_formation_error") < 1e-3,
+        "formation error {}",
+        s["final_formation_error"]
+    );
+    assert!(
+        f(s, "final_velocity_disagreement") < 1e-3,
+        "velocity spread {}",
+        s["final_velocity_disagreement"]
+    );
     // The energy W of (17) stays below mu (the argument of Theorem 2).
     assert!(f(s, "lyapunov_max") < f(s, "mu1").min(f(s, "mu2")));
 }
@@ -65,7 +75,11 @@ fn assert_objectives(s: &Value) {
 fn example2_reaches_the_formation_without_collision_or_disconnection() {
     let out = out_dir("example2");
     let run = simulate("scenarios/example2.toml", &out, &[]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let s = summary(&out);
     assert_objectives(&s);
     assert_eq!(s["steps"], 6000);
@@ -78,11 +92,27 @@ fn example2_reaches_the_formation_without_collision_or_disconnection() {
     let report = String::from_utf8_lossy(&run.stdout);
     assert!(report.contains("no collision           yes"), "{report}");
     // The figures of the run.
-    let plot = Command::new(binary("world_node")).arg("plot").arg("--run").arg(&out).output().unwrap();
-    assert!(plot.status.success(), "{}", String::from_utf8_lossy(&plot.stderr));
-    for figure in ["trajectories.svg", "min_distance.svg", "velocity_disagreement.svg"] {
+    let plot = Command::new(bin("world_node"))
+        .arg("plot")
+        .arg("--run")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        plot.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plot.stderr)
+    );
+    for figure in [
+        "trajectories.svg",
+        "min_distance.svg",
+        "velocity_disagreement.svg",
+    ] {
         let svg = std::fs::read_to_string(out.join(figure)).unwrap();
-        assert!(svg.starts_with("<svg") && svg.contains("example2"), "{figure}");
+        assert!(
+            svg.starts_with("<svg") && svg.contains("example2"),
+            "{figure}"
+        );
     }
 }
 
@@ -90,7 +120,11 @@ fn example2_reaches_the_formation_without_collision_or_disconnection() {
 fn example3_fifty_agents_reach_the_circle() {
     let out = out_dir("example3");
     let run = simulate("scenarios/example3.toml", &out, &[]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let s = summary(&out);
     assert_objectives(&s);
     assert_eq!(s["n_agents"], 50);
@@ -107,12 +141,23 @@ fn example3_fifty_agents_reach_the_circle() {
 #[test]
 fn printed_example2_at_the_witness_starts_disconnected() {
     let out = out_dir("example2_printed_witness");
-    let run = simulate("scenarios/example2_printed.toml", &out, &["--theta=-0.894,-0.447"]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let run = simulate(
+        "scenarios/example2_printed.toml",
+        &out,
+        &["--theta=-0.894,-0.447"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let s = summary(&out);
     assert!(!b(&s, "connected_throughout"));
     let lambda = f(&s, "min_algebraic_connectivity");
-    assert!((-2.6..-2.5).contains(&lambda), "restricted eigenvalue {lambda}");
+    assert!(
+        (-2.6..-2.5).contains(&lambda),
+        "restricted eigenvalue {lambda}"
+    );
     assert_eq!(f(&s, "min_algebraic_connectivity_time"), 0.0);
     assert!(s["edges_added"].as_u64().unwrap() > 0);
     // Observed, not guaranteed: the formation is still reached and nothing collides.
@@ -127,7 +172,10 @@ fn realised_theta_outside_omega_is_refused_with_exit_2() {
     let run = simulate("scenarios/example2.toml", &out, &["--theta", "0.9,0.9"]);
     assert_eq!(run.status.code(), Some(2));
     let err = String::from_utf8_lossy(&run.stderr);
-    assert!(err.contains("--theta") && err.contains("outside Omega"), "{err}");
+    assert!(
+        err.contains("--theta") && err.contains("outside Omega"),
+        "{err}"
+    );
     assert!(!out.join("summary.json").exists(), "nothing half-started");
     let run = simulate("scenarios/example2.toml", &out, &["--theta", "0.1"]);
     assert_eq!(run.status.code(), Some(2));
@@ -137,14 +185,18 @@ fn realised_theta_outside_omega_is_refused_with_exit_2() {
 #[test]
 fn an_invalid_scenario_file_is_refused_with_exit_2() {
     let dir = out_dir("bad_scenario");
-    std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bad.toml");
-    let text = std::fs::read_to_string(repo("scenarios/example2.toml")).unwrap().replace("r_s = 8.0", "r_s = -1.0");
+    let text = std::fs::read_to_string(root().join("scenarios/example2.toml"))
+        .unwrap()
+        .replace("r_s = 8.0", "r_s = -1.0");
     std::fs::write(&path, text).unwrap();
     let run = simulate(path.to_str().unwrap(), &dir.join("out"), &[]);
     assert_eq!(run.status.code(), Some(2));
     let err = String::from_utf8_lossy(&run.stderr);
-    assert!(err.contains("error: model.r_s: must be a positive number"), "{err}");
+    assert!(
+        err.contains("error: model.r_s: must be a positive number"),
+        "{err}"
+    );
     assert!(!dir.join("out").exists());
     let run = simulate("scenarios/example2.toml", &dir.join("out"), &["--dt=-1"]);
     assert_eq!(run.status.code(), Some(2));
