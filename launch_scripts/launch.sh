@@ -68,7 +68,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
   # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
@@ -265,4 +265,9 @@ print(f"  exit codes      world {codes.get('world')}, certifier {codes.get('cert
       + ("" if not bad else f"; non-zero: {bad}"))
 print(f"  files           {out}/summary.json, trajectory.csv, logs/, report.txt")
 PY
+# Figures of the run (paths, minimum distance vs d_s, velocity spread) when it integrated.
+if [[ -s "$OUT/trajectory.csv" && -s "$OUT/summary.json" ]] \
+   && "$BIN/world_node" plot --run "$OUT" >"$OUT/logs/plot.log" 2>&1; then
+  echo "  figures         $OUT/trajectories.svg, min_distance.svg, velocity_disagreement.svg" | tee -a "$OUT/report.txt"
+fi
 exit "$WORLD_CODE"

@@ -66,4 +66,14 @@ fn six_agents_lockstep_equals_in_process() {
     let report = std::fs::read_to_string(out.join("report.txt")).expect("report.txt");
     assert!(report.contains("8 processes"), "{report}");
     assert!(report.contains("steps/s"), "{report}");
+    // launch.sh draws the run.
+    for figure in [
+        "trajectories.svg",
+        "min_distance.svg",
+        "velocity_disagreement.svg",
+    ] {
+        let svg = std::fs::read_to_string(out.join(figure)).expect(figure);
+        assert!(svg.starts_with("<svg"), "{figure}");
+    }
+    assert!(report.contains("figures"), "{report}");
 }
