@@ -27,6 +27,18 @@ fn summary(out: &Path) -> Value {
     read_json(&out.join("summary.json"))
 }
 
+/// A run that must complete: its output and its summary.
+fn simulate_ok(scenario: &str, out: &Path, extra: &[&str]) -> (Output, Value) {
+    let run = simulate(scenario, out, extra);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let s = summary(out);
+    (run, s)
+}
+
 fn f(v: &Value, key: &str) -> f64 {
     v[key]
         .as_f64()
@@ -74,13 +86,7 @@ fn assert_objectives(s: &Value) {
 #[test]
 fn example2_reaches_the_formation_without_collision_or_disconnection() {
     let out = out_dir("example2");
-    let run = simulate("scenarios/example2.toml", &out, &[]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let s = summary(&out);
+    let (run, s) = simulate_ok("scenarios/example2.toml", &out, &[]);
     assert_objectives(&s);
     assert_eq!(s["steps"], 6000);
     assert_eq!(s["theta"], serde_json::json!([0.5, 0.3]));
@@ -119,13 +125,7 @@ fn example2_reaches_the_formation_without_collision_or_disconnection() {
 #[test]
 fn example3_fifty_agents_reach_the_circle() {
     let out = out_dir("example3");
-    let run = simulate("scenarios/example3.toml", &out, &[]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let s = summary(&out);
+    let (_, s) = simulate_ok("scenarios/example3.toml", &out, &[]);
     assert_objectives(&s);
     assert_eq!(s["n_agents"], 50);
     assert_eq!(f(&s, "t_final"), 800.0);
@@ -141,17 +141,11 @@ fn example3_fifty_agents_reach_the_circle() {
 #[test]
 fn printed_example2_at_the_witness_starts_disconnected() {
     let out = out_dir("example2_printed_witness");
-    let run = simulate(
+    let (_, s) = simulate_ok(
         "scenarios/example2_printed.toml",
         &out,
         &["--theta=-0.894,-0.447"],
     );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let s = summary(&out);
     assert!(!b(&s, "connected_throughout"));
     let lambda = f(&s, "min_algebraic_connectivity");
     assert!(
