@@ -174,18 +174,8 @@ wait $L; echo $? >"$O/launch.rc"
         let step = m["step"].as_u64().expect("step");
         assert!(step >= last_step, "steps out of order");
         last_step = step;
-        let pos: Vec<f64> = m["position"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
-        let vel: Vec<f64> = m["velocity"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        let pos = numbers(&m["position"]);
+        let vel = numbers(&m["velocity"]);
         assert_eq!(pos.len(), 2);
         assert_eq!(vel.len(), 2);
         // trajectory.csv: t, then per agent x (2), v (2), u (2); row k is step k.
@@ -239,29 +229,14 @@ wait $L; echo $? >"$O/launch.rc"
     );
     let n = &read_json(&out.join("nbrs.json"))["messages"][0];
     assert_eq!(n["id"], 3);
-    let ids: Vec<u64> = n["neighbors"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap())
-        .collect();
-    let weights: Vec<f64> = n["weights"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let ids = ids(&n["neighbors"]);
+    let weights = numbers(&n["weights"]);
     assert_eq!(ids.len(), weights.len());
     for j in [2, 4, 5] {
         assert!(ids.contains(&j), "agent 3's neighbours {ids:?} lack {j}");
     }
     assert!(weights.iter().all(|w| *w > 0.0), "{weights:?}");
-    let prefetch: Vec<u64> = n["prefetch"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap())
-        .collect();
+    let prefetch = common::ids(&n["prefetch"]);
     assert!(
         ids.iter().all(|j| prefetch.contains(j)),
         "prefetch {prefetch:?} must contain {ids:?}"

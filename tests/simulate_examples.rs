@@ -8,20 +8,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::{bin, ensure_built, out_dir, read_json, root};
-
-fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Output {
-    ensure_built();
-    Command::new(bin("world_node"))
-        .arg("simulate")
-        .arg("--scenario")
-        .arg(root().join(scenario))
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .expect("world_node runs")
-}
+use common::{bin, out_dir, read_json, root, simulate_output as simulate};
 
 fn summary(out: &Path) -> Value {
     read_json(&out.join("summary.json"))

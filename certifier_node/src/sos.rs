@@ -137,6 +137,26 @@ pub fn lyapunov_product(p: &AffMat, lhat: &SymMatPoly) -> AffMat {
     out
 }
 
+/// The upper-triangle entries of an s x s matrix Gram block with l monomials per node, as
+/// (a, i, b, j, multiplicity): node pair a <= b (off-diagonal pairs only inside `pattern`),
+/// monomials i, j (j >= i on the diagonal), and how often the entry appears in Phi(X) (2 for
+/// an off-diagonal entry of a diagonal node block, whose mirror is not listed).
+fn gram_entries(
+    s: usize,
+    l: usize,
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+) -> impl Iterator<Item = (usize, usize, usize, usize, f64)> + '_ {
+    (0..s)
+        .flat_map(move |a| (a..s).map(move |b| (a, b)))
+        .filter(move |&(a, b)| a == b || pattern.is_none_or(|p| p.contains(&(a, b))))
+        .flat_map(move |(a, b)| {
+            (0..l).flat_map(move |i| {
+                let j0 = if a == b { i } else { 0 };
+                (j0..l).map(move |j| (a, i, b, j, if a == b && i != j { 2.0 } else { 1.0 }))
+            })
+        })
+}
+
 /// A Gram-matrix decision variable X >= 0 with basis `monos` for an s x s matrix polynomial:
 /// adds one variable per upper entry in the pattern, the PSD block, and returns Phi(X)
 /// (eq. 11) and the block's index in `problem.blocks`.
@@ -150,29 +170,18 @@ pub fn gram_variable(
     let l = monos.len();
     let mut block = PsdBlock::new(name, s * l);
     let mut poly = AffMat::new(s);
-    for a in 0..s {
-        for b in a..s {
-            if a != b && pattern.is_some_and(|p| !p.contains(&(a, b))) {
-                continue;
-            }
-            for i in 0..l {
-                let j0 = if a == b { i } else { 0 };
-                for j in j0..l {
-                    let v = problem.new_var(format!("{name}[{a},{i};{b},{j}]"));
-                    block
-                        .entries
-                        .insert((a * l + i, b * l + j), LinExpr::var(v, 1.0));
-                    let mult = if a == b && i != j { 2.0 } else { 1.0 };
-                    let slot = poly.entries.entry((a, b)).or_default();
-                    add_to(
-                        slot,
-                        mono_add(&monos[i], &monos[j]),
-                        &LinExpr::var(v, 1.0),
-                        mult,
-                    );
-                }
-            }
-        }
+    for (a, i, b, j, mult) in gram_entries(s, l, pattern) {
+        let v = problem.new_var(format!("{name}[{a},{i};{b},{j}]"));
+        block
+            .entries
+            .insert((a * l + i, b * l + j), LinExpr::var(v, 1.0));
+        let slot = poly.entries.entry((a, b)).or_default();
+        add_to(
+            slot,
+            mono_add(&monos[i], &monos[j]),
+            &LinExpr::var(v, 1.0),
+            mult,
+        );
     }
     problem.blocks.push(block);
     (poly, problem.blocks.len() - 1)
@@ -250,22 +259,11 @@ pub fn gram_constraint(
     type GramEntry = ((usize, usize), f64);
     // Group the Gram entries by the coefficient equation they enter.
     let mut groups: BTreeMap<Key, Vec<GramEntry>> = BTreeMap::new();
-    for a in 0..s {
-        for b in a..s {
-            if a != b && pattern.is_some_and(|p| !p.contains(&(a, b))) {
-                continue;
-            }
-            for i in 0..l {
-                let j0 = if a == b { i } else { 0 };
-                for j in j0..l {
-                    let mult = if a == b && i != j { 2.0 } else { 1.0 };
-                    groups
-                        .entry((a, b, mono_add(&monos[i], &monos[j])))
-                        .or_default()
-                        .push(((g(a, i), g(b, j)), mult));
-                }
-            }
-        }
+    for (a, i, b, j, mult) in gram_entries(s, l, pattern) {
+        groups
+            .entry((a, b, mono_add(&monos[i], &monos[j])))
+            .or_default()
+            .push(((g(a, i), g(b, j)), mult));
     }
     let zero = LinExpr::zero();
     let rhs_of = |key: &Key| -> LinExpr {

@@ -59,20 +59,6 @@ impl Poly {
         p
     }
 
-    /// Builds a polynomial from (monomial, coefficient) pairs; repeated monomials add up.
-    pub fn from_terms(nvars: usize, terms: impl IntoIterator<Item = (Monomial, f64)>) -> Self {
-        let mut p = Poly::zero(nvars);
-        for (m, c) in terms {
-            assert_eq!(
-                m.len(),
-                nvars,
-                "monomial {m:?} does not have {nvars} exponents"
-            );
-            p.add_term(m, c);
-        }
-        p
-    }
-
     /// Number of variables.
     pub fn nvars(&self) -> usize {
         self.nvars

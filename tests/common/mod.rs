@@ -182,20 +182,29 @@ pub fn in_netns(script: &str, timeout: Duration) -> Output {
     wait_with_timeout(child, timeout, "the namespaced script")
 }
 
-/// `world_node simulate` on the same scenario (the in-process reference run).
-pub fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Value {
+/// `world_node simulate` as a user runs it: its status and what it printed.
+pub fn simulate_output(scenario: &str, out: &Path, extra: &[&str]) -> Output {
     ensure_built();
-    let status = Command::new(bin("world_node"))
+    Command::new(bin("world_node"))
         .arg("simulate")
         .arg("--scenario")
         .arg(root().join(scenario))
         .arg("--out")
         .arg(out)
         .args(extra)
-        .stdout(Stdio::null())
-        .status()
-        .expect("run world_node simulate");
-    assert!(status.success(), "world_node simulate failed: {status}");
+        .output()
+        .expect("run world_node simulate")
+}
+
+/// `world_node simulate` on the same scenario (the in-process reference run).
+pub fn simulate(scenario: &str, out: &Path, extra: &[&str]) -> Value {
+    let run = simulate_output(scenario, out, extra);
+    assert!(
+        run.status.success(),
+        "world_node simulate failed: {}\n{}",
+        run.status,
+        String::from_utf8_lossy(&run.stderr)
+    );
     read_json(&out.join("summary.json"))
 }
 
@@ -204,19 +213,27 @@ pub fn read_json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// A JSON array of numbers.
+pub fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap_or_else(|| panic!("not a number: {x}")))
+        .collect()
+}
+
+/// A JSON array of non-negative integers (agent ids).
+pub fn ids(v: &Value) -> Vec<u64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_u64().unwrap_or_else(|| panic!("not an id: {x}")))
+        .collect()
+}
+
 /// A JSON array of arrays of numbers.
 pub fn matrix(v: &Value) -> Vec<Vec<f64>> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|row| {
-            row.as_array()
-                .expect("row")
-                .iter()
-                .map(|x| x.as_f64().expect("number"))
-                .collect()
-        })
-        .collect()
+    v.as_array().expect("array").iter().map(numbers).collect()
 }
 
 /// Largest |a - b| over two equally shaped matrices.

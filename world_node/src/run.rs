@@ -31,7 +31,7 @@ use ros2_client::Publisher;
 use tokio::sync::mpsc;
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
 use world_node::sim::Overrides;
-use world_node::sim::{summarize, write_summary, Recorder};
+use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::{RunSettings, World};
 
 /// How the world advances.
@@ -654,18 +654,13 @@ async fn lockstep(
             recorder.record(world, inputs, true).map_err(io_err)?;
             return Ok(());
         }
-        if let Some(p) = inputs.iter().position(|u| !u.is_finite()) {
-            recorder.record(world, inputs, true).map_err(io_err)?;
-            return Err(Stop::NonFinite(format!(
-                "agent {} computed a non-finite input at step {k} (t = {})",
-                p / dim + 1,
+        advance(world, inputs, recorder, metrics).map_err(|e| match e {
+            StepError::NonFinite { agent } => Stop::NonFinite(format!(
+                "agent {agent} computed a non-finite input at step {k} (t = {})",
                 world.time()
-            )));
-        }
-        recorder.record(world, inputs, false).map_err(io_err)?;
-        metrics.observe_inputs(inputs, dim);
-        let changes = world.step(inputs);
-        metrics.observe_step(world, &changes);
+            )),
+            StepError::Output(e) => io_err(e),
+        })?;
     }
 }
 
@@ -733,18 +728,13 @@ async fn realtime(
             return Ok(());
         }
         stale += last_step.iter().filter(|&&s| s < k).count() as u64;
-        if let Some(p) = inputs.iter().position(|u| !u.is_finite()) {
-            recorder.record(world, inputs, true).map_err(io_err)?;
-            return Err(Stop::NonFinite(format!(
-                "agent {} sent a non-finite input (world at step {k}, t = {})",
-                p / dim + 1,
+        advance(world, inputs, recorder, metrics).map_err(|e| match e {
+            StepError::NonFinite { agent } => Stop::NonFinite(format!(
+                "agent {agent} sent a non-finite input (world at step {k}, t = {})",
                 world.time()
-            )));
-        }
-        recorder.record(world, inputs, false).map_err(io_err)?;
-        metrics.observe_inputs(inputs, dim);
-        let changes = world.step(inputs);
-        metrics.observe_step(world, &changes);
+            )),
+            StepError::Output(e) => io_err(e),
+        })?;
         let k = world.step_index();
         // Publish the new state at once: the agents have the whole period to answer it
         // before the next step takes the latest commands.

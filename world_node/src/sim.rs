@@ -379,6 +379,40 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), SimError> {
     writeln!(f, "{text}").map_err(output)
 }
 
+/// Why [`advance`] took no step.
+#[derive(Debug)]
+pub enum StepError {
+    /// Agent `agent` (1-based) has a non-finite input; its state row was recorded.
+    NonFinite { agent: usize },
+    /// `trajectory.csv` could not be written.
+    Output(std::io::Error),
+}
+
+/// One step of a run, the same in every mode (in-process, lockstep, real time): refuse
+/// non-finite inputs (recording the state that produced them), record, integrate (1) with
+/// the inputs held, and observe the metrics.
+pub fn advance(
+    world: &mut World,
+    inputs: &[f64],
+    recorder: &mut Recorder,
+    metrics: &mut RunMetrics,
+) -> Result<(), StepError> {
+    let dim = world.dimension();
+    if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
+        recorder
+            .record(world, inputs, true)
+            .map_err(StepError::Output)?;
+        return Err(StepError::NonFinite { agent: k / dim + 1 });
+    }
+    recorder
+        .record(world, inputs, false)
+        .map_err(StepError::Output)?;
+    metrics.observe_inputs(inputs, dim);
+    let changes = world.step(inputs);
+    metrics.observe_step(world, &changes);
+    Ok(())
+}
+
 /// Runs the scenario in one process (`world_node simulate`).
 pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let started = Instant::now();
@@ -399,25 +433,26 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let mut metrics = RunMetrics::new(&world, s.radii.d_s, s.radii.r_z);
     let mut inputs = vec![0.0; world.n_agents() * dim];
     let mut stop = None;
-    for _ in 0..settings.steps {
+    loop {
         world.all_inputs(&mut inputs);
-        if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
-            stop = Some(format!(
-                "agent {} computed a non-finite input at step {} (t = {})",
-                k / dim + 1,
-                world.step_index(),
-                world.time()
-            ));
+        if world.step_index() == settings.steps {
+            // The last row: the final state and the input it would get next.
+            recorder.record(&world, &inputs, true).map_err(io)?;
             break;
         }
-        recorder.record(&world, &inputs, false).map_err(io)?;
-        metrics.observe_inputs(&inputs, dim);
-        let changes = world.step(&inputs);
-        metrics.observe_step(&world, &changes);
+        match advance(&mut world, &inputs, &mut recorder, &mut metrics) {
+            Ok(()) => {}
+            Err(StepError::NonFinite { agent }) => {
+                stop = Some(format!(
+                    "agent {agent} computed a non-finite input at step {} (t = {})",
+                    world.step_index(),
+                    world.time()
+                ));
+                break;
+            }
+            Err(StepError::Output(e)) => return Err(io(e)),
+        }
     }
-    // The last row: the final state and the input it would get next.
-    world.all_inputs(&mut inputs);
-    recorder.record(&world, &inputs, true).map_err(io)?;
     recorder.finish().map_err(io)?;
     let summary = summarize(
         s,
