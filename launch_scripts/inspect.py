@@ -11,7 +11,8 @@ and the built formation_msgs), in the same network namespace as the system:
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
 the graph). `publish-certificate` publishes a formation_msgs/Certificate from rclpy
-(reliable, transient-local) and keeps it available until the world reports a final status:
+(reliable, transient-local, published once) and keeps it available until the world reports
+a final status:
 a certificate from outside the Rust code, for interoperability tests.
 
 Exit status: 0 ok, 1 timeout (the wanted nodes/topics/messages did not show up), 2 usage.
@@ -180,21 +181,13 @@ def cmd_publish_certificate(node, args):
         lambda g: done.append(g.status) if g.status >= GraphState.STATUS_FINISHED else None,
         latched_qos(),
     )
+    # Published once: transient-local durability hands it to every reader that matches later.
     pub.publish(msg)
     print("published formation_msgs/Certificate on /formation/certificate", file=sys.stderr)
-    # Transient-local hands the sample to late joiners; it is also republished every
-    # --republish seconds, because a Fast DDS writer's late-joiner delivery to one RustDDS
-    # reader was seen to fail once in about six runs (the nodes ignore duplicates).
-    count = 1
-    next_publish = time.monotonic() + args.republish
     deadline = time.monotonic() + args.timeout
     while not done and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
-        if args.republish > 0 and time.monotonic() >= next_publish:
-            pub.publish(msg)
-            count += 1
-            next_publish += args.republish
-    print(json.dumps({"published": count, "world_final_status": done[0] if done else None}))
+    print(json.dumps({"published": 1, "world_final_status": done[0] if done else None}))
     return 0 if done else 1
 
 
@@ -216,7 +209,6 @@ def main():
     pc.add_argument("--refused", action="store_true")
     pc.add_argument("--scenario", default="external")
     pc.add_argument("--marker", default="", help="free text copied into report_json")
-    pc.add_argument("--republish", type=float, default=2.0, help="republish every S seconds (0: once)")
     args = p.parse_args()
     if args.timeout <= 0 or not math.isfinite(args.timeout):
         p.error("--timeout: must be a positive number")
