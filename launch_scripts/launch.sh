@@ -78,7 +78,7 @@ fi
 
 if [[ $BUILD -eq 1 ]]; then
   echo "launch.sh: cargo build --release (no-op when up to date)" >&2
-  (cd "$ROOT" && cargo build --release -q -p world_node -p agent_node -p certifier_node) \
+  (cd "$ROOT" && cargo build --release -q -p formation_nodes) \
     || { echo "launch.sh: error: build failed" >&2; exit 1; }
 fi
 for b in world_node agent_node certifier_node; do

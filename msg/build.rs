@@ -1,18 +1,33 @@
 //! Generates the Rust message types from `msg/*.msg` (the ROS interface package in this
-//! directory is the one source of truth). See `src/codegen.rs`.
+//! directory is the one source of truth), and from `testdata/*.msg` the types the library's
+//! tests compile. See `src/codegen.rs`.
 
 #[path = "src/codegen.rs"]
 #[allow(dead_code)]
 mod codegen;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn main() {
-    let dir =
-        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR")).join("msg");
-    println!("cargo:rerun-if-changed=msg");
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR"));
     println!("cargo:rerun-if-changed=src/codegen.rs");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+    generate_dir(
+        &root.join("msg"),
+        "formation_msgs",
+        &out.join("formation_msgs.rs"),
+    );
+    generate_dir(
+        &root.join("testdata"),
+        "formation_msgs_testdata",
+        &out.join("testdata_msgs.rs"),
+    );
+}
+
+/// Parses every `.msg` file of `dir` as package `package` and writes the Rust code to `out`.
+fn generate_dir(dir: &Path, package: &str, out: &Path) {
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "msg"))
@@ -27,12 +42,11 @@ fn main() {
             .expect("message file name");
         let text = std::fs::read_to_string(path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-        match codegen::parse_msg("formation_msgs", name, &text) {
+        match codegen::parse_msg(package, name, &text) {
             Ok(d) => defs.push(d),
             Err(e) => panic!("{e}"),
         }
     }
     let code = codegen::generate(&defs).unwrap_or_else(|e| panic!("{e}"));
-    let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR")).join("formation_msgs.rs");
-    std::fs::write(&out, code).unwrap_or_else(|e| panic!("cannot write {}: {e}", out.display()));
+    std::fs::write(out, code).unwrap_or_else(|e| panic!("cannot write {}: {e}", out.display()));
 }

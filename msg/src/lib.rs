@@ -9,8 +9,20 @@
 //! their Jazzy definitions: `builtin_interfaces/Time`, `std_msgs/Header` and
 //! `rosgraph_msgs/Clock`.
 
+#[doc(hidden)]
 pub mod codegen;
-pub mod ros;
+
+/// A ROS 2 message type: its package, its name and its fields. The generated types implement
+/// it (as trait constants, so that a `.msg` constant may be called `NAME` or `PACKAGE` too);
+/// the ROS node shell derives every topic's type name from it.
+pub trait RosMessage {
+    /// The ROS package, e.g. `formation_msgs`.
+    const PACKAGE: &'static str;
+    /// The message name, e.g. `AgentState`.
+    const NAME: &'static str;
+    /// (field name, type as written in the .msg file), in file (wire) order.
+    const FIELDS: &'static [(&'static str, &'static str)];
+}
 
 /// The generated `formation_msgs/msg/*` types.
 pub mod msg {
@@ -77,6 +89,20 @@ pub mod rosgraph_msgs {
     pub struct Clock {
         pub clock: crate::builtin_interfaces::Time,
     }
+
+    impl crate::RosMessage for Clock {
+        const PACKAGE: &'static str = "rosgraph_msgs";
+        const NAME: &'static str = "Clock";
+        const FIELDS: &'static [(&'static str, &'static str)] =
+            &[("clock", "builtin_interfaces/Time")];
+    }
+}
+
+/// Generated from `testdata/Collisions.msg`, whose constants are named like the trait's:
+/// compiling this module is the test that the generator's output compiles.
+#[cfg(test)]
+mod testdata {
+    include!(concat!(env!("OUT_DIR"), "/testdata_msgs.rs"));
 }
 
 #[cfg(test)]
@@ -88,11 +114,11 @@ mod tests {
     fn generated_types_match_the_msg_files() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
         let cases: [(&str, &[(&str, &str)]); 5] = [
-            ("AgentState", AgentState::FIELDS),
-            ("ControlInput", ControlInput::FIELDS),
-            ("NeighborSet", NeighborSet::FIELDS),
-            ("Certificate", Certificate::FIELDS),
-            ("GraphState", GraphState::FIELDS),
+            ("AgentState", <AgentState as RosMessage>::FIELDS),
+            ("ControlInput", <ControlInput as RosMessage>::FIELDS),
+            ("NeighborSet", <NeighborSet as RosMessage>::FIELDS),
+            ("Certificate", <Certificate as RosMessage>::FIELDS),
+            ("GraphState", <GraphState as RosMessage>::FIELDS),
         ];
         for (name, fields) in cases {
             let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
@@ -109,31 +135,46 @@ mod tests {
     #[test]
     fn every_message_has_a_header_and_step_where_required() {
         for fields in [
-            AgentState::FIELDS,
-            ControlInput::FIELDS,
-            NeighborSet::FIELDS,
-            GraphState::FIELDS,
+            <AgentState as RosMessage>::FIELDS,
+            <ControlInput as RosMessage>::FIELDS,
+            <NeighborSet as RosMessage>::FIELDS,
+            <GraphState as RosMessage>::FIELDS,
         ] {
             assert_eq!(fields[0], ("header", "std_msgs/Header"));
             assert_eq!(fields[1], ("step", "uint64"));
         }
-        assert_eq!(Certificate::FIELDS[0], ("header", "std_msgs/Header"));
+        assert_eq!(
+            <Certificate as RosMessage>::FIELDS[0],
+            ("header", "std_msgs/Header")
+        );
     }
 
     #[test]
-    fn constructs_and_constants() {
-        let s = AgentState {
-            header: std_msgs::Header::default(),
-            step: 3,
-            id: 1,
-            position: vec![1.0, 2.0],
-            velocity: vec![0.0, 0.0],
-        };
-        assert_eq!(s.position.len(), 2);
+    fn constants_and_type_names() {
         assert_eq!(GraphState::STATUS_RUNNING, 1);
         assert_eq!(GraphState::STATUS_REFUSED, 4);
-        assert_eq!(AgentState::NAME, "AgentState");
-        assert_eq!(AgentState::PACKAGE, "formation_msgs");
+        assert_eq!(<AgentState as RosMessage>::NAME, "AgentState");
+        assert_eq!(<AgentState as RosMessage>::PACKAGE, "formation_msgs");
+    }
+
+    /// A `.msg` constant may share a name with the trait's constants: both are reachable.
+    #[test]
+    fn msg_constants_named_like_the_trait_compile() {
+        use testdata::Collisions;
+        assert_eq!(Collisions::NAME, "collides");
+        assert_eq!(Collisions::PACKAGE, 7);
+        assert_eq!(Collisions::FIELDS, 2.5);
+        assert_eq!(<Collisions as RosMessage>::NAME, "Collisions");
+        assert_eq!(
+            <Collisions as RosMessage>::PACKAGE,
+            "formation_msgs_testdata"
+        );
+        assert_eq!(
+            <Collisions as RosMessage>::FIELDS,
+            &[("header", "std_msgs/Header"), ("values", "float64[]")]
+        );
+        let c = Collisions::default();
+        assert!(c.values.is_empty());
     }
 
     #[test]

@@ -26,17 +26,7 @@ pub fn ensure_built() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
         let out = Command::new(env!("CARGO"))
-            .args([
-                "build",
-                "--release",
-                "-q",
-                "-p",
-                "world_node",
-                "-p",
-                "agent_node",
-                "-p",
-                "certifier_node",
-            ])
+            .args(["build", "--release", "-q", "-p", "formation_nodes"])
             .current_dir(root())
             .output()
             .expect("run cargo build");

@@ -28,9 +28,9 @@ use std::time::Duration;
 use agent_node::{control_input, ControllerParams, Neighbor, OwnState};
 use clap::Parser;
 use formation_core::Scenario;
-use formation_msgs::ros::{self, exit, qos, types, RosNode, NAMESPACE};
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
@@ -240,15 +240,15 @@ impl Agent {
             if self.others.contains_key(&j) {
                 continue;
             }
-            let ns = ros::agent_namespace(j + 1);
-            match ros.subscription::<AgentState>(&ns, "state", types::AGENT_STATE, qos::state()) {
+            let topic = topics::agent_state(j + 1);
+            match ros.subscription(&topic) {
                 Ok(sub) => {
                     let task = ros::forward(sub, tx.clone(), move |m| Event::Other(j, m));
                     self.others.insert(j, (task, None));
                     self.stats.opened += 1;
                 }
                 Err(e) => {
-                    tracing::warn!("agent {}: cannot subscribe to {ns}/state: {e}", self.me + 1)
+                    tracing::warn!("agent {}: cannot subscribe to {topic}: {e}", self.me + 1)
                 }
             }
         }
@@ -305,20 +305,12 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
         }
     };
     let (tx, mut rx) = mpsc::unbounded_channel();
-    let ns = ros::agent_namespace(id);
     let started = (|| -> Result<_, ros::RosError> {
-        let own = ros.subscription::<AgentState>(&ns, "state", types::AGENT_STATE, qos::state())?;
-        let nbrs =
-            ros.subscription::<NeighborSet>(&ns, "neighbors", types::NEIGHBOR_SET, qos::state())?;
-        let cert = ros.subscription::<Certificate>(
-            NAMESPACE,
-            "certificate",
-            types::CERTIFICATE,
-            qos::state(),
-        )?;
-        let graph =
-            ros.subscription::<GraphState>(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
-        let cmd = ros.publisher::<ControlInput>(&ns, "cmd", types::CONTROL_INPUT, qos::state())?;
+        let own = ros.subscription(&topics::agent_state(id))?;
+        let nbrs = ros.subscription(&topics::neighbor_set(id))?;
+        let cert = ros.subscription(&topics::certificate())?;
+        let graph = ros.subscription(&topics::graph())?;
+        let cmd = ros.publisher(&topics::control_input(id))?;
         Ok((own, nbrs, cert, graph, cmd))
     })();
     let (own, nbrs, cert, graph, cmd) = match started {

@@ -15,7 +15,7 @@
 //!
 //! Nothing is integrated before a connectivity certificate with `certified = true` arrives
 //! on `/formation/certificate`, unless `--allow-uncertified`. Exit codes:
-//! [`formation_msgs::ros::exit`].
+//! [`formation_ros::exit`].
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -23,10 +23,10 @@ use std::time::{Duration, Instant};
 
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::ros::{self, exit, qos, types, RosNode, NAMESPACE};
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
@@ -195,22 +195,15 @@ impl Io {
         let mut neighbors = Vec::with_capacity(n);
         let mut cmd_subs = Vec::with_capacity(n);
         for i in 0..n {
-            let ns = ros::agent_namespace(i + 1);
-            states.push(ros.publisher(&ns, "state", types::AGENT_STATE, qos::state())?);
-            neighbors.push(ros.publisher(&ns, "neighbors", types::NEIGHBOR_SET, qos::state())?);
-            let sub =
-                ros.subscription::<ControlInput>(&ns, "cmd", types::CONTROL_INPUT, qos::state())?;
+            states.push(ros.publisher(&topics::agent_state(i + 1))?);
+            neighbors.push(ros.publisher(&topics::neighbor_set(i + 1))?);
+            let sub = ros.subscription(&topics::control_input(i + 1))?;
             cmd_subs.push(ros::forward(sub, tx.clone(), move |m| Event::Cmd(i, m)));
         }
-        let cert = ros.subscription::<Certificate>(
-            NAMESPACE,
-            "certificate",
-            types::CERTIFICATE,
-            qos::state(),
-        )?;
+        let cert = ros.subscription(&topics::certificate())?;
         cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
-        let graph = ros.publisher(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
-        let clock = ros.publisher("/", "clock", types::CLOCK, qos::clock())?;
+        let graph = ros.publisher(&topics::graph())?;
+        let clock = ros.publisher(&topics::clock())?;
         tokio::task::spawn_local(async move {
             let code = ros::shutdown_signal().await;
             let _ = tx.send(Event::Signal(code));

@@ -1,5 +1,6 @@
-//! `certifier_node`: the connectivity certificate from the command line (thin wrapper over
-//! the library; the ROS 2 `run` subcommand belongs to the runtime issue).
+//! `certifier_node`: the connectivity certificate from the command line (`certify`, `bench`,
+//! `generate-ring`: thin wrappers over the `certifier_node` library) and as the ROS 2 node
+//! `/formation/certifier` (`run`, in `run.rs`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,5 +1,7 @@
-//! The ROS 2 glue the three node binaries share: names, QoS per topic, node start-up,
-//! subscription forwarding into channels, signals and exit codes.
+//! The ROS 2 node shell the three node binaries share: node start-up with the domain id,
+//! the typed topic table ([`topics`]), subscription forwarding into channels, publishing with
+//! back-pressure, signals and exit codes. Message types live in `formation_msgs`, which knows
+//! nothing of DDS; the node logic lives in the node libraries, which know nothing of this crate.
 //!
 //! # Names
 //! Nodes `/formation/world`, `/formation/certifier`, `/formation/agent_I` (I 1-based).
@@ -18,13 +20,15 @@
 
 use std::time::Duration;
 
+use formation_msgs::RosMessage;
 use futures::StreamExt;
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
-    Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+
+pub use topics::Topic;
 
 /// The namespace of every node and topic of the system.
 pub const NAMESPACE: &str = "/formation";
@@ -157,49 +161,37 @@ impl RosNode {
         })
     }
 
-    fn topic(
+    fn dds_topic<M: RosMessage>(
         &self,
-        namespace: &str,
-        name: &str,
-        type_name: (&str, &str),
-        qos: &QosProfile,
+        topic: &Topic<M>,
     ) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
-        let topic_name = Name::new(namespace, name).map_err(|e| ros_err("topic name", e))?;
+        let name =
+            Name::new(&topic.namespace, &topic.name).map_err(|e| ros_err("topic name", e))?;
         self.node
-            .create_topic(
-                &topic_name,
-                MessageTypeName::new(type_name.0, type_name.1),
-                qos,
-            )
-            .map_err(|e| ros_err(&format!("topic {namespace}/{name}"), e))
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &topic.qos)
+            .map_err(|e| ros_err(&format!("topic {topic}"), e))
     }
 
-    /// A publisher of `type_name` = (package, Type) on `namespace/name`.
-    pub fn publisher<M: Serialize>(
+    /// A publisher on `topic` (its message type, name and QoS come from the topic table).
+    pub fn publisher<M: RosMessage + Serialize>(
         &mut self,
-        namespace: &str,
-        name: &str,
-        type_name: (&str, &str),
-        qos: QosProfile,
+        topic: &Topic<M>,
     ) -> Result<Publisher<M>, RosError> {
-        let topic = self.topic(namespace, name, type_name, &qos)?;
+        let dds_topic = self.dds_topic(topic)?;
         self.node
-            .create_publisher(&topic, Some(qos))
-            .map_err(|e| ros_err(&format!("publisher {namespace}/{name}"), e))
+            .create_publisher(&dds_topic, Some(topic.qos.clone()))
+            .map_err(|e| ros_err(&format!("publisher {topic}"), e))
     }
 
-    /// A subscription of `type_name` on `namespace/name`.
-    pub fn subscription<M: 'static>(
+    /// A subscription to `topic`.
+    pub fn subscription<M: RosMessage + 'static>(
         &mut self,
-        namespace: &str,
-        name: &str,
-        type_name: (&str, &str),
-        qos: QosProfile,
+        topic: &Topic<M>,
     ) -> Result<Subscription<M>, RosError> {
-        let topic = self.topic(namespace, name, type_name, &qos)?;
+        let dds_topic = self.dds_topic(topic)?;
         self.node
-            .create_subscription(&topic, Some(qos))
-            .map_err(|e| ros_err(&format!("subscription {namespace}/{name}"), e))
+            .create_subscription(&dds_topic, Some(topic.qos.clone()))
+            .map_err(|e| ros_err(&format!("subscription {topic}"), e))
     }
 
     /// Drops the node (which stops its spinner), waits for the spinner, then drops the
@@ -225,10 +217,14 @@ impl RosNode {
 
 /// The DDS domain: `ROS_DOMAIN_ID` (0 to 232) when set, else 0.
 pub fn domain_id() -> Result<u16, RosError> {
-    match std::env::var("ROS_DOMAIN_ID") {
-        Err(_) => Ok(0),
-        Ok(v) if v.trim().is_empty() => Ok(0),
-        Ok(v) => match v.trim().parse::<u16>() {
+    parse_domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+/// The domain of a `ROS_DOMAIN_ID` value (unset or blank: 0).
+fn parse_domain_id(value: Option<&str>) -> Result<u16, RosError> {
+    match value.map(str::trim) {
+        None | Some("") => Ok(0),
+        Some(v) => match v.parse::<u16>() {
             Ok(d) if d <= 232 => Ok(d),
             _ => Err(RosError(format!(
                 "ROS_DOMAIN_ID: expected an integer from 0 to 232, got '{v}'"
@@ -352,14 +348,76 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
 /// How long [`publish`] keeps trying.
 pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
 
-/// The (package, Type) pair of each message type.
-pub mod types {
-    pub const AGENT_STATE: (&str, &str) = ("formation_msgs", "AgentState");
-    pub const CONTROL_INPUT: (&str, &str) = ("formation_msgs", "ControlInput");
-    pub const NEIGHBOR_SET: (&str, &str) = ("formation_msgs", "NeighborSet");
-    pub const CERTIFICATE: (&str, &str) = ("formation_msgs", "Certificate");
-    pub const GRAPH_STATE: (&str, &str) = ("formation_msgs", "GraphState");
-    pub const CLOCK: (&str, &str) = ("rosgraph_msgs", "Clock");
+/// The topic table: every topic of the system declared once, with its message type (the
+/// ROS type name is the message type's own, [`RosMessage`]) and QoS, so that a publisher can
+/// never be paired with the wrong type name or QoS.
+pub mod topics {
+    use std::fmt;
+    use std::marker::PhantomData;
+
+    use formation_msgs::rosgraph_msgs::Clock;
+    use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+    use ros2_client::QosProfile;
+
+    use super::{agent_namespace, qos, NAMESPACE};
+
+    /// A topic carrying `M`: namespace, name and QoS.
+    pub struct Topic<M> {
+        pub namespace: String,
+        pub name: String,
+        pub qos: QosProfile,
+        message: PhantomData<fn() -> M>,
+    }
+
+    impl<M> Topic<M> {
+        fn new(namespace: impl Into<String>, name: &str, qos: QosProfile) -> Topic<M> {
+            Topic {
+                namespace: namespace.into(),
+                name: name.to_string(),
+                qos,
+                message: PhantomData,
+            }
+        }
+    }
+
+    impl<M> fmt::Display for Topic<M> {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            match self.namespace.as_str() {
+                "/" => write!(f, "/{}", self.name),
+                ns => write!(f, "{ns}/{}", self.name),
+            }
+        }
+    }
+
+    /// `/formation/agent_I/state` (agent `id`, 1-based), published by the world.
+    pub fn agent_state(id: usize) -> Topic<AgentState> {
+        Topic::new(agent_namespace(id), "state", qos::state())
+    }
+
+    /// `/formation/agent_I/neighbors`, published by the world (the sensing/link layer).
+    pub fn neighbor_set(id: usize) -> Topic<NeighborSet> {
+        Topic::new(agent_namespace(id), "neighbors", qos::state())
+    }
+
+    /// `/formation/agent_I/cmd`, published by agent I.
+    pub fn control_input(id: usize) -> Topic<ControlInput> {
+        Topic::new(agent_namespace(id), "cmd", qos::state())
+    }
+
+    /// `/formation/certificate`, published by the certifier.
+    pub fn certificate() -> Topic<Certificate> {
+        Topic::new(NAMESPACE, "certificate", qos::state())
+    }
+
+    /// `/formation/graph`, published by the world.
+    pub fn graph() -> Topic<GraphState> {
+        Topic::new(NAMESPACE, "graph", qos::state())
+    }
+
+    /// `/clock` (sim time), published by the world.
+    pub fn clock() -> Topic<Clock> {
+        Topic::new("/", "clock", qos::clock())
+    }
 }
 
 /// Runs `fut` on a current-thread tokio runtime inside a `LocalSet` (what [`RosNode`] and
@@ -370,4 +428,49 @@ pub fn run_local<F: std::future::Future>(fut: F) -> std::io::Result<F::Output> {
         .build()?;
     let local = tokio::task::LocalSet::new();
     Ok(local.block_on(&rt, fut))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topic_table_names_and_types() {
+        assert_eq!(
+            topics::agent_state(3).to_string(),
+            "/formation/agent_3/state"
+        );
+        assert_eq!(
+            topics::neighbor_set(1).to_string(),
+            "/formation/agent_1/neighbors"
+        );
+        assert_eq!(
+            topics::control_input(6).to_string(),
+            "/formation/agent_6/cmd"
+        );
+        assert_eq!(topics::certificate().to_string(), "/formation/certificate");
+        assert_eq!(topics::graph().to_string(), "/formation/graph");
+        assert_eq!(topics::clock().to_string(), "/clock");
+        // The type name comes from the message type itself.
+        fn type_of<M: RosMessage>(_: &Topic<M>) -> (&'static str, &'static str) {
+            (M::PACKAGE, M::NAME)
+        }
+        assert_eq!(
+            type_of(&topics::control_input(1)),
+            ("formation_msgs", "ControlInput")
+        );
+        assert_eq!(type_of(&topics::clock()), ("rosgraph_msgs", "Clock"));
+    }
+
+    #[test]
+    fn domain_id_is_checked() {
+        assert_eq!(parse_domain_id(None).unwrap(), 0);
+        assert_eq!(parse_domain_id(Some(" ")).unwrap(), 0);
+        assert_eq!(parse_domain_id(Some(" 42 ")).unwrap(), 42);
+        assert_eq!(parse_domain_id(Some("232")).unwrap(), 232);
+        for bad in ["233", "-1", "x", "1.5"] {
+            let e = parse_domain_id(Some(bad)).unwrap_err().to_string();
+            assert!(e.starts_with("ROS_DOMAIN_ID:") && e.contains(bad), "{e}");
+        }
+    }
 }

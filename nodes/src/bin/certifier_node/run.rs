@@ -16,9 +16,9 @@ use std::time::{Duration, Instant};
 use certifier_node::{certify, CertificateReport, CertifyOptions, EXIT_BAD_INPUT};
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::ros::{self, exit, qos, types, RosNode, NAMESPACE};
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{Certificate, GraphState};
+use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 
 /// `certifier_node run` flags.
@@ -117,14 +117,8 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     };
     let (tx, mut rx) = mpsc::unbounded_channel();
     let io = (|| -> Result<_, ros::RosError> {
-        let p = node.publisher::<Certificate>(
-            NAMESPACE,
-            "certificate",
-            types::CERTIFICATE,
-            qos::state(),
-        )?;
-        let g =
-            node.subscription::<GraphState>(NAMESPACE, "graph", types::GRAPH_STATE, qos::state())?;
+        let p = node.publisher(&topics::certificate())?;
+        let g = node.subscription(&topics::graph())?;
         Ok((p, g))
     })();
     let (publisher, graph) = match io {
