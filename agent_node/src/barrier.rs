@@ -111,13 +111,20 @@ mod tests {
 
     #[test]
     fn eq21_gradient_along_y_would_be_wrong() {
-        // Errata item 5: with tau not parallel to y, a gradient along y_ij differs.
+        // Errata item 5: with tau not parallel to y, the true gradient (finite differences)
+        // is along x_ij = y_ij + tau_ij, not along y_ij as eq. (21) writes.
         let tau = [2.0, 0.0];
-        let y = [0.0, -0.5];
+        let t = norm(&tau);
+        let y = [0.0, -1.5];
         let x = [y[0] + tau[0], y[1] + tau[1]];
-        let k = psi_c_gradient_factor(norm(&x), 2.0, D_S, MU);
-        let along_x = [k * x[0], k * x[1]];
-        let cross = along_x[0] * y[1] - along_x[1] * y[0];
-        assert!(cross.abs() > 1e-3);
+        let f = |v: &[f64]| psi_c(norm(&[v[0] + tau[0], v[1] + tau[1]]), t, D_S, MU);
+        let g = finite_gradient(f, &y);
+        let sin = |a: &[f64], b: &[f64]| (a[0] * b[1] - a[1] * b[0]) / (norm(a) * norm(b));
+        assert!(
+            norm(&g) > 1e-3,
+            "a vanishing gradient proves nothing: {g:?}"
+        );
+        assert!(sin(&g, &x).abs() < 1e-6, "not along x_ij: {g:?}");
+        assert!(sin(&g, &y).abs() > 0.5, "along y_ij after all: {g:?}");
     }
 }

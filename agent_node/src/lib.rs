@@ -1,7 +1,10 @@
 //! One agent of the formation: the barrier functions (13), (14) and the distributed
-//! controller (16). Pure math; the `agent_node` binary wraps it in a ROS 2 node.
+//! controller (16), and the agent's node logic as a DDS-free state machine ([`node`]). The
+//! `agent_node` binary (package `formation_nodes`) wraps it in a ROS 2 node.
 
 pub mod barrier;
 pub mod controller;
+pub mod node;
 
 pub use controller::{control_input, ControllerParams, Neighbor, OwnState};
+pub use node::{Action, AgentNode, Event, Mode, Outcome};

@@ -55,11 +55,6 @@ pub fn mono_sub(a: &[u32], b: &[u32]) -> Option<Monomial> {
     a.iter().zip(b).map(|(x, y)| x.checked_sub(*y)).collect()
 }
 
-/// Total degree.
-pub fn mono_degree(a: &[u32]) -> u32 {
-    a.iter().sum()
-}
-
 /// d = ceil(deg / 2), the half degree of eq. (10).
 pub fn half_degree(deg: u32) -> u32 {
     deg.div_ceil(2)

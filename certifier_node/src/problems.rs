@@ -59,7 +59,6 @@ fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
     deg
 }
 
-/// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S.
 /// Where Theorem 1's c I is subtracted (README: "Where c I is subtracted").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -71,12 +70,8 @@ pub enum CSpace {
     Polynomial,
 }
 
-/// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S (c in Gram space, as printed).
-pub fn build_theorem1(lhat: &SymMatPoly, constraints: &[Poly], d_p: u32, d_r: u32) -> Built {
-    build_theorem1_in(lhat, constraints, d_p, d_r, CSpace::Gram)
-}
-
-/// Theorem 1 with a choice of where c I is subtracted.
+/// Theorem 1, eq. (12), with dense P_bar, R_bar_i and S, and a choice of where c I is
+/// subtracted.
 pub fn build_theorem1_in(
     lhat: &SymMatPoly,
     constraints: &[Poly],

@@ -422,12 +422,19 @@ pub mod topics {
 
 /// Runs `fut` on a current-thread tokio runtime inside a `LocalSet` (what [`RosNode`] and
 /// [`forward`] need). RustDDS runs its own network threads besides.
+///
+/// When `fut` is done the runtime is shut down without waiting for `spawn_blocking` work
+/// still running (the certifier's SDP solve, when a signal stopped it): the process exits
+/// with `fut`'s result at once instead of when the solve ends.
 pub fn run_local<F: std::future::Future>(fut: F) -> std::io::Result<F::Output> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
     let local = tokio::task::LocalSet::new();
-    Ok(local.block_on(&rt, fut))
+    let out = local.block_on(&rt, fut);
+    drop(local);
+    rt.shutdown_background();
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -271,6 +271,14 @@ pub fn assert_safe_and_connected(summary: &Value, context: &str) {
 pub fn assert_all_exit(l: &Launch, expect: &[(&str, i64)], default: i64) {
     let p = l.json("processes.json");
     let codes = p["exit_codes"].as_object().expect("exit_codes");
+    // Every started process has a code: none recorded would make the loop below vacuous.
+    assert!(
+        !codes.is_empty() && p["processes"].as_u64() == Some(codes.len() as u64),
+        "processes.json lists {} exit codes for {} processes\n{}",
+        codes.len(),
+        p["processes"],
+        l.describe()
+    );
     for (name, code) in codes {
         let want = expect
             .iter()

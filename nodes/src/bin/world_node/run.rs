@@ -34,14 +34,9 @@ use world_node::sim::Overrides;
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::{RunSettings, World};
 
-/// How the world advances.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Mode {
-    /// Wait for every agent's command of step k before integrating (deterministic).
-    Lockstep,
-    /// Integrate at a real-time factor with the latest commands held.
-    Realtime,
-}
+/// How the world advances: lockstep waits for every agent's command of step k before
+/// integrating (deterministic); real time integrates at a factor with the latest commands held.
+pub use agent_node::Mode;
 
 /// `world_node run` flags.
 #[derive(clap::Args, Debug)]
@@ -53,7 +48,7 @@ pub struct RunArgs {
     #[arg(long)]
     out: PathBuf,
     /// lockstep (deterministic, equals `simulate`) or realtime.
-    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    #[arg(long, default_value_t = Mode::Lockstep)]
     mode: Mode,
     /// Run even without a certificate (or against a refusal). For experiments only.
     #[arg(long)]
