@@ -64,7 +64,8 @@ if [[ ! -f "$STAMP_MSGS" ]] || [[ "$(cat "$STAMP_MSGS")" != "$HASH" ]] \
   # venv's Python and NumPy headers (only the CMake export files are touched).
   PY_INC="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
   NP_INC="$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"
-  grep -rlZ --include='*.cmake' '/opt/python/cp3' "$VENV/share" 2>/dev/null \
+  # (Nothing left to rewrite on a rebuild: grep then finds no file, which is fine.)
+  { grep -rlZ --include='*.cmake' '/opt/python/cp3' "$VENV/share" 2>/dev/null || true; } \
     | xargs -0 -r sed -i -E \
         -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#$NP_INC#g" \
         -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/include/python3\.[0-9]+#$PY_INC#g"
@@ -84,7 +85,7 @@ else
 fi
 
 "$VENV/bin/python" -c '
-from formation_msgs.msg import AgentState, ControlInput, NeighborSet, Certificate, GraphState
+from formation_msgs.msg import AgentState, ControlInput, NeighborSet, Certificate, GraphState, RunStatus
 import rclpy
 print("setup_venv: ok: rclpy and formation_msgs importable")
 '

@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NeighborSet.msg"
   "msg/Certificate.msg"
   "msg/GraphState.msg"
+  "msg/RunStatus.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

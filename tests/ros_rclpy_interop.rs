@@ -58,6 +58,7 @@ fn rclpy_sees_nodes_topics_and_decodes_messages() {
     for t in [
         "/formation/certificate",
         "/formation/graph",
+        "/formation/status",
         "/clock",
         "/formation/agent_6/cmd",
     ] {
@@ -147,6 +148,10 @@ wait $L; echo $? >"$O/launch.rc"
     );
     assert!(
         has("/formation/graph", "formation_msgs/msg/GraphState"),
+        "{topics}"
+    );
+    assert!(
+        has("/formation/status", "formation_msgs/msg/RunStatus"),
         "{topics}"
     );
     assert!(has("/clock", "rosgraph_msgs/msg/Clock"), "{topics}");

@@ -23,7 +23,7 @@ use std::str::FromStr;
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
-use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+use formation_msgs::{AgentState, Certificate, ControlInput, NeighborSet, RunStatus};
 
 use crate::{control_input, ControllerParams, Neighbor, OwnState};
 
@@ -67,8 +67,8 @@ pub enum Event {
     /// A sample of agent `j`'s state topic (one the agent subscribed to).
     NeighborState(usize, AgentState),
     Certificate(Certificate),
-    /// The world's run status (only `status`, `step` and `reason` are read).
-    RunStatus(GraphState),
+    /// The world's run status (`/formation/status`).
+    RunStatus(RunStatus),
 }
 
 /// What the agent asks its shell to do, in order.
@@ -246,25 +246,25 @@ impl AgentNode {
         }
     }
 
-    fn on_run_status(&mut self, g: &GraphState, actions: &mut Vec<Action>) {
+    fn on_run_status(&mut self, g: &RunStatus, actions: &mut Vec<Action>) {
         let id = self.me + 1;
         let sent = self.stats.commands_sent;
         match g.status {
-            GraphState::STATUS_FINISHED => {
+            RunStatus::STATUS_FINISHED => {
                 actions.push(Action::Info(format!(
                     "agent {id}: the world finished at step {}; {sent} commands sent",
                     g.step
                 )));
                 actions.push(Action::Exit(Outcome::Finished));
             }
-            GraphState::STATUS_ABORTED => {
+            RunStatus::STATUS_ABORTED => {
                 actions.push(Action::Warn(format!(
                     "agent {id}: the world aborted the run at step {} ({sent} commands sent, last for step {:?}): {}",
                     g.step, self.last_sent, g.reason
                 )));
                 actions.push(Action::Exit(Outcome::Lost));
             }
-            GraphState::STATUS_REFUSED if !self.allow_uncertified => {
+            RunStatus::STATUS_REFUSED if !self.allow_uncertified => {
                 actions.push(Action::Warn(format!(
                     "agent {id}: the world reports the refusal: {}",
                     g.reason
@@ -465,12 +465,12 @@ mod tests {
         }
     }
 
-    fn status(code: u8, step: u64) -> GraphState {
-        GraphState {
+    fn status(code: u8, step: u64) -> RunStatus {
+        RunStatus {
             status: code,
             step,
             reason: "test".into(),
-            ..GraphState::default()
+            ..RunStatus::default()
         }
     }
 
@@ -684,13 +684,13 @@ mod tests {
     fn run_status_ends_the_agent() {
         let mut a = agent(Mode::Lockstep);
         assert!(a
-            .handle(Event::RunStatus(status(GraphState::STATUS_RUNNING, 3)))
+            .handle(Event::RunStatus(status(RunStatus::STATUS_RUNNING, 3)))
             .is_empty());
-        let out = a.handle(Event::RunStatus(status(GraphState::STATUS_FINISHED, 200)));
+        let out = a.handle(Event::RunStatus(status(RunStatus::STATUS_FINISHED, 200)));
         assert_eq!(out.last(), Some(&Action::Exit(Outcome::Finished)));
-        let out = a.handle(Event::RunStatus(status(GraphState::STATUS_ABORTED, 7)));
+        let out = a.handle(Event::RunStatus(status(RunStatus::STATUS_ABORTED, 7)));
         assert_eq!(out.last(), Some(&Action::Exit(Outcome::Lost)));
-        let out = a.handle(Event::RunStatus(status(GraphState::STATUS_REFUSED, 0)));
+        let out = a.handle(Event::RunStatus(status(RunStatus::STATUS_REFUSED, 0)));
         assert_eq!(out.last(), Some(&Action::Exit(Outcome::Refused)));
     }
 

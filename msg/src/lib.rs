@@ -29,7 +29,7 @@ pub mod msg {
     include!(concat!(env!("OUT_DIR"), "/formation_msgs.rs"));
 }
 
-pub use msg::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+pub use msg::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
 
 /// `builtin_interfaces/msg/*`.
 pub mod builtin_interfaces {
@@ -113,12 +113,13 @@ mod tests {
     #[test]
     fn generated_types_match_the_msg_files() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
-        let cases: [(&str, &[(&str, &str)]); 5] = [
+        let cases: [(&str, &[(&str, &str)]); 6] = [
             ("AgentState", <AgentState as RosMessage>::FIELDS),
             ("ControlInput", <ControlInput as RosMessage>::FIELDS),
             ("NeighborSet", <NeighborSet as RosMessage>::FIELDS),
             ("Certificate", <Certificate as RosMessage>::FIELDS),
             ("GraphState", <GraphState as RosMessage>::FIELDS),
+            ("RunStatus", <RunStatus as RosMessage>::FIELDS),
         ];
         for (name, fields) in cases {
             let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
@@ -151,8 +152,20 @@ mod tests {
 
     #[test]
     fn constants_and_type_names() {
-        assert_eq!(GraphState::STATUS_RUNNING, 1);
-        assert_eq!(GraphState::STATUS_REFUSED, 4);
+        // The status codes are the same on /formation/status and /formation/graph.
+        let pairs = [
+            (
+                RunStatus::STATUS_WAITING_FOR_CERTIFICATE,
+                GraphState::STATUS_WAITING_FOR_CERTIFICATE,
+            ),
+            (RunStatus::STATUS_RUNNING, GraphState::STATUS_RUNNING),
+            (RunStatus::STATUS_FINISHED, GraphState::STATUS_FINISHED),
+            (RunStatus::STATUS_ABORTED, GraphState::STATUS_ABORTED),
+            (RunStatus::STATUS_REFUSED, GraphState::STATUS_REFUSED),
+        ];
+        for (k, (a, b)) in pairs.into_iter().enumerate() {
+            assert_eq!((a, b), (k as u8, k as u8));
+        }
         assert_eq!(<AgentState as RosMessage>::NAME, "AgentState");
         assert_eq!(<AgentState as RosMessage>::PACKAGE, "formation_msgs");
     }

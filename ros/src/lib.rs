@@ -6,7 +6,7 @@
 //! # Names
 //! Nodes `/formation/world`, `/formation/certifier`, `/formation/agent_I` (I 1-based).
 //! Topics `/formation/agent_I/state`, `/formation/agent_I/cmd`, `/formation/agent_I/neighbors`,
-//! `/formation/certificate`, `/formation/graph`, `/clock`.
+//! `/formation/certificate`, `/formation/status`, `/formation/graph`, `/clock`.
 //!
 //! # QoS per topic (all keep-last 1 on the writer, see [`qos`])
 //! | topic | reliability | durability | why |
@@ -15,7 +15,8 @@
 //! | `agent_I/neighbors` | reliable | transient-local | as above; the agent may start after the world |
 //! | `agent_I/cmd` | reliable | transient-local | the world's reader may match after the agent's first command |
 //! | `certificate` | reliable | transient-local | published once; late joiners must get it |
-//! | `graph` | reliable | transient-local | the final status (finished/aborted/refused) reaches everyone |
+//! | `status` | reliable | transient-local | published on every change; the final status (finished/aborted/refused) reaches everyone, late joiners too |
+//! | `graph` | reliable | transient-local | edges and metrics every `--graph-every` steps, for tools |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
 
 use std::time::Duration;
@@ -356,7 +357,9 @@ pub mod topics {
     use std::marker::PhantomData;
 
     use formation_msgs::rosgraph_msgs::Clock;
-    use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+    use formation_msgs::{
+        AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus,
+    };
     use ros2_client::QosProfile;
 
     use super::{agent_namespace, qos, NAMESPACE};
@@ -409,9 +412,15 @@ pub mod topics {
         Topic::new(NAMESPACE, "certificate", qos::state())
     }
 
-    /// `/formation/graph`, published by the world.
+    /// `/formation/graph`, published by the world: edges and run metrics, for tools.
     pub fn graph() -> Topic<GraphState> {
         Topic::new(NAMESPACE, "graph", qos::state())
+    }
+
+    /// `/formation/status`, published by the world when the run status changes: what agents
+    /// and the certifier read to know when the run is over.
+    pub fn run_status() -> Topic<RunStatus> {
+        Topic::new(NAMESPACE, "status", qos::state())
     }
 
     /// `/clock` (sim time), published by the world.
@@ -457,6 +466,7 @@ mod tests {
         );
         assert_eq!(topics::certificate().to_string(), "/formation/certificate");
         assert_eq!(topics::graph().to_string(), "/formation/graph");
+        assert_eq!(topics::run_status().to_string(), "/formation/status");
         assert_eq!(topics::clock().to_string(), "/clock");
         // The type name comes from the message type itself.
         fn type_of<M: RosMessage>(_: &Topic<M>) -> (&'static str, &'static str) {

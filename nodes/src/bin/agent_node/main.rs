@@ -2,8 +2,8 @@
 //! `/formation/agent_I`, one OS process per agent.
 //!
 //! Subscribes to its own state and neighbour set (published by the world, which models the
-//! sensing/link layer), to `/formation/certificate` and `/formation/graph` (of which it reads
-//! only the run status: finished, aborted, refused), and to the state
+//! sensing/link layer), to `/formation/certificate` and `/formation/status` (the run status:
+//! finished, aborted, refused), and to the state
 //! topics of the agents in its neighbour set's prefetch list only (agents within
 //! r_s + margin, neighbours included): subscriptions follow that list as it changes, ahead of
 //! the links themselves, and transient-local durability hands a new subscription the latest
@@ -140,13 +140,13 @@ impl Shell {
         let own = ros.subscription(&topics::agent_state(id))?;
         let nbrs = ros.subscription(&topics::neighbor_set(id))?;
         let cert = ros.subscription(&topics::certificate())?;
-        let graph = ros.subscription(&topics::graph())?;
+        let status = ros.subscription(&topics::run_status())?;
         let cmd = ros.publisher(&topics::control_input(id))?;
         let fixed = vec![
             ros::forward(own, tx.clone(), |m| Input::Node(Event::OwnState(m))),
             ros::forward(nbrs, tx.clone(), |m| Input::Node(Event::NeighborSet(m))),
             ros::forward(cert, tx.clone(), |m| Input::Node(Event::Certificate(m))),
-            ros::forward(graph, tx.clone(), |m| Input::Node(Event::RunStatus(m))),
+            ros::forward(status, tx.clone(), |m| Input::Node(Event::RunStatus(m))),
         ];
         let signals = tx.clone();
         tokio::task::spawn_local(async move {

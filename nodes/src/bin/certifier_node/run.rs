@@ -4,7 +4,7 @@
 //! Runs [`certify`] on the initial uncertain topology and publishes the result once on
 //! `/formation/certificate` (reliable, transient-local, keep-last 1: a late joiner gets it
 //! on matching). It then stays up for late joiners until the world reports a final status on
-//! `/formation/graph` (finished, aborted or refused), or SIGINT/SIGTERM, or `--exit-after`.
+//! `/formation/status` (finished, aborted or refused), or SIGINT/SIGTERM, or `--exit-after`.
 //!
 //! Exit status: the `certify` codes (0 certified, 3 refuted, 4 inconclusive, 2 bad input),
 //! 1 ROS failure, 130/143 on SIGINT/SIGTERM.
@@ -17,7 +17,7 @@ use certifier_node::{certify, CertificateReport, CertifyOptions, EXIT_BAD_INPUT}
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
-use formation_msgs::{Certificate, GraphState};
+use formation_msgs::{Certificate, RunStatus};
 use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 
@@ -37,7 +37,7 @@ pub struct RunArgs {
 }
 
 enum Event {
-    Graph(GraphState),
+    Status(RunStatus),
     Signal(u8),
 }
 
@@ -118,17 +118,17 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     let (tx, mut rx) = mpsc::unbounded_channel();
     let io = (|| -> Result<_, ros::RosError> {
         let p = node.publisher(&topics::certificate())?;
-        let g = node.subscription(&topics::graph())?;
+        let g = node.subscription(&topics::run_status())?;
         Ok((p, g))
     })();
-    let (publisher, graph) = match io {
+    let (publisher, status) = match io {
         Ok(x) => x,
         Err(e) => {
             eprintln!("error: certifier: {e}");
             return exit::FAILURE;
         }
     };
-    let graph_task = ros::forward(graph, tx.clone(), Event::Graph);
+    let status_task = ros::forward(status, tx.clone(), Event::Status);
     {
         let tx = tx.clone();
         tokio::task::spawn_local(async move {
@@ -152,7 +152,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
                     eprintln!("certifier: stopped by signal while certifying");
                     return code;
                 }
-                // Graph updates while certifying: nothing to do yet.
+                // Status updates while certifying: nothing to do yet.
             }
         }
     };
@@ -208,12 +208,12 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
                 code = c;
                 break;
             }
-            Some(Some(Event::Graph(g))) => {
+            Some(Some(Event::Status(g))) => {
                 if matches!(
                     g.status,
-                    GraphState::STATUS_FINISHED
-                        | GraphState::STATUS_ABORTED
-                        | GraphState::STATUS_REFUSED
+                    RunStatus::STATUS_FINISHED
+                        | RunStatus::STATUS_ABORTED
+                        | RunStatus::STATUS_REFUSED
                 ) {
                     eprintln!(
                         "certifier: the world reports status {} at step {}; leaving",
@@ -229,7 +229,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     while Instant::now() < until && publisher.get_subscription_count(&node.node) > 0 {
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    ros::stop_tasks([graph_task]).await;
+    ros::stop_tasks([status_task]).await;
     drop(publisher);
     node.shutdown().await;
     code

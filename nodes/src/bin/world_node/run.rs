@@ -25,7 +25,7 @@ use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
-use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet};
+use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
 use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
@@ -165,6 +165,9 @@ struct Io {
     states: Vec<Publisher<AgentState>>,
     neighbors: Vec<Publisher<NeighborSet>>,
     graph: Publisher<GraphState>,
+    status: Publisher<RunStatus>,
+    /// The status last published on `/formation/status` (it is published on changes only).
+    last_status: Option<u8>,
     clock: Publisher<Clock>,
     cmd_subs: Vec<tokio::task::JoinHandle<()>>,
     rx: mpsc::UnboundedReceiver<Event>,
@@ -198,6 +201,7 @@ impl Io {
         let cert = ros.subscription(&topics::certificate())?;
         cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
         let graph = ros.publisher(&topics::graph())?;
+        let status = ros.publisher(&topics::run_status())?;
         let clock = ros.publisher(&topics::clock())?;
         tokio::task::spawn_local(async move {
             let code = ros::shutdown_signal().await;
@@ -208,6 +212,8 @@ impl Io {
             states,
             neighbors,
             graph,
+            status,
+            last_status: None,
             clock,
             cmd_subs,
             rx,
@@ -270,8 +276,9 @@ impl Io {
         Ok(())
     }
 
+    /// Publishes `/formation/graph` and, when the status changed, `/formation/status`.
     async fn publish_graph(
-        &self,
+        &mut self,
         world: &World,
         status: u8,
         reason: &str,
@@ -310,6 +317,16 @@ impl Io {
                 .sum::<f64>()
                 .sqrt();
             g.formation_error = g.formation_error.max(e);
+        }
+        if self.last_status != Some(status) {
+            let s = RunStatus {
+                header: g.header.clone(),
+                step: g.step,
+                status,
+                reason: g.reason.clone(),
+            };
+            ros::publish(&self.status, s).await?;
+            self.last_status = Some(status);
         }
         ros::publish(&self.graph, g).await
     }
@@ -596,10 +613,11 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         states,
         neighbors,
         graph,
+        status,
         clock,
         ..
     } = io;
-    drop((states, neighbors, graph, clock));
+    drop((states, neighbors, graph, status, clock));
     ros.shutdown().await;
     code
 }
