@@ -54,6 +54,44 @@ pub const EXIT_REFUTED: i32 = 3;
 /// Exit status: inconclusive (neither certified nor refuted).
 pub const EXIT_INCONCLUSIVE: i32 = 4;
 
+/// The answer to "is G(t0, theta) connected for every theta in Omega?".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// A solved, a-posteriori verified certificate (Theorem 1 or the structured margin).
+    Certified,
+    /// A witness theta in Omega where the graph is not connected.
+    Refuted,
+    /// Neither: the SDP did not certify and no witness was found (or they contradict).
+    Inconclusive,
+}
+
+impl Verdict {
+    /// As serialised: `certified`, `refuted`, `inconclusive`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Certified => "certified",
+            Verdict::Refuted => "refuted",
+            Verdict::Inconclusive => "inconclusive",
+        }
+    }
+
+    /// 0 certified, 3 refuted, 4 inconclusive.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Verdict::Certified => EXIT_CERTIFIED,
+            Verdict::Refuted => EXIT_REFUTED,
+            Verdict::Inconclusive => EXIT_INCONCLUSIVE,
+        }
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// Which SDP decides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -145,11 +183,14 @@ impl Default for CertifyOptions {
 }
 
 /// Why [`certify`] could not run.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum CertifyError {
     /// An option or the scenario does not fit: `field: reason`.
     #[error("{field}: {reason}")]
     BadInput { field: String, reason: String },
+    /// Clarabel rejected the assembled problem (a defect, not a verdict).
+    #[error("the SDP solver rejected the problem: {0}")]
+    Solver(#[from] clarabel::solver::SolverError),
 }
 
 impl CertifyError {
@@ -179,8 +220,8 @@ pub struct CertificateReport {
     pub n_agents: usize,
     pub n_params: usize,
     pub certified: bool,
-    /// "certified", "refuted" or "inconclusive".
-    pub verdict: String,
+    /// Serialised as "certified", "refuted" or "inconclusive".
+    pub verdict: Verdict,
     /// "paper" or "structured" (what actually ran).
     pub formulation: String,
     /// The M of the deciding SDP.
@@ -233,11 +274,7 @@ pub struct CertificateReport {
 impl CertificateReport {
     /// 0 certified, 3 refuted, 4 inconclusive (2 is bad input, decided before a report).
     pub fn exit_code(&self) -> i32 {
-        match self.verdict.as_str() {
-            "certified" => EXIT_CERTIFIED,
-            "refuted" => EXIT_REFUTED,
-            _ => EXIT_INCONCLUSIVE,
-        }
+        self.verdict.exit_code()
     }
 
     /// A few lines for humans.
@@ -249,7 +286,7 @@ impl CertificateReport {
             self.scenario,
             self.n_agents,
             self.n_params,
-            self.verdict.to_uppercase()
+            self.verdict.as_str().to_uppercase()
         ));
         s.push_str(&format!(
             "  formulation   {} ({})\n",
@@ -322,7 +359,7 @@ struct Solved {
 /// equilibration off (what rescued the dense N = 20 instance, which stops with
 /// NumericalError at iteration 1 under equilibration), then with both on. The first
 /// `Solved` wins, else the first point (AlmostSolved), else the last status.
-fn solve_built(built: Built, settings: &SolveSettings) -> Solved {
+fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
     let attempts = [
         settings.clone(),
         SolveSettings {
@@ -342,7 +379,7 @@ fn solve_built(built: Built, settings: &SolveSettings) -> Solved {
         if k > 0 && *attempt == attempts[0] {
             continue;
         }
-        let sol = built.problem.solve(attempt);
+        let sol = built.problem.solve(attempt)?;
         seconds += sol.seconds;
         cpu += sol.cpu_seconds;
         let done = sol.status == SolverStatus::Solved;
@@ -361,11 +398,11 @@ fn solve_built(built: Built, settings: &SolveSettings) -> Solved {
     sol.seconds = seconds;
     sol.cpu_seconds = cpu;
     sol.size.gram_dim = built.gram.dim;
-    Solved {
+    Ok(Solved {
         built,
         sol,
         ver: None,
-    }
+    })
 }
 
 /// Accepts a verified solution for the verdict: Solved with verified > tol, or
@@ -474,7 +511,7 @@ pub fn certify(
             let mut m = solve_built(
                 build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
                 &options.solver,
-            );
+            )?;
             if m.sol.has_point() {
                 m.ver = Some(verify_theorem1(
                     &m.built,
@@ -492,7 +529,7 @@ pub fn certify(
             let mut g = solve_built(
                 build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
                 &options.solver,
-            );
+            )?;
             if g.sol.has_point() {
                 g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
             }
@@ -523,7 +560,7 @@ pub fn certify(
                     options.term_sparsity,
                 ),
                 &options.solver,
-            );
+            )?;
             if m.sol.has_point() {
                 m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
             }
@@ -603,16 +640,16 @@ pub fn certify(
     // ---- Verdict.
     let certified_sdp = accepted(&main.sol, &main.ver, tol);
     let (certified, verdict) = match (certified_sdp, &witness) {
-        (true, None) => (true, "certified"),
-        (false, Some(_)) => (false, "refuted"),
+        (true, None) => (true, Verdict::Certified),
+        (false, Some(_)) => (false, Verdict::Refuted),
         (true, Some(w)) => {
             notes.push(format!(
                 "contradiction: the SDP certifies but theta = {:?} gives lambda = {}; reported as inconclusive",
                 w.theta, w.value
             ));
-            (false, "inconclusive")
+            (false, Verdict::Inconclusive)
         }
-        (false, None) => (false, "inconclusive"),
+        (false, None) => (false, Verdict::Inconclusive),
     };
 
     // Margin bounds.
@@ -685,7 +722,7 @@ pub fn certify(
         n_agents: n,
         n_params: r,
         certified,
-        verdict: verdict.to_string(),
+        verdict,
         formulation: formulation.name().to_string(),
         basis: basis_text,
         c_subtracted: c_text,

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
 
@@ -360,8 +360,9 @@ impl SdpProblem {
         (a, b, cones, size)
     }
 
-    /// Solves with Clarabel.
-    pub fn solve(&self, settings: &SolveSettings) -> SdpSolution {
+    /// Solves with Clarabel. Clarabel rejecting the problem data is an error (a bug in the
+    /// assembly, not a numerical outcome of the solve).
+    pub fn solve(&self, settings: &SolveSettings) -> Result<SdpSolution, SolverError> {
         single_threaded_blas();
         let start = Instant::now();
         let cpu_start = thread_cpu_seconds();
@@ -383,20 +384,7 @@ impl SdpProblem {
             .iterative_refinement_enable(settings.refinement)
             .build()
             .expect("valid Clarabel settings");
-        let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, s) {
-            Ok(solver) => solver,
-            Err(_) => {
-                return SdpSolution {
-                    status: SolverStatus::NumericalError,
-                    x: vec![0.0; self.nvars],
-                    objective: f64::NAN,
-                    iterations: 0,
-                    seconds: start.elapsed().as_secs_f64(),
-                    cpu_seconds: 0.0,
-                    size,
-                }
-            }
-        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, s)?;
         solver.solve();
         if settings.verbose {
             if let Some(t) = &solver.timers {
@@ -404,7 +392,7 @@ impl SdpProblem {
             }
         }
         let sol = &solver.solution;
-        SdpSolution {
+        Ok(SdpSolution {
             status: sol.status,
             x: sol.x.clone(),
             objective: sol.obj_val,
@@ -412,7 +400,7 @@ impl SdpProblem {
             seconds: start.elapsed().as_secs_f64(),
             cpu_seconds: thread_cpu_seconds() - cpu_start,
             size,
-        }
+        })
     }
 }
 
@@ -520,7 +508,7 @@ mod tests {
         blk.entries.insert((0, 1), LinExpr::constant(1.0));
         blk.entries.insert((1, 1), LinExpr::var(t, 1.0));
         p.blocks.push(blk);
-        let sol = p.solve(&SolveSettings::default());
+        let sol = p.solve(&SolveSettings::default()).expect("valid problem");
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.x[t] - 1.0).abs() < 1e-6, "t = {}", sol.x[t]);
     }
@@ -547,7 +535,7 @@ mod tests {
         assert_eq!(size.structural_zeros, 1);
         assert_eq!(b[svec_index(0, 2)], 0.0);
         assert!((b[svec_index(0, 1)] - std::f64::consts::SQRT_2).abs() < 1e-15);
-        let sol = p.solve(&SolveSettings::default());
+        let sol = p.solve(&SolveSettings::default()).expect("valid problem");
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!(
             (sol.x[c] - (2.0 - 2f64.sqrt())).abs() < 1e-6,
@@ -571,7 +559,7 @@ mod tests {
         }
         blk.entries.insert((0, 2), LinExpr::constant(0.5));
         p.blocks.push(blk);
-        let sol = p.solve(&SolveSettings::default());
+        let sol = p.solve(&SolveSettings::default()).expect("valid problem");
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.x[c] - 0.5).abs() < 1e-6, "c = {}", sol.x[c]);
     }

@@ -644,7 +644,7 @@ mod tests {
             None,
             false,
         );
-        let sol = p.solve(&SolveSettings::default());
+        let sol = p.solve(&SolveSettings::default()).expect("valid problem");
         assert!(sol.has_point(), "{:?}", sol.status);
         let want = 2.0 - 2f64.sqrt();
         assert!(
@@ -720,7 +720,7 @@ mod tests {
                 None,
                 false,
             );
-            let sol = p.solve(&SolveSettings::default());
+            let sol = p.solve(&SolveSettings::default()).expect("valid problem");
             assert!(sol.has_point());
             (sol.x[gamma], info.blocks.len())
         };

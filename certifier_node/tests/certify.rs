@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use certifier_node::basis::BasisKind;
 use certifier_node::ring::ring_scenario_toml;
-use certifier_node::{certify, CertificateReport, CertifyOptions, Formulation};
+use certifier_node::{certify, CertificateReport, CertifyOptions, Formulation, Verdict};
 use formation_core::Scenario;
 
 fn scenario_path(name: &str) -> PathBuf {
@@ -126,7 +126,7 @@ fn path_bridge() -> Scenario {
 fn complete_graph_constant_weights() {
     let s = complete4();
     let p = paper(&s);
-    assert_eq!(p.verdict, "certified");
+    assert_eq!(p.verdict, Verdict::Certified);
     assert!(
         (p.c_star.unwrap() - 16.0 / 3.0).abs() < 1e-5,
         "{:?}",
@@ -135,7 +135,7 @@ fn complete_graph_constant_weights() {
     assert!((p.lambda_lower_bound.unwrap() - 8.0).abs() < 1e-5);
     assert!((p.lambda_upper_bound - 8.0).abs() < 1e-9);
     let g = structured(&s);
-    assert_eq!(g.verdict, "certified");
+    assert_eq!(g.verdict, Verdict::Certified);
     assert!((g.lambda_lower_bound.unwrap() - 2.0).abs() < 1e-5);
     assert!((g.lambda_upper_bound - 2.0).abs() < 1e-9);
     assert_eq!(p.exit_code(), 0);
@@ -146,7 +146,7 @@ fn path_with_one_interval_weight() {
     let s = path_interval();
     let want = 1.5 - 0.75f64.sqrt();
     let p = paper(&s);
-    assert_eq!(p.verdict, "certified");
+    assert_eq!(p.verdict, Verdict::Certified);
     assert!(
         (p.lambda_lower_bound.unwrap() - want).abs() < 1e-5,
         "{:?}",
@@ -155,7 +155,7 @@ fn path_with_one_interval_weight() {
     assert!((p.lambda_upper_bound - want).abs() < 1e-6);
     assert!(p.lambda_lower_bound.unwrap() <= p.lambda_upper_bound + 1e-9);
     let g = structured(&s);
-    assert_eq!(g.verdict, "certified");
+    assert_eq!(g.verdict, Verdict::Certified);
     assert!(g.lambda_lower_bound.unwrap() <= g.lambda_upper_bound + 1e-9);
     assert!((g.lambda_lower_bound.unwrap() - g.lambda_upper_bound).abs() < 1e-5);
 }
@@ -164,7 +164,7 @@ fn path_with_one_interval_weight() {
 fn bridge_weight_crossing_zero_is_refuted() {
     let s = path_bridge();
     for r in [paper(&s), structured(&s)] {
-        assert_eq!(r.verdict, "refuted", "{}", r.formulation);
+        assert_eq!(r.verdict, Verdict::Refuted, "{}", r.formulation);
         assert!(!r.certified);
         assert_eq!(r.exit_code(), 3);
         let w = r.witness_theta.clone().unwrap();
@@ -186,7 +186,7 @@ fn bridge_weight_crossing_zero_is_refuted() {
 fn example2_as_printed_is_refuted() {
     let s = load("example2_printed.toml");
     let orth = paper(&s);
-    assert_eq!(orth.verdict, "refuted");
+    assert_eq!(orth.verdict, Verdict::Refuted);
     assert!(!orth.certified);
     let c = orth.c_star.unwrap();
     assert!(
@@ -199,7 +199,7 @@ fn example2_as_printed_is_refuted() {
         c <= 0.0 && (c + 0.0004).abs() < 2e-4,
         "M = [I; -1^T]: c* = {c}"
     );
-    assert_eq!(inc.verdict, "refuted");
+    assert_eq!(inc.verdict, Verdict::Refuted);
     // Witness near (-0.894, -0.447) (where G35 = -sqrt 5) with eigenvalue about -2.571.
     let w = orth.witness_theta.clone().unwrap();
     assert!(s.in_omega(&w));
@@ -216,7 +216,7 @@ fn example2_as_printed_is_refuted() {
     let (lb, ub) = (orth.lambda_lower_bound.unwrap(), orth.lambda_upper_bound);
     assert!(lb <= ub + 1e-9 && (ub - lb) < 1e-4, "{lb} {ub}");
     let g = structured(&s);
-    assert_eq!(g.verdict, "refuted");
+    assert_eq!(g.verdict, Verdict::Refuted);
     assert!(g.c_star.unwrap() < 0.0);
     assert!(g.witness_lambda.unwrap() < -2.5);
 }
@@ -225,7 +225,7 @@ fn example2_as_printed_is_refuted() {
 fn example2_corrected_is_certified_with_margin_045309() {
     let s = load("example2.toml");
     let r = paper(&s);
-    assert_eq!(r.verdict, "certified");
+    assert_eq!(r.verdict, Verdict::Certified);
     assert!(r.certified);
     assert_eq!(r.solver_status, "Solved");
     assert!(r.c_star_verified.unwrap() > 1e-6);
@@ -238,7 +238,7 @@ fn example2_corrected_is_certified_with_margin_045309() {
     let v = r.verification.clone().unwrap();
     assert!(v.gram_min_eigenvalue > -1e-7, "{v:?}");
     assert!(v.p_min_eigenvalue.unwrap() > -1e-7);
-    assert_eq!(structured(&s).verdict, "certified");
+    assert_eq!(structured(&s).verdict, Verdict::Certified);
 }
 
 /// Numbers of the notes with G35 = 2: c* = 0.4594 (M = [I; -1^T]), 0.3488 (orthonormal),
@@ -282,7 +282,7 @@ fn degree_two_p_needs_degree_two_multipliers() {
     let r = certify(&s, &options(2, 0)).unwrap();
     assert_eq!((r.p_degree, r.gram_half_degree), (2, 2));
     assert!(r.c_star.unwrap().abs() < 1e-6);
-    assert_eq!(r.verdict, "inconclusive");
+    assert_eq!(r.verdict, Verdict::Inconclusive);
     assert!(
         r.notes.iter().any(|n| n.contains("r_degree")),
         "{:?}",
@@ -290,7 +290,7 @@ fn degree_two_p_needs_degree_two_multipliers() {
     );
     let r = certify(&s, &options(2, 2)).unwrap();
     assert_eq!((r.p_degree, r.r_degree, r.gram_half_degree), (2, 2, 2));
-    assert_eq!(r.verdict, "certified");
+    assert_eq!(r.verdict, Verdict::Certified);
     assert!(c0 > 0.0 && r.c_star.unwrap() > 0.0);
     // The margin is a property of the graph, not of the degrees.
     assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
@@ -325,7 +325,7 @@ fn ring_family_structured_bounds_meet() {
     for n in [6, 20] {
         let s = Scenario::from_toml_str(&ring_scenario_toml(n).unwrap()).unwrap();
         let r = structured(&s);
-        assert_eq!(r.verdict, "certified", "N = {n}");
+        assert_eq!(r.verdict, Verdict::Certified, "N = {n}");
         let (lb, ub) = (r.lambda_lower_bound.unwrap(), r.lambda_upper_bound);
         assert!(
             lb > 0.0 && lb <= ub + 1e-9 && ub - lb < 1e-5 * (1.0 + ub),
@@ -353,7 +353,7 @@ fn shipped_ring50_loads_and_auto_picks_structured() {
     assert_eq!(s.edges.len(), 100);
     let r = certify(&s, &CertifyOptions::default()).unwrap();
     assert_eq!(r.formulation, "structured");
-    assert_eq!(r.verdict, "certified");
+    assert_eq!(r.verdict, Verdict::Certified);
     assert_eq!(r.sdp_size.gram_dim, 196);
 }
 
@@ -390,8 +390,8 @@ fn c_in_polynomial_space_is_twice_gram_space_on_example2() {
         assert!(poly.c_subtracted.contains("polynomial space"));
         let (cg, cp) = (gram.c_star.unwrap(), poly.c_star.unwrap());
         assert!((cp - 2.0 * cg).abs() < 1e-6, "{basis:?}: {cp} vs 2 * {cg}");
-        assert_eq!(gram.verdict, "certified");
-        assert_eq!(poly.verdict, "certified");
+        assert_eq!(gram.verdict, Verdict::Certified);
+        assert_eq!(poly.verdict, Verdict::Certified);
     }
 }
 
@@ -414,8 +414,8 @@ fn box_omega_with_two_multipliers() {
     assert_eq!(s.constraints.len(), 2);
     let p = paper(&s);
     let g = structured(&s);
-    assert_eq!(p.verdict, "certified");
-    assert_eq!(g.verdict, "certified");
+    assert_eq!(p.verdict, Verdict::Certified);
+    assert_eq!(g.verdict, Verdict::Certified);
     for r in [&p, &g] {
         let (lb, ub) = (r.lambda_lower_bound.unwrap(), r.lambda_upper_bound);
         assert!(
@@ -451,7 +451,7 @@ fn two_agents_one_edge() {
     assert!((g.lambda_lower_bound.unwrap() - 0.5).abs() < 1e-6);
     let s = pair("t");
     for r in [paper(&s), structured(&s)] {
-        assert_eq!(r.verdict, "refuted");
+        assert_eq!(r.verdict, Verdict::Refuted);
         assert!(
             (r.witness_lambda.unwrap() + 2.0).abs() < 1e-6,
             "{:?}",
@@ -481,7 +481,7 @@ fn structured_layouts_agree_on_ring6() {
             ..CertifyOptions::default()
         };
         let r = certify(&s, &options).unwrap();
-        assert_eq!(r.verdict, "certified", "{sparsity:?}");
+        assert_eq!(r.verdict, Verdict::Certified, "{sparsity:?}");
         values.push(r.lambda_lower_bound.unwrap());
     }
     for v in &values {
@@ -500,11 +500,11 @@ fn structured_lambda2_margin_on_example2() {
         ..CertifyOptions::default()
     };
     let r = certify(&load("example2.toml"), &options).unwrap();
-    assert_eq!(r.verdict, "certified");
+    assert_eq!(r.verdict, Verdict::Certified);
     assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
     assert_eq!(r.lambda2_lower_bound, r.lambda_lower_bound);
     let r = certify(&load("example2_printed.toml"), &options).unwrap();
-    assert_eq!(r.verdict, "refuted");
+    assert_eq!(r.verdict, Verdict::Refuted);
     let lb = r.lambda_lower_bound.unwrap();
     assert!(
         lb <= r.lambda_upper_bound + 1e-9 && (lb + 2.5711).abs() < 1e-3,

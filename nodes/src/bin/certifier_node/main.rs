@@ -229,6 +229,10 @@ fn main() -> ExitCode {
                 Err(certifier_node::CertifyError::BadInput { field, reason }) => {
                     return bad_input(&field, &reason)
                 }
+                Err(e @ certifier_node::CertifyError::Solver(_)) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
             };
             if json {
                 println!(

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use certifier_node::{certify, CertificateReport, CertifyOptions, EXIT_BAD_INPUT};
+use certifier_node::{certify, CertificateReport, CertifyOptions, Verdict, EXIT_BAD_INPUT};
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
@@ -51,8 +51,8 @@ fn reason(r: &CertificateReport) -> String {
         return String::new();
     }
     // The witness travels in its own fields (witness_theta, witness_lambda).
-    match r.verdict.as_str() {
-        "refuted" => "G(t0, theta) is not connected for every theta in Omega".to_string(),
+    match r.verdict {
+        Verdict::Refuted => "G(t0, theta) is not connected for every theta in Omega".to_string(),
         _ => format!(
             "connectivity could not be certified (solver status {})",
             r.solver_status
@@ -69,7 +69,7 @@ pub fn to_message(r: &CertificateReport) -> Certificate {
         },
         scenario: r.scenario.clone(),
         certified: r.certified,
-        verdict: r.verdict.clone(),
+        verdict: r.verdict.to_string(),
         reason: reason(r),
         c_star: nan(r.c_star_verified.or(r.c_star)),
         lambda_lower_bound: nan(r.lambda_lower_bound),
@@ -158,9 +158,13 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     };
     let report = match report {
         Ok(Ok(r)) => r,
-        Ok(Err(e)) => {
+        Ok(Err(e @ certifier_node::CertifyError::BadInput { .. })) => {
             eprintln!("error: certifier: {e}");
             return EXIT_BAD_INPUT as u8;
+        }
+        Ok(Err(e)) => {
+            eprintln!("error: certifier: {e}");
+            return exit::FAILURE;
         }
         Err(e) => {
             eprintln!("error: certifier: the certificate computation failed: {e}");
