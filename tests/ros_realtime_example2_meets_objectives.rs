@@ -33,6 +33,9 @@ fn realtime_example2_meets_objectives() {
     assert!(vel < 1e-2, "velocities did not agree: {vel}\n{ctx}");
     // It really ran in real time: 60 simulated seconds at 4x take about 15 s.
     let w = l.json("world_run.json");
+    // Spelt as in processes.json.
+    assert_eq!(w["mode"], l.json("processes.json")["mode"], "{w}");
+    assert_eq!(w["mode"], "realtime", "{w}");
     let wall = w["run_wall_seconds"].as_f64().unwrap();
     assert!(wall >= 14.5, "60 s at 4x real time took only {wall} s");
 }

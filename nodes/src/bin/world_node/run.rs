@@ -586,15 +586,18 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
     } else {
         0.0
     };
-    let _ = std::fs::write(
-        args.out.join("world_run.json"),
-        format!(
-            "{{\"mode\": \"{:?}\", \"processes_expected\": {}, \"steps\": {steps}, \"run_wall_seconds\": {run_wall}, \
-             \"steps_per_second\": {rate}, \"exit_code\": {code}}}\n",
-            args.mode,
-            n + 2
-        ),
-    );
+    // The mode as launch.sh's processes.json spells it (lockstep / realtime).
+    let run_record = serde_json::json!({
+        "mode": args.mode.to_string(),
+        "processes_expected": n + 2,
+        "steps": steps,
+        "run_wall_seconds": run_wall,
+        "steps_per_second": rate,
+        "exit_code": code,
+    });
+    if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
+        eprintln!("warning: world_run.json not written: {e}");
+    }
     if let Err(e) = io.publish_graph(&world, status, &reason, &formation).await {
         eprintln!("warning: final graph status not published: {e}");
     }
