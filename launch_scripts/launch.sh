@@ -85,8 +85,9 @@ for b in world_node agent_node certifier_node; do
   [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
 done
 
-N="$(python3 -c 'import sys, tomllib; print(len(tomllib.load(open(sys.argv[1], "rb"))["agents"]))' "$SCENARIO" 2>/dev/null)" \
-  || die "--scenario: cannot read the agents of $SCENARIO"
+# The scenario is validated here, before anything starts; the message names the field.
+INFO="$("$BIN/world_node" info --scenario "$SCENARIO" 2>&1)" || { echo "launch.sh: $INFO" >&2; exit 2; }
+N="$(awk '$1 == "n_agents" { print $2 }' <<<"$INFO")"
 [[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "--scenario: no agents in $SCENARIO"
 
 COMMON=(--mode "$MODE")
@@ -153,7 +154,7 @@ INTERRUPTED=0
 trap on_signal INT TERM
 trap 'stop_all 2' EXIT
 
-START=$(date +%s.%N)
+START_NS=$(date +%s%N)
 echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ -n "${FORMATION_NETNS:-}" ]] && echo ', isolated network namespace'), logs in $OUT/logs" >&2
 if [[ $CERTIFIER -eq 1 ]]; then
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
@@ -201,7 +202,7 @@ done
 stop_all 5
 trap - EXIT
 rm -f "$OUT/netns.pid" "$OUT/netns.domain"
-END=$(date +%s.%N)
+END_NS=$(date +%s%N)
 
 WORLD_CODE=${CODE_OF[world]:-1}
 [[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=124
@@ -213,7 +214,8 @@ WORLD_CODE=${CODE_OF[world]:-1}
   echo "  \"agents\": $N,"
   echo "  \"mode\": \"$MODE\","
   echo "  \"isolated\": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),"
-  echo "  \"wall_seconds\": $(python3 -c "print(round($END - $START, 3))"),"
+  WALL_MS=$(( (END_NS - START_NS) / 1000000 ))
+  printf '  "wall_seconds": %d.%03d,\n' $((WALL_MS / 1000)) $((WALL_MS % 1000))
   echo "  \"exit_code\": $WORLD_CODE,"
   echo "  \"exit_codes\": {"
   sep=""
@@ -223,48 +225,7 @@ WORLD_CODE=${CODE_OF[world]:-1}
   echo "}"
 } >"$OUT/processes.json"
 
-python3 - "$OUT" <<'PY' | tee "$OUT/report.txt"
-import json, os, sys
-out = sys.argv[1]
-procs = json.load(open(os.path.join(out, "processes.json")))
-def load(name):
-    try:
-        return json.load(open(os.path.join(out, name)))
-    except Exception:
-        return None
-s, w, c = load("summary.json"), load("world_run.json"), load("certificate_report.json")
-codes = procs["exit_codes"]
-print(f"formation run: {procs['agents']} agents, {procs['processes']} processes, mode {procs['mode']}"
-      + (", isolated" if procs["isolated"] else ""))
-if c:
-    line = f"  certificate     {c.get('verdict', '?').upper()}"
-    if c.get("c_star") is not None:
-        line += f" (c* = {c['c_star']:.4g}"
-        if c.get("lambda_lower_bound") is not None:
-            line += f", lambda lower bound {c['lambda_lower_bound']:.4g}"
-        line += ")"
-    print(line)
-    if not c.get("certified") and c.get("witness_theta") is not None:
-        print(f"  witness theta   {c['witness_theta']} (lambda_2 = {c.get('witness_lambda')})")
-if s:
-    yn = lambda b: "yes" if b else "NO"
-    print(f"  steps           {s['steps']} of dt = {s['dt']} to t = {s['t_final']:.3f}")
-    if s.get("stop_reason"):
-        print(f"  STOPPED         {s['stop_reason']}")
-    print(f"  no collision    {yn(not s['collision'])} (min distance {s['min_distance']:.4f}, d_s = {s['d_s']})")
-    print(f"  connected       {yn(s['connected_throughout'])}")
-    print(f"  formation kept  {yn(s['formation_edges_kept'])}; final formation error {s['final_formation_error']:.3e}")
-    print(f"  max |u_i|       {s['max_input_norm']:.4f}")
-if w:
-    print(f"  speed           {w['steps_per_second']:.0f} steps/s over {w['run_wall_seconds']:.2f} s of stepping")
-print(f"  wall time       {procs['wall_seconds']:.2f} s (start to last exit)")
-bad = {k: v for k, v in codes.items() if v not in (0,)}
-print(f"  exit codes      world {codes.get('world')}, certifier {codes.get('certifier')}, "
-      f"agents: {sum(1 for k, v in codes.items() if k.startswith('agent_') and v == 0)} of "
-      f"{sum(1 for k in codes if k.startswith('agent_'))} started exit 0"
-      + ("" if not bad else f"; non-zero: {bad}"))
-print(f"  files           {out}/summary.json, trajectory.csv, logs/, report.txt")
-PY
+"$BIN/world_node" report --run "$OUT" | tee "$OUT/report.txt"
 # Figures of the run (paths, minimum distance vs d_s, velocity spread) when it integrated.
 if [[ -s "$OUT/trajectory.csv" && -s "$OUT/summary.json" ]] \
    && "$BIN/world_node" plot --run "$OUT" >"$OUT/logs/plot.log" 2>&1; then

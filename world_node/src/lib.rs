@@ -7,6 +7,7 @@ pub mod dynamics;
 pub mod edges;
 pub mod metrics;
 pub mod plot;
+pub mod report;
 pub mod sim;
 pub mod world;
 

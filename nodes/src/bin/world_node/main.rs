@@ -3,6 +3,8 @@
 //! - `world_node simulate --scenario FILE --out DIR`: the whole run in one process.
 //! - `world_node run --scenario FILE`: the ROS 2 world node of the distributed run.
 //! - `world_node plot --run DIR`: SVG figures of a finished run.
+//! - `world_node report --run DIR`: the one-screen report of a distributed run.
+//! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //!
 //! Exit status: 0 the run completed (whatever the objectives say), 2 bad input,
 //! 3 the run stopped early (non-finite input; see summary.json), 1 other failures.
@@ -36,6 +38,21 @@ enum Command {
     Run(run::RunArgs),
     /// Draws a finished run (trajectories.svg, min_distance.svg, velocity_disagreement.svg).
     Plot(PlotArgs),
+    /// Prints the one-screen report of a distributed run from its files (launch.sh keeps it
+    /// as report.txt).
+    Report(PlotArgs),
+    /// Validates a scenario and prints what a launcher needs: name, n_agents, dimension.
+    Info(InfoArgs),
+}
+
+#[derive(clap::Args)]
+struct InfoArgs {
+    /// Scenario file (TOML, see scenarios/).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// One JSON object instead of `key value` lines.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -66,7 +83,36 @@ fn main() -> ExitCode {
         Command::Simulate(args) => run_simulate(args),
         Command::Run(args) => run::main(args),
         Command::Plot(args) => run_plot(args),
+        Command::Report(args) => match world_node::report::run_report(&args.run) {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(EXIT_BAD_INPUT)
+            }
+        },
+        Command::Info(args) => run_info(args),
     }
+}
+
+fn run_info(args: InfoArgs) -> ExitCode {
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: --scenario: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let (name, n, dim) = (&scenario.name, scenario.n_agents(), scenario.dimension);
+    if args.json {
+        let info = serde_json::json!({"name": name, "n_agents": n, "dimension": dim});
+        println!("{info}");
+    } else {
+        println!("name {name}\nn_agents {n}\ndimension {dim}");
+    }
+    ExitCode::SUCCESS
 }
 
 fn run_plot(args: PlotArgs) -> ExitCode {

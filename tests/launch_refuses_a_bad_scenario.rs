@@ -1,0 +1,56 @@
+//! `launch.sh` validates the scenario (`world_node info`) before it starts anything: a bad
+//! file gets exit 2, a message naming the field, and no process, log or result file.
+
+mod common;
+
+use std::process::Command;
+
+use common::*;
+
+#[test]
+fn launch_refuses_a_bad_scenario_before_starting_anything() {
+    ensure_built();
+    let dir = out_dir("launch_bad_scenario");
+    let path = dir.join("bad.toml");
+    let text = std::fs::read_to_string(root().join("scenarios/example2.toml"))
+        .unwrap()
+        .replace("r_s = 8.0", "r_s = -1.0");
+    assert!(text.contains("r_s = -1.0"), "the scenario did change");
+    std::fs::write(&path, text).unwrap();
+    let run_dir = dir.join("run");
+    let out = Command::new(root().join("launch_scripts/launch.sh"))
+        .args(["--no-build", "--scenario"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&run_dir)
+        .output()
+        .expect("run launch.sh");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("model.r_s: must be a positive number"),
+        "{err}"
+    );
+    for file in [
+        "processes.json",
+        "summary.json",
+        "report.txt",
+        "logs/world.log",
+    ] {
+        assert!(!run_dir.join(file).exists(), "{file} exists: half-started");
+    }
+}
+
+#[test]
+fn world_node_info_describes_a_valid_scenario() {
+    ensure_built();
+    let out = Command::new(bin("world_node"))
+        .args(["info", "--json", "--scenario"])
+        .arg(root().join("scenarios/example3.toml"))
+        .output()
+        .expect("run world_node info");
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["n_agents"], 50);
+    assert_eq!(v["dimension"], 2);
+}
