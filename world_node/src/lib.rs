@@ -3,6 +3,7 @@
 //! the run metrics of Problem 1, and the in-process run (`world_node simulate`).
 //! Pure computation and file output; the `world_node run` binary adds ROS 2.
 
+pub mod commands;
 pub mod dynamics;
 pub mod edges;
 pub mod metrics;

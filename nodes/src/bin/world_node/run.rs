@@ -29,6 +29,7 @@ use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, Neighbor
 use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
+use world_node::commands::{HeldCommands, StepCommands};
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
 use world_node::sim::Overrides;
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
@@ -397,71 +398,34 @@ pub fn refusal_text(c: &Certificate) -> String {
     s
 }
 
-/// Collects every agent's command of step `k` into `inputs`.
+/// Collects every agent's command of step `k` into `inputs` (the rules are
+/// `world_node::commands::StepCommands`).
 async fn collect(
     io: &mut Io,
+    commands: &mut StepCommands,
     k: u64,
     t: f64,
-    dim: usize,
     inputs: &mut [f64],
-    got: &mut [bool],
     timeout: f64,
 ) -> Result<(), Stop> {
-    got.iter_mut().for_each(|g| *g = false);
-    let mut pending = got.len();
+    commands.begin(k);
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
-    while pending > 0 {
+    while !commands.complete() {
         match io.next_event(deadline).await {
-            Err(_) => {
-                let missing: Vec<String> = got
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, g)| !**g)
-                    .map(|(i, _)| (i + 1).to_string())
-                    .collect();
-                return Err(Stop::Lost(format!(
-                    "agent {} sent no command for step {k} (t = {t}) within {timeout} s",
-                    missing.join(", agent ")
-                )));
-            }
+            Err(_) => return Err(Stop::Lost(commands.missing_report(t, timeout))),
             Ok(None) => return Err(Stop::Lost("event channel closed".into())),
             Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
             Ok(Some(Event::Cert(_))) => {}
             Ok(Some(Event::Cmd(i, m))) => {
-                check_cmd(i, &m, dim, k)?;
-                if m.step == k && !got[i] {
+                let dim = m.u.len();
+                if commands
+                    .offer(i, &m)
+                    .map_err(|e| Stop::Lost(e.to_string()))?
+                {
                     inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
-                    got[i] = true;
-                    pending -= 1;
                 }
             }
         }
-    }
-    Ok(())
-}
-
-/// Validates a command from the network: id, size, step.
-fn check_cmd(i: usize, m: &ControlInput, dim: usize, k: u64) -> Result<(), Stop> {
-    let agent = i + 1;
-    if m.id as usize != agent {
-        return Err(Stop::Lost(format!(
-            "malformed command on {}/cmd at step {k}: id {} (expected {agent})",
-            ros::agent_namespace(agent),
-            m.id
-        )));
-    }
-    if m.u.len() != dim {
-        return Err(Stop::Lost(format!(
-            "malformed command of agent {agent} for step {}: {} components, expected {dim}",
-            m.step,
-            m.u.len()
-        )));
-    }
-    if m.step > k {
-        return Err(Stop::Lost(format!(
-            "agent {agent} sent a command for step {} while the world is at step {k}",
-            m.step
-        )));
     }
     Ok(())
 }
@@ -636,9 +600,7 @@ async fn lockstep(
     settings: &RunSettings,
     formation: &[(usize, usize)],
 ) -> Result<(), Stop> {
-    let n = world.n_agents();
-    let dim = world.dimension();
-    let mut got = vec![false; n];
+    let mut commands = StepCommands::new(world.n_agents(), world.dimension());
     let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
     loop {
         let k = world.step_index();
@@ -657,7 +619,7 @@ async fn lockstep(
         } else {
             args.step_timeout
         };
-        collect(io, k, world.time(), dim, inputs, &mut got, timeout).await?;
+        collect(io, &mut commands, k, world.time(), inputs, timeout).await?;
         if k == settings.steps {
             // The last row: the final state and the input it would get next (as simulate).
             recorder.record(world, inputs, true).map_err(io_err)?;
@@ -686,14 +648,14 @@ async fn realtime(
 ) -> Result<(), Stop> {
     let n = world.n_agents();
     let dim = world.dimension();
-    let mut got = vec![false; n];
     let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
     // Every agent's first command, then the clock starts.
-    collect(io, 0, 0.0, dim, inputs, &mut got, args.startup_timeout).await?;
+    let mut first = StepCommands::new(n, dim);
+    collect(io, &mut first, 0, 0.0, inputs, args.startup_timeout).await?;
     let period = Duration::from_secs_f64(settings.dt / args.realtime_factor);
     let start = tokio::time::Instant::now();
-    let mut last_heard = vec![Instant::now(); n];
-    let mut last_step = vec![0u64; n];
+    let mut held = HeldCommands::new(n, dim, Instant::now());
+    let silence = Duration::from_secs_f64(args.step_timeout);
     let mut late_steps = 0u64;
     let mut stale = 0u64;
     loop {
@@ -701,11 +663,11 @@ async fn realtime(
         loop {
             match io.rx.try_recv() {
                 Ok(Event::Cmd(i, m)) => {
-                    check_cmd(i, &m, dim, world.step_index())?;
-                    if m.step >= last_step[i] {
+                    if held
+                        .offer(i, &m, world.step_index(), Instant::now())
+                        .map_err(|e| Stop::Lost(e.to_string()))?
+                    {
                         inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
-                        last_step[i] = m.step;
-                        last_heard[i] = Instant::now();
                     }
                 }
                 Ok(Event::Cert(_)) => {}
@@ -717,13 +679,12 @@ async fn realtime(
             }
         }
         let k = world.step_index();
-        if let Some(i) = (0..n).find(|&i| last_heard[i].elapsed().as_secs_f64() > args.step_timeout)
-        {
+        if let Some(i) = held.silent(Instant::now(), silence) {
             return Err(Stop::Lost(format!(
                 "agent {} sent no command for {} s (last for step {}, world at step {k}, t = {})",
                 i + 1,
                 args.step_timeout,
-                last_step[i],
+                held.step_of(i),
                 world.time()
             )));
         }
@@ -736,7 +697,7 @@ async fn realtime(
             );
             return Ok(());
         }
-        stale += last_step.iter().filter(|&&s| s < k).count() as u64;
+        stale += held.older_than(k) as u64;
         advance(world, inputs, recorder, metrics).map_err(|e| match e {
             StepError::NonFinite { agent } => Stop::NonFinite(format!(
                 "agent {agent} sent a non-finite input (world at step {k}, t = {})",
