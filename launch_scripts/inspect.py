@@ -168,6 +168,8 @@ def cmd_publish_certificate(node, args):
     msg.c_star = float("nan")
     msg.lambda_lower_bound = float("nan")
     msg.lambda_upper_bound = float("nan")
+    msg.margin_quantity = ""
+    msg.lambda2_lower_bound = float("nan")
     msg.witness_theta = [0.25, -0.5] if args.refused else []
     msg.witness_lambda = -1.0 if args.refused else float("nan")
     msg.solver_status = "external"

@@ -220,6 +220,15 @@ wait $L; echo $? >"$O/launch.rc"
         cert["lambda_lower_bound"].as_f64(),
         report["lambda_lower_bound"].as_f64()
     );
+    // The bounds say what they bound, and lambda_2's own bound travels beside them.
+    assert_eq!(cert["margin_quantity"], report["margin_quantity"]);
+    assert!(cert["margin_quantity"]
+        .as_str()
+        .is_some_and(|q| q.contains("lambda")));
+    assert_eq!(
+        cert["lambda2_lower_bound"].as_f64(),
+        report["lambda2_lower_bound"].as_f64()
+    );
     let inner: Value =
         serde_json::from_str(cert["report_json"].as_str().unwrap()).expect("report_json");
     assert_eq!(inner["verdict"], "certified");

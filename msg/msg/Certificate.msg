@@ -11,9 +11,17 @@ string verdict
 string reason
 # The certified margin c* (eq. 12); NaN when none.
 float64 c_star
-# Bounds on min over Omega of lambda_2(L(theta)); NaN when unknown.
+# A certified lower bound and a sampled upper bound on the margin quantity named by
+# margin_quantity (the paper's formulation: min over Omega of lambda_2(L(theta)); the
+# structured one: min over Omega of lambda_min of the grounded Laplacian, which is below
+# lambda_2 and whose sampled upper bound is not an upper bound on lambda_2); NaN when unknown.
 float64 lambda_lower_bound
 float64 lambda_upper_bound
+# What lambda_lower_bound and lambda_upper_bound bound, in words.
+string margin_quantity
+# A lower bound on min over Omega of lambda_2(L(theta)) whichever the formulation; NaN when
+# unknown.
+float64 lambda2_lower_bound
 # A theta where connectivity fails (empty when none) and lambda_2 there (NaN when none).
 float64[] witness_theta
 float64 witness_lambda

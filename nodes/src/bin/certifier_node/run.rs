@@ -74,6 +74,8 @@ pub fn to_message(r: &CertificateReport) -> Certificate {
         c_star: nan(r.c_star_verified.or(r.c_star)),
         lambda_lower_bound: nan(r.lambda_lower_bound),
         lambda_upper_bound: r.lambda_upper_bound,
+        margin_quantity: r.margin_quantity.clone(),
+        lambda2_lower_bound: nan(r.lambda2_lower_bound),
         witness_theta: r.witness_theta.clone().unwrap_or_default(),
         witness_lambda: nan(r.witness_lambda),
         solver_status: r.solver_status.clone(),

@@ -373,7 +373,7 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
                 if c.certified {
                     eprintln!(
                         "world: certificate received: {} (c* = {}, lambda_2 >= {})",
-                        c.verdict, c.c_star, c.lambda_lower_bound
+                        c.verdict, c.c_star, c.lambda2_lower_bound
                     );
                     return Ok(());
                 }
