@@ -86,3 +86,50 @@ pub fn omega_samples(s: &Scenario, count: usize, seed: u64) -> Vec<Vec<f64>> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::MuSource;
+
+    fn load(name: &str) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios")
+            .join(name);
+        Scenario::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    /// The mu values the README quotes come from this reading of Remark 2.
+    #[test]
+    fn remark2_gives_the_quoted_mu_for_the_examples() {
+        for (name, quoted, tolerance) in [
+            ("example2.toml", 2725.0, 0.5),
+            ("example3.toml", 9.2e6, 0.05e6),
+        ] {
+            let s = load(name);
+            let mu_max = remark2_mu_max(&s);
+            assert!(
+                matches!(s.mu_source, MuSource::Remark2 { mu_max: m } if m == mu_max),
+                "{name}: mu taken from Remark 2"
+            );
+            assert_eq!((s.mu1, s.mu2), (MU_MARGIN * mu_max, MU_MARGIN * mu_max));
+            assert!(
+                (s.mu1 - quoted).abs() <= tolerance,
+                "{name}: mu = {} (README: {quoted})",
+                s.mu1
+            );
+        }
+    }
+
+    #[test]
+    fn omega_samples_are_deterministic_start_at_theta_and_lie_in_omega() {
+        let s = load("example2.toml");
+        let a = omega_samples(&s, 64, 7);
+        assert_eq!(a, omega_samples(&s, 64, 7));
+        assert_ne!(a, omega_samples(&s, 64, 8));
+        assert_eq!(a[0], s.theta);
+        for t in &a {
+            assert!(s.constraints.iter().all(|c| c.eval(t) >= 0.0), "{t:?}");
+        }
+    }
+}

@@ -483,37 +483,50 @@ fn check_theta(
     texts: &[String],
 ) -> Result<Vec<f64>, ScenarioError> {
     let theta = match &u.theta {
-        Some(t) => {
-            if t.len() != bounds.len() {
-                return err(
-                    "uncertainty.theta",
-                    format!(
-                        "expected {} values (one per parameter), got {}",
-                        bounds.len(),
-                        t.len()
-                    ),
-                );
-            }
-            if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-                return err(
-                    "uncertainty.theta",
-                    format!("values must be finite, got {v}"),
-                );
-            }
-            t.clone()
-        }
+        Some(t) => t.clone(),
         None => bounds.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect(),
     };
-    for (s, text) in constraints.iter().zip(texts) {
-        let v = s.eval(&theta);
-        if v < 0.0 {
-            return err(
-                "uncertainty.theta",
-                format!("{theta:?} is outside Omega: constraint '{text}' evaluates to {v}"),
-            );
-        }
+    match theta_problem(&theta, bounds.len(), constraints, texts) {
+        Some(reason) => err("uncertainty.theta", reason),
+        None => Ok(theta),
     }
-    Ok(theta)
+}
+
+/// Why `theta` cannot be a realised theta of `n_params` parameters in the Omega of
+/// `constraints` (their `texts` name them in the message); `None` when it can. One rule for
+/// the scenario file's `uncertainty.theta` and a command line's `--theta`.
+pub fn theta_problem(
+    theta: &[f64],
+    n_params: usize,
+    constraints: &[Poly],
+    texts: &[String],
+) -> Option<String> {
+    if theta.len() != n_params {
+        return Some(format!(
+            "expected {n_params} values (one per parameter), got {}",
+            theta.len()
+        ));
+    }
+    if let Some(v) = theta.iter().find(|v| !v.is_finite()) {
+        return Some(format!("values must be finite, got {v}"));
+    }
+    constraints.iter().zip(texts).find_map(|(c, text)| {
+        let v = c.eval(theta);
+        (v < 0.0)
+            .then(|| format!("{theta:?} is outside Omega: constraint '{text}' evaluates to {v}"))
+    })
+}
+
+impl Scenario {
+    /// Why `theta` cannot be this scenario's realised theta (see [`theta_problem`]).
+    pub fn theta_problem(&self, theta: &[f64]) -> Option<String> {
+        theta_problem(
+            theta,
+            self.n_params(),
+            &self.constraints,
+            &self.constraint_texts,
+        )
+    }
 }
 
 fn check_vector(field: String, v: &[f64], n: usize) -> Result<Vec<f64>, ScenarioError> {

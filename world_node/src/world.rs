@@ -12,28 +12,13 @@ use crate::edges::{EdgeChanges, EdgeSet, Link};
 #[error("--theta: {0}")]
 pub struct ThetaError(pub String);
 
-/// Checks a realised theta against the scenario's parameters and Omega.
+/// Checks a realised theta against the scenario's parameters and Omega (the rule of
+/// [`Scenario::theta_problem`], with the flag's name).
 pub fn check_theta(s: &Scenario, theta: &[f64]) -> Result<(), ThetaError> {
-    if theta.len() != s.n_params() {
-        return Err(ThetaError(format!(
-            "expected {} values ({}), got {}",
-            s.n_params(),
-            s.parameters.join(", "),
-            theta.len()
-        )));
+    match s.theta_problem(theta) {
+        Some(reason) => Err(ThetaError(reason)),
+        None => Ok(()),
     }
-    if let Some(v) = theta.iter().find(|v| !v.is_finite()) {
-        return Err(ThetaError(format!("values must be finite, got {v}")));
-    }
-    for (c, text) in s.constraints.iter().zip(&s.constraint_texts) {
-        let v = c.eval(theta);
-        if v < 0.0 {
-            return Err(ThetaError(format!(
-                "{theta:?} is outside Omega: '{text}' = {v}"
-            )));
-        }
-    }
-    Ok(())
 }
 
 /// State of all agents plus the graph, agent-major flat storage (agent i at i*n..(i+1)*n).
