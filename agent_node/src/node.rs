@@ -21,7 +21,6 @@ use std::fmt;
 use std::str::FromStr;
 
 use formation_core::Scenario;
-use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, NeighborSet, RunStatus};
 
@@ -338,7 +337,7 @@ impl AgentNode {
         control_input(&self.params, &me, list.iter(), &mut self.u);
         Some(ControlInput {
             header: Header {
-                stamp: Time::from_secs_f64(own.header.stamp.as_secs_f64()),
+                stamp: own.header.stamp,
                 frame_id: "world".into(),
             },
             step: k,
@@ -412,6 +411,7 @@ fn invalid(what: &str, reason: String) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use formation_msgs::builtin_interfaces::Time;
 
     fn example2() -> Scenario {
         let path =
