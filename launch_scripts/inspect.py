@@ -173,7 +173,7 @@ def cmd_publish_certificate(node, args):
     msg.witness_theta = [0.25, -0.5] if args.refused else []
     msg.witness_lambda = -1.0 if args.refused else float("nan")
     msg.solver_status = "external"
-    msg.exit_code = 3 if args.refused else 0
+    msg.exit_code = 4 if args.refused else 0  # formation_core::Exit::Refuted
     msg.report_json = json.dumps({"source": "rclpy", "certified": msg.certified, "marker": args.marker})
     pub = node.create_publisher(Certificate, "/formation/certificate", latched_qos())
     done = []

@@ -18,10 +18,9 @@
 #                       rclpy publisher in the interoperability test).
 #   --without-agent I   do not start agent I (to exercise the lost-agent report).
 #
-# Exit status: the world's (0 completed, 2 bad input, 3 stopped on a non-finite input,
-# 4 certificate refused, 5 an agent or the certificate was lost, 130/143 signal), or 2 for a
-# bad launch.sh argument, 5 when the certifier died without a verdict, 124 when --timeout
-# expired.
+# Exit status: the world's, or 2 for a bad launch.sh argument, 5 when the certifier died
+# without a verdict, 124 when --timeout expired: the system's one table, printed by
+# `world_node exit-codes` (formation_core::exit) and shown in the README.
 set -uo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -29,6 +28,7 @@ SELF="$ROOT/launch_scripts/launch.sh"
 ORIG_ARGS=("$@")
 
 usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$SELF" >&2; }
+# Before the binaries exist: 2 is formation_core::Exit::BadInput, 1 Exit::Failure.
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
@@ -84,9 +84,11 @@ fi
 for b in world_node agent_node certifier_node; do
   [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
 done
+# EXIT_OK=0, EXIT_REFUTED=4, ...: the codes of formation_core::exit, from the binary itself.
+eval "$("$BIN/world_node" exit-codes --shell)"
 
 # The scenario is validated here, before anything starts; the message names the field.
-INFO="$("$BIN/world_node" info --scenario "$SCENARIO" 2>&1)" || { echo "launch.sh: $INFO" >&2; exit 2; }
+INFO="$("$BIN/world_node" info --scenario "$SCENARIO" 2>&1)" || { echo "launch.sh: $INFO" >&2; exit "$EXIT_BAD_INPUT"; }
 N="$(awk '$1 == "n_agents" { print $2 }' <<<"$INFO")"
 [[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "--scenario: no agents in $SCENARIO"
 
@@ -177,7 +179,7 @@ while [[ $INTERRUPTED -eq 0 ]]; do
   # a certificate that never comes: stop the run. (A lost agent is the world's to report:
   # it names the agent and the step.)
   c="${CODE_OF[certifier]:-}"
-  if [[ -n "$c" && "$c" != 0 && "$c" != 3 && "$c" != 4 ]]; then
+  if [[ -n "$c" && "$c" != "$EXIT_OK" && "$c" != "$EXIT_REFUTED" && "$c" != "$EXIT_INCONCLUSIVE" ]]; then
     echo "launch.sh: the certifier died (exit $c) before the run finished; stopping all processes (see $OUT/logs/certifier.log)" >&2
     CERT_DIED=1
     stop_all 5
@@ -204,9 +206,9 @@ trap - EXIT
 rm -f "$OUT/netns.pid" "$OUT/netns.domain"
 END_NS=$(date +%s%N)
 
-WORLD_CODE=${CODE_OF[world]:-1}
-[[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=124
-[[ $CERT_DIED -eq 1 ]] && WORLD_CODE=5
+WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
+[[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=$EXIT_TIMEOUT
+[[ $CERT_DIED -eq 1 ]] && WORLD_CODE=$EXIT_LOST
 # Per-process exit codes, as JSON for the report and the tests.
 {
   echo "{"

@@ -18,10 +18,10 @@ fn printed_example2_is_refused() {
         &[],
         Duration::from_secs(300),
     );
-    // launch.sh returns the world's code: 4 = certificate refused.
+    // launch.sh returns the world's code: 4 = refuted (formation_core::Exit::Refuted), the
+    // same code for the certifier (as `certifier_node certify`), the world and every agent.
     assert_eq!(l.code, 4, "{}", l.describe());
-    // certifier: 3 (refuted, as `certifier_node certify`); world and every agent: 4.
-    assert_all_exit(&l, &[("certifier", 3)], 4);
+    assert_all_exit(&l, &[], 4);
 
     let s = l.json("summary.json");
     assert_eq!(s["steps"], 0, "the world integrated although refused");
@@ -87,8 +87,8 @@ fn printed_example2_runs_loudly_with_allow_uncertified() {
         Duration::from_secs(300),
     );
     assert_eq!(l.code, 0, "{}", l.describe());
-    // The certifier still refutes (exit 3); world and agents run anyway.
-    assert_all_exit(&l, &[("certifier", 3)], 0);
+    // The certifier still refutes (exit 4); world and agents run anyway.
+    assert_all_exit(&l, &[("certifier", 4)], 0);
     assert_eq!(l.json("summary.json")["steps"], 100);
     assert!(
         l.log("world").contains("WARNING: --allow-uncertified"),

@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 
-use formation_core::Scenario;
+use formation_core::{Scenario, Verdict};
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, NeighborSet, RunStatus};
 
@@ -92,8 +92,9 @@ pub enum Action {
 pub enum Outcome {
     /// The world finished the run.
     Finished,
-    /// The certificate (or the world) refused the initial topology: no control was applied.
-    Refused,
+    /// The certificate (or the world) refused the initial topology with this verdict (refuted
+    /// or inconclusive): no control was applied.
+    Refused(Verdict),
     /// The world aborted the run, or went silent past the timeout.
     Lost,
 }
@@ -241,7 +242,9 @@ impl AgentNode {
                 "agent {id}: certificate REFUSED ({}): {}; witness theta = {:?} (lambda_2 = {}); no control applied",
                 c.verdict, c.reason, c.witness_theta, c.witness_lambda
             )));
-            actions.push(Action::Exit(Outcome::Refused));
+            actions.push(Action::Exit(Outcome::Refused(Verdict::of_refusal(
+                &c.verdict,
+            ))));
         }
     }
 
@@ -268,7 +271,9 @@ impl AgentNode {
                     "agent {id}: the world reports the refusal: {}",
                     g.reason
                 )));
-                actions.push(Action::Exit(Outcome::Refused));
+                actions.push(Action::Exit(Outcome::Refused(Verdict::of_refusal(
+                    &g.verdict,
+                ))));
             }
             _ => {}
         }
@@ -512,9 +517,19 @@ mod tests {
             "no certificate yet: {early:?}"
         );
         let out = a.handle(Event::Certificate(certificate(false)));
-        assert_eq!(out.last(), Some(&Action::Exit(Outcome::Refused)), "{out:?}");
+        let refuted = Action::Exit(Outcome::Refused(Verdict::Refuted));
+        assert_eq!(out.last(), Some(&refuted), "{out:?}");
         assert!(published(&out).is_empty());
         assert!(!a.certified());
+        // An inconclusive certificate ends the agent with that verdict (its own exit code).
+        let mut b = agent(Mode::Lockstep);
+        let inconclusive = Certificate {
+            verdict: "inconclusive".into(),
+            ..certificate(false)
+        };
+        let out = b.handle(Event::Certificate(inconclusive));
+        let expected = Action::Exit(Outcome::Refused(Verdict::Inconclusive));
+        assert_eq!(out.last(), Some(&expected), "{out:?}");
     }
 
     #[test]
@@ -690,8 +705,13 @@ mod tests {
         assert_eq!(out.last(), Some(&Action::Exit(Outcome::Finished)));
         let out = a.handle(Event::RunStatus(status(RunStatus::STATUS_ABORTED, 7)));
         assert_eq!(out.last(), Some(&Action::Exit(Outcome::Lost)));
-        let out = a.handle(Event::RunStatus(status(RunStatus::STATUS_REFUSED, 0)));
-        assert_eq!(out.last(), Some(&Action::Exit(Outcome::Refused)));
+        let refused = RunStatus {
+            verdict: "refuted".into(),
+            ..status(RunStatus::STATUS_REFUSED, 0)
+        };
+        let out = a.handle(Event::RunStatus(refused));
+        let expected = Action::Exit(Outcome::Refused(Verdict::Refuted));
+        assert_eq!(out.last(), Some(&expected));
     }
 
     #[test]

@@ -45,52 +45,7 @@ use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
 use verify::{verify_margin, verify_theorem1, Verification};
 
-/// Exit status: certified.
-pub const EXIT_CERTIFIED: i32 = 0;
-/// Exit status: bad input (unreadable or invalid scenario, invalid options or command line).
-pub const EXIT_BAD_INPUT: i32 = 2;
-/// Exit status: refuted (a witness theta in Omega where the graph is not connected).
-pub const EXIT_REFUTED: i32 = 3;
-/// Exit status: inconclusive (neither certified nor refuted).
-pub const EXIT_INCONCLUSIVE: i32 = 4;
-
-/// The answer to "is G(t0, theta) connected for every theta in Omega?".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Verdict {
-    /// A solved, a-posteriori verified certificate (Theorem 1 or the structured margin).
-    Certified,
-    /// A witness theta in Omega where the graph is not connected.
-    Refuted,
-    /// Neither: the SDP did not certify and no witness was found (or they contradict).
-    Inconclusive,
-}
-
-impl Verdict {
-    /// As serialised: `certified`, `refuted`, `inconclusive`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Verdict::Certified => "certified",
-            Verdict::Refuted => "refuted",
-            Verdict::Inconclusive => "inconclusive",
-        }
-    }
-
-    /// 0 certified, 3 refuted, 4 inconclusive.
-    pub fn exit_code(self) -> i32 {
-        match self {
-            Verdict::Certified => EXIT_CERTIFIED,
-            Verdict::Refuted => EXIT_REFUTED,
-            Verdict::Inconclusive => EXIT_INCONCLUSIVE,
-        }
-    }
-}
-
-impl std::fmt::Display for Verdict {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+pub use formation_core::Verdict;
 
 /// Which SDP decides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -272,9 +227,9 @@ pub struct CertificateReport {
 }
 
 impl CertificateReport {
-    /// 0 certified, 3 refuted, 4 inconclusive (2 is bad input, decided before a report).
-    pub fn exit_code(&self) -> i32 {
-        self.verdict.exit_code()
+    /// The exit status of the verdict (bad input is decided before a report).
+    pub fn exit(&self) -> formation_core::Exit {
+        self.verdict.exit()
     }
 
     /// A few lines for humans.

@@ -138,7 +138,7 @@ fn complete_graph_constant_weights() {
     assert_eq!(g.verdict, Verdict::Certified);
     assert!((g.lambda_lower_bound.unwrap() - 2.0).abs() < 1e-5);
     assert!((g.lambda_upper_bound - 2.0).abs() < 1e-9);
-    assert_eq!(p.exit_code(), 0);
+    assert_eq!(p.exit(), formation_core::Exit::Ok);
 }
 
 #[test]
@@ -166,7 +166,7 @@ fn bridge_weight_crossing_zero_is_refuted() {
     for r in [paper(&s), structured(&s)] {
         assert_eq!(r.verdict, Verdict::Refuted, "{}", r.formulation);
         assert!(!r.certified);
-        assert_eq!(r.exit_code(), 3);
+        assert_eq!(r.exit(), formation_core::Exit::Refuted);
         let w = r.witness_theta.clone().unwrap();
         assert!(s.in_omega(&w));
         assert!(w[0] < 0.0);

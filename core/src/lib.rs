@@ -5,9 +5,13 @@
 //! each other's I/O, so the math can be tested without ROS.
 
 pub mod design;
+pub mod exit;
 pub mod graph;
 pub mod poly;
 pub mod scenario;
+pub mod verdict;
 
+pub use exit::Exit;
 pub use poly::{Monomial, Poly, PolyParseError};
 pub use scenario::{AgentInit, MuSource, Radii, Scenario, ScenarioError, UncertainEdge};
+pub use verdict::Verdict;

@@ -14,3 +14,6 @@ uint8 STATUS_ABORTED = 3
 uint8 STATUS_REFUSED = 4
 # Human-readable reason for ABORTED / REFUSED (empty otherwise).
 string reason
+# The certificate's verdict once the world has one (certified, refuted, inconclusive; empty
+# before): a process that ends on REFUSED exits with its code (4 refuted, 6 inconclusive).
+string verdict

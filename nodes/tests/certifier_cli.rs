@@ -50,7 +50,7 @@ fn cli_json_has_the_documented_fields_and_exit_codes() {
         .arg(scenario_path("example2_printed.toml"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(out.status.code(), Some(4));
     assert!(String::from_utf8_lossy(&out.stdout).contains("REFUTED"));
 
     // Inconclusive: an absurd certification tolerance, and no witness exists.
@@ -60,7 +60,7 @@ fn cli_json_has_the_documented_fields_and_exit_codes() {
         .arg("--json")
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(4));
+    assert_eq!(out.status.code(), Some(6));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["verdict"], "inconclusive");
 }
@@ -117,6 +117,6 @@ fn cli_generate_ring_matches_shipped_file() {
 fn help_documents_exit_codes() {
     let out = bin().args(["certify", "--help"]).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("0 = certified") && text.contains("3 = refuted"));
-    assert!(text.contains("4 = inconclusive") && text.contains("2 = bad input"));
+    assert!(text.contains("0 = certified") && text.contains("4 = refuted"));
+    assert!(text.contains("6 = inconclusive") && text.contains("2 = bad input"));
 }

@@ -34,26 +34,8 @@ pub use topics::Topic;
 /// The namespace of every node and topic of the system.
 pub const NAMESPACE: &str = "/formation";
 
-/// Exit codes shared by `world_node run`, `agent_node` and `certifier_node run`.
-pub mod exit {
-    /// The run completed (world), or the process did its part and the world finished.
-    pub const OK: u8 = 0;
-    /// Anything unexpected (ROS start-up failure, output files).
-    pub const FAILURE: u8 = 1;
-    /// Bad command line or scenario; the message names the flag or field.
-    pub const BAD_INPUT: u8 = 2;
-    /// The run stopped early because an input was not finite (as `world_node simulate`).
-    pub const STOPPED: u8 = 3;
-    /// The connectivity certificate refused the initial topology: no control was applied.
-    pub const REFUSED: u8 = 4;
-    /// A process was lost: a missing command past the timeout, no state from the world,
-    /// no certificate in time, or a malformed message. The report names agent and step.
-    pub const LOST: u8 = 5;
-    /// Stopped by SIGINT (128 + 2).
-    pub const SIGINT: u8 = 130;
-    /// Stopped by SIGTERM (128 + 15).
-    pub const SIGTERM: u8 = 143;
-}
+/// The system's one exit-status table (`formation_core::exit`).
+pub use formation_core::Exit;
 
 /// Node name of agent `id` (1-based).
 pub fn agent_node_name(id: usize) -> String {
@@ -280,18 +262,18 @@ where
 /// Set to the exit code of the first SIGINT/SIGTERM (0 while none arrived).
 static STOP_REQUESTED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
-/// The exit code of a SIGINT/SIGTERM received so far, if any.
-pub fn stop_requested() -> Option<u8> {
+/// The exit status of a SIGINT/SIGTERM received so far, if any.
+pub fn stop_requested() -> Option<Exit> {
     match STOP_REQUESTED.load(std::sync::atomic::Ordering::SeqCst) {
         0 => None,
-        c => Some(c),
+        c => Exit::from_code(i32::from(c)),
     }
 }
 
-/// Resolves on the first SIGINT or SIGTERM with the matching exit code ([`exit::SIGINT`],
-/// [`exit::SIGTERM`]) and records it ([`stop_requested`]). A second signal exits the process
+/// Resolves on the first SIGINT or SIGTERM with the matching exit status ([`Exit::Sigint`],
+/// [`Exit::Sigterm`]) and records it ([`stop_requested`]). A second signal exits the process
 /// at once with that code (the escape hatch if a clean shutdown is stuck).
-pub async fn shutdown_signal() -> u8 {
+pub async fn shutdown_signal() -> Exit {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut int), Ok(mut term)) = (
         signal(SignalKind::interrupt()),
@@ -299,20 +281,20 @@ pub async fn shutdown_signal() -> u8 {
     ) else {
         // Without signal handlers the default action (terminate) still applies.
         futures::future::pending::<()>().await;
-        return exit::FAILURE;
+        return Exit::Failure;
     };
     let first = tokio::select! {
-        _ = int.recv() => exit::SIGINT,
-        _ = term.recv() => exit::SIGTERM,
+        _ = int.recv() => Exit::Sigint,
+        _ = term.recv() => Exit::Sigterm,
     };
-    STOP_REQUESTED.store(first, std::sync::atomic::Ordering::SeqCst);
+    STOP_REQUESTED.store(first.code(), std::sync::atomic::Ordering::SeqCst);
     tokio::task::spawn_local(async move {
         let second = tokio::select! {
-            _ = int.recv() => exit::SIGINT,
-            _ = term.recv() => exit::SIGTERM,
+            _ = int.recv() => Exit::Sigint,
+            _ = term.recv() => Exit::Sigterm,
         };
         eprintln!("second signal: exiting now");
-        std::process::exit(second as i32);
+        std::process::exit(i32::from(second.code()));
     });
     first
 }
@@ -331,7 +313,8 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
             Err(e) => {
                 if let Some(code) = stop_requested() {
                     return Err(RosError(format!(
-                        "publish abandoned: stop signal (exit {code})"
+                        "publish abandoned: stop signal (exit {})",
+                        code.code()
                     )));
                 }
                 if std::time::Instant::now() >= until {

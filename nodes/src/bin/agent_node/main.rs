@@ -18,9 +18,8 @@
 //! No command is published before a certificate with `certified = true` has arrived (unless
 //! `--allow-uncertified`). All of that is `agent_node::AgentNode` (events in, actions out,
 //! unit-tested in `agent_node/src/node.rs`); this file only turns DDS samples into its events
-//! and its actions into subscriptions, publications and the exit code. Exit codes as `world_node run`: 0 the world finished, 2 bad input,
-//! 4 certificate refused, 5 the world was lost or aborted the run (the message says why),
-//! 130/143 SIGINT/SIGTERM.
+//! and its actions into subscriptions, publications and the exit code
+//! ([`formation_core::exit::Process::Agent`], in `--help`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -29,8 +28,9 @@ use std::time::Duration;
 
 use agent_node::{Action, AgentNode, Event, Mode, Outcome};
 use clap::Parser;
+use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
-use formation_ros::{self as ros, exit, topics, RosError, RosNode, NAMESPACE};
+use formation_ros::{self as ros, topics, RosError, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
@@ -38,7 +38,8 @@ use tokio::task::JoinHandle;
 #[command(
     name = "agent_node",
     version,
-    about = "One agent of the formation as a ROS 2 node"
+    about = "One agent of the formation as a ROS 2 node",
+    after_help = Process::Agent.help()
 )]
 struct Args {
     /// Scenario file (TOML, see scenarios/): the design data (tau, E^f, radii, mu).
@@ -66,7 +67,7 @@ struct Args {
 #[allow(clippy::large_enum_variant)]
 enum Input {
     Node(Event),
-    Signal(u8),
+    Signal(Exit),
 }
 
 /// How long the last command's reliable delivery may take before the participant goes away.
@@ -79,7 +80,7 @@ fn main() -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: --scenario: {e}");
-            return ExitCode::from(exit::BAD_INPUT);
+            return Exit::BadInput.into();
         }
     };
     let n = scenario.n_agents();
@@ -88,7 +89,7 @@ fn main() -> ExitCode {
             "error: --id: {} is not an agent of the scenario (1..={n})",
             args.id
         );
-        return ExitCode::from(exit::BAD_INPUT);
+        return Exit::BadInput.into();
     }
     for (flag, v) in [
         ("--idle-timeout", args.idle_timeout),
@@ -96,7 +97,7 @@ fn main() -> ExitCode {
     ] {
         if !(v.is_finite() && v > 0.0) {
             eprintln!("error: {flag}: must be a positive number, got {v}");
-            return ExitCode::from(exit::BAD_INPUT);
+            return Exit::BadInput.into();
         }
     }
     if args.allow_uncertified {
@@ -107,19 +108,19 @@ fn main() -> ExitCode {
     }
     let id = args.id as usize;
     match ros::run_local(run(args, scenario, id - 1)) {
-        Ok(code) => ExitCode::from(code),
+        Ok(code) => code.into(),
         Err(e) => {
             eprintln!("error: tokio runtime: {e}");
-            ExitCode::from(exit::FAILURE)
+            Exit::Failure.into()
         }
     }
 }
 
-fn exit_code(outcome: Outcome) -> u8 {
+fn exit_code(outcome: Outcome) -> Exit {
     match outcome {
-        Outcome::Finished => exit::OK,
-        Outcome::Refused => exit::REFUSED,
-        Outcome::Lost => exit::LOST,
+        Outcome::Finished => Exit::Ok,
+        Outcome::Refused(verdict) => verdict.exit(),
+        Outcome::Lost => Exit::Lost,
     }
 }
 
@@ -164,7 +165,7 @@ impl Shell {
     }
 
     /// Carries out the node's actions; `Some(code)` when the agent is to stop.
-    async fn act(&mut self, id: usize, actions: Vec<Action>) -> Option<u8> {
+    async fn act(&mut self, id: usize, actions: Vec<Action>) -> Option<Exit> {
         for action in actions {
             match action {
                 Action::Subscribe(j) => {
@@ -190,7 +191,7 @@ impl Shell {
                         tracing::error!(
                             "agent {id}: cannot publish the command of step {step}: {e}"
                         );
-                        return Some(exit::FAILURE);
+                        return Some(Exit::Failure);
                     }
                 }
                 Action::Info(text) => tracing::info!("{text}"),
@@ -210,13 +211,13 @@ impl Shell {
     }
 }
 
-async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
+async fn run(args: Args, scenario: Scenario, me: usize) -> Exit {
     let id = me + 1;
     let (mut shell, mut rx) = match Shell::start(id) {
         Ok(x) => x,
         Err(e) => {
             tracing::error!("agent {id}: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     let mut agent = AgentNode::new(scenario, me, args.mode, args.allow_uncertified);
@@ -230,7 +231,7 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> u8 {
         {
             Ok(Some(Input::Node(event))) => agent.handle(event),
             Ok(Some(Input::Signal(code))) => break code,
-            Ok(None) => break exit::FAILURE,
+            Ok(None) => break Exit::Failure,
             Err(_) => agent.on_timeout(timeout),
         };
         if let Some(code) = shell.act(id, actions).await {

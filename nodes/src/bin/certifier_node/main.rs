@@ -9,19 +9,19 @@ use certifier_node::basis::BasisKind;
 use certifier_node::bench::{bench_one, run_bench};
 use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
-use certifier_node::{certify, CertifyOptions, Formulation, StructuredMargin, EXIT_BAD_INPUT};
+use certifier_node::{certify, CertifyOptions, Formulation, StructuredMargin};
 use clap::{Parser, Subcommand, ValueEnum};
+use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
 
 mod run;
 
-const EXIT_CODES: &str =
-    "Exit status of `certify`: 0 = certified, 3 = refuted (a witness theta in Omega \
-where the initial graph is not connected), 4 = inconclusive, 2 = bad input (unreadable or invalid \
-scenario file, invalid options).";
-
 #[derive(Parser)]
-#[command(name = "certifier_node", version, about = "Robust connectivity certificate (Han & Panagou, Section III.A) on Clarabel", after_help = EXIT_CODES)]
+#[command(
+    name = "certifier_node",
+    version,
+    about = "Robust connectivity certificate (Han & Panagou, Section III.A) on Clarabel"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -78,9 +78,10 @@ enum MarginArg {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run as the ROS 2 node /formation/certifier: certify, publish on /formation/certificate.
+    #[command(after_help = Process::CertifierRun.help())]
     Run(run::RunArgs),
     /// Decide whether G(t0, theta) is connected for every theta in Omega.
-    #[command(after_help = EXIT_CODES)]
+    #[command(after_help = Process::CertifierCertify.help())]
     Certify {
         /// Scenario TOML file.
         #[arg(long)]
@@ -159,7 +160,7 @@ fn formulation(f: FormulationArg) -> Formulation {
 
 fn bad_input(field: &str, reason: &str) -> ExitCode {
     eprintln!("error: {field}: {reason}");
-    ExitCode::from(EXIT_BAD_INPUT as u8)
+    Exit::BadInput.into()
 }
 
 fn main() -> ExitCode {
@@ -242,7 +243,7 @@ fn main() -> ExitCode {
             } else {
                 print!("{}", report.summary());
             }
-            ExitCode::from(report.exit_code() as u8)
+            report.exit().into()
         }
         Cmd::GenerateRing { n } => match ring_scenario_toml(n) {
             Ok(t) => {

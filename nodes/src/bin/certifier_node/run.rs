@@ -6,19 +6,19 @@
 //! on matching). It then stays up for late joiners until the world reports a final status on
 //! `/formation/status` (finished, aborted or refused), or SIGINT/SIGTERM, or `--exit-after`.
 //!
-//! Exit status: the `certify` codes (0 certified, 3 refuted, 4 inconclusive, 2 bad input),
+//! Exit status: the `certify` codes ([`formation_core::exit::Process::CertifierRun`]),
 //! 1 ROS failure, 130/143 on SIGINT/SIGTERM.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use certifier_node::{certify, CertificateReport, CertifyOptions, Verdict, EXIT_BAD_INPUT};
-use formation_core::Scenario;
+use certifier_node::{certify, CertificateReport, CertifyOptions, Verdict};
+use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{Certificate, RunStatus};
-use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
+use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 
 /// `certifier_node run` flags.
@@ -38,7 +38,7 @@ pub struct RunArgs {
 
 enum Event {
     Status(RunStatus),
-    Signal(u8),
+    Signal(Exit),
 }
 
 fn nan(v: Option<f64>) -> f64 {
@@ -79,7 +79,7 @@ pub fn to_message(r: &CertificateReport) -> Certificate {
         witness_theta: r.witness_theta.clone().unwrap_or_default(),
         witness_lambda: nan(r.witness_lambda),
         solver_status: r.solver_status.clone(),
-        exit_code: r.exit_code(),
+        exit_code: i32::from(r.exit().code()),
         report_json: serde_json::to_string(r).unwrap_or_default(),
     }
 }
@@ -91,30 +91,30 @@ pub fn main(args: RunArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: --scenario: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT as u8);
+            return Exit::BadInput.into();
         }
     };
     if let Some(t) = args.exit_after {
         if !(t.is_finite() && t >= 0.0) {
             eprintln!("error: --exit-after: must be a number >= 0, got {t}");
-            return ExitCode::from(EXIT_BAD_INPUT as u8);
+            return Exit::BadInput.into();
         }
     }
     match ros::run_local(run(args, scenario)) {
-        Ok(code) => ExitCode::from(code),
+        Ok(code) => code.into(),
         Err(e) => {
             eprintln!("error: tokio runtime: {e}");
-            ExitCode::from(exit::FAILURE)
+            Exit::Failure.into()
         }
     }
 }
 
-async fn run(args: RunArgs, scenario: Scenario) -> u8 {
+async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     let mut node = match RosNode::start(NAMESPACE, "certifier") {
         Ok(n) => n,
         Err(e) => {
             eprintln!("error: certifier: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     let (tx, mut rx) = mpsc::unbounded_channel();
@@ -127,7 +127,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
         Ok(x) => x,
         Err(e) => {
             eprintln!("error: certifier: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     let status_task = ros::forward(status, tx.clone(), Event::Status);
@@ -162,15 +162,15 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
         Ok(Ok(r)) => r,
         Ok(Err(e @ certifier_node::CertifyError::BadInput { .. })) => {
             eprintln!("error: certifier: {e}");
-            return EXIT_BAD_INPUT as u8;
+            return Exit::BadInput;
         }
         Ok(Err(e)) => {
             eprintln!("error: certifier: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
         Err(e) => {
             eprintln!("error: certifier: the certificate computation failed: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     eprint!("{}", report.summary());
@@ -193,10 +193,10 @@ async fn run(args: RunArgs, scenario: Scenario) -> u8 {
     }
     if let Err(e) = ros::publish(&publisher, msg).await {
         eprintln!("error: certifier: cannot publish the certificate: {e}");
-        return exit::FAILURE;
+        return Exit::Failure;
     }
     eprintln!("certifier: published on {NAMESPACE}/certificate (transient-local)");
-    let mut code = report.exit_code() as u8;
+    let mut code = report.exit();
     let deadline = args
         .exit_after
         .map(|t| tokio::time::Instant::now() + Duration::from_secs_f64(t));

@@ -5,14 +5,15 @@
 //! - `world_node plot --run DIR`: SVG figures of a finished run.
 //! - `world_node report --run DIR`: the one-screen report of a distributed run.
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
+//! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
 //!
-//! Exit status: 0 the run completed (whatever the objectives say), 2 bad input,
-//! 3 the run stopped early (non-finite input; see summary.json), 1 other failures.
+//! Exit status of each subcommand: `formation_core::exit::Process` (in `--help`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use formation_core::exit::{markdown_table, Exit, Process};
 use formation_core::Scenario;
 use world_node::sim::Overrides;
 use world_node::simulate;
@@ -33,8 +34,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Runs all agents in this process with the same controller the agent nodes use.
+    #[command(after_help = Process::WorldSimulate.help())]
     Simulate(SimulateArgs),
     /// Runs the world as the ROS 2 node /formation/world (agents are separate processes).
+    #[command(after_help = Process::WorldRun.help())]
     Run(run::RunArgs),
     /// Draws a finished run (trajectories.svg, min_distance.svg, velocity_disagreement.svg).
     Plot(PlotArgs),
@@ -43,6 +46,15 @@ enum Command {
     Report(PlotArgs),
     /// Validates a scenario and prints what a launcher needs: name, n_agents, dimension.
     Info(InfoArgs),
+    /// Prints the exit-status table of every process (a Markdown table, as in the README).
+    ExitCodes(ExitCodesArgs),
+}
+
+#[derive(clap::Args)]
+struct ExitCodesArgs {
+    /// `EXIT_NAME=code` lines instead (launch.sh evaluates them).
+    #[arg(long)]
+    shell: bool,
 }
 
 #[derive(clap::Args)]
@@ -74,9 +86,6 @@ struct SimulateArgs {
     overrides: Overrides,
 }
 
-const EXIT_BAD_INPUT: u8 = 2;
-const EXIT_STOPPED: u8 = 3;
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -90,10 +99,18 @@ fn main() -> ExitCode {
             }
             Err(e) => {
                 eprintln!("error: {e}");
-                ExitCode::from(EXIT_BAD_INPUT)
+                Exit::BadInput.into()
             }
         },
         Command::Info(args) => run_info(args),
+        Command::ExitCodes(args) => {
+            if args.shell {
+                print!("{}", Exit::shell_assignments());
+            } else {
+                print!("{}", markdown_table());
+            }
+            ExitCode::SUCCESS
+        }
     }
 }
 
@@ -102,7 +119,7 @@ fn run_info(args: InfoArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: --scenario: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
+            return Exit::BadInput.into();
         }
     };
     let (name, n, dim) = (&scenario.name, scenario.n_agents(), scenario.dimension);
@@ -125,7 +142,7 @@ fn run_plot(args: PlotArgs) -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(EXIT_BAD_INPUT)
+            Exit::BadInput.into()
         }
     }
 }
@@ -135,7 +152,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
+            return Exit::BadInput.into();
         }
     };
     for w in &scenario.warnings {
@@ -152,7 +169,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
             if summary.completed {
                 ExitCode::SUCCESS
             } else {
-                ExitCode::from(EXIT_STOPPED)
+                Exit::Stopped.into()
             }
         }
         Err(world_node::SimError::Output { path, source }) => {
@@ -161,7 +178,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(EXIT_BAD_INPUT)
+            Exit::BadInput.into()
         }
     }
 }

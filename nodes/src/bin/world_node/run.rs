@@ -15,18 +15,18 @@
 //!
 //! Nothing is integrated before a connectivity certificate with `certified = true` arrives
 //! on `/formation/certificate`, unless `--allow-uncertified`. Exit codes:
-//! [`formation_ros::exit`].
+//! [`formation_core::exit::Process::WorldRun`].
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use formation_core::Scenario;
+use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
-use formation_ros::{self as ros, exit, topics, RosNode, NAMESPACE};
+use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
 use world_node::commands::{HeldCommands, StepCommands};
@@ -86,19 +86,20 @@ pub struct RunArgs {
 enum Stop {
     NonFinite(String),
     Lost(String),
-    Refused(String),
-    Signal(u8),
+    /// The certificate's verdict (refuted or inconclusive) and the refusal in one line.
+    Refused(Verdict, String),
+    Signal(Exit),
 }
 
 enum Event {
     Cmd(usize, ControlInput),
     Cert(Certificate),
-    Signal(u8),
+    Signal(Exit),
 }
 
 fn bad_input(flag: &str, reason: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {flag}: {reason}");
-    ExitCode::from(exit::BAD_INPUT)
+    Exit::BadInput.into()
 }
 
 /// Entry point of `world_node run`.
@@ -116,7 +117,7 @@ pub fn main(args: RunArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
-            return ExitCode::from(exit::BAD_INPUT);
+            return Exit::BadInput.into();
         }
     };
     for (flag, v) in [
@@ -153,10 +154,10 @@ pub fn main(args: RunArgs) -> ExitCode {
         );
     }
     match ros::run_local(run(args, scenario, settings)) {
-        Ok(code) => ExitCode::from(code),
+        Ok(code) => code.into(),
         Err(e) => {
             eprintln!("error: tokio runtime: {e}");
-            ExitCode::from(exit::FAILURE)
+            Exit::Failure.into()
         }
     }
 }
@@ -169,6 +170,8 @@ struct Io {
     status: Publisher<RunStatus>,
     /// The status last published on `/formation/status` (it is published on changes only).
     last_status: Option<u8>,
+    /// The certificate's verdict once it arrived (RunStatus.verdict).
+    verdict: String,
     clock: Publisher<Clock>,
     cmd_subs: Vec<tokio::task::JoinHandle<()>>,
     rx: mpsc::UnboundedReceiver<Event>,
@@ -215,6 +218,7 @@ impl Io {
             graph,
             status,
             last_status: None,
+            verdict: String::new(),
             clock,
             cmd_subs,
             rx,
@@ -325,6 +329,7 @@ impl Io {
                 step: g.step,
                 status,
                 reason: g.reason.clone(),
+                verdict: self.verdict.clone(),
             };
             ros::publish(&self.status, s).await?;
             self.last_status = Some(status);
@@ -370,6 +375,7 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
             Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
             Ok(Some(Event::Cert(c))) => {
                 let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
+                io.verdict = c.verdict.clone();
                 if c.certified {
                     eprintln!(
                         "world: certificate received: {} (c* = {}, lambda_2 >= {})",
@@ -377,7 +383,10 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
                     );
                     return Ok(());
                 }
-                return Err(Stop::Refused(refusal_text(&c)));
+                return Err(Stop::Refused(
+                    Verdict::of_refusal(&c.verdict),
+                    refusal_text(&c),
+                ));
             }
         }
     }
@@ -430,7 +439,7 @@ async fn collect(
     Ok(())
 }
 
-async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
+async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
     let dim = scenario.dimension;
@@ -439,7 +448,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         Ok(io) => io,
         Err(e) => {
             eprintln!("error: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     let mut world = World::new(&scenario, &settings.theta);
@@ -448,7 +457,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
-            return exit::FAILURE;
+            return Exit::Failure;
         }
     };
     let mut metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
@@ -518,14 +527,14 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         eprintln!("error: trajectory.csv: {e}");
     }
     let (code, status, reason) = match &outcome {
-        Ok(()) => (exit::OK, GraphState::STATUS_FINISHED, String::new()),
-        Err(Stop::NonFinite(r)) => (exit::STOPPED, GraphState::STATUS_ABORTED, r.clone()),
-        Err(Stop::Lost(r)) => (exit::LOST, GraphState::STATUS_ABORTED, r.clone()),
-        Err(Stop::Refused(r)) => (exit::REFUSED, GraphState::STATUS_REFUSED, r.clone()),
+        Ok(()) => (Exit::Ok, GraphState::STATUS_FINISHED, String::new()),
+        Err(Stop::NonFinite(r)) => (Exit::Stopped, GraphState::STATUS_ABORTED, r.clone()),
+        Err(Stop::Lost(r)) => (Exit::Lost, GraphState::STATUS_ABORTED, r.clone()),
+        Err(Stop::Refused(v, r)) => (v.exit(), GraphState::STATUS_REFUSED, r.clone()),
         Err(Stop::Signal(c)) => (
             *c,
             GraphState::STATUS_ABORTED,
-            format!("world stopped by signal (exit {c})"),
+            format!("world stopped by signal (exit {})", c.code()),
         ),
     };
     let stop = if reason.is_empty() {
@@ -557,7 +566,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> u8 {
         "steps": steps,
         "run_wall_seconds": run_wall,
         "steps_per_second": rate,
-        "exit_code": code,
+        "exit_code": code.code(),
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
         eprintln!("warning: world_run.json not written: {e}");
