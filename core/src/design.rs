@@ -18,7 +18,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::scenario::{norm, sub, Scenario};
+use crate::scenario::{MuSource, Scenario, ScenarioError};
+use crate::vector::{norm, sub};
 
 /// mu_1 = mu_2 = MU_MARGIN * mu_max when the scenario does not set them.
 pub const MU_MARGIN: f64 = 2.0;
@@ -85,6 +86,32 @@ pub fn omega_samples(s: &Scenario, count: usize, seed: u64) -> Vec<Vec<f64>> {
         }
     }
     out
+}
+
+/// Sets mu_1 and mu_2: both from the file when it gives both, else MU_MARGIN times our
+/// reading of Remark 2's mu_max (module docs). Called by the scenario's validation, last.
+pub fn resolve_mu(
+    s: &mut Scenario,
+    mu1: Option<f64>,
+    mu2: Option<f64>,
+) -> Result<(), ScenarioError> {
+    if let (Some(m1), Some(m2)) = (mu1, mu2) {
+        s.mu1 = m1;
+        s.mu2 = m2;
+        s.mu_source = MuSource::Given;
+        return Ok(());
+    }
+    let mu_max = remark2_mu_max(s);
+    if !(mu_max.is_finite() && mu_max > 0.0) {
+        return Err(ScenarioError {
+            field: "model.mu_1".into(),
+            reason: format!("Remark 2 gives no usable mu_max ({mu_max}); set mu_1 and mu_2"),
+        });
+    }
+    s.mu1 = MU_MARGIN * mu_max;
+    s.mu2 = MU_MARGIN * mu_max;
+    s.mu_source = MuSource::Remark2 { mu_max };
+    Ok(())
 }
 
 #[cfg(test)]

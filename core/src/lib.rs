@@ -9,6 +9,7 @@ pub mod exit;
 pub mod graph;
 pub mod poly;
 pub mod scenario;
+pub mod vector;
 pub mod verdict;
 
 pub use exit::Exit;

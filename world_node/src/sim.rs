@@ -7,6 +7,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use formation_core::scenario::horizon_problem;
 use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
@@ -84,18 +85,10 @@ impl RunSettings {
         let theta = o.theta.clone().unwrap_or_else(|| s.theta.clone());
         check_theta(s, &theta)?;
         let dt = o.dt.unwrap_or(s.dt);
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(SimError::Setting {
-                flag: "--dt",
-                reason: format!("must be a positive number, got {dt}"),
-            });
-        }
         let t_final = o.t_final.unwrap_or(s.t_final);
-        if !(t_final.is_finite() && t_final >= dt && t_final / dt <= 1e9) {
-            return Err(SimError::Setting {
-                flag: "--t-final",
-                reason: format!("must be a number from dt = {dt} to 1e9 dt, got {t_final}"),
-            });
+        if let Err((which, reason)) = horizon_problem(dt, t_final) {
+            let flag = if which == "dt" { "--dt" } else { "--t-final" };
+            return Err(SimError::Setting { flag, reason });
         }
         let record_every = o.record_every.unwrap_or(s.record_every);
         if record_every == 0 {
@@ -481,6 +474,24 @@ mod tests {
             t_final: Some(t_final),
             ..SimOptions::default()
         }
+    }
+
+    #[test]
+    fn overrides_follow_the_scenario_rules_and_name_the_flag() {
+        let s = example2();
+        let flag_of = |o: SimOptions| match RunSettings::resolve(&s, &o) {
+            Err(SimError::Setting { flag, reason }) => (flag, reason),
+            other => panic!("expected a setting error, got {other:?}"),
+        };
+        let (flag, reason) = flag_of(short(2e7));
+        assert_eq!(flag, "--t-final");
+        assert!(reason.contains("more than 1e9 steps"), "{reason}");
+        let (flag, _) = flag_of(SimOptions {
+            dt: Some(-1.0),
+            ..SimOptions::default()
+        });
+        assert_eq!(flag, "--dt");
+        assert_eq!(RunSettings::resolve(&s, &short(1.0)).unwrap().steps, 100);
     }
 
     #[test]

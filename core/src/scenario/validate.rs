@@ -1,289 +1,15 @@
-//! Scenario files: one TOML file describes a whole run (agent model, uncertainty, initial
-//! uncertain graph, desired formation, initial states, integration settings).
-//!
-//! [`Scenario::from_toml_str`] parses and validates; every error names the offending field
-//! (`graph.edges[2].weight`, `agents[4].position`, ...) and says why. Agent ids are 1-based
-//! in files, as in the paper, and 0-based in memory.
-//!
-//! Decisions on the paper's silences (also in the README):
-//! - The initial edge set E(t0) is exactly the listed `graph.edges`. A listed edge must be
-//!   within sensing range (|x_ij(t0)| < r_s). An unlisted pair closer than r_s - epsilon
-//!   would be an edge under the hysteresis of Fig. 2 with no stated weight, so it is an
-//!   error unless `graph.default_weight` gives one; an unlisted pair in [r_s - epsilon, r_s)
-//!   is legitimately not (yet) an edge.
-//! - The realised theta defaults to the midpoint of the sampling box `uncertainty.bounds`
-//!   (itself defaulting to [-1, 1] per parameter), and must lie in Omega.
-//! - The formation graph E^f must connect all agents: preserving it is what keeps G(t)
-//!   connected (Theorem 2).
+//! From the raw file to a validated [`Scenario`]: every rule of the format, each error naming
+//! its field.
 
 use std::collections::BTreeSet;
-use std::fmt;
-use std::path::Path;
 
-use serde::Deserialize;
-
+use super::raw::*;
+use super::types::*;
 use crate::design;
 use crate::poly::Poly;
+use crate::vector::{norm, sub};
 
-/// A scenario that failed to load: the field at fault and why.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub struct ScenarioError {
-    pub field: String,
-    pub reason: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.field, self.reason)
-    }
-}
-
-fn err<T>(field: impl Into<String>, reason: impl Into<String>) -> Result<T, ScenarioError> {
-    Err(ScenarioError {
-        field: field.into(),
-        reason: reason.into(),
-    })
-}
-
-/// Radii and distances of the agent model (Fig. 2).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Radii {
-    /// Body radius r_a.
-    pub r_a: f64,
-    /// Sensing (communication) range r_s.
-    pub r_s: f64,
-    /// Radius r_z within which collision avoidance is active.
-    pub r_z: f64,
-    /// Collision-avoidance region r_c.
-    pub r_c: f64,
-    /// Safety distance d_s.
-    pub d_s: f64,
-    /// Hysteresis epsilon: edges are added below r_s - epsilon, removed at r_s.
-    pub epsilon: f64,
-}
-
-/// How mu_1 and mu_2 were obtained.
-#[derive(Clone, Debug, PartialEq)]
-pub enum MuSource {
-    /// Both given in the scenario.
-    Given,
-    /// Computed from our reading of Remark 2 (see [`design::remark2_mu_max`]).
-    Remark2 { mu_max: f64 },
-}
-
-/// One edge of the initial uncertain graph G(t0, theta), 0-based ends with `i < j`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct UncertainEdge {
-    pub i: usize,
-    pub j: usize,
-    pub weight: Poly,
-    /// The weight as written in the file (or the default weight's text).
-    pub weight_text: String,
-}
-
-/// Initial state and formation offset tau_i of one agent.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AgentInit {
-    pub position: Vec<f64>,
-    pub velocity: Vec<f64>,
-    pub offset: Vec<f64>,
-}
-
-/// A validated scenario.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scenario {
-    pub name: String,
-    pub description: String,
-    /// Position dimension n.
-    pub dimension: usize,
-    pub radii: Radii,
-    pub mu1: f64,
-    pub mu2: f64,
-    pub mu_source: MuSource,
-    pub parameters: Vec<String>,
-    /// The s_i(theta) >= 0 that define Omega (eq. 3).
-    pub constraints: Vec<Poly>,
-    pub constraint_texts: Vec<String>,
-    /// A box known to contain Omega, used for sampling it.
-    pub bounds: Vec<(f64, f64)>,
-    /// The theta the world applies to the link weights.
-    pub theta: Vec<f64>,
-    pub agents: Vec<AgentInit>,
-    pub edges: Vec<UncertainEdge>,
-    /// Formation edges E^f, 0-based with `i < j`, sorted.
-    pub formation_edges: Vec<(usize, usize)>,
-    pub dt: f64,
-    pub t_final: f64,
-    pub record_every: usize,
-    /// Findings that do not refuse the scenario (Assumption 3, errata item 3).
-    pub warnings: Vec<String>,
-}
-
-// ---------------------------------------------------------------------------------------
-// The file format, as serde sees it.
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawScenario {
-    name: String,
-    #[serde(default)]
-    description: String,
-    model: RawModel,
-    #[serde(default)]
-    uncertainty: RawUncertainty,
-    graph: RawGraph,
-    formation: RawFormation,
-    agents: Vec<RawAgent>,
-    simulation: RawSimulation,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawModel {
-    dimension: i64,
-    r_a: f64,
-    r_s: f64,
-    r_z: f64,
-    r_c: f64,
-    d_s: f64,
-    epsilon: f64,
-    mu_1: Option<f64>,
-    mu_2: Option<f64>,
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RawUncertainty {
-    #[serde(default)]
-    parameters: Vec<String>,
-    #[serde(default)]
-    constraints: Vec<String>,
-    bounds: Option<Vec<Vec<f64>>>,
-    theta: Option<Vec<f64>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawGraph {
-    default_weight: Option<String>,
-    #[serde(default)]
-    edges: Vec<RawEdge>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawEdge {
-    between: Vec<i64>,
-    weight: String,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawFormation {
-    edges: Vec<Vec<i64>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawAgent {
-    position: Vec<f64>,
-    velocity: Vec<f64>,
-    offset: Vec<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawSimulation {
-    dt: f64,
-    t_final: f64,
-    #[serde(default = "one")]
-    record_every: i64,
-}
-
-fn one() -> i64 {
-    1
-}
-
-// ---------------------------------------------------------------------------------------
-
-impl Scenario {
-    /// Reads and validates a scenario file.
-    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).or_else(|e| {
-            err(
-                path.display().to_string(),
-                format!("cannot read the scenario file: {e}"),
-            )
-        })?;
-        Scenario::from_toml_str(&text)
-    }
-
-    /// Parses and validates scenario text.
-    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
-        let raw: RawScenario = toml::from_str(text).or_else(|e: toml::de::Error| {
-            let field = match e.span() {
-                Some(span) => {
-                    let (line, col) = line_col(text, span.start);
-                    format!("scenario (line {line}, column {col})")
-                }
-                None => "scenario".to_string(),
-            };
-            err(field, e.message().to_string())
-        })?;
-        build(raw)
-    }
-
-    /// Number of agents N.
-    pub fn n_agents(&self) -> usize {
-        self.agents.len()
-    }
-
-    /// Number of uncertain parameters r.
-    pub fn n_params(&self) -> usize {
-        self.parameters.len()
-    }
-
-    /// The initial weights G_ij(t0, theta) at a given theta, as (i, j, w) with i < j.
-    pub fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
-        self.edges
-            .iter()
-            .map(|e| (e.i, e.j, e.weight.eval(theta)))
-            .collect()
-    }
-
-    /// True when theta satisfies every s_i(theta) >= 0.
-    pub fn in_omega(&self, theta: &[f64]) -> bool {
-        self.constraints.iter().all(|s| s.eval(theta) >= 0.0)
-    }
-
-    /// tau_i - tau_j.
-    pub fn tau_ij(&self, i: usize, j: usize) -> Vec<f64> {
-        sub(&self.agents[i].offset, &self.agents[j].offset)
-    }
-
-    /// True when (i, j) is a formation edge (either order).
-    pub fn is_formation_edge(&self, i: usize, j: usize) -> bool {
-        let key = (i.min(j), i.max(j));
-        self.formation_edges.binary_search(&key).is_ok()
-    }
-}
-
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
-}
-
-pub(crate) fn sub(a: &[f64], b: &[f64]) -> Vec<f64> {
-    a.iter().zip(b).map(|(x, y)| x - y).collect()
-}
-
-pub(crate) fn norm(a: &[f64]) -> f64 {
-    a.iter().map(|x| x * x).sum::<f64>().sqrt()
-}
-
-fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
+pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     if raw.name.trim().is_empty() {
         return err("name", "must not be empty");
     }
@@ -321,7 +47,7 @@ fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     check_formation_geometry(&scenario)?;
     check_initial_separation(&scenario)?;
     scenario.warnings = assumption3_warnings(&scenario);
-    resolve_mu(&mut scenario, raw.model.mu_1, raw.model.mu_2)?;
+    design::resolve_mu(&mut scenario, raw.model.mu_1, raw.model.mu_2)?;
     Ok(scenario)
 }
 
@@ -515,18 +241,6 @@ pub fn theta_problem(
         (v < 0.0)
             .then(|| format!("{theta:?} is outside Omega: constraint '{text}' evaluates to {v}"))
     })
-}
-
-impl Scenario {
-    /// Why `theta` cannot be this scenario's realised theta (see [`theta_problem`]).
-    pub fn theta_problem(&self, theta: &[f64]) -> Option<String> {
-        theta_problem(
-            theta,
-            self.n_params(),
-            &self.constraints,
-            &self.constraint_texts,
-        )
-    }
 }
 
 fn check_vector(field: String, v: &[f64], n: usize) -> Result<Vec<f64>, ScenarioError> {
@@ -808,24 +522,33 @@ fn assumption3_warnings(s: &Scenario) -> Vec<String> {
     )]
 }
 
+/// The most steps one run may take (t_final / dt): a bound on the run's length and its files.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Why (dt, t_final) cannot be a run's step and horizon, naming which is wrong (`Err` is
+/// (`"dt"` or `"t_final"`, reason)); one rule for the scenario file and `--dt`/`--t-final`.
+pub fn horizon_problem(dt: f64, t_final: f64) -> Result<(), (&'static str, String)> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(("dt", format!("must be a positive number, got {dt}")));
+    }
+    if !(t_final.is_finite() && t_final >= dt) {
+        return Err((
+            "t_final",
+            format!("must be a number >= dt = {dt}, got {t_final}"),
+        ));
+    }
+    if t_final / dt > MAX_STEPS {
+        return Err((
+            "t_final",
+            format!("more than {MAX_STEPS:e} steps of dt = {dt}: choose a larger dt or a shorter horizon"),
+        ));
+    }
+    Ok(())
+}
+
 fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, usize), ScenarioError> {
-    if !(sim.dt.is_finite() && sim.dt > 0.0) {
-        return err(
-            "simulation.dt",
-            format!("must be a positive number, got {}", sim.dt),
-        );
-    }
-    if !(sim.t_final.is_finite() && sim.t_final >= sim.dt) {
-        return err(
-            "simulation.t_final",
-            format!("must be a number >= dt = {}, got {}", sim.dt, sim.t_final),
-        );
-    }
-    if sim.t_final / sim.dt > 1e9 {
-        return err(
-            "simulation.t_final",
-            "more than 1e9 steps: choose a larger dt or a shorter horizon",
-        );
+    if let Err((which, reason)) = horizon_problem(sim.dt, sim.t_final) {
+        return err(format!("simulation.{which}"), reason);
     }
     if sim.record_every < 1 {
         return err(
@@ -834,24 +557,4 @@ fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, usize), ScenarioEr
         );
     }
     Ok((sim.dt, sim.t_final, sim.record_every as usize))
-}
-
-fn resolve_mu(s: &mut Scenario, mu1: Option<f64>, mu2: Option<f64>) -> Result<(), ScenarioError> {
-    if let (Some(m1), Some(m2)) = (mu1, mu2) {
-        s.mu1 = m1;
-        s.mu2 = m2;
-        s.mu_source = MuSource::Given;
-        return Ok(());
-    }
-    let mu_max = design::remark2_mu_max(s);
-    if !(mu_max.is_finite() && mu_max > 0.0) {
-        return err(
-            "model.mu_1",
-            format!("Remark 2 gives no usable mu_max ({mu_max}); set mu_1 and mu_2"),
-        );
-    }
-    s.mu1 = design::MU_MARGIN * mu_max;
-    s.mu2 = design::MU_MARGIN * mu_max;
-    s.mu_source = MuSource::Remark2 { mu_max };
-    Ok(())
 }

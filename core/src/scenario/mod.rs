@@ -1,0 +1,114 @@
+//! Scenario files: one TOML file describes a whole run (agent model, uncertainty, initial
+//! uncertain graph, desired formation, initial states, integration settings).
+//!
+//! [`Scenario::from_toml_str`] parses and validates; every error names the offending field
+//! (`graph.edges[2].weight`, `agents[4].position`, ...) and says why. Agent ids are 1-based
+//! in files, as in the paper, and 0-based in memory.
+//!
+//! Decisions on the paper's silences (also in the README):
+//! - The initial edge set E(t0) is exactly the listed `graph.edges`. A listed edge must be
+//!   within sensing range (|x_ij(t0)| < r_s). An unlisted pair closer than r_s - epsilon
+//!   would be an edge under the hysteresis of Fig. 2 with no stated weight, so it is an
+//!   error unless `graph.default_weight` gives one; an unlisted pair in [r_s - epsilon, r_s)
+//!   is legitimately not (yet) an edge.
+//! - The realised theta defaults to the midpoint of the sampling box `uncertainty.bounds`
+//!   (itself defaulting to [-1, 1] per parameter), and must lie in Omega.
+//! - The formation graph E^f must connect all agents: preserving it is what keeps G(t)
+//!   connected (Theorem 2).
+//!
+//! Layout: [`types`] (the validated scenario), `raw` (the file as serde reads it), `validate`
+//! (raw -> validated, every rule of the format); the mu defaults of Remark 2 are resolved by
+//! [`crate::design`], which depends on the types, not the other way round.
+
+use std::path::Path;
+
+mod raw;
+mod types;
+mod validate;
+
+pub use types::{AgentInit, MuSource, Radii, Scenario, ScenarioError, UncertainEdge};
+pub use validate::{horizon_problem, theta_problem, MAX_STEPS};
+
+use crate::vector::sub;
+use types::err;
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).or_else(|e| {
+            err(
+                path.display().to_string(),
+                format!("cannot read the scenario file: {e}"),
+            )
+        })?;
+        Scenario::from_toml_str(&text)
+    }
+
+    /// Parses and validates scenario text.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        let raw: raw::RawScenario = toml::from_str(text).or_else(|e: toml::de::Error| {
+            let field = match e.span() {
+                Some(span) => {
+                    let (line, col) = line_col(text, span.start);
+                    format!("scenario (line {line}, column {col})")
+                }
+                None => "scenario".to_string(),
+            };
+            err(field, e.message().to_string())
+        })?;
+        validate::build(raw)
+    }
+
+    /// Number of agents N.
+    pub fn n_agents(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// Number of uncertain parameters r.
+    pub fn n_params(&self) -> usize {
+        self.parameters.len()
+    }
+
+    /// The initial weights G_ij(t0, theta) at a given theta, as (i, j, w) with i < j.
+    pub fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
+        self.edges
+            .iter()
+            .map(|e| (e.i, e.j, e.weight.eval(theta)))
+            .collect()
+    }
+
+    /// True when theta satisfies every s_i(theta) >= 0.
+    pub fn in_omega(&self, theta: &[f64]) -> bool {
+        self.constraints.iter().all(|s| s.eval(theta) >= 0.0)
+    }
+
+    /// tau_i - tau_j.
+    pub fn tau_ij(&self, i: usize, j: usize) -> Vec<f64> {
+        sub(&self.agents[i].offset, &self.agents[j].offset)
+    }
+
+    /// True when (i, j) is a formation edge (either order).
+    pub fn is_formation_edge(&self, i: usize, j: usize) -> bool {
+        let key = (i.min(j), i.max(j));
+        self.formation_edges.binary_search(&key).is_ok()
+    }
+}
+
+impl Scenario {
+    /// Why `theta` cannot be this scenario's realised theta (see [`theta_problem`]).
+    pub fn theta_problem(&self, theta: &[f64]) -> Option<String> {
+        theta_problem(
+            theta,
+            self.n_params(),
+            &self.constraints,
+            &self.constraint_texts,
+        )
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
