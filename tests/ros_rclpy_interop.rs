@@ -71,11 +71,15 @@ O={out}
 "$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O/run" \
     --mode realtime --t-final 60 >"$O/launch.log" 2>&1 &
 L=$!
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 echo /rosout --type rcl_interfaces/msg/Log -n 10 --json \
+    >"$O/rosout.json" 2>"$O/rosout.err" &
+R=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 60 list {waits} --json >"$O/list.json" 2>"$O/list.err"; echo $? >"$O/list.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_1/state -n 5 --json >"$O/state.json" 2>"$O/state.err"; echo $? >"$O/state.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/certificate --json >"$O/cert.json" 2>"$O/cert.err"; echo $? >"$O/cert.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_3/neighbors --json >"$O/nbrs.json" 2>"$O/nbrs.err"; echo $? >"$O/nbrs.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/graph --json >"$O/graph.json" 2>"$O/graph.err"; echo $? >"$O/graph.rc"
+wait $R; echo $? >"$O/rosout.rc"
 kill -TERM $L
 wait $L; echo $? >"$O/launch.rc"
 "#,
@@ -155,6 +159,32 @@ wait $L; echo $? >"$O/launch.rc"
         "{topics}"
     );
     assert!(has("/clock", "rosgraph_msgs/msg/Clock"), "{topics}");
+
+    // /rosout carries the nodes' log lines: each line from a Rust node is in its log file.
+    assert_eq!(
+        read_code(&out.join("rosout.rc")),
+        0,
+        "inspect.py echo /rosout\n{ctx}"
+    );
+    let lines = read_json(&out.join("rosout.json"));
+    let mut rust_lines = 0;
+    for m in lines["messages"].as_array().expect("messages") {
+        let name = m["name"].as_str().expect("name");
+        if name != "world" && name != "certifier" && !name.starts_with("agent_") {
+            continue; // rclpy's own
+        }
+        let text = m["msg"].as_str().expect("msg");
+        let log = std::fs::read_to_string(out.join(format!("run/logs/{name}.log"))).unwrap();
+        assert!(
+            log.contains(text),
+            "/rosout line of {name} not in its log: {text}"
+        );
+        rust_lines += 1;
+    }
+    assert!(
+        rust_lines >= 5,
+        "only {rust_lines} /rosout lines from the Rust nodes: {lines}"
+    );
 
     // AgentState decoded by rclpy equals the world's own record of that step.
     assert_eq!(

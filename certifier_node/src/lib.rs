@@ -115,6 +115,17 @@ pub struct CertifyOptions {
     pub structured_margin: StructuredMargin,
 }
 
+/// Default certification tolerance: certified needs a verified margin c* above it.
+pub const DEFAULT_CERTIFY_TOL: f64 = 1e-6;
+
+/// An AlmostSolved Gram matrix counts only if its smallest eigenvalue is above minus this
+/// (the verified value already pays for any negative eigenvalue; this keeps grossly
+/// infeasible points out).
+pub const GRAM_EIGENVALUE_SLACK: f64 = 1e-6;
+
+/// Relative slack of the check "certified lower bound <= sampled value" (numerical trouble).
+pub const BOUND_CONSISTENCY_RTOL: f64 = 1e-6;
+
 impl Default for CertifyOptions {
     fn default() -> Self {
         CertifyOptions {
@@ -123,7 +134,7 @@ impl Default for CertifyOptions {
             p_degree: 0,
             r_degree: 0,
             ground_node: None,
-            certify_tol: 1e-6,
+            certify_tol: DEFAULT_CERTIFY_TOL,
             witness_tol: 1e-9,
             solver: SolveSettings::default(),
             auto_dense_limit: 40,
@@ -164,7 +175,7 @@ pub struct Tolerances {
     pub witness_tol: f64,
     pub solver_tol: f64,
     /// AlmostSolved counts only if the verified value exceeds this (10 x certify_tol) and
-    /// the Gram matrix's smallest eigenvalue is > -1e-6.
+    /// the Gram matrix's smallest eigenvalue is > -[`GRAM_EIGENVALUE_SLACK`].
     pub almost_solved_tol: f64,
 }
 
@@ -362,12 +373,15 @@ fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, Certify
 
 /// Accepts a verified solution for the verdict: Solved with verified > tol, or
 /// AlmostSolved with verified > 10 tol and a Gram matrix whose smallest eigenvalue is above
-/// -1e-6 (the verified value already pays for any negative eigenvalue, see [`verify`]).
+/// -[`GRAM_EIGENVALUE_SLACK`] (the verified value already pays for any negative eigenvalue,
+/// see [`verify`]).
 fn accepted(sol: &SdpSolution, ver: &Option<Verification>, tol: f64) -> bool {
     let Some(v) = ver else { return false };
     match sol.status {
         SolverStatus::Solved => v.verified > tol,
-        SolverStatus::AlmostSolved => v.verified > 10.0 * tol && v.gram_min_eigenvalue > -1e-6,
+        SolverStatus::AlmostSolved => {
+            v.verified > 10.0 * tol && v.gram_min_eigenvalue > -GRAM_EIGENVALUE_SLACK
+        }
         _ => false,
     }
 }
@@ -618,7 +632,7 @@ pub fn certify(
         || (matches!(margin_sol.status, SolverStatus::AlmostSolved)
             && margin_ver
                 .as_ref()
-                .is_some_and(|v| v.gram_min_eigenvalue > -1e-6));
+                .is_some_and(|v| v.gram_min_eigenvalue > -GRAM_EIGENVALUE_SLACK));
     if matches!(margin_sol.status, SolverStatus::AlmostSolved) && margin_ok {
         notes.push(
             "margin SDP ended AlmostSolved; its bound is the verified (eigenvalue-corrected) value"
@@ -642,7 +656,7 @@ pub fn certify(
         _ => lambda_lower_bound.filter(|v| *v > 0.0),
     };
     if let Some(lb) = lambda_lower_bound {
-        if lb > upper.value + 1e-6 * (1.0 + upper.value.abs()) {
+        if lb > upper.value + BOUND_CONSISTENCY_RTOL * (1.0 + upper.value.abs()) {
             notes.push(format!(
                 "inconsistent: certified lower bound {lb} exceeds sampled value {} (numerical trouble)",
                 upper.value

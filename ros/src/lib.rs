@@ -22,7 +22,10 @@
 use std::time::Duration;
 
 use formation_msgs::RosMessage;
+
+pub mod log;
 use futures::StreamExt;
+pub use log::DEFAULT_LOG_FILTER;
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription,
 };
@@ -83,16 +86,10 @@ pub fn ensure_ros_distro() {
 }
 
 /// What every node process does first: `ROS_DISTRO` (see [`ensure_ros_distro`]) and logging
-/// to stderr with [`DEFAULT_LOG_FILTER`] (`RUST_LOG` overrides it).
+/// to stderr and `/rosout` ([`log`]; `RUST_LOG` sets the filter).
 pub fn init_node_process() {
     ensure_ros_distro();
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG_FILTER));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(false)
-        .with_writer(std::io::stderr)
-        .try_init();
+    log::init();
 }
 
 /// A started ROS 2 node: the context and the node, with its spinner running on tokio.
@@ -132,6 +129,7 @@ impl RosNode {
             .new_node(node_name, NodeOptions::new().enable_rosout(true))
             .map_err(|e| ros_err("ROS 2 node", e))?;
         let spinner = node.spinner().map_err(|e| ros_err("node spinner", e))?;
+        log::attach(&node);
         let spinner = tokio::task::spawn_local(async move {
             if let Err(e) = spinner.spin().await {
                 tracing::warn!("ROS 2 spinner stopped: {e:?}");
@@ -185,9 +183,10 @@ impl RosNode {
             mut spinner,
             _context,
         } = self;
+        log::detach();
         // Dropping the node tells its spinner to stop.
         drop(node);
-        if tokio::time::timeout(Duration::from_secs(1), &mut spinner)
+        if tokio::time::timeout(SPINNER_STOP, &mut spinner)
             .await
             .is_err()
         {
@@ -223,12 +222,6 @@ pub async fn stop_tasks(tasks: impl IntoIterator<Item = tokio::task::JoinHandle<
         let _ = t.await;
     }
 }
-
-/// The default log filter of the node binaries (`RUST_LOG` overrides it): RustDDS and
-/// ros2-client only speak up for warnings; RustDDS's warning about every datagram above
-/// 1500 bytes (harmless on loopback) is silenced.
-pub const DEFAULT_LOG_FILTER: &str =
-    "info,rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn";
 
 /// Moves every sample of `sub` into `tx` (wrapped by `wrap`) until the receiver closes or
 /// the returned task is aborted (which drops the subscription: the DDS reader goes away).
@@ -323,7 +316,7 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
                         PUBLISH_PATIENCE.as_secs()
                     )));
                 }
-                tokio::time::sleep(Duration::from_millis(10)).await;
+                tokio::time::sleep(PUBLISH_RETRY).await;
             }
         }
     }
@@ -331,6 +324,12 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
 
 /// How long [`publish`] keeps trying.
 pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
+
+/// The pause between two of [`publish`]'s attempts (each already waited for the window).
+const PUBLISH_RETRY: Duration = Duration::from_millis(10);
+
+/// How long [`RosNode::shutdown`] lets the spinner end on its own before aborting it.
+const SPINNER_STOP: Duration = Duration::from_secs(1);
 
 /// The topic table: every topic of the system declared once, with its message type (the
 /// ROS type name is the message type's own, [`RosMessage`]) and QoS, so that a publisher can
@@ -409,6 +408,18 @@ pub mod topics {
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
         Topic::new("/", "clock", qos::clock())
+    }
+}
+
+/// How often [`linger`] looks whether it may leave.
+const LINGER_POLL: Duration = Duration::from_millis(100);
+
+/// Waits while `served()` (some reader still matches a writer of ours: reliable samples may
+/// be in flight to it), for at most `limit`: a node's last step before its participant goes.
+pub async fn linger(limit: Duration, served: impl Fn() -> bool) {
+    let until = tokio::time::Instant::now() + limit;
+    while tokio::time::Instant::now() < until && served() {
+        tokio::time::sleep(LINGER_POLL).await;
     }
 }
 

@@ -218,7 +218,8 @@ impl Summary {
         r
     }
 
-    /// True when every objective of Problem 1 held (within the given tolerance).
+    /// True when every objective of Problem 1 held, the final formation error and velocity
+    /// spread below `tolerance` (the world's log uses [`OBJECTIVE_TOLERANCE`]).
     pub fn objectives_met(&self, tolerance: f64) -> bool {
         self.completed
             && !self.collision
@@ -228,6 +229,11 @@ impl Summary {
             && self.final_velocity_disagreement < tolerance
     }
 }
+
+/// Final formation error and velocity spread below which the convergence objectives of
+/// Problem 1 count as met in the world's log (the in-process tests assert the same 1e-3 for the
+/// full horizons; the shorter real-time test, with held commands, 1e-2).
+pub const OBJECTIVE_TOLERANCE: f64 = 1e-3;
 
 /// Writes one CSV row per recorded step: t, then per agent position, velocity, input.
 pub struct Recorder {

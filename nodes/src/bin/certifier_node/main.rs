@@ -110,7 +110,7 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "cliques")]
         sparsity: SparsityArg,
         /// Certified iff the verified c* exceeds this.
-        #[arg(long, default_value_t = 1e-6)]
+        #[arg(long, default_value_t = certifier_node::DEFAULT_CERTIFY_TOL)]
         tol: f64,
         /// Print one JSON object instead of the summary.
         #[arg(long)]

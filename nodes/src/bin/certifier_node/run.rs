@@ -84,6 +84,9 @@ pub fn to_message(r: &CertificateReport) -> Certificate {
     }
 }
 
+/// After leaving, how long the certifier stays for readers of its certificate still matched.
+const LINGER: Duration = Duration::from_secs(2);
+
 /// Entry point of `certifier_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
@@ -113,7 +116,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     let mut node = match RosNode::start(NAMESPACE, "certifier") {
         Ok(n) => n,
         Err(e) => {
-            eprintln!("error: certifier: {e}");
+            tracing::error!("certifier: {e}");
             return Exit::Failure;
         }
     };
@@ -126,7 +129,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     let (publisher, status) = match io {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("error: certifier: {e}");
+            tracing::error!("certifier: {e}");
             return Exit::Failure;
         }
     };
@@ -138,7 +141,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
             let _ = tx.send(Event::Signal(code));
         });
     }
-    eprintln!(
+    tracing::info!(
         "certifier: certifying the initial uncertain topology of '{}'",
         scenario.name
     );
@@ -151,7 +154,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
             r = &mut solve => break r,
             ev = rx.recv() => {
                 if let Some(Event::Signal(code)) = ev {
-                    eprintln!("certifier: stopped by signal while certifying");
+                    tracing::warn!("certifier: stopped by signal while certifying");
                     return code;
                 }
                 // Status updates while certifying: nothing to do yet.
@@ -161,41 +164,45 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     let report = match report {
         Ok(Ok(r)) => r,
         Ok(Err(e @ certifier_node::CertifyError::BadInput { .. })) => {
-            eprintln!("error: certifier: {e}");
+            tracing::error!("certifier: {e}");
             return Exit::BadInput;
         }
         Ok(Err(e)) => {
-            eprintln!("error: certifier: {e}");
+            tracing::error!("certifier: {e}");
             return Exit::Failure;
         }
         Err(e) => {
-            eprintln!("error: certifier: the certificate computation failed: {e}");
+            tracing::error!("certifier: the certificate computation failed: {e}");
             return Exit::Failure;
         }
     };
-    eprint!("{}", report.summary());
-    eprintln!(
+    for line in report.summary().lines() {
+        tracing::info!("certifier: {line}");
+    }
+    tracing::info!(
         "certifier: computed in {:.2} s",
         started.elapsed().as_secs_f64()
     );
     if let Some(path) = &args.json_out {
         let text = serde_json::to_string_pretty(&report).unwrap_or_default();
         if let Err(e) = std::fs::write(path, text + "\n") {
-            eprintln!("warning: --json-out {}: {e}", path.display());
+            tracing::warn!("--json-out {}: {e}", path.display());
         }
     }
     let msg = to_message(&report);
     if !report.certified {
-        eprintln!(
+        tracing::warn!(
             "certifier: REFUSED: {}; witness theta = {:?} (lambda_2 = {})",
-            msg.reason, msg.witness_theta, msg.witness_lambda
+            msg.reason,
+            msg.witness_theta,
+            msg.witness_lambda
         );
     }
     if let Err(e) = ros::publish(&publisher, msg).await {
-        eprintln!("error: certifier: cannot publish the certificate: {e}");
+        tracing::error!("certifier: cannot publish the certificate: {e}");
         return Exit::Failure;
     }
-    eprintln!("certifier: published on {NAMESPACE}/certificate (transient-local)");
+    tracing::info!("certifier: published on {NAMESPACE}/certificate (transient-local)");
     let mut code = report.exit();
     let deadline = args
         .exit_after
@@ -221,9 +228,10 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
                         | RunStatus::STATUS_ABORTED
                         | RunStatus::STATUS_REFUSED
                 ) {
-                    eprintln!(
+                    tracing::info!(
                         "certifier: the world reports status {} at step {}; leaving",
-                        g.status, g.step
+                        g.status,
+                        g.step
                     );
                     break;
                 }
@@ -231,10 +239,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
         }
     }
     // Stay briefly for subscribers still being served.
-    let until = Instant::now() + Duration::from_secs(2);
-    while Instant::now() < until && publisher.get_subscription_count(&node.node) > 0 {
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    ros::linger(LINGER, || publisher.get_subscription_count(&node.node) > 0).await;
     ros::stop_tasks([status_task]).await;
     drop(publisher);
     node.shutdown().await;

@@ -31,8 +31,8 @@ use ros2_client::Publisher;
 use tokio::sync::mpsc;
 use world_node::commands::{HeldCommands, StepCommands};
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
-use world_node::sim::Overrides;
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
+use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
 use world_node::{RunSettings, World};
 
 /// How the world advances: lockstep waits for every agent's command of step k before
@@ -81,6 +81,10 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
 }
+
+/// After the final status, how long the world waits for the agents to leave (so that reliable
+/// samples still in flight reach them) before its participant goes away.
+const FINAL_STATUS_LINGER: Duration = Duration::from_secs(3);
 
 /// Why a run ended early.
 enum Stop {
@@ -340,17 +344,13 @@ impl Io {
     /// After the final status: wait (up to `limit`) until the agents have left, so that
     /// reliable samples still in flight reach them.
     async fn linger(&self, limit: Duration) {
-        let until = Instant::now() + limit;
-        while Instant::now() < until {
-            tokio::time::sleep(Duration::from_millis(100)).await;
-            let any_agent = self
-                .states
+        let node = &self.ros.node;
+        ros::linger(limit, || {
+            self.states
                 .iter()
-                .any(|p| p.get_subscription_count(&self.ros.node) > 0);
-            if !any_agent {
-                break;
-            }
-        }
+                .any(|p| p.get_subscription_count(node) > 0)
+        })
+        .await;
     }
 }
 
@@ -360,7 +360,7 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
         return Ok(());
     }
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
-    eprintln!("world: waiting for the connectivity certificate on {NAMESPACE}/certificate");
+    tracing::info!("world: waiting for the connectivity certificate on {NAMESPACE}/certificate");
     loop {
         // Straight from the network: the backlog is only filled here.
         match tokio::time::timeout_at(deadline, io.rx.recv()).await {
@@ -377,9 +377,11 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
                 let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
                 io.verdict = c.verdict.clone();
                 if c.certified {
-                    eprintln!(
+                    tracing::info!(
                         "world: certificate received: {} (c* = {}, lambda_2 >= {})",
-                        c.verdict, c.c_star, c.lambda2_lower_bound
+                        c.verdict,
+                        c.c_star,
+                        c.lambda2_lower_bound
                     );
                     return Ok(());
                 }
@@ -447,7 +449,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     let mut io = match Io::start(n, scenario.radii.r_s + margin) {
         Ok(io) => io,
         Err(e) => {
-            eprintln!("error: {e}");
+            tracing::error!("{e}");
             return Exit::Failure;
         }
     };
@@ -456,16 +458,20 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     let mut recorder = match Recorder::new(Some(&args.out), n, dim, settings.record_every) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            tracing::error!("{e}");
             return Exit::Failure;
         }
     };
     let mut metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
     let mut inputs = vec![0.0; n * dim];
     let formation = scenario.formation_edges.clone();
-    eprintln!(
-        "world: {} agents, {} steps of dt = {}, mode {:?}, theta = {:?}",
-        n, settings.steps, settings.dt, args.mode, settings.theta
+    tracing::info!(
+        "world: {} agents, {} steps of dt = {}, mode {}, theta = {:?}",
+        n,
+        settings.steps,
+        settings.dt,
+        args.mode,
+        settings.theta
     );
 
     // Step 0 is visible to everyone (and inspect.py) while the certificate is pending.
@@ -524,7 +530,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     }
     let run_wall = run_started.elapsed().as_secs_f64();
     if let Err(e) = recorder.finish() {
-        eprintln!("error: trajectory.csv: {e}");
+        tracing::error!("trajectory.csv: {e}");
     }
     let (code, status, reason) = match &outcome {
         Ok(()) => (Exit::Ok, GraphState::STATUS_FINISHED, String::new()),
@@ -551,7 +557,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         started.elapsed().as_secs_f64(),
     );
     if let Err(e) = write_summary(&args.out, &summary) {
-        eprintln!("error: {e}");
+        tracing::error!("{e}");
     }
     let steps = world.step_index();
     let rate = if run_wall > 0.0 {
@@ -569,20 +575,23 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         "exit_code": code.code(),
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
-        eprintln!("warning: world_run.json not written: {e}");
+        tracing::warn!("world_run.json not written: {e}");
     }
     if let Err(e) = io.publish_graph(&world, status, &reason, &formation).await {
-        eprintln!("warning: final graph status not published: {e}");
+        tracing::warn!("final graph status not published: {e}");
     }
     match &outcome {
-        Ok(()) => eprintln!(
-            "world: finished {steps} steps (t = {:.3}) in {run_wall:.2} s: {rate:.0} steps/s; objectives met: {}",
+        Ok(()) => tracing::info!(
+            "world: finished {steps} steps (t = {:.3}) in {run_wall:.2} s: {rate:.0} steps/s; objectives met \
+             (errors < {OBJECTIVE_TOLERANCE:e}): {} (formation error {:.3e}, velocity spread {:.3e})",
             world.time(),
-            summary.objectives_met(1e-2)
+            summary.objectives_met(OBJECTIVE_TOLERANCE),
+            summary.final_formation_error,
+            summary.final_velocity_disagreement
         ),
-        Err(_) => eprintln!("world: STOPPED at step {steps} (t = {:.3}): {reason}", world.time()),
+        Err(_) => tracing::warn!("world: STOPPED at step {steps} (t = {:.3}): {reason}", world.time()),
     }
-    io.linger(Duration::from_secs(3)).await;
+    io.linger(FINAL_STATUS_LINGER).await;
     ros::stop_tasks(std::mem::take(&mut io.cmd_subs)).await;
     let Io {
         ros,
@@ -699,7 +708,7 @@ async fn realtime(
         }
         if k == settings.steps {
             recorder.record(world, inputs, true).map_err(io_err)?;
-            eprintln!(
+            tracing::info!(
                 "world: realtime: {late_steps} of {k} steps behind real time; {stale} of {} \
                  agent-steps held a command older than the current step",
                 k * n as u64
