@@ -444,27 +444,21 @@ async fn collect(
 async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
-    let dim = scenario.dimension;
     let margin = args.prefetch_margin.unwrap_or(0.5 * scenario.radii.r_s);
-    let mut io = match Io::start(n, scenario.radii.r_s + margin) {
+    let io = match Io::start(n, scenario.radii.r_s + margin) {
         Ok(io) => io,
         Err(e) => {
             tracing::error!("{e}");
             return Exit::Failure;
         }
     };
-    let mut world = World::new(&scenario, &settings.theta);
-    world.set_dt(settings.dt);
-    let mut recorder = match Recorder::new(Some(&args.out), n, dim, settings.record_every) {
+    let mut run = match Run::new(io, &scenario, &args, &settings) {
         Ok(r) => r,
         Err(e) => {
             tracing::error!("{e}");
             return Exit::Failure;
         }
     };
-    let mut metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
-    let mut inputs = vec![0.0; n * dim];
-    let formation = scenario.formation_edges.clone();
     tracing::info!(
         "world: {} agents, {} steps of dt = {}, mode {}, theta = {:?}",
         n,
@@ -474,61 +468,23 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         settings.theta
     );
 
-    // Step 0 is visible to everyone (and inspect.py) while the certificate is pending.
-    let mut outcome: Result<(), Stop> = async {
-        io.publish_step(&world, args.clock_every)
-            .await
-            .map_err(|e| Stop::Lost(e.to_string()))?;
-        io.publish_graph(
-            &world,
-            GraphState::STATUS_WAITING_FOR_CERTIFICATE,
-            "",
-            &formation,
-        )
-        .await
-        .map_err(|e| Stop::Lost(e.to_string()))?;
-        await_certificate(
-            &mut io,
-            args.allow_uncertified,
-            args.certificate_timeout,
-            &args.out,
-        )
-        .await
-    }
-    .await;
-    let mut run_started = Instant::now();
+    let mut outcome = run.start().await;
+    let run_started = Instant::now();
     if outcome.is_ok() {
-        run_started = Instant::now();
         outcome = match args.mode {
-            Mode::Lockstep => {
-                lockstep(
-                    &mut io,
-                    &mut world,
-                    &mut recorder,
-                    &mut metrics,
-                    &mut inputs,
-                    &args,
-                    &settings,
-                    &formation,
-                )
-                .await
-            }
-            Mode::Realtime => {
-                realtime(
-                    &mut io,
-                    &mut world,
-                    &mut recorder,
-                    &mut metrics,
-                    &mut inputs,
-                    &args,
-                    &settings,
-                    &formation,
-                )
-                .await
-            }
+            Mode::Lockstep => run.lockstep().await,
+            Mode::Realtime => run.realtime().await,
         };
     }
     let run_wall = run_started.elapsed().as_secs_f64();
+    let Run {
+        mut io,
+        world,
+        mut recorder,
+        metrics,
+        formation,
+        ..
+    } = run;
     if let Err(e) = recorder.finish() {
         tracing::error!("trajectory.csv: {e}");
     }
@@ -543,19 +499,9 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
             format!("world stopped by signal (exit {})", c.code()),
         ),
     };
-    let stop = if reason.is_empty() {
-        None
-    } else {
-        Some(reason.clone())
-    };
-    let summary = summarize(
-        &scenario,
-        &settings,
-        &world,
-        &metrics,
-        stop,
-        started.elapsed().as_secs_f64(),
-    );
+    let stop = (!reason.is_empty()).then(|| reason.clone());
+    let elapsed = started.elapsed().as_secs_f64();
+    let summary = summarize(&scenario, &settings, &world, &metrics, stop, elapsed);
     if let Err(e) = write_summary(&args.out, &summary) {
         tracing::error!("{e}");
     }
@@ -607,137 +553,206 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     code
 }
 
-#[allow(clippy::too_many_arguments)]
-async fn lockstep(
-    io: &mut Io,
-    world: &mut World,
-    recorder: &mut Recorder,
-    metrics: &mut RunMetrics,
-    inputs: &mut [f64],
-    args: &RunArgs,
-    settings: &RunSettings,
-    formation: &[(usize, usize)],
-) -> Result<(), Stop> {
-    let mut commands = StepCommands::new(world.n_agents(), world.dimension());
-    let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
-    loop {
-        let k = world.step_index();
-        if k > 0 {
-            io.publish_step(world, args.clock_every)
-                .await
-                .map_err(|e| Stop::Lost(e.to_string()))?;
-        }
-        if k > 0 && k.is_multiple_of(args.graph_every) {
-            io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
-                .await
-                .map_err(|e| Stop::Lost(e.to_string()))?;
-        }
-        let timeout = if k == 0 {
-            args.startup_timeout
-        } else {
-            args.step_timeout
-        };
-        collect(io, &mut commands, k, world.time(), inputs, timeout).await?;
-        if k == settings.steps {
-            // The last row: the final state and the input it would get next (as simulate).
-            recorder.record(world, inputs, true).map_err(io_err)?;
-            return Ok(());
-        }
-        advance(world, inputs, recorder, metrics).map_err(|e| match e {
-            StepError::NonFinite { agent } => Stop::NonFinite(format!(
-                "agent {agent} computed a non-finite input at step {k} (t = {})",
-                world.time()
-            )),
-            StepError::Output(e) => io_err(e),
-        })?;
-    }
+/// A run in progress: the physics, its records and the DDS side, advanced by
+/// [`Run::lockstep`] or [`Run::realtime`].
+struct Run<'a> {
+    io: Io,
+    world: World,
+    recorder: Recorder,
+    metrics: RunMetrics,
+    /// Every agent's input, agent-major: u_i is `inputs[i * dim..(i + 1) * dim]`.
+    inputs: Vec<f64>,
+    formation: Vec<(usize, usize)>,
+    args: &'a RunArgs,
+    settings: &'a RunSettings,
 }
 
-#[allow(clippy::too_many_arguments)]
-async fn realtime(
-    io: &mut Io,
-    world: &mut World,
-    recorder: &mut Recorder,
-    metrics: &mut RunMetrics,
-    inputs: &mut [f64],
-    args: &RunArgs,
-    settings: &RunSettings,
-    formation: &[(usize, usize)],
-) -> Result<(), Stop> {
-    let n = world.n_agents();
-    let dim = world.dimension();
-    let io_err = |e: std::io::Error| Stop::Lost(format!("trajectory.csv: {e}"));
-    // Every agent's first command, then the clock starts.
-    let mut first = StepCommands::new(n, dim);
-    collect(io, &mut first, 0, 0.0, inputs, args.startup_timeout).await?;
-    let period = Duration::from_secs_f64(settings.dt / args.realtime_factor);
-    let start = tokio::time::Instant::now();
-    let mut held = HeldCommands::new(n, dim, Instant::now());
-    let silence = Duration::from_secs_f64(args.step_timeout);
-    let mut late_steps = 0u64;
-    let mut stale = 0u64;
-    loop {
-        // Latest commands, held (zero-order hold).
+fn lost(e: impl std::fmt::Display) -> Stop {
+    Stop::Lost(e.to_string())
+}
+
+fn trajectory_error(e: std::io::Error) -> Stop {
+    Stop::Lost(format!("trajectory.csv: {e}"))
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        io: Io,
+        scenario: &Scenario,
+        args: &'a RunArgs,
+        settings: &'a RunSettings,
+    ) -> Result<Run<'a>, world_node::SimError> {
+        let (n, dim) = (scenario.n_agents(), scenario.dimension);
+        let mut world = World::new(scenario, &settings.theta);
+        world.set_dt(settings.dt);
+        let recorder = Recorder::new(Some(&args.out), n, dim, settings.record_every)?;
+        let metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
+        Ok(Run {
+            io,
+            world,
+            recorder,
+            metrics,
+            inputs: vec![0.0; n * dim],
+            formation: scenario.formation_edges.clone(),
+            args,
+            settings,
+        })
+    }
+
+    /// Step 0 for everyone to see (and inspect.py) while the certificate is pending, then the
+    /// certificate.
+    async fn start(&mut self) -> Result<(), Stop> {
+        self.publish_step().await?;
+        self.publish_graph(GraphState::STATUS_WAITING_FOR_CERTIFICATE)
+            .await?;
+        let a = self.args;
+        await_certificate(
+            &mut self.io,
+            a.allow_uncertified,
+            a.certificate_timeout,
+            &a.out,
+        )
+        .await
+    }
+
+    async fn publish_step(&mut self) -> Result<(), Stop> {
+        let every = self.args.clock_every;
+        self.io.publish_step(&self.world, every).await.map_err(lost)
+    }
+
+    async fn publish_graph(&mut self, status: u8) -> Result<(), Stop> {
+        let (world, formation) = (&self.world, &self.formation);
+        self.io
+            .publish_graph(world, status, "", formation)
+            .await
+            .map_err(lost)
+    }
+
+    /// `/formation/graph` every `--graph-every` steps.
+    async fn publish_graph_if_due(&mut self) -> Result<(), Stop> {
+        let k = self.world.step_index();
+        if k > 0 && k.is_multiple_of(self.args.graph_every) {
+            self.publish_graph(GraphState::STATUS_RUNNING).await?;
+        }
+        Ok(())
+    }
+
+    /// One exact ZOH step with the current inputs; a non-finite input stops the run
+    /// (`sender` says whose, as the mode knows it).
+    fn advance(&mut self, sender: &str) -> Result<(), Stop> {
+        let (k, t) = (self.world.step_index(), self.world.time());
+        advance(
+            &mut self.world,
+            &self.inputs,
+            &mut self.recorder,
+            &mut self.metrics,
+        )
+        .map_err(|e| match e {
+            StepError::NonFinite { agent } => Stop::NonFinite(format!(
+                "agent {agent} {sender} a non-finite input at step {k} (t = {t})"
+            )),
+            StepError::Output(e) => trajectory_error(e),
+        })
+    }
+
+    /// The last row: the final state and the input it would get next (as simulate).
+    fn record_last(&mut self) -> Result<(), Stop> {
+        self.recorder
+            .record(&self.world, &self.inputs, true)
+            .map_err(trajectory_error)
+    }
+
+    /// Publish step k, wait for every agent's command of step k, integrate; bit-identical to
+    /// `simulate` (module docs).
+    async fn lockstep(&mut self) -> Result<(), Stop> {
+        let mut commands = StepCommands::new(self.world.n_agents(), self.world.dimension());
         loop {
-            match io.rx.try_recv() {
+            let k = self.world.step_index();
+            if k > 0 {
+                self.publish_step().await?;
+                self.publish_graph_if_due().await?;
+            }
+            let timeout = if k == 0 {
+                self.args.startup_timeout
+            } else {
+                self.args.step_timeout
+            };
+            let t = self.world.time();
+            collect(&mut self.io, &mut commands, k, t, &mut self.inputs, timeout).await?;
+            if k == self.settings.steps {
+                return self.record_last();
+            }
+            self.advance("computed")?;
+        }
+    }
+
+    /// After every agent's first command, integrate at `--realtime-factor` with the latest
+    /// commands held (zero-order hold).
+    async fn realtime(&mut self) -> Result<(), Stop> {
+        let (n, dim) = (self.world.n_agents(), self.world.dimension());
+        let args = self.args;
+        let mut first = StepCommands::new(n, dim);
+        let startup = args.startup_timeout;
+        collect(&mut self.io, &mut first, 0, 0.0, &mut self.inputs, startup).await?;
+        let period = Duration::from_secs_f64(self.settings.dt / args.realtime_factor);
+        let start = tokio::time::Instant::now();
+        let mut held = HeldCommands::new(n, dim, Instant::now());
+        let silence = Duration::from_secs_f64(args.step_timeout);
+        let mut late_steps = 0u64;
+        let mut stale = 0u64;
+        loop {
+            self.take_latest_commands(&mut held)?;
+            let k = self.world.step_index();
+            if let Some(i) = held.silent(Instant::now(), silence) {
+                return Err(Stop::Lost(format!(
+                    "agent {} sent no command for {} s (last for step {}, world at step {k}, t = {})",
+                    i + 1,
+                    args.step_timeout,
+                    held.step_of(i),
+                    self.world.time()
+                )));
+            }
+            if k == self.settings.steps {
+                self.record_last()?;
+                tracing::info!(
+                    "world: realtime: {late_steps} of {k} steps behind real time; {stale} of {} \
+                     agent-steps held a command older than the current step",
+                    k * n as u64
+                );
+                return Ok(());
+            }
+            stale += held.older_than(k) as u64;
+            self.advance("sent")?;
+            // Publish the new state at once: the agents have the whole period to answer it
+            // before the next step takes the latest commands.
+            self.publish_step().await?;
+            self.publish_graph_if_due().await?;
+            let due = start + period.mul_f64(self.world.step_index() as f64);
+            if tokio::time::Instant::now() > due {
+                late_steps += 1;
+            }
+            tokio::time::sleep_until(due).await;
+        }
+    }
+
+    /// Every command that arrived since the last step, held per agent (real time).
+    fn take_latest_commands(&mut self, held: &mut HeldCommands) -> Result<(), Stop> {
+        let dim = self.world.dimension();
+        loop {
+            match self.io.rx.try_recv() {
                 Ok(Event::Cmd(i, m)) => {
-                    if held
-                        .offer(i, &m, world.step_index(), Instant::now())
-                        .map_err(|e| Stop::Lost(e.to_string()))?
-                    {
-                        inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
+                    let k = self.world.step_index();
+                    if held.offer(i, &m, k, Instant::now()).map_err(lost)? {
+                        self.inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
                     }
                 }
                 Ok(Event::Cert(_)) => {}
                 Ok(Event::Signal(code)) => return Err(Stop::Signal(code)),
-                Err(mpsc::error::TryRecvError::Empty) => break,
+                Err(mpsc::error::TryRecvError::Empty) => return Ok(()),
                 Err(mpsc::error::TryRecvError::Disconnected) => {
                     return Err(Stop::Lost("event channel closed".into()))
                 }
             }
         }
-        let k = world.step_index();
-        if let Some(i) = held.silent(Instant::now(), silence) {
-            return Err(Stop::Lost(format!(
-                "agent {} sent no command for {} s (last for step {}, world at step {k}, t = {})",
-                i + 1,
-                args.step_timeout,
-                held.step_of(i),
-                world.time()
-            )));
-        }
-        if k == settings.steps {
-            recorder.record(world, inputs, true).map_err(io_err)?;
-            tracing::info!(
-                "world: realtime: {late_steps} of {k} steps behind real time; {stale} of {} \
-                 agent-steps held a command older than the current step",
-                k * n as u64
-            );
-            return Ok(());
-        }
-        stale += held.older_than(k) as u64;
-        advance(world, inputs, recorder, metrics).map_err(|e| match e {
-            StepError::NonFinite { agent } => Stop::NonFinite(format!(
-                "agent {agent} sent a non-finite input (world at step {k}, t = {})",
-                world.time()
-            )),
-            StepError::Output(e) => io_err(e),
-        })?;
-        let k = world.step_index();
-        // Publish the new state at once: the agents have the whole period to answer it
-        // before the next step takes the latest commands.
-        io.publish_step(world, args.clock_every)
-            .await
-            .map_err(|e| Stop::Lost(e.to_string()))?;
-        if k.is_multiple_of(args.graph_every) {
-            io.publish_graph(world, GraphState::STATUS_RUNNING, "", formation)
-                .await
-                .map_err(|e| Stop::Lost(e.to_string()))?;
-        }
-        let due = start + period.mul_f64(k as f64);
-        if tokio::time::Instant::now() > due {
-            late_steps += 1;
-        }
-        tokio::time::sleep_until(due).await;
     }
 }
