@@ -23,6 +23,7 @@ use std::time::Duration;
 
 use formation_msgs::RosMessage;
 
+pub mod cli;
 pub mod log;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;

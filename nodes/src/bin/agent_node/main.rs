@@ -30,6 +30,7 @@ use agent_node::{Action, AgentNode, Event, Mode, Outcome};
 use clap::Parser;
 use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
+use formation_ros::cli::{self, BadInput};
 use formation_ros::{self as ros, topics, RosError, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
@@ -76,44 +77,31 @@ const LINGER: Duration = Duration::from_millis(200);
 fn main() -> ExitCode {
     ros::init_node_process();
     let args = Args::parse();
-    let scenario = match Scenario::load(&args.scenario) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: --scenario: {e}");
-            return Exit::BadInput.into();
+    match check(&args) {
+        Ok((scenario, me)) => {
+            if args.allow_uncertified {
+                eprintln!(
+                    "WARNING: agent {}: --allow-uncertified: control WITHOUT a connectivity certificate",
+                    me + 1
+                );
+            }
+            cli::run_node(run(args, scenario, me))
         }
-    };
+        Err(e) => e.report(),
+    }
+}
+
+/// The scenario and the agent's 0-based index, or the flag at fault.
+fn check(args: &Args) -> Result<(Scenario, usize), BadInput> {
+    let scenario = cli::scenario(&args.scenario)?;
     let n = scenario.n_agents();
     if args.id < 1 || args.id > n as i64 {
-        eprintln!(
-            "error: --id: {} is not an agent of the scenario (1..={n})",
-            args.id
-        );
-        return Exit::BadInput.into();
+        let reason = format!("{} is not an agent of the scenario (1..={n})", args.id);
+        return Err(BadInput::new("--id", reason));
     }
-    for (flag, v) in [
-        ("--idle-timeout", args.idle_timeout),
-        ("--certificate-timeout", args.certificate_timeout),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            eprintln!("error: {flag}: must be a positive number, got {v}");
-            return Exit::BadInput.into();
-        }
-    }
-    if args.allow_uncertified {
-        eprintln!(
-            "WARNING: agent {}: --allow-uncertified: control WITHOUT a connectivity certificate",
-            args.id
-        );
-    }
-    let id = args.id as usize;
-    match ros::run_local(run(args, scenario, id - 1)) {
-        Ok(code) => code.into(),
-        Err(e) => {
-            eprintln!("error: tokio runtime: {e}");
-            Exit::Failure.into()
-        }
-    }
+    cli::positive("--idle-timeout", args.idle_timeout)?;
+    cli::positive("--certificate-timeout", args.certificate_timeout)?;
+    Ok((scenario, args.id as usize - 1))
 }
 
 fn exit_code(outcome: Outcome) -> Exit {

@@ -18,6 +18,7 @@ use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{Certificate, RunStatus};
+use formation_ros::cli;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 
@@ -90,25 +91,15 @@ const LINGER: Duration = Duration::from_secs(2);
 /// Entry point of `certifier_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
-    let scenario = match Scenario::load(&args.scenario) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: --scenario: {e}");
-            return Exit::BadInput.into();
+    let checked = cli::scenario(&args.scenario).and_then(|s| {
+        if let Some(t) = args.exit_after {
+            cli::non_negative("--exit-after", t)?;
         }
-    };
-    if let Some(t) = args.exit_after {
-        if !(t.is_finite() && t >= 0.0) {
-            eprintln!("error: --exit-after: must be a number >= 0, got {t}");
-            return Exit::BadInput.into();
-        }
-    }
-    match ros::run_local(run(args, scenario)) {
-        Ok(code) => code.into(),
-        Err(e) => {
-            eprintln!("error: tokio runtime: {e}");
-            Exit::Failure.into()
-        }
+        Ok(s)
+    });
+    match checked {
+        Ok(scenario) => cli::run_node(run(args, scenario)),
+        Err(e) => e.report(),
     }
 }
 

@@ -26,6 +26,7 @@ use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
+use formation_ros::cli::{self, BadInput};
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
@@ -101,55 +102,15 @@ enum Event {
     Signal(Exit),
 }
 
-fn bad_input(flag: &str, reason: impl std::fmt::Display) -> ExitCode {
-    eprintln!("error: {flag}: {reason}");
-    Exit::BadInput.into()
-}
-
 /// Entry point of `world_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
-    let scenario = match Scenario::load(&args.scenario) {
-        Ok(s) => s,
-        Err(e) => return bad_input("--scenario", e),
+    let (scenario, settings) = match check(&args) {
+        Ok(x) => x,
+        Err(e) => return e.report(),
     };
     for w in &scenario.warnings {
         eprintln!("warning: {w}");
-    }
-    let options = args.overrides.options(Some(args.out.clone()));
-    let settings = match RunSettings::resolve(&scenario, &options) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Exit::BadInput.into();
-        }
-    };
-    for (flag, v) in [
-        ("--step-timeout", args.step_timeout),
-        ("--startup-timeout", args.startup_timeout),
-        ("--certificate-timeout", args.certificate_timeout),
-        ("--realtime-factor", args.realtime_factor),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return bad_input(flag, format!("must be a positive number, got {v}"));
-        }
-    }
-    if let Some(m) = args.prefetch_margin {
-        if !(m.is_finite() && m >= 0.0) {
-            return bad_input(
-                "--prefetch-margin",
-                format!("must be a number >= 0, got {m}"),
-            );
-        }
-    }
-    if args.graph_every == 0 {
-        return bad_input("--graph-every", "must be at least 1");
-    }
-    if args.clock_every == 0 {
-        return bad_input("--clock-every", "must be at least 1");
-    }
-    if let Err(e) = std::fs::create_dir_all(&args.out) {
-        return bad_input("--out", format!("{}: {e}", args.out.display()));
     }
     if args.allow_uncertified {
         eprintln!(
@@ -157,13 +118,30 @@ pub fn main(args: RunArgs) -> ExitCode {
              certificate; results say nothing about the paper's guarantees"
         );
     }
-    match ros::run_local(run(args, scenario, settings)) {
-        Ok(code) => code.into(),
-        Err(e) => {
-            eprintln!("error: tokio runtime: {e}");
-            Exit::Failure.into()
-        }
+    cli::run_node(run(args, scenario, settings))
+}
+
+/// The scenario and the run's settings, or the flag at fault; creates `--out`.
+fn check(args: &RunArgs) -> Result<(Scenario, RunSettings), BadInput> {
+    let scenario = cli::scenario(&args.scenario)?;
+    let options = args.overrides.options(Some(args.out.clone()));
+    let settings = RunSettings::resolve(&scenario, &options).map_err(|e| match e {
+        world_node::SimError::Setting { flag, reason } => BadInput::new(flag, reason),
+        world_node::SimError::Theta(e) => BadInput::new("--theta", e.0),
+        other => BadInput::new("--out", other),
+    })?;
+    cli::positive("--step-timeout", args.step_timeout)?;
+    cli::positive("--startup-timeout", args.startup_timeout)?;
+    cli::positive("--certificate-timeout", args.certificate_timeout)?;
+    cli::positive("--realtime-factor", args.realtime_factor)?;
+    if let Some(m) = args.prefetch_margin {
+        cli::non_negative("--prefetch-margin", m)?;
     }
+    cli::at_least_one("--graph-every", args.graph_every)?;
+    cli::at_least_one("--clock-every", args.clock_every)?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| BadInput::new("--out", format!("{}: {e}", args.out.display())))?;
+    Ok((scenario, settings))
 }
 
 struct Io {
