@@ -176,10 +176,13 @@ while [[ $INTERRUPTED -eq 0 ]]; do
   reap
   [[ -n "${CODE_OF[world]:-}" ]] && break
   # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
-  # a certificate that never comes: stop the run. (A lost agent is the world's to report:
-  # it names the agent and the step.)
+  # a certificate that never comes: stop the run. Once the world has the certificate
+  # (certificate.json, written after the world relays it, latched, to later joiners) the
+  # certifier's end changes nothing. (A lost agent is the world's to report: it names the
+  # agent and the step.)
   c="${CODE_OF[certifier]:-}"
-  if [[ -n "$c" && "$c" != "$EXIT_OK" && "$c" != "$EXIT_REFUTED" && "$c" != "$EXIT_INCONCLUSIVE" ]]; then
+  if [[ -n "$c" && "$c" != "$EXIT_OK" && "$c" != "$EXIT_REFUTED" && "$c" != "$EXIT_INCONCLUSIVE" \
+        && ! -e "$OUT/certificate.json" ]]; then
     echo "launch.sh: the certifier died (exit $c) before the run finished; stopping all processes (see $OUT/logs/certifier.log)" >&2
     CERT_DIED=1
     stop_all 5

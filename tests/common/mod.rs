@@ -48,10 +48,19 @@ pub fn require_root() {
     );
 }
 
-/// A fresh output folder `target/ros-tests/NAME`.
+/// A fresh output folder `target/ros-tests/NAME`; the files `NAME.*` beside it (where test
+/// scripts leave their markers: `NAME.rc`, `NAME.killed`, ...) are removed too, so that no
+/// marker of an earlier run can pass for this run's.
 pub fn out_dir(name: &str) -> PathBuf {
-    let dir = root().join("target").join("ros-tests").join(name);
+    let parent = root().join("target").join("ros-tests");
+    let dir = parent.join(name);
     let _ = std::fs::remove_dir_all(&dir);
+    let prefix = format!("{name}.");
+    for entry in std::fs::read_dir(&parent).into_iter().flatten().flatten() {
+        if entry.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
     std::fs::create_dir_all(&dir).expect("create the test output folder");
     dir
 }

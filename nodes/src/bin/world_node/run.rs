@@ -149,6 +149,9 @@ struct Io {
     states: Vec<Publisher<AgentState>>,
     neighbors: Vec<Publisher<NeighborSet>>,
     graph: Publisher<GraphState>,
+    /// The certificate the world accepted, republished (latched): a process that starts or
+    /// restarts after the certifier left still gets it.
+    certificate: Publisher<Certificate>,
     status: Publisher<RunStatus>,
     /// The status last published on `/formation/status` (it is published on changes only).
     last_status: Option<u8>,
@@ -187,6 +190,7 @@ impl Io {
         let cert = ros.subscription(&topics::certificate())?;
         cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
         let graph = ros.publisher(&topics::graph())?;
+        let certificate = ros.publisher(&topics::certificate())?;
         let status = ros.publisher(&topics::run_status())?;
         let clock = ros.publisher(&topics::clock())?;
         tokio::task::spawn_local(async move {
@@ -198,6 +202,7 @@ impl Io {
             states,
             neighbors,
             graph,
+            certificate,
             status,
             last_status: None,
             verdict: String::new(),
@@ -352,6 +357,10 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
             // No control before the certificate; kept for step 0.
             Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
             Ok(Some(Event::Cert(c))) => {
+                if let Err(e) = ros::publish(&io.certificate, c.clone()).await {
+                    tracing::warn!("world: the certificate is not relayed: {e}");
+                }
+                // After the relay: launch.sh reads this file as "the certificate is safe".
                 let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
                 io.verdict = c.verdict.clone();
                 if c.certified {
@@ -522,11 +531,12 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         states,
         neighbors,
         graph,
+        certificate,
         status,
         clock,
         ..
     } = io;
-    drop((states, neighbors, graph, status, clock));
+    drop((states, neighbors, graph, certificate, status, clock));
     ros.shutdown().await;
     code
 }
