@@ -7,13 +7,16 @@ and the built formation_msgs), in the same network namespace as the system:
     .venv/bin/python launch_scripts/inspect.py list [--wait-for NODE ...] [--json]
     .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
     .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
+    .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
 the graph). `publish-certificate` publishes a formation_msgs/Certificate from rclpy
 (reliable, transient-local, published once) and keeps it available until the world reports
 a final status:
-a certificate from outside the Rust code, for interoperability tests.
+a certificate from outside the Rust code, for interoperability tests. `inject-commands`
+publishes N forged commands of each kind the world must reject (NaN, 1e300, wrong length,
+wrong id, a step 10^9 ahead) on agent I's cmd topic and waits until they are acknowledged.
 
 Exit status: 0 ok, 1 timeout (the wanted nodes/topics/messages did not show up), 2 usage.
 """
@@ -38,6 +41,7 @@ import math  # noqa: E402
 import time  # noqa: E402
 
 import rclpy  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -193,6 +197,42 @@ def cmd_publish_certificate(node, args):
     return 0 if done else 1
 
 
+# Commands no valid agent sends, one kind each (issue 9): each must be rejected and counted by
+# the world, never applied and never the end of the run.
+FORGED = {
+    "non_finite": lambda agent: (agent, 0, [float("nan"), 0.0]),
+    "too_large": lambda agent: (agent, 0, [1e300, 0.0]),
+    "wrong_size": lambda agent: (agent, 0, [1.0, 2.0, 3.0]),
+    "wrong_id": lambda agent: (agent + 1, 0, [0.0, 0.0]),
+    "future_step": lambda agent: (agent, 10**9, [0.0, 0.0]),
+}
+
+
+def cmd_inject_commands(node, args):
+    from formation_msgs.msg import ControlInput
+
+    topic = f"/formation/agent_{args.agent}/cmd"
+    # Deep enough that no sample is overwritten before the world's reader acknowledged it.
+    pub = node.create_publisher(ControlInput, topic, latched_qos(depth=len(FORGED) * args.count))
+    deadline = time.monotonic() + args.timeout
+    while pub.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            print(f"no reader of {topic} within {args.timeout} s", file=sys.stderr)
+            return 1
+        spin_for(node, 0.05)
+    sent = {}
+    for kind, forge in FORGED.items():
+        for _ in range(args.count):
+            msg = ControlInput()
+            msg.header.frame_id = "forged"
+            msg.id, msg.step, msg.u = forge(args.agent)
+            pub.publish(msg)
+        sent[kind] = args.count
+    acked = pub.wait_for_all_acked(Duration(seconds=args.timeout))
+    print(json.dumps({"topic": topic, "sent": sent, "acked": bool(acked)}))
+    return 0 if acked else 1
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait (default 30)")
@@ -211,6 +251,9 @@ def main():
     pc.add_argument("--refused", action="store_true")
     pc.add_argument("--scenario", default="external")
     pc.add_argument("--marker", default="", help="free text copied into report_json")
+    pi = sub.add_parser("inject-commands", help="publish forged commands on an agent's cmd topic")
+    pi.add_argument("--agent", type=int, default=1)
+    pi.add_argument("--count", type=int, default=10, help="samples of each kind (default 10)")
     args = p.parse_args()
     if args.timeout <= 0 or not math.isfinite(args.timeout):
         p.error("--timeout: must be a positive number")
@@ -220,9 +263,12 @@ def main():
     rclpy.init()
     node = Node("inspect", namespace="/formation_tools")
     try:
-        code = {"list": cmd_list, "echo": cmd_echo, "publish-certificate": cmd_publish_certificate}[
-            args.command
-        ](node, args)
+        code = {
+            "list": cmd_list,
+            "echo": cmd_echo,
+            "publish-certificate": cmd_publish_certificate,
+            "inject-commands": cmd_inject_commands,
+        }[args.command](node, args)
     except KeyboardInterrupt:
         code = 130
     finally:

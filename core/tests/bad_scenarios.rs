@@ -36,6 +36,7 @@ const CASES: &[(&str, &str, &str, &str, &str)] = &[
     ("constraint syntax", "\"1 - t1^2 - t2^2\"", "\"1 - t1^^2\"", "uncertainty.constraints[0]", "exponent"),
     ("dt zero", "dt = 0.01", "dt = 0.0", "simulation.dt", "positive"),
     ("horizon below dt", "t_final = 60.0", "t_final = 0.001", "simulation.t_final", ">= dt"),
+    ("u_max", "\nepsilon = 0.1", "\nu_max = -1.0\nepsilon = 0.1", "model.u_max", "positive"),
     ("too many steps", "t_final = 60.0", "t_final = 2e7", "simulation.t_final", "more than 1e9 steps"),
     ("record_every zero", "t_final = 60.0", "t_final = 60.0\nrecord_every = 0", "simulation.record_every", ">= 1"),
     ("empty name", "name = \"example2\"", "name = \" \"", "name", "must not be empty"),

@@ -57,6 +57,9 @@ pub mod qos {
 
     use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
 
+    /// History of the world's command readers (see `topics::control_input`).
+    pub const COMMAND_READER_DEPTH: usize = 64;
+
     /// Reliable, transient-local, keep-last `depth`; a full send window waits up to 1 s.
     pub fn latched(depth: usize) -> QosProfile {
         QosProfile::publisher_default()
@@ -172,7 +175,10 @@ impl RosNode {
     ) -> Result<Subscription<M>, RosError> {
         let dds_topic = self.dds_topic(topic)?;
         self.node
-            .create_subscription(&dds_topic, Some(topic.qos.clone()))
+            .create_subscription(
+                &dds_topic,
+                Some(topic.reader_qos.as_ref().unwrap_or(&topic.qos).clone()),
+            )
             .map_err(|e| ros_err(&format!("subscription {topic}"), e))
     }
 
@@ -352,6 +358,8 @@ pub mod topics {
         pub namespace: String,
         pub name: String,
         pub qos: QosProfile,
+        /// The readers' QoS when it differs from the writers' (a deeper history).
+        pub reader_qos: Option<QosProfile>,
         message: PhantomData<fn() -> M>,
     }
 
@@ -361,8 +369,14 @@ pub mod topics {
                 namespace: namespace.into(),
                 name: name.to_string(),
                 qos,
+                reader_qos: None,
                 message: PhantomData,
             }
+        }
+
+        fn with_reader_qos(mut self, qos: QosProfile) -> Topic<M> {
+            self.reader_qos = Some(qos);
+            self
         }
     }
 
@@ -385,9 +399,12 @@ pub mod topics {
         Topic::new(agent_namespace(id), "neighbors", qos::state())
     }
 
-    /// `/formation/agent_I/cmd`, published by agent I.
+    /// `/formation/agent_I/cmd`, published by agent I. The world's reader keeps the last
+    /// [`qos::COMMAND_READER_DEPTH`] samples, so that a burst of bad samples from another
+    /// writer cannot displace the valid one before it is taken.
     pub fn control_input(id: usize) -> Topic<ControlInput> {
         Topic::new(agent_namespace(id), "cmd", qos::state())
+            .with_reader_qos(qos::latched(qos::COMMAND_READER_DEPTH))
     }
 
     /// `/formation/certificate`, published by the certifier.

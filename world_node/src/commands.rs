@@ -1,126 +1,192 @@
 //! The world's side of the command protocol, without DDS: which command u_i of which agent
-//! counts for which step. The `world_node run` shell feeds it the samples of
-//! `/formation/agent_I/cmd` and acts on the answers; every rule is unit-tested here.
+//! counts for which step, and which cannot be right. The `world_node run` shell feeds it the
+//! samples of `/formation/agent_I/cmd` and acts on the answers; every rule is unit-tested here.
+//!
+//! Every command is checked before use ([`check_command`]): finite, of the scenario's
+//! dimension, with the id of the topic's agent, not for a step the world has not published,
+//! and |u_i| within `u_max` (`model.u_max`, else `agent_node::input_bound`). A command that
+//! fails is **rejected**: never applied, counted per agent and [`Reason`] ([`Rejections`],
+//! `summary.json`'s `rejected_commands`), and it never ends the run: one forged sample must
+//! not stop the team. In lockstep the world keeps waiting for a valid command (the step
+//! timeout still applies).
 //!
 //! - **Lockstep** ([`StepCommands`]): step k integrates once every agent's command of step k
-//!   is in; a duplicate or an older command is ignored; a command for a later step, a wrong id
-//!   or a wrong size ends the run ([`CommandError`]); at the step timeout the missing agents
-//!   are named ([`StepCommands::missing_report`]).
+//!   is in; a second command for step k is ignored (the first counts); one for an older step
+//!   is rejected as stale; at the step timeout the missing agents are named
+//!   ([`StepCommands::missing_report`]).
 //! - **Real time** ([`HeldCommands`]): the latest command of each agent is held (zero-order
-//!   hold); an agent silent for longer than the timeout ends the run.
+//!   hold); one older than the held one is rejected as stale; an agent silent for longer than
+//!   the timeout ends the run.
 //!
-//! Non-finite components are not judged here: the integrator stops the run on them, as the
-//! in-process run does (`sim::advance`, exit 3).
+//! Decision: a non-finite command is rejected, where `world_node simulate` stops on it (exit
+//! 3). Both runs agree whenever the controller is sound (its inputs are finite); a NaN from
+//! the network is what the check is for. A non-finite *state* still stops the run (exit 3).
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::time::{Duration, Instant};
 
 use formation_msgs::ControlInput;
 
-/// A command that cannot be right: the run ends (exit 5, with this message).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum CommandError {
-    /// The id in the message is not the agent whose topic carried it.
-    WrongId {
-        agent: usize,
-        id: u32,
-        world_step: u64,
-    },
+/// Why a command was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Reason {
+    /// A component is NaN or infinite.
+    NonFinite,
     /// u_i has the wrong number of components.
-    WrongSize {
-        agent: usize,
-        step: u64,
-        len: usize,
-        dim: usize,
-    },
-    /// A command for a step the world has not published yet.
-    FutureStep {
-        agent: usize,
-        step: u64,
-        world_step: u64,
-    },
+    WrongSize,
+    /// The id in the message is not the agent whose topic carried it.
+    WrongId,
+    /// For a step the world has not published yet.
+    FutureStep,
+    /// For a step older than the one being collected (lockstep) or held (real time).
+    Stale,
+    /// |u_i| above the scenario's bound.
+    TooLarge,
 }
 
-impl fmt::Display for CommandError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl Reason {
+    /// As `summary.json` spells it.
+    pub fn as_str(self) -> &'static str {
         match self {
-            CommandError::WrongId {
-                agent,
-                id,
-                world_step,
-            } => write!(
-                f,
-                "malformed command on /formation/agent_{agent}/cmd at step {world_step}: id {id} (expected {agent})"
-            ),
-            CommandError::WrongSize {
-                agent,
-                step,
-                len,
-                dim,
-            } => write!(
-                f,
-                "malformed command of agent {agent} for step {step}: {len} components, expected {dim}"
-            ),
-            CommandError::FutureStep {
-                agent,
-                step,
-                world_step,
-            } => write!(
-                f,
-                "agent {agent} sent a command for step {step} while the world is at step {world_step}"
-            ),
+            Reason::NonFinite => "non_finite",
+            Reason::WrongSize => "wrong_size",
+            Reason::WrongId => "wrong_id",
+            Reason::FutureStep => "future_step",
+            Reason::Stale => "stale",
+            Reason::TooLarge => "too_large",
         }
     }
 }
 
-impl std::error::Error for CommandError {}
+/// A rejected command: whose topic, which reason, and what it said.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rejection {
+    /// 1-based agent of the topic.
+    pub agent: usize,
+    pub reason: Reason,
+    pub detail: String,
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "rejected a command on /formation/agent_{}/cmd ({}): {}",
+            self.agent,
+            self.reason.as_str(),
+            self.detail
+        )
+    }
+}
+
+impl std::error::Error for Rejection {}
+
+/// What a valid command must satisfy.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// The dimension n of u_i.
+    pub dim: usize,
+    /// The bound on |u_i|.
+    pub u_max: f64,
+}
 
 /// Checks agent `i`'s (0-based) command against the world at step `world_step`.
 pub fn check_command(
     i: usize,
     m: &ControlInput,
-    dim: usize,
+    limits: Limits,
     world_step: u64,
-) -> Result<(), CommandError> {
+) -> Result<(), Rejection> {
     let agent = i + 1;
+    let reject = |reason, detail: String| {
+        Err(Rejection {
+            agent,
+            reason,
+            detail,
+        })
+    };
     if m.id as usize != agent {
-        return Err(CommandError::WrongId {
-            agent,
-            id: m.id,
-            world_step,
-        });
+        return reject(Reason::WrongId, format!("id {} (expected {agent})", m.id));
     }
-    if m.u.len() != dim {
-        return Err(CommandError::WrongSize {
-            agent,
-            step: m.step,
-            len: m.u.len(),
-            dim,
-        });
+    if m.u.len() != limits.dim {
+        let detail = format!("{} components, expected {}", m.u.len(), limits.dim);
+        return reject(Reason::WrongSize, detail);
+    }
+    if let Some(x) = m.u.iter().find(|x| !x.is_finite()) {
+        return reject(
+            Reason::NonFinite,
+            format!("component {x} for step {}", m.step),
+        );
     }
     if m.step > world_step {
-        return Err(CommandError::FutureStep {
-            agent,
-            step: m.step,
-            world_step,
-        });
+        let detail = format!(
+            "for step {} while the world is at step {world_step}",
+            m.step
+        );
+        return reject(Reason::FutureStep, detail);
+    }
+    let norm = scaled_norm(&m.u);
+    if norm > limits.u_max {
+        let detail = format!("|u| = {norm:e} above u_max = {:e}", limits.u_max);
+        return reject(Reason::TooLarge, detail);
     }
     Ok(())
 }
 
+/// |u| without overflow (1e300 squared is inf): scaled by the largest component.
+fn scaled_norm(u: &[f64]) -> f64 {
+    let scale = u.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    if scale == 0.0 {
+        return 0.0;
+    }
+    scale * u.iter().map(|x| (x / scale).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Rejected commands, counted per agent and reason.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rejections {
+    counts: BTreeMap<(usize, Reason), u64>,
+}
+
+impl Rejections {
+    /// Counts `r`; true when it is the first of its agent and reason (worth a log line: a
+    /// flood of them is one line and a count).
+    pub fn count(&mut self, r: &Rejection) -> bool {
+        let c = self.counts.entry((r.agent, r.reason)).or_insert(0);
+        *c += 1;
+        *c == 1
+    }
+
+    pub fn total(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// `{"agent_1": {"non_finite": 3}, ...}` as `summary.json` holds it.
+    pub fn by_agent(&self) -> BTreeMap<String, BTreeMap<String, u64>> {
+        let mut out: BTreeMap<String, BTreeMap<String, u64>> = BTreeMap::new();
+        for (&(agent, reason), &c) in &self.counts {
+            out.entry(format!("agent_{agent}"))
+                .or_default()
+                .insert(reason.as_str().to_string(), c);
+        }
+        out
+    }
+}
+
 /// Lockstep: the commands of one step.
 pub struct StepCommands {
-    dim: usize,
+    limits: Limits,
     step: u64,
     got: Vec<bool>,
     pending: usize,
 }
 
 impl StepCommands {
-    /// For `n` agents in R^`dim`, collecting step 0.
-    pub fn new(n: usize, dim: usize) -> StepCommands {
+    /// For `n` agents, collecting step 0.
+    pub fn new(n: usize, limits: Limits) -> StepCommands {
         StepCommands {
-            dim,
+            limits,
             step: 0,
             got: vec![false; n],
             pending: n,
@@ -134,16 +200,27 @@ impl StepCommands {
         self.pending = self.got.len();
     }
 
-    /// Agent `i`'s command: `Ok(true)` when it is the first for the current step (copy its u
-    /// into the inputs), `Ok(false)` for a duplicate or an older step (ignore it).
-    pub fn offer(&mut self, i: usize, m: &ControlInput) -> Result<bool, CommandError> {
-        check_command(i, m, self.dim, self.step)?;
-        if m.step == self.step && !self.got[i] {
-            self.got[i] = true;
-            self.pending -= 1;
-            return Ok(true);
+    /// Agent `i`'s command: `Ok(true)` when it is the first valid one for the current step
+    /// (copy its u into the inputs), `Ok(false)` for a second one (ignored), `Err` when it is
+    /// rejected (count it; the run goes on).
+    pub fn offer(&mut self, i: usize, m: &ControlInput) -> Result<bool, Rejection> {
+        check_command(i, m, self.limits, self.step)?;
+        if m.step < self.step {
+            return Err(Rejection {
+                agent: i + 1,
+                reason: Reason::Stale,
+                detail: format!(
+                    "for step {} while the world collects step {}",
+                    m.step, self.step
+                ),
+            });
         }
-        Ok(false)
+        if self.got[i] {
+            return Ok(false);
+        }
+        self.got[i] = true;
+        self.pending -= 1;
+        Ok(true)
     }
 
     /// Every agent's command of the current step is in.
@@ -173,37 +250,45 @@ impl StepCommands {
 
 /// Real time: the latest command of each agent, held until a newer one arrives.
 pub struct HeldCommands {
-    dim: usize,
+    limits: Limits,
     last_step: Vec<u64>,
     last_heard: Vec<Instant>,
 }
 
 impl HeldCommands {
     /// All agents heard at `now` (the first commands were collected in lockstep fashion).
-    pub fn new(n: usize, dim: usize, now: Instant) -> HeldCommands {
+    pub fn new(n: usize, limits: Limits, now: Instant) -> HeldCommands {
         HeldCommands {
-            dim,
+            limits,
             last_step: vec![0; n],
             last_heard: vec![now; n],
         }
     }
 
     /// Agent `i`'s command at `now`, the world being at `world_step`: `Ok(true)` when it
-    /// replaces the held one (copy its u), `Ok(false)` when it is older than the held one.
+    /// replaces the held one (copy its u), `Err` when it is rejected (also when older than
+    /// the held one: stale). A rejected command does not count as hearing from the agent.
     pub fn offer(
         &mut self,
         i: usize,
         m: &ControlInput,
         world_step: u64,
         now: Instant,
-    ) -> Result<bool, CommandError> {
-        check_command(i, m, self.dim, world_step)?;
-        if m.step >= self.last_step[i] {
-            self.last_step[i] = m.step;
-            self.last_heard[i] = now;
-            return Ok(true);
+    ) -> Result<bool, Rejection> {
+        check_command(i, m, self.limits, world_step)?;
+        if m.step < self.last_step[i] {
+            return Err(Rejection {
+                agent: i + 1,
+                reason: Reason::Stale,
+                detail: format!(
+                    "for step {}, older than the held step {}",
+                    m.step, self.last_step[i]
+                ),
+            });
         }
-        Ok(false)
+        self.last_step[i] = m.step;
+        self.last_heard[i] = now;
+        Ok(true)
     }
 
     /// The first agent (0-based) not heard from for longer than `timeout`.
@@ -226,6 +311,11 @@ impl HeldCommands {
 mod tests {
     use super::*;
 
+    const LIMITS: Limits = Limits {
+        dim: 2,
+        u_max: 100.0,
+    };
+
     fn cmd(agent: u32, step: u64, u: &[f64]) -> ControlInput {
         ControlInput {
             step,
@@ -235,12 +325,16 @@ mod tests {
         }
     }
 
+    fn reason(r: Result<bool, Rejection>) -> Reason {
+        r.expect_err("rejected").reason
+    }
+
     #[test]
     fn a_step_completes_with_one_command_per_agent() {
-        let mut c = StepCommands::new(3, 2);
+        let mut c = StepCommands::new(3, LIMITS);
         assert_eq!(c.offer(0, &cmd(1, 0, &[1.0, 2.0])), Ok(true));
         assert_eq!(c.offer(2, &cmd(3, 0, &[0.0, 0.0])), Ok(true));
-        // A duplicate counts once.
+        // A second command for the step is ignored: the first counts.
         assert_eq!(c.offer(0, &cmd(1, 0, &[9.0, 9.0])), Ok(false));
         assert!(!c.complete());
         assert_eq!(c.missing(), [1]);
@@ -249,42 +343,64 @@ mod tests {
     }
 
     #[test]
-    fn an_old_step_is_ignored_and_a_future_step_ends_the_run() {
-        let mut c = StepCommands::new(2, 1);
+    fn every_bad_command_is_rejected_and_the_valid_one_still_counts() {
+        let mut c = StepCommands::new(2, LIMITS);
         c.begin(5);
-        assert_eq!(c.offer(0, &cmd(1, 4, &[1.0])), Ok(false));
-        assert!(!c.complete());
-        let e = c.offer(1, &cmd(2, 6, &[1.0])).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "agent 2 sent a command for step 6 while the world is at step 5"
-        );
+        let bad = [
+            (cmd(1, 4, &[1.0, 1.0]), Reason::Stale),
+            (cmd(1, 6, &[1.0, 1.0]), Reason::FutureStep),
+            (cmd(2, 5, &[1.0, 1.0]), Reason::WrongId),
+            (cmd(1, 5, &[1.0]), Reason::WrongSize),
+            (cmd(1, 5, &[f64::NAN, 0.0]), Reason::NonFinite),
+            (cmd(1, 5, &[f64::INFINITY, 0.0]), Reason::NonFinite),
+            (cmd(1, 5, &[1e300, 0.0]), Reason::TooLarge),
+            (cmd(1, 5, &[80.0, 80.0]), Reason::TooLarge),
+        ];
+        let mut counts = Rejections::default();
+        for (m, want) in &bad {
+            let r = c.offer(0, m).expect_err("rejected");
+            assert_eq!(r.reason, *want, "{m:?}");
+            counts.count(&r);
+        }
+        assert_eq!(c.missing(), [0, 1], "nothing was accepted");
+        assert_eq!(c.offer(0, &cmd(1, 5, &[60.0, 60.0])), Ok(true));
+        assert_eq!(counts.total(), bad.len() as u64);
+        let map = counts.by_agent();
+        assert_eq!(map["agent_1"]["non_finite"], 2);
+        assert_eq!(map["agent_1"]["too_large"], 2);
+        assert_eq!(map.len(), 1);
     }
 
     #[test]
-    fn a_wrong_id_or_size_ends_the_run_with_the_reason() {
-        let mut c = StepCommands::new(2, 2);
-        let e = c.offer(0, &cmd(2, 0, &[1.0, 1.0])).unwrap_err();
+    fn a_rejection_names_the_topic_the_reason_and_what_it_said() {
+        let mut c = StepCommands::new(2, LIMITS);
+        let r = c.offer(0, &cmd(2, 0, &[1.0, 1.0])).unwrap_err();
         assert_eq!(
-            e.to_string(),
-            "malformed command on /formation/agent_1/cmd at step 0: id 2 (expected 1)"
+            r.to_string(),
+            "rejected a command on /formation/agent_1/cmd (wrong_id): id 2 (expected 1)"
         );
-        let e = c.offer(1, &cmd(2, 0, &[1.0])).unwrap_err();
-        assert_eq!(
-            e,
-            CommandError::WrongSize {
-                agent: 2,
-                step: 0,
-                len: 1,
-                dim: 2
-            }
-        );
-        assert_eq!(c.missing(), [0, 1], "nothing was accepted");
+        let r = c.offer(1, &cmd(2, 3, &[1.0, 1.0])).unwrap_err();
+        assert_eq!(r.detail, "for step 3 while the world is at step 0");
+        let r = c.offer(0, &cmd(1, 0, &[1e300, 0.0])).unwrap_err();
+        assert_eq!(r.detail, "|u| = 1e300 above u_max = 1e2");
+    }
+
+    #[test]
+    fn the_first_of_a_flood_is_worth_a_log_line() {
+        let mut counts = Rejections::default();
+        let r = Rejection {
+            agent: 3,
+            reason: Reason::NonFinite,
+            detail: String::new(),
+        };
+        assert!(counts.count(&r));
+        assert!(!counts.count(&r));
+        assert_eq!(counts.by_agent()["agent_3"]["non_finite"], 2);
     }
 
     #[test]
     fn missing_commands_at_the_timeout_are_named() {
-        let mut c = StepCommands::new(6, 2);
+        let mut c = StepCommands::new(6, LIMITS);
         c.begin(0);
         for i in 0..5 {
             c.offer(i, &cmd(i as u32 + 1, 0, &[0.0, 0.0])).unwrap();
@@ -301,27 +417,25 @@ mod tests {
     }
 
     #[test]
-    fn non_finite_commands_pass_to_the_integrator() {
-        // The integrator stops the run on them (exit 3), exactly as the in-process run.
-        let mut c = StepCommands::new(1, 2);
-        assert_eq!(c.offer(0, &cmd(1, 0, &[f64::NAN, 1e300])), Ok(true));
-    }
-
-    #[test]
     fn real_time_holds_the_latest_command_and_names_a_silent_agent() {
         let t0 = Instant::now();
-        let mut h = HeldCommands::new(2, 1, t0);
+        let limits = Limits { dim: 1, ..LIMITS };
+        let mut h = HeldCommands::new(2, limits, t0);
         let t1 = t0 + Duration::from_millis(100);
         assert_eq!(h.offer(0, &cmd(1, 3, &[1.0]), 3, t1), Ok(true));
         // An older command does not replace the held one, nor count as heard.
-        assert_eq!(h.offer(0, &cmd(1, 2, &[5.0]), 3, t1), Ok(false));
+        assert_eq!(reason(h.offer(0, &cmd(1, 2, &[5.0]), 3, t1)), Reason::Stale);
         assert_eq!(h.step_of(0), 3);
         assert_eq!(h.older_than(3), 1);
-        assert!(
-            h.offer(1, &cmd(2, 9, &[1.0]), 3, t1).is_err(),
-            "future step"
+        assert_eq!(
+            reason(h.offer(1, &cmd(2, 9, &[1.0]), 3, t1)),
+            Reason::FutureStep
         );
-        // Agent 1 was last heard at t0, agent 0 at t1.
+        // A rejected command is not a sign of life: agent 1 was last heard at t0.
+        assert_eq!(
+            reason(h.offer(1, &cmd(2, 3, &[f64::NAN]), 3, t1)),
+            Reason::NonFinite
+        );
         let later = t0 + Duration::from_millis(1050);
         assert_eq!(h.silent(later, Duration::from_secs(1)), Some(1));
         assert_eq!(h.silent(t1, Duration::from_secs(1)), None);

@@ -126,6 +126,21 @@ fn summary_lines(out: &mut String, s: &Value) {
     if let Some(reason) = s["stop_reason"].as_str().filter(|r| !r.is_empty()) {
         line(out, format!("  STOPPED         {reason}"));
     }
+    if let Some(rejected) = s["rejected_commands"].as_object().filter(|m| !m.is_empty()) {
+        let items: Vec<String> = rejected
+            .iter()
+            .map(|(agent, reasons)| {
+                let by_reason: Vec<String> = reasons
+                    .as_object()
+                    .into_iter()
+                    .flatten()
+                    .map(|(r, c)| format!("{c} {r}"))
+                    .collect();
+                format!("{agent}: {}", by_reason.join(", "))
+            })
+            .collect();
+        line(out, format!("  REJECTED        {}", items.join("; ")));
+    }
     line(
         out,
         format!(
@@ -298,6 +313,22 @@ formation run: 6 agents, 8 processes, mode lockstep, isolated
             "{r}"
         );
         assert!(!r.contains("speed"), "{r}");
+    }
+
+    #[test]
+    fn rejected_commands_are_listed_per_agent_and_reason() {
+        let summary = json!({"steps": 10, "dt": 0.01, "t_final": 0.1, "d_s": 1.875,
+                             "rejected_commands": {"agent_1": {"non_finite": 2, "too_large": 1},
+                                                   "agent_3": {"wrong_id": 4}}});
+        let r = render("d", &procs(), Some(&summary), None, None);
+        assert!(
+            r.contains(
+                "  REJECTED        agent_1: 2 non_finite, 1 too_large; agent_3: 4 wrong_id\n"
+            ),
+            "{r}"
+        );
+        let clean = json!({"steps": 10, "dt": 0.01, "t_final": 0.1, "rejected_commands": {}});
+        assert!(!render("d", &procs(), Some(&clean), None, None).contains("REJECTED"));
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! agent processes call, then the world's step; metrics after each step; `summary.json`
 //! and `trajectory.csv` at the end. The distributed lockstep run produces the same files.
 
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -148,6 +149,10 @@ pub struct Summary {
     /// Final states, full precision (JSON floats round-trip exactly).
     pub final_positions: Vec<Vec<f64>>,
     pub final_velocities: Vec<Vec<f64>>,
+    /// Commands the distributed world rejected, per agent and reason (`commands::Reason`);
+    /// empty for `simulate`, and when nothing was rejected.
+    #[serde(default)]
+    pub rejected_commands: BTreeMap<String, BTreeMap<String, u64>>,
     pub wall_seconds: f64,
 }
 
@@ -362,6 +367,7 @@ pub fn summarize(
         warnings: s.warnings.clone(),
         final_positions: per_agent(world.positions()),
         final_velocities: per_agent(world.velocities()),
+        rejected_commands: BTreeMap::new(),
         wall_seconds: wall,
     }
 }
@@ -498,6 +504,18 @@ mod tests {
         });
         assert_eq!(flag, "--dt");
         assert_eq!(RunSettings::resolve(&s, &short(1.0)).unwrap().steps, 100);
+    }
+
+    #[test]
+    fn every_input_of_the_examples_stays_within_the_default_bound() {
+        let s = example2();
+        let run = simulate(&s, &SimOptions::default()).unwrap();
+        let bound = agent_node::input_bound(&s, &s.theta);
+        assert!(
+            run.max_input_norm < bound,
+            "{} >= {bound}",
+            run.max_input_norm
+        );
     }
 
     #[test]

@@ -30,6 +30,7 @@ pub(super) struct RawModel {
     pub(super) epsilon: f64,
     pub(super) mu_1: Option<f64>,
     pub(super) mu_2: Option<f64>,
+    pub(super) u_max: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]

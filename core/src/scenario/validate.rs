@@ -30,6 +30,7 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
         radii,
         mu1: 0.0,
         mu2: 0.0,
+        u_max: check_u_max(raw.model.u_max)?,
         mu_source: MuSource::Given,
         parameters,
         constraints,
@@ -59,6 +60,15 @@ fn check_dimension(dimension: i64) -> Result<usize, ScenarioError> {
         );
     }
     Ok(dimension as usize)
+}
+
+fn check_u_max(u_max: Option<f64>) -> Result<Option<f64>, ScenarioError> {
+    match u_max {
+        Some(u) if !(u.is_finite() && u > 0.0) => {
+            err("model.u_max", format!("must be a positive number, got {u}"))
+        }
+        u => Ok(u),
+    }
 }
 
 fn check_radii(m: &RawModel) -> Result<Radii, ScenarioError> {

@@ -30,7 +30,7 @@ use formation_ros::cli::{self, BadInput};
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
-use world_node::commands::{HeldCommands, StepCommands};
+use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
@@ -396,38 +396,6 @@ pub fn refusal_text(c: &Certificate) -> String {
     s
 }
 
-/// Collects every agent's command of step `k` into `inputs` (the rules are
-/// `world_node::commands::StepCommands`).
-async fn collect(
-    io: &mut Io,
-    commands: &mut StepCommands,
-    k: u64,
-    t: f64,
-    inputs: &mut [f64],
-    timeout: f64,
-) -> Result<(), Stop> {
-    commands.begin(k);
-    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
-    while !commands.complete() {
-        match io.next_event(deadline).await {
-            Err(_) => return Err(Stop::Lost(commands.missing_report(t, timeout))),
-            Ok(None) => return Err(Stop::Lost("event channel closed".into())),
-            Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
-            Ok(Some(Event::Cert(_))) => {}
-            Ok(Some(Event::Cmd(i, m))) => {
-                let dim = m.u.len();
-                if commands
-                    .offer(i, &m)
-                    .map_err(|e| Stop::Lost(e.to_string()))?
-                {
-                    inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
 async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
@@ -470,6 +438,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         mut recorder,
         metrics,
         formation,
+        rejections,
         ..
     } = run;
     if let Err(e) = recorder.finish() {
@@ -488,7 +457,15 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     };
     let stop = (!reason.is_empty()).then(|| reason.clone());
     let elapsed = started.elapsed().as_secs_f64();
-    let summary = summarize(&scenario, &settings, &world, &metrics, stop, elapsed);
+    let mut summary = summarize(&scenario, &settings, &world, &metrics, stop, elapsed);
+    summary.rejected_commands = rejections.by_agent();
+    if rejections.total() > 0 {
+        tracing::warn!(
+            "world: {} commands rejected: {:?}",
+            rejections.total(),
+            summary.rejected_commands
+        );
+    }
     if let Err(e) = write_summary(&args.out, &summary) {
         tracing::error!("{e}");
     }
@@ -551,6 +528,9 @@ struct Run<'a> {
     /// Every agent's input, agent-major: u_i is `inputs[i * dim..(i + 1) * dim]`.
     inputs: Vec<f64>,
     formation: Vec<(usize, usize)>,
+    /// What a valid command satisfies (`model.u_max`, else `agent_node::input_bound`).
+    limits: Limits,
+    rejections: Rejections,
     args: &'a RunArgs,
     settings: &'a RunSettings,
 }
@@ -575,6 +555,17 @@ impl<'a> Run<'a> {
         world.set_dt(settings.dt);
         let recorder = Recorder::new(Some(&args.out), n, dim, settings.record_every)?;
         let metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
+        let u_max = scenario
+            .u_max
+            .unwrap_or_else(|| agent_node::input_bound(scenario, &settings.theta));
+        tracing::info!(
+            "world: commands with |u_i| > {u_max:e} are rejected ({})",
+            if scenario.u_max.is_some() {
+                "model.u_max"
+            } else {
+                "derived bound"
+            }
+        );
         Ok(Run {
             io,
             world,
@@ -582,6 +573,8 @@ impl<'a> Run<'a> {
             metrics,
             inputs: vec![0.0; n * dim],
             formation: scenario.formation_edges.clone(),
+            limits: Limits { dim, u_max },
+            rejections: Rejections::default(),
             args,
             settings,
         })
@@ -625,6 +618,40 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// Collects every agent's command of the current step into `inputs` (the rules are
+    /// `world_node::commands::StepCommands`); rejected commands are counted, never fatal.
+    async fn collect(&mut self, commands: &mut StepCommands, timeout: f64) -> Result<(), Stop> {
+        let (k, t) = (self.world.step_index(), self.world.time());
+        commands.begin(k);
+        let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
+        while !commands.complete() {
+            match self.io.next_event(deadline).await {
+                Err(_) => return Err(Stop::Lost(commands.missing_report(t, timeout))),
+                Ok(None) => return Err(Stop::Lost("event channel closed".into())),
+                Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
+                Ok(Some(Event::Cert(_))) => {}
+                Ok(Some(Event::Cmd(i, m))) => match commands.offer(i, &m) {
+                    Ok(true) => self.apply(i, &m.u),
+                    Ok(false) => {}
+                    Err(r) => self.reject(&r),
+                },
+            }
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, i: usize, u: &[f64]) {
+        let dim = self.limits.dim;
+        self.inputs[i * dim..(i + 1) * dim].copy_from_slice(u);
+    }
+
+    /// Counts a rejected command; logs the first of each agent and reason.
+    fn reject(&mut self, r: &Rejection) {
+        if self.rejections.count(r) {
+            tracing::warn!("world: {r} (more of this agent and reason are only counted)");
+        }
+    }
+
     /// One exact ZOH step with the current inputs; a non-finite input stops the run
     /// (`sender` says whose, as the mode knows it).
     fn advance(&mut self, sender: &str) -> Result<(), Stop> {
@@ -653,7 +680,7 @@ impl<'a> Run<'a> {
     /// Publish step k, wait for every agent's command of step k, integrate; bit-identical to
     /// `simulate` (module docs).
     async fn lockstep(&mut self) -> Result<(), Stop> {
-        let mut commands = StepCommands::new(self.world.n_agents(), self.world.dimension());
+        let mut commands = StepCommands::new(self.world.n_agents(), self.limits);
         loop {
             let k = self.world.step_index();
             if k > 0 {
@@ -665,8 +692,7 @@ impl<'a> Run<'a> {
             } else {
                 self.args.step_timeout
             };
-            let t = self.world.time();
-            collect(&mut self.io, &mut commands, k, t, &mut self.inputs, timeout).await?;
+            self.collect(&mut commands, timeout).await?;
             if k == self.settings.steps {
                 return self.record_last();
             }
@@ -677,14 +703,13 @@ impl<'a> Run<'a> {
     /// After every agent's first command, integrate at `--realtime-factor` with the latest
     /// commands held (zero-order hold).
     async fn realtime(&mut self) -> Result<(), Stop> {
-        let (n, dim) = (self.world.n_agents(), self.world.dimension());
+        let n = self.world.n_agents();
         let args = self.args;
-        let mut first = StepCommands::new(n, dim);
-        let startup = args.startup_timeout;
-        collect(&mut self.io, &mut first, 0, 0.0, &mut self.inputs, startup).await?;
+        let mut first = StepCommands::new(n, self.limits);
+        self.collect(&mut first, args.startup_timeout).await?;
         let period = Duration::from_secs_f64(self.settings.dt / args.realtime_factor);
         let start = tokio::time::Instant::now();
-        let mut held = HeldCommands::new(n, dim, Instant::now());
+        let mut held = HeldCommands::new(n, self.limits, Instant::now());
         let silence = Duration::from_secs_f64(args.step_timeout);
         let mut late_steps = 0u64;
         let mut stale = 0u64;
@@ -725,13 +750,14 @@ impl<'a> Run<'a> {
 
     /// Every command that arrived since the last step, held per agent (real time).
     fn take_latest_commands(&mut self, held: &mut HeldCommands) -> Result<(), Stop> {
-        let dim = self.world.dimension();
         loop {
             match self.io.rx.try_recv() {
                 Ok(Event::Cmd(i, m)) => {
                     let k = self.world.step_index();
-                    if held.offer(i, &m, k, Instant::now()).map_err(lost)? {
-                        self.inputs[i * dim..(i + 1) * dim].copy_from_slice(&m.u);
+                    match held.offer(i, &m, k, Instant::now()) {
+                        Ok(true) => self.apply(i, &m.u),
+                        Ok(false) => {}
+                        Err(r) => self.reject(&r),
                     }
                 }
                 Ok(Event::Cert(_)) => {}

@@ -1,0 +1,118 @@
+//! No sample can corrupt the run or end it for everyone: an rclpy publisher injects forged
+//! commands (NaN, 1e300, wrong length, wrong id, a step 10^9 ahead; 10 of each) on
+//! `/formation/agent_1/cmd` of a running Example 2. Every one is rejected and counted per
+//! reason in `summary.json`, the run completes, and in lockstep it still equals
+//! `world_node simulate` bit for bit.
+
+mod common;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use common::*;
+use serde_json::Value;
+
+const KINDS: [&str; 5] = [
+    "non_finite",
+    "too_large",
+    "wrong_size",
+    "wrong_id",
+    "future_step",
+];
+const PER_KIND: u64 = 10;
+
+fn venv_python() -> PathBuf {
+    let py = root().join(".venv/bin/python");
+    assert!(
+        py.exists(),
+        "{} is missing: run launch_scripts/setup_venv.sh",
+        py.display()
+    );
+    py
+}
+
+/// Launches Example 2 with `args` and injects the forged commands beside it.
+fn run_with_forgery(name: &str, args: &str) -> (PathBuf, String) {
+    let out = out_dir(name);
+    let script = format!(
+        r#"
+O={out}
+"$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O" \
+    {args} >"$O.launch.log" 2>&1 &
+L=$!
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 inject-commands --agent 1 --count {PER_KIND} \
+    >"$O.inject.json" 2>"$O.inject.err"; echo $? >"$O.inject.rc"
+wait $L; echo $? >"$O.rc"
+"#,
+        out = out.display(),
+        py = venv_python().display(),
+    );
+    let o = in_netns(&script, Duration::from_secs(300));
+    let file = |ext: &str| std::fs::read_to_string(format!("{}.{ext}", out.display()));
+    let ctx = format!(
+        "stderr:\n{}\nlaunch.log:\n{}\ninject: {} {}",
+        String::from_utf8_lossy(&o.stderr),
+        file("launch.log").unwrap_or_default(),
+        file("inject.json").unwrap_or_default(),
+        file("inject.err").unwrap_or_default(),
+    );
+    assert_eq!(file("inject.rc").unwrap_or_default().trim(), "0", "{ctx}");
+    assert_eq!(file("rc").unwrap_or_default().trim(), "0", "{ctx}");
+    (out, ctx)
+}
+
+fn assert_all_rejected(summary: &Value, ctx: &str) {
+    let rejected = &summary["rejected_commands"];
+    for kind in KINDS {
+        assert_eq!(
+            rejected["agent_1"][kind].as_u64(),
+            Some(PER_KIND),
+            "{kind}: {rejected}\n{ctx}"
+        );
+    }
+    let others: Vec<&String> = rejected
+        .as_object()
+        .expect("rejected_commands")
+        .keys()
+        .filter(|k| *k != "agent_1")
+        .collect();
+    assert!(others.is_empty(), "{rejected}");
+}
+
+#[test]
+fn forged_commands_are_rejected_in_lockstep_and_the_run_equals_simulate() {
+    let (out, ctx) = run_with_forgery("forged_commands_lockstep", "--mode lockstep");
+    let s = read_json(&out.join("summary.json"));
+    assert_all_rejected(&s, &ctx);
+    let sim_out = out_dir("forged_commands_lockstep_simulate");
+    let reference = simulate("scenarios/example2.toml", &sim_out, &[]);
+    for key in [
+        "final_positions",
+        "final_velocities",
+        "steps",
+        "max_input_norm",
+    ] {
+        assert_eq!(s[key], reference[key], "{key} differs from simulate");
+    }
+    let a = std::fs::read(out.join("trajectory.csv")).unwrap();
+    let b = std::fs::read(sim_out.join("trajectory.csv")).unwrap();
+    assert!(a == b, "trajectory.csv differs from world_node simulate's");
+    let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
+    assert!(report.contains("REJECTED        agent_1: "), "{report}");
+}
+
+#[test]
+fn forged_commands_are_rejected_in_real_time_and_the_objectives_hold() {
+    let (out, ctx) = run_with_forgery(
+        "forged_commands_realtime",
+        "--mode realtime --realtime-factor 4 --t-final 20",
+    );
+    let s = read_json(&out.join("summary.json"));
+    assert_all_rejected(&s, &ctx);
+    assert_safe_and_connected(&s, &ctx);
+    let max_u = s["max_input_norm"].as_f64().unwrap();
+    assert!(
+        max_u < 1e3,
+        "a forged input was applied: max |u_i| = {max_u}"
+    );
+}
