@@ -35,6 +35,7 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 
 import argparse  # noqa: E402
+import hashlib  # noqa: E402
 import importlib  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
@@ -166,6 +167,10 @@ def cmd_publish_certificate(node, args):
     msg = Certificate()
     msg.header.frame_id = "rclpy"
     msg.scenario = args.scenario
+    # The certificate names the file it certifies; nodes ignore one for another scenario.
+    if args.scenario_file:
+        with open(args.scenario_file, "rb") as f:
+            msg.scenario_digest = hashlib.sha256(f.read()).hexdigest()
     msg.certified = not args.refused
     msg.verdict = "refuted" if args.refused else "certified"
     msg.reason = "published by inspect.py (rclpy)" if args.refused else ""
@@ -250,6 +255,7 @@ def main():
     pc = sub.add_parser("publish-certificate", help="publish a Certificate from rclpy")
     pc.add_argument("--refused", action="store_true")
     pc.add_argument("--scenario", default="external")
+    pc.add_argument("--scenario-file", help="the scenario file certified (its SHA-256 goes into the message)")
     pc.add_argument("--marker", default="", help="free text copied into report_json")
     pi = sub.add_parser("inject-commands", help="publish forged commands on an agent's cmd topic")
     pi.add_argument("--agent", type=int, default=1)

@@ -6,7 +6,8 @@
 //! - rclpy decodes AgentState with the right values (equal to the world's trajectory row
 //!   of the same step) and the Certificate with the certifier's numbers;
 //! - a Certificate published by rclpy is received by the Rust world and agents: with no
-//!   certifier process, the run starts on it and completes.
+//!   certifier process, the run starts on it and completes; one whose scenario digest is
+//!   another file's (Example 3's) is ignored.
 //!
 //! Skips only when the venv is absent and FORMATION_REQUIRE_RCLPY is unset (CI sets it).
 
@@ -321,9 +322,16 @@ O={out}
 "$ROOT/launch_scripts/launch.sh" --no-build --no-certifier --scenario "$ROOT/scenarios/example2.toml" \
     --out "$O/run" --mode lockstep --t-final 2 >"$O/launch.log" 2>&1 &
 L=$!
-{py} "$ROOT/launch_scripts/inspect.py" --timeout 90 publish-certificate --scenario example2 --marker {marker} \
+# First a certificate of another scenario (Example 3's file): the world must ignore it.
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 90 publish-certificate --scenario example3 \
+    --scenario-file "$ROOT/scenarios/example3.toml" --marker foreign >"$O/foreign.json" 2>"$O/foreign.err" &
+F=$!
+for i in $(seq 1 600); do grep -q "ignored a certificate" "$O/run/logs/world.log" 2>/dev/null && break; sleep 0.1; done
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 90 publish-certificate --scenario example2 \
+    --scenario-file "$ROOT/scenarios/example2.toml" --marker {marker} \
     >"$O/pub.json" 2>"$O/pub.err"; echo $? >"$O/pub.rc"
 wait $L; echo $? >"$O/launch.rc"
+wait $F
 "#,
         out = out.display(),
         py = py.display(),
@@ -337,7 +345,11 @@ wait $L; echo $? >"$O/launch.rc"
     );
     assert_eq!(read_code(&out.join("launch.rc")), 0, "{ctx}");
     assert!(world_log.contains("certificate received"), "{ctx}");
-    // The world stored the report it received: the one rclpy sent.
+    assert!(
+        world_log.contains("ignored a certificate for 'example3': its scenario digest"),
+        "{ctx}"
+    );
+    // The world stored the report it accepted: the one rclpy sent for this scenario.
     let received = read_json(&out.join("run/certificate.json"));
     assert_eq!(received["source"], "rclpy", "{received}");
     assert_eq!(received["marker"], marker.as_str());

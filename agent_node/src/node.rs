@@ -224,6 +224,13 @@ impl AgentNode {
 
     fn on_certificate(&mut self, c: &Certificate, actions: &mut Vec<Action>) {
         let id = self.me + 1;
+        if let Some(why) = self.scenario.foreign_certificate(&c.scenario_digest) {
+            actions.push(Action::Warn(format!(
+                "agent {id}: ignored a certificate for '{}': {why}",
+                c.scenario
+            )));
+            return;
+        }
         if c.certified {
             if !self.certified {
                 actions.push(Action::Info(format!(
@@ -458,6 +465,7 @@ mod tests {
 
     fn certificate(certified: bool) -> Certificate {
         Certificate {
+            scenario_digest: example2().digest,
             certified,
             verdict: if certified { "certified" } else { "refuted" }.into(),
             reason: if certified {
@@ -539,6 +547,34 @@ mod tests {
         let out = a.handle(Event::Certificate(certificate(false)));
         assert!(matches!(out.as_slice(), [Action::Warn(w)] if w.contains("--allow-uncertified")));
         assert_eq!(published(&feed_step(&mut a, &s, 0)).len(), 1);
+    }
+
+    #[test]
+    fn a_certificate_for_another_scenario_is_ignored() {
+        let s = example2();
+        let mut a = agent(Mode::Lockstep);
+        feed_step(&mut a, &s, 0);
+        let foreign = Certificate {
+            scenario_digest: "0".repeat(64),
+            ..certificate(true)
+        };
+        let out = a.handle(Event::Certificate(foreign));
+        assert!(published(&out).is_empty(), "{out:?}");
+        assert!(matches!(&out[..], [Action::Warn(w)] if w.contains("ignored a certificate")));
+        assert!(!a.certified());
+        // Not a refusal either: this run's certificate still counts when it comes.
+        let refused_elsewhere = Certificate {
+            scenario_digest: String::new(),
+            ..certificate(false)
+        };
+        assert!(!a
+            .handle(Event::Certificate(refused_elsewhere))
+            .iter()
+            .any(|x| matches!(x, Action::Exit(_))));
+        assert_eq!(
+            published(&a.handle(Event::Certificate(certificate(true)))).len(),
+            1
+        );
     }
 
     #[test]

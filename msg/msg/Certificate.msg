@@ -3,6 +3,9 @@
 std_msgs/Header header
 # Scenario name.
 string scenario
+# SHA-256 (hex) of the scenario file certified: a node ignores a certificate whose digest is
+# not its own scenario's (it is not this run's certificate).
+string scenario_digest
 # True when G(t0, theta) is certified connected on all of Omega; control is gated on it.
 bool certified
 # Short verdict, e.g. "certified" or "refuted".

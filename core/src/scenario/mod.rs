@@ -56,7 +56,9 @@ impl Scenario {
             };
             err(field, e.message().to_string())
         })?;
-        validate::build(raw)
+        let mut scenario = validate::build(raw)?;
+        scenario.digest = digest(text);
+        Ok(scenario)
     }
 
     /// Number of agents N.
@@ -106,9 +108,58 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// Why a certificate carrying `digest` is not this scenario's (`None` when it is): a
+    /// certificate certifies one scenario file, named by its SHA-256.
+    pub fn foreign_certificate(&self, digest: &str) -> Option<String> {
+        (digest != self.digest).then(|| {
+            let shown = if digest.is_empty() { "none" } else { digest };
+            format!(
+                "its scenario digest {shown} is not this scenario's ({})",
+                self.digest
+            )
+        })
+    }
+}
+
+/// SHA-256 of `text`, lower-case hex.
+pub fn digest(text: &str) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_digest_is_sha256_of_the_text() {
+        assert_eq!(
+            digest("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        let text = include_str!("../../../scenarios/example2.toml");
+        let s = Scenario::from_toml_str(text).unwrap();
+        assert_eq!(s.digest, digest(text));
+        let other = Scenario::from_toml_str(&text.replace("name = \"example2\"", "name = \"x\""));
+        let other = other.unwrap();
+        assert_ne!(other.digest, s.digest);
+        assert_eq!(s.foreign_certificate(&s.digest), None);
+        let why = s.foreign_certificate(&other.digest).unwrap();
+        assert!(
+            why.contains(&other.digest) && why.contains(&s.digest),
+            "{why}"
+        );
+        assert!(s.foreign_certificate("").unwrap().contains("digest none"));
+    }
 }

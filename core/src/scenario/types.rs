@@ -102,4 +102,7 @@ pub struct Scenario {
     pub record_every: usize,
     /// Findings that do not refuse the scenario (Assumption 3, errata item 3).
     pub warnings: Vec<String>,
+    /// SHA-256 of the scenario text, hex: a certificate carries the digest of the file it
+    /// certifies, and a node ignores a certificate for another scenario.
+    pub digest: String,
 }

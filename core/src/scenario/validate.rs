@@ -44,6 +44,7 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
         t_final,
         record_every,
         warnings: Vec::new(),
+        digest: String::new(),
     };
     check_formation_geometry(&scenario)?;
     check_initial_separation(&scenario)?;

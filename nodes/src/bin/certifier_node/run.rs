@@ -62,13 +62,14 @@ fn reason(r: &CertificateReport) -> String {
 }
 
 /// The message for a report.
-pub fn to_message(r: &CertificateReport) -> Certificate {
+pub fn to_message(r: &CertificateReport, scenario_digest: &str) -> Certificate {
     Certificate {
         header: Header {
             stamp: Time::from_secs_f64(0.0),
             frame_id: String::new(),
         },
         scenario: r.scenario.clone(),
+        scenario_digest: scenario_digest.to_string(),
         certified: r.certified,
         verdict: r.verdict.to_string(),
         reason: reason(r),
@@ -138,6 +139,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     );
     let started = Instant::now();
     // The SDP is CPU-bound: off the event loop, so signals are still handled.
+    let digest = scenario.digest.clone();
     let solve = tokio::task::spawn_blocking(move || certify(&scenario, &CertifyOptions::default()));
     tokio::pin!(solve);
     let report = loop {
@@ -180,7 +182,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
             tracing::warn!("--json-out {}: {e}", path.display());
         }
     }
-    let msg = to_message(&report);
+    let msg = to_message(&report, &digest);
     if !report.certified {
         tracing::warn!(
             "certifier: REFUSED: {}; witness theta = {:?} (lambda_2 = {})",

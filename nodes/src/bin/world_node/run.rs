@@ -338,7 +338,13 @@ impl Io {
 }
 
 /// Waits for a certificate. Ok(()) when certified (or allowed to run without).
-async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -> Result<(), Stop> {
+async fn await_certificate(
+    io: &mut Io,
+    scenario: &Scenario,
+    allow: bool,
+    timeout: f64,
+    out: &Path,
+) -> Result<(), Stop> {
     if allow {
         return Ok(());
     }
@@ -357,6 +363,10 @@ async fn await_certificate(io: &mut Io, allow: bool, timeout: f64, out: &Path) -
             // No control before the certificate; kept for step 0.
             Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
             Ok(Some(Event::Cert(c))) => {
+                if let Some(why) = scenario.foreign_certificate(&c.scenario_digest) {
+                    tracing::warn!("world: ignored a certificate for '{}': {why}", c.scenario);
+                    continue;
+                }
                 if let Err(e) = ros::publish(&io.certificate, c.clone()).await {
                     tracing::warn!("world: the certificate is not relayed: {e}");
                 }
@@ -423,7 +433,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         settings.theta
     );
 
-    let mut outcome = run.start().await;
+    let mut outcome = run.start(&scenario).await;
     let run_started = Instant::now();
     if outcome.is_ok() {
         outcome = match args.mode {
@@ -582,13 +592,14 @@ impl<'a> Run<'a> {
 
     /// Step 0 for everyone to see (and inspect.py) while the certificate is pending, then the
     /// certificate.
-    async fn start(&mut self) -> Result<(), Stop> {
+    async fn start(&mut self, scenario: &Scenario) -> Result<(), Stop> {
         self.publish_step().await?;
         self.publish_graph(GraphState::STATUS_WAITING_FOR_CERTIFICATE)
             .await?;
         let a = self.args;
         await_certificate(
             &mut self.io,
+            scenario,
             a.allow_uncertified,
             a.certificate_timeout,
             &a.out,
