@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Launches the distributed formation system: the certifier, the world and one agent_node
-# process per agent; waits for the world to finish; shuts everything down (also on Ctrl-C,
-# SIGTERM, or when a process dies); leaves DIR/summary.json, DIR/trajectory.csv,
+# process per agent; waits for the world to finish; restarts an agent or a certifier (before
+# its verdict) that crashed; shuts everything down (also on Ctrl-C, SIGTERM, or when a
+# process is lost for good); leaves DIR/summary.json, DIR/trajectory.csv,
 # DIR/logs/*.log and a one-screen DIR/report.txt (also printed).
 #
 # Usage:
@@ -9,6 +10,7 @@
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
+#       [--no-respawn] [--max-restarts K]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -17,6 +19,11 @@
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
 #                       rclpy publisher in the interoperability test).
 #   --without-agent I   do not start agent I (to exercise the lost-agent report).
+#   --no-respawn        do not restart crashed processes (fail fast: the world names the
+#                       lost agent at its step timeout).
+#   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
+#                       with 1 while the world runs; an agent (re)joins from the latched state,
+#                       neighbour set and certificate. The world itself is not restarted yet.
 #
 # Exit status: the world's, or 2 for a bad launch.sh argument, 5 when the certifier died
 # without a verdict, 124 when --timeout expired: the system's one table, printed by
@@ -32,6 +39,7 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
+RESPAWN=1 MAX_RESTARTS=3
 WORLD_EXTRA=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -44,6 +52,8 @@ while [[ $# -gt 0 ]]; do
     --no-certifier) CERTIFIER=0; shift ;;
     --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
+    --no-respawn) RESPAWN=0; shift ;;
+    --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; MAX_RESTARTS="$2"; shift 2 ;;
     --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt|--clock-every|--graph-every|--prefetch-margin)
       [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -56,6 +66,7 @@ done
 [[ "$MODE" == lockstep || "$MODE" == realtime ]] || die "--mode: expected lockstep or realtime, got '$MODE'"
 [[ "$TIMEOUT" =~ ^[0-9]+$ && "$TIMEOUT" -gt 0 ]] || die "--timeout: expected a positive integer, got '$TIMEOUT'"
 [[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
+[[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -98,14 +109,50 @@ ALLOW_FLAG=()
 
 declare -A PID_OF=()   # name -> pid
 declare -A CODE_OF=()  # name -> exit code
+declare -A CMD_OF=()   # name -> its command line, quoted (to restart it)
+declare -A RESTARTS_OF=()  # name -> restarts so far
+RESTARTS=()            # one JSON object per restart, for processes.json and the report
 NAMES=()
 STOPPING=0
 
 start() { # name, command...
   local name="$1"; shift
+  CMD_OF[$name]="$(printf '%q ' "$@")"
   "$@" >"$OUT/logs/$name.log" 2>&1 &
   PID_OF[$name]=$!
   NAMES+=("$name")
+}
+
+# A crash: ended by a signal, or with 1 (any other failure), while the run goes on. An
+# agent's own ends (0 finished, 2 bad input, 4/6 refused, 5 lost the world) are not crashes.
+crashed() { [[ "$1" == "$EXIT_FAILURE" || "$1" -ge 128 ]]; }
+
+restart() { # name code: start the same command again, its log appended
+  local name="$1" code="$2" now
+  now=$(( ($(date +%s%N) - START_NS) / 1000000 ))
+  RESTARTS_OF[$name]=$(( ${RESTARTS_OF[$name]:-0} + 1 ))
+  printf -v entry '{"name": "%s", "exit_code": %s, "at_seconds": %d.%03d}' \
+    "$name" "$code" $((now / 1000)) $((now % 1000))
+  RESTARTS+=("$entry")
+  echo "launch.sh: $name crashed (exit $code); restart ${RESTARTS_OF[$name]} of $MAX_RESTARTS" >&2
+  echo "=== launch.sh: restarted after exit $code ===" >>"$OUT/logs/$name.log"
+  eval "${CMD_OF[$name]}" >>"$OUT/logs/$name.log" 2>&1 &
+  PID_OF[$name]=$!
+  unset "CODE_OF[$name]"
+}
+
+# Restarts every crashed agent, and a certifier that crashed before the world had its
+# certificate, within --max-restarts.
+respawn() {
+  [[ $RESPAWN -eq 1 && $STOPPING -eq 0 ]] || return 0
+  local name c
+  for name in "${NAMES[@]}"; do
+    [[ "$name" == world ]] && continue
+    c="${CODE_OF[$name]:-}"
+    [[ -n "$c" ]] && crashed "$c" || continue
+    [[ "$name" == certifier && -e "$OUT/certificate.json" ]] && continue
+    (( ${RESTARTS_OF[$name]:-0} < MAX_RESTARTS )) && restart "$name" "$c"
+  done
 }
 
 alive() { kill -0 "$1" 2>/dev/null; }
@@ -175,6 +222,7 @@ CERT_DIED=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
   [[ -n "${CODE_OF[world]:-}" ]] && break
+  respawn
   # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
   # a certificate that never comes: stop the run. Once the world has the certificate
   # (certificate.json, written after the world relays it, latched, to later joiners) the
@@ -222,6 +270,7 @@ WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
   WALL_MS=$(( (END_NS - START_NS) / 1000000 ))
   printf '  "wall_seconds": %d.%03d,\n' $((WALL_MS / 1000)) $((WALL_MS % 1000))
   echo "  \"exit_code\": $WORLD_CODE,"
+  echo "  \"restarts\": [$(IFS=,; echo "${RESTARTS[*]}")],"
   echo "  \"exit_codes\": {"
   sep=""
   for name in "${NAMES[@]}"; do printf '%s    "%s": %s' "$sep" "$name" "${CODE_OF[$name]:-null}"; sep=$',\n'; done

@@ -1,6 +1,7 @@
 //! A run that loses an agent ends, never hangs, and the report names the agent and the step:
 //! - an agent that never starts (step 0, `--without-agent`);
-//! - an agent killed (SIGKILL) in the middle of a lockstep run.
+//! - an agent killed (SIGKILL) in the middle of a lockstep run, with `--no-respawn` (by
+//!   default launch.sh restarts it: `ros_crashed_agent_is_restarted`).
 
 mod common;
 
@@ -40,7 +41,7 @@ fn agent_killed_mid_run_is_named_with_its_step() {
         r#"
 O={out}
 "$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O" \
-    --step-timeout 3 >"$O.launch.log" 2>&1 &
+    --step-timeout 3 --no-respawn >"$O.launch.log" 2>&1 &
 L=$!
 for i in $(seq 1 600); do
   [[ $(stat -c %s "$O/trajectory.csv" 2>/dev/null || echo 0) -gt 100000 ]] && break

@@ -77,6 +77,7 @@ pub fn render(
         ),
     );
     exit_code_line(&mut out, &procs["exit_codes"]);
+    restarts_line(&mut out, &procs["restarts"]);
     line(
         &mut out,
         format!("  files           {dir}/summary.json, trajectory.csv, logs/, report.txt"),
@@ -166,6 +167,25 @@ fn summary_lines(out: &mut String, s: &Value) {
         out,
         format!("  max |u_i|       {}", fixed(&s["max_input_norm"], 4)),
     );
+}
+
+/// Every crash and restart launch.sh made, with the crash's exit code and time.
+fn restarts_line(out: &mut String, restarts: &Value) {
+    let Some(list) = restarts.as_array().filter(|l| !l.is_empty()) else {
+        return;
+    };
+    let items: Vec<String> = list
+        .iter()
+        .map(|r| {
+            format!(
+                "{} (exit {} at {} s)",
+                r["name"].as_str().unwrap_or("?"),
+                r["exit_code"],
+                fixed(&r["at_seconds"], 3)
+            )
+        })
+        .collect();
+    line(out, format!("  restarts        {}", items.join(", ")));
 }
 
 fn exit_code_line(out: &mut String, codes: &Value) {
@@ -329,6 +349,19 @@ formation run: 6 agents, 8 processes, mode lockstep, isolated
         );
         let clean = json!({"steps": 10, "dt": 0.01, "t_final": 0.1, "rejected_commands": {}});
         assert!(!render("d", &procs(), Some(&clean), None, None).contains("REJECTED"));
+    }
+
+    #[test]
+    fn restarts_are_listed_with_their_exit_code_and_time() {
+        let mut p = procs();
+        p["restarts"] = json!([{"name": "agent_3", "exit_code": 137, "at_seconds": 2.5},
+                               {"name": "certifier", "exit_code": 1, "at_seconds": 0.25}]);
+        let r = render("d", &p, None, None, None);
+        assert!(
+            r.contains("  restarts        agent_3 (exit 137 at 2.500 s), certifier (exit 1 at 0.250 s)\n"),
+            "{r}"
+        );
+        assert!(!render("d", &procs(), None, None, None).contains("restarts"));
     }
 
     #[test]
