@@ -55,9 +55,16 @@ touch "$O.left"
             String::from_utf8_lossy(&o.stderr),
             file("launch.log").unwrap_or_default()
         );
-        assert!(file("killed").is_ok(), "agent {agent} was not killed\n{ctx}");
+        assert!(
+            file("killed").is_ok(),
+            "agent {agent} was not killed\n{ctx}"
+        );
         assert_eq!(file("rc").unwrap_or_default().trim(), "0", "{ctx}");
-        assert_eq!(file("left").unwrap_or_default().trim(), "", "processes left\n{ctx}");
+        assert_eq!(
+            file("left").unwrap_or_default().trim(),
+            "",
+            "processes left\n{ctx}"
+        );
 
         let procs = read_json(&out.join("processes.json"));
         let restarts = procs["restarts"].as_array().expect("restarts");
@@ -72,11 +79,22 @@ touch "$O.left"
         );
 
         let s = read_json(&out.join("summary.json"));
-        for key in ["final_positions", "final_velocities", "steps", "edge_events"] {
-            assert_eq!(s[key], reference[key], "seed {seed}: {key} differs from simulate");
+        for key in [
+            "final_positions",
+            "final_velocities",
+            "steps",
+            "edge_events",
+        ] {
+            assert_eq!(
+                s[key], reference[key],
+                "seed {seed}: {key} differs from simulate"
+            );
         }
         let csv = std::fs::read(out.join("trajectory.csv")).unwrap();
-        assert!(csv == reference_csv, "seed {seed}: trajectory.csv differs from simulate's");
+        assert!(
+            csv == reference_csv,
+            "seed {seed}: trajectory.csv differs from simulate's"
+        );
     }
 }
 

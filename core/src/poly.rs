@@ -19,6 +19,18 @@ pub struct Poly {
     terms: BTreeMap<Monomial, f64>,
 }
 
+/// Deepest nesting of parentheses and signs the parser accepts: it recurses on them, and a
+/// deeper text (10^5 parentheses) would overflow the stack.
+pub const MAX_NESTING: usize = 200;
+
+/// Largest degree of any polynomial the parser builds, checked before a product or power is
+/// expanded (`((1 + t1)^64)^64` is refused, not computed).
+pub const MAX_DEGREE: u32 = 64;
+
+/// Most terms of any polynomial the parser builds, bounded before a product or power is
+/// expanded (by the number of monomials of that degree, and by the product of the term counts).
+pub const MAX_TERMS: usize = 10_000;
+
 /// A polynomial text that does not parse: `position` is the 1-based character column.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("at column {position}: {message}")]
@@ -143,6 +155,7 @@ impl Poly {
             chars: text.chars().collect(),
             pos: 0,
             names,
+            depth: 0,
         };
         parser.skip_ws();
         if parser.peek().is_none() {
@@ -251,6 +264,21 @@ struct Parser<'a> {
     chars: Vec<char>,
     pos: usize,
     names: &'a [String],
+    /// Current nesting of parentheses and unary signs (see [`MAX_NESTING`]).
+    depth: usize,
+}
+
+/// The number of monomials of degree <= `degree` in `nvars` variables, C(degree + nvars,
+/// nvars), saturating at `usize::MAX`.
+fn monomials_up_to(degree: u32, nvars: usize) -> usize {
+    let mut c: u128 = 1;
+    for k in 1..=nvars as u128 {
+        c = c * (degree as u128 + k) / k;
+        if c > usize::MAX as u128 {
+            return usize::MAX;
+        }
+    }
+    c as usize
 }
 
 impl Parser<'_> {
@@ -285,6 +313,43 @@ impl Parser<'_> {
         self.names.len()
     }
 
+    /// Refuses a polynomial of `degree` with at most `terms` terms above the limits, before
+    /// it is built.
+    fn check_size(&self, at: usize, degree: u64, terms: usize) -> Result<(), PolyParseError> {
+        let error = |message: String| PolyParseError {
+            position: at + 1,
+            message,
+        };
+        if degree > u64::from(MAX_DEGREE) {
+            return Err(error(format!(
+                "the expanded polynomial has degree {degree}, above the limit {MAX_DEGREE}"
+            )));
+        }
+        let bound = terms.min(monomials_up_to(degree as u32, self.nvars()));
+        if bound > MAX_TERMS {
+            return Err(error(format!(
+                "the expanded polynomial may have {bound} terms, above the limit {MAX_TERMS}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Runs `f` one nesting level deeper, refusing texts nested beyond [`MAX_NESTING`].
+    fn nested<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<T, PolyParseError>,
+    ) -> Result<T, PolyParseError> {
+        if self.depth >= MAX_NESTING {
+            return Err(self.error(format!(
+                "nested deeper than {MAX_NESTING} parentheses or signs"
+            )));
+        }
+        self.depth += 1;
+        let out = f(self);
+        self.depth -= 1;
+        out
+    }
+
     /// expr := term (('+' | '-') term)*
     fn expr(&mut self) -> Result<Poly, PolyParseError> {
         let mut acc = self.term()?;
@@ -304,7 +369,12 @@ impl Parser<'_> {
         let mut acc = self.unary()?;
         loop {
             if self.eat('*') {
-                acc = &acc * &self.unary()?;
+                let at = self.pos - 1; // the '*'
+                let rhs = self.unary()?;
+                let degree = u64::from(acc.degree()) + u64::from(rhs.degree());
+                let terms = acc.terms.len().saturating_mul(rhs.terms.len());
+                self.check_size(at, degree, terms)?;
+                acc = &acc * &rhs;
             } else if self.eat('/') {
                 self.skip_ws();
                 let at = self.pos;
@@ -328,10 +398,10 @@ impl Parser<'_> {
     /// unary := ('-' | '+') unary | power
     fn unary(&mut self) -> Result<Poly, PolyParseError> {
         if self.eat('-') {
-            return Ok(-&self.unary()?);
+            return Ok(-&self.nested(Self::unary)?);
         }
         if self.eat('+') {
-            return self.unary();
+            return self.nested(Self::unary);
         }
         self.power()
     }
@@ -361,6 +431,9 @@ impl Parser<'_> {
                 message: format!("exponent {k} is larger than 64"),
             });
         }
+        let degree = u64::from(base.degree()) * u64::from(k);
+        let terms = base.terms.len().saturating_pow(k);
+        self.check_size(start, degree, terms)?;
         Ok(base.pow(k))
     }
 
@@ -369,14 +442,14 @@ impl Parser<'_> {
         self.skip_ws();
         match self.peek() {
             None => Err(self.error("unexpected end of polynomial")),
-            Some('(') => {
-                self.pos += 1;
-                let inner = self.expr()?;
-                if !self.eat(')') {
-                    return Err(self.error("expected ')'"));
+            Some('(') => self.nested(|p| {
+                p.pos += 1;
+                let inner = p.expr()?;
+                if !p.eat(')') {
+                    return Err(p.error("expected ')'"));
                 }
                 Ok(inner)
-            }
+            }),
             Some(c) if c.is_ascii_digit() || c == '.' => self.number(),
             Some(c) if c.is_alphabetic() || c == '_' => self.name(),
             Some(c) => Err(self.error(format!("unexpected '{c}'"))),
@@ -502,6 +575,39 @@ mod tests {
     }
 
     #[test]
+    fn deep_nesting_is_refused_without_recursing_into_it() {
+        let deep = format!("{}t1{}", "(".repeat(100_000), ")".repeat(100_000));
+        let err = Poly::parse(&deep, &names()).unwrap_err();
+        assert_eq!(err.position, MAX_NESTING + 1, "{err}");
+        assert!(err.message.contains("nested deeper than 200"), "{err}");
+        let signs = format!("{}t1", "- ".repeat(100_000));
+        assert!(Poly::parse(&signs, &names())
+            .unwrap_err()
+            .message
+            .contains("nested"));
+        // Within the limit, as before.
+        let ok = format!("{}t1{}", "(".repeat(150), ")".repeat(150));
+        assert_eq!(
+            Poly::parse(&ok, &names()).unwrap(),
+            Poly::parse("t1", &names()).unwrap()
+        );
+    }
+
+    #[test]
+    fn products_and_powers_are_bounded_before_they_are_expanded() {
+        // Degree 64 in two variables: 2145 terms, within the limits, as before.
+        let p = Poly::parse("(1 + t1 + t2)^64", &names()).unwrap();
+        assert_eq!(p.degree(), 64);
+        assert_eq!(p.terms().count(), monomials_up_to(64, 2));
+        // Degree 40 in 4 variables may have C(44, 4) = 135751 terms: refused.
+        let four: Vec<String> = ["a", "b", "c", "d"].map(String::from).to_vec();
+        let err = Poly::parse("(1 + a + b + c + d)^40", &four).unwrap_err();
+        assert!(err.message.contains("may have 135751 terms"), "{err}");
+        assert_eq!(monomials_up_to(3, 0), 1);
+        assert_eq!(monomials_up_to(u32::MAX, 40), usize::MAX);
+    }
+
+    #[test]
     fn errors_name_the_column_and_the_reason() {
         let cases = [
             ("3 + 2*t3", 7, "unknown parameter 't3'"),
@@ -513,6 +619,16 @@ mod tests {
             ("t1 / 0", 6, "division by zero"),
             ("", 1, "empty"),
             ("3 # 4", 3, "unexpected '#'"),
+            (
+                "((1 + t1 + t2)^64)^64",
+                20,
+                "degree 4096, above the limit 64",
+            ),
+            (
+                "(1 + t1)^40 * (1 + t2)^40",
+                13,
+                "degree 80, above the limit 64",
+            ),
         ];
         for (text, column, fragment) in cases {
             let err = Poly::parse(text, &names()).unwrap_err();

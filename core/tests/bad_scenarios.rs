@@ -77,3 +77,15 @@ fn a_missing_file_is_an_error_naming_the_path() {
     assert!(e.field.contains("/nonexistent/x.toml"));
     assert!(e.reason.contains("cannot read"));
 }
+
+#[test]
+fn weights_that_would_exhaust_the_tools_are_refused_with_the_field_and_the_limit() {
+    let deep = format!("{}3 + 2*t1{}", "(".repeat(100_000), ")".repeat(100_000));
+    let huge = "((1 + t1 + t2)^64)^64".to_string();
+    for (weight, reason) in [(deep, "nested deeper than 200"), (huge, "degree 4096")] {
+        let text = BASE.replacen("\"3 + 2*t1\"", &format!("\"{weight}\""), 1);
+        let e = Scenario::from_toml_str(&text).expect_err("refused");
+        assert_eq!(e.field, "graph.edges[0].weight", "{e}");
+        assert!(e.reason.contains(reason), "{e}");
+    }
+}

@@ -358,7 +358,9 @@ formation run: 6 agents, 8 processes, mode lockstep, isolated
                                {"name": "certifier", "exit_code": 1, "at_seconds": 0.25}]);
         let r = render("d", &p, None, None, None);
         assert!(
-            r.contains("  restarts        agent_3 (exit 137 at 2.500 s), certifier (exit 1 at 0.250 s)\n"),
+            r.contains(
+                "  restarts        agent_3 (exit 137 at 2.500 s), certifier (exit 1 at 0.250 s)\n"
+            ),
             "{r}"
         );
         assert!(!render("d", &procs(), None, None, None).contains("restarts"));
