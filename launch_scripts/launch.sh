@@ -10,7 +10,7 @@
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
-#       [--no-respawn] [--max-restarts K]
+#       [--no-respawn] [--max-restarts K] [--force]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -21,6 +21,7 @@
 #   --without-agent I   do not start agent I (to exercise the lost-agent report).
 #   --no-respawn        do not restart crashed processes (fail fast: the world names the
 #                       lost agent at its step timeout).
+#   --force             let the world write a trajectory.csv above 10 GB.
 #   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
 #                       with 1 while the world runs; an agent (re)joins from the latched state,
 #                       neighbour set and certificate. The world itself is not restarted yet.
@@ -53,6 +54,7 @@ while [[ $# -gt 0 ]]; do
     --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
     --no-respawn) RESPAWN=0; shift ;;
+    --force) WORLD_EXTRA+=(--force); shift ;;
     --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; MAX_RESTARTS="$2"; shift 2 ;;
     --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt|--clock-every|--graph-every|--prefetch-margin)
       [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;

@@ -24,6 +24,23 @@ pub struct SimOptions {
     pub record_every: Option<usize>,
     /// Where to write `summary.json` and `trajectory.csv`; nothing is written when `None`.
     pub out_dir: Option<PathBuf>,
+    /// Go on even when `trajectory.csv` would exceed [`MAX_TRAJECTORY_BYTES`].
+    pub force: bool,
+}
+
+/// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
+pub const MAX_TRAJECTORY_BYTES: u64 = 10_000_000_000;
+
+/// Bytes per value of a `trajectory.csv` row, an upper estimate (full-precision floats are
+/// about 20 characters and a comma; Example 2 measures 846 bytes for 37 values).
+const BYTES_PER_VALUE: u64 = 24;
+
+/// About how many bytes `trajectory.csv` of a run takes: one row of t and, per agent,
+/// position, velocity and input, every `record_every` steps plus the last.
+pub fn trajectory_bytes(n_agents: usize, dim: usize, steps: u64, record_every: usize) -> u64 {
+    let rows = steps / record_every.max(1) as u64 + 2;
+    let values = 1 + 3 * (n_agents * dim) as u64;
+    rows.saturating_mul(values).saturating_mul(BYTES_PER_VALUE)
 }
 
 /// The run settings a user may override on the command line, shared by `world_node
@@ -42,6 +59,9 @@ pub struct Overrides {
     /// Write every K-th step to trajectory.csv (default: the scenario's, else 1).
     #[arg(long = "record-every")]
     pub record_every: Option<usize>,
+    /// Write trajectory.csv even when it would exceed 10 GB.
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl Overrides {
@@ -53,6 +73,7 @@ impl Overrides {
             t_final: self.t_final,
             record_every: self.record_every,
             out_dir,
+            force: self.force,
         }
     }
 }
@@ -98,10 +119,27 @@ impl RunSettings {
                 reason: "must be at least 1".into(),
             });
         }
+        let steps = (t_final / dt).round() as u64;
+        let bytes = trajectory_bytes(s.n_agents(), s.dimension, steps, record_every);
+        if o.out_dir.is_some() && !o.force && bytes > MAX_TRAJECTORY_BYTES {
+            return Err(SimError::Setting {
+                flag: if o.t_final.is_some() {
+                    "--t-final"
+                } else {
+                    "simulation.t_final"
+                },
+                reason: format!(
+                    "{steps} steps would write about {:.0} GB of trajectory.csv (limit {} GB): \
+                     raise --record-every, shorten the horizon, or pass --force",
+                    bytes as f64 / 1e9,
+                    MAX_TRAJECTORY_BYTES / 1_000_000_000
+                ),
+            });
+        }
         Ok(RunSettings {
             theta,
             dt,
-            steps: (t_final / dt).round() as u64,
+            steps,
             record_every,
         })
     }
@@ -504,6 +542,29 @@ mod tests {
         });
         assert_eq!(flag, "--dt");
         assert_eq!(RunSettings::resolve(&s, &short(1.0)).unwrap().steps, 100);
+        // 9e6 s at dt = 0.01: about 800 GB of trajectory.csv, refused unless forced or thinned.
+        let long = SimOptions {
+            out_dir: Some(PathBuf::from("unused")),
+            ..short(9e6)
+        };
+        let (flag, reason) = flag_of(long.clone());
+        assert_eq!(flag, "--t-final");
+        assert!(
+            reason.contains("GB of trajectory.csv (limit 10 GB)"),
+            "{reason}"
+        );
+        let forced = SimOptions {
+            force: true,
+            ..long.clone()
+        };
+        assert!(RunSettings::resolve(&s, &forced).is_ok());
+        let thinned = SimOptions {
+            record_every: Some(1000),
+            ..long
+        };
+        assert!(RunSettings::resolve(&s, &thinned).is_ok());
+        // Example 2's own run: 846 bytes a row measured, the estimate is above it.
+        assert!(trajectory_bytes(6, 2, 6000, 1) > 6002 * 846);
     }
 
     #[test]
