@@ -20,7 +20,9 @@
 #                       rclpy publisher in the interoperability test).
 #   --without-agent I   do not start agent I (to exercise the lost-agent report).
 #   --no-respawn        do not restart crashed processes (fail fast: the world names the
-#                       lost agent at its step timeout).
+#                       lost agent at its step timeout). With respawn, an agent the lockstep
+#                       world waited for past --step-timeout (frozen, stuck) is killed and
+#                       restarted (world_node run --stall-grace).
 #   --force             let the world write a trajectory.csv above 10 GB.
 #   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
 #                       with 1 while the world runs; an agent (re)joins from the latched state,
@@ -81,7 +83,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
   # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
@@ -141,6 +143,25 @@ restart() { # name code: start the same command again, its log appended
   eval "${CMD_OF[$name]}" >>"$OUT/logs/$name.log" 2>&1 &
   PID_OF[$name]=$!
   unset "CODE_OF[$name]"
+}
+
+# A lockstep world that timed out waiting for agents names them in OUT/stalled.json (it was
+# given --stall-grace): they are frozen or stuck, so kill them; respawn restarts them.
+declare -A KILLED_FOR=()  # "step:agent" -> 1
+kill_stalled() {
+  [[ $RESPAWN -eq 1 && $STOPPING -eq 0 && -e "$OUT/stalled.json" ]] || return 0
+  local notice step ids id pid
+  notice="$(cat "$OUT/stalled.json" 2>/dev/null)" || return 0
+  step="$(grep -o '"step":[0-9]*' <<<"$notice" | cut -d: -f2)"
+  ids="$(grep -o '"agents":\[[0-9,]*\]' <<<"$notice" | tr -dc '0-9,' | tr ',' ' ')"
+  for id in $ids; do
+    [[ -n "${KILLED_FOR[$step:$id]:-}" ]] && continue
+    KILLED_FOR[$step:$id]=1
+    pid="${PID_OF[agent_$id]:-}"
+    [[ -n "$pid" && -z "${CODE_OF[agent_$id]:-}" ]] || continue
+    echo "launch.sh: the world waits for agent_$id at step $step; SIGKILL to restart it" >&2
+    kill -KILL "$pid" 2>/dev/null
+  done
 }
 
 # Restarts every crashed agent, and a certifier that crashed before the world had its
@@ -210,7 +231,10 @@ echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ -n "${F
 if [[ $CERTIFIER -eq 1 ]]; then
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
 fi
-start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${WORLD_EXTRA[@]}"
+GRACE=()
+[[ $RESPAWN -eq 1 ]] && GRACE=(--stall-grace "$MAX_RESTARTS")
+start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
+  "${GRACE[@]}" "${WORLD_EXTRA[@]}"
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
   start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}"
@@ -224,6 +248,7 @@ CERT_DIED=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
   [[ -n "${CODE_OF[world]:-}" ]] && break
+  kill_stalled
   respawn
   # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
   # a certificate that never comes: stop the run. Once the world has the certificate

@@ -61,6 +61,12 @@ pub struct RunArgs {
     /// agent (realtime) before the run ends naming the agent and the step.
     #[arg(long, default_value_t = 10.0)]
     step_timeout: f64,
+    /// Lockstep: step timeouts granted per run while a supervisor restarts the agents that
+    /// missed one. At a timeout with grace left, the world writes OUT/stalled.json (step and
+    /// agents) and waits another step timeout; launch.sh kills and restarts those agents.
+    /// 0 (the default): the first timeout ends the run, naming the agents.
+    #[arg(long, default_value_t = 0)]
+    stall_grace: u32,
     /// Seconds to wait for every agent's first command (processes start, discovery).
     #[arg(long, default_value_t = 120.0)]
     startup_timeout: f64,
@@ -391,6 +397,13 @@ async fn await_certificate(
     }
 }
 
+/// Writes `text` to `path` through a temporary file and a rename: a reader never sees half.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
+}
+
 /// The refusal in one line: verdict, reason, witness.
 pub fn refusal_text(c: &Certificate) -> String {
     let mut s = format!(
@@ -632,8 +645,50 @@ impl<'a> Run<'a> {
     /// Collects every agent's command of the current step into `inputs` (the rules are
     /// `world_node::commands::StepCommands`); rejected commands are counted, never fatal.
     async fn collect(&mut self, commands: &mut StepCommands, timeout: f64) -> Result<(), Stop> {
-        let (k, t) = (self.world.step_index(), self.world.time());
-        commands.begin(k);
+        commands.begin(self.world.step_index());
+        self.resume_collect(commands, timeout).await
+    }
+
+    /// [`Run::collect`], and at a timeout with `grace` left: name the missing agents in
+    /// OUT/stalled.json for the supervisor (which kills and restarts them) and wait again.
+    /// The commands already in for the step stay in.
+    async fn collect_with_grace(
+        &mut self,
+        commands: &mut StepCommands,
+        timeout: f64,
+        grace: &mut u32,
+    ) -> Result<(), Stop> {
+        let stalled = self.args.out.join("stalled.json");
+        let mut outcome = self.collect(commands, timeout).await;
+        while let Err(Stop::Lost(report)) = &outcome {
+            if *grace == 0 || commands.complete() {
+                break;
+            }
+            *grace -= 1;
+            let missing: Vec<usize> = commands.missing().iter().map(|i| i + 1).collect();
+            let step = self.world.step_index();
+            tracing::warn!(
+                "world: {report}; asking the supervisor to restart agents {missing:?} \
+                 ({} more step timeouts granted)",
+                *grace
+            );
+            let notice = serde_json::json!({"step": step, "agents": missing});
+            if let Err(e) = write_atomically(&stalled, &format!("{notice}\n")) {
+                tracing::warn!("world: {}: {e}", stalled.display());
+            }
+            outcome = self.resume_collect(commands, timeout).await;
+        }
+        let _ = std::fs::remove_file(&stalled);
+        outcome
+    }
+
+    /// Goes on collecting the current step (no `begin`: what is in stays in).
+    async fn resume_collect(
+        &mut self,
+        commands: &mut StepCommands,
+        timeout: f64,
+    ) -> Result<(), Stop> {
+        let t = self.world.time();
         let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
         while !commands.complete() {
             match self.io.next_event(deadline).await {
@@ -692,6 +747,7 @@ impl<'a> Run<'a> {
     /// `simulate` (module docs).
     async fn lockstep(&mut self) -> Result<(), Stop> {
         let mut commands = StepCommands::new(self.world.n_agents(), self.limits);
+        let mut grace = self.args.stall_grace;
         loop {
             let k = self.world.step_index();
             if k > 0 {
@@ -703,7 +759,8 @@ impl<'a> Run<'a> {
             } else {
                 self.args.step_timeout
             };
-            self.collect(&mut commands, timeout).await?;
+            self.collect_with_grace(&mut commands, timeout, &mut grace)
+                .await?;
             if k == self.settings.steps {
                 return self.record_last();
             }
