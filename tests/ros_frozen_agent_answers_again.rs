@@ -14,23 +14,10 @@ const FREEZES: usize = 10;
 
 #[test]
 fn frozen_agent_answers_again_and_the_run_is_unchanged() {
-    let out = out_dir("frozen_agent");
-    let sim_out = out_dir("frozen_agent_simulate");
-    // Progress is read from trajectory.csv's size (about 300 bytes a step, written in 8 kB
-    // blocks): 40 kB more after each freeze is about 130 steps.
-    let script = format!(
+    // Progress is read from trajectory.csv's size (about 850 bytes a step, written in 8 kB
+    // blocks): 40 kB more after each freeze is about 50 steps.
+    let fault = format!(
         r#"
-O={out}
-"$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O" \
-    --step-timeout 5 >"$O.launch.log" 2>&1 &
-L=$!
-grown_past() {{
-  for i in $(seq 1 600); do
-    [[ $(stat -c %s "$O/trajectory.csv" 2>/dev/null || echo 0) -gt $1 ]] && return 0
-    sleep 0.1
-  done
-  return 1
-}}
 if grown_past 50000; then
   P=$(pgrep -P $L -f -- "agent_node --scenario .* --id 3( |$)")
   for k in $(seq 1 {FREEZES}); do
@@ -40,39 +27,21 @@ if grown_past 50000; then
     echo $k >>"$O.freezes"
   done
 fi
-wait $L; echo $? >"$O.rc"
-"#,
-        out = out.display()
+"#
     );
-    let o = in_netns(&script, Duration::from_secs(300));
-    let file = |ext: &str| std::fs::read_to_string(format!("{}.{ext}", out.display()));
-    let ctx = format!(
-        "stderr:\n{}\nlaunch.log:\n{}\nstuck: {:?}",
-        String::from_utf8_lossy(&o.stderr),
-        file("launch.log").unwrap_or_default(),
-        file("stuck").ok()
+    let r = launch_with_fault(
+        "frozen_agent",
+        "--step-timeout 5",
+        &fault,
+        Duration::from_secs(300),
     );
-    let freezes = file("freezes").unwrap_or_default().lines().count();
+    let ctx = format!("{}\nstuck: {:?}", r.ctx, r.marker("stuck"));
+    let freezes = r.marker("freezes").unwrap_or_default().lines().count();
     assert_eq!(
         freezes, FREEZES,
         "the run did not go on after every freeze\n{ctx}"
     );
-    assert_eq!(file("rc").unwrap_or_default().trim(), "0", "{ctx}");
-
-    let distributed = read_json(&out.join("summary.json"));
-    let reference = simulate("scenarios/example2.toml", &sim_out, &[]);
-    for key in [
-        "final_positions",
-        "final_velocities",
-        "steps",
-        "edge_events",
-    ] {
-        assert_eq!(
-            distributed[key], reference[key],
-            "{key} differs from simulate"
-        );
-    }
-    let a = std::fs::read(out.join("trajectory.csv")).unwrap();
-    let b = std::fs::read(sim_out.join("trajectory.csv")).unwrap();
-    assert!(a == b, "trajectory.csv differs from world_node simulate's");
+    assert_eq!(r.rc, "0", "{ctx}");
+    r.assert_nothing_left();
+    assert_equals_simulate(&r.out, "frozen_agent_simulate", &[]);
 }

@@ -301,3 +301,102 @@ pub fn assert_all_exit(l: &Launch, expect: &[(&str, i64)], default: i64) {
         );
     }
 }
+
+/// A lockstep or real-time launch of Example 2 with a fault injected beside it: see
+/// [`launch_with_fault`].
+pub struct FaultRun {
+    pub out: PathBuf,
+    /// launch.sh's exit code, as the script recorded it ("" when it did not get that far).
+    pub rc: String,
+    /// Everything worth seeing when an assertion fails.
+    pub ctx: String,
+}
+
+impl FaultRun {
+    /// The marker file `OUT.EXT` the fault script left, if any.
+    pub fn marker(&self, ext: &str) -> Option<String> {
+        std::fs::read_to_string(format!("{}.{ext}", self.out.display())).ok()
+    }
+
+    /// No node process of the run outlived launch.sh.
+    pub fn assert_nothing_left(&self) {
+        let left = self.marker("left").expect("the script lists what is left");
+        assert_eq!(
+            left, "",
+            "node processes left after launch.sh
+{}",
+            self.ctx
+        );
+    }
+}
+
+/// Runs, in a fresh network namespace, `launch.sh --scenario scenarios/example2.toml --out
+/// target/ros-tests/NAME LAUNCH_ARGS` in the background and then the bash `fault` beside it.
+/// The fault script sees `$O` (the out dir; markers go to `$O.EXT`), `$L` (launch.sh's pid,
+/// the parent of every node process) and `grown_past BYTES` (waits, up to 30 s, until
+/// trajectory.csv is larger: the run is under way); it must not wait for `$L` itself. Then
+/// the script waits for launch.sh and lists the node processes left in the namespace
+/// ([`FaultRun::assert_nothing_left`]).
+pub fn launch_with_fault(
+    name: &str,
+    launch_args: &str,
+    fault: &str,
+    timeout: Duration,
+) -> FaultRun {
+    let out = out_dir(name);
+    let script = format!(
+        r#"
+O={out}
+"$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O" \
+    {launch_args} >"$O.launch.log" 2>&1 &
+L=$!
+grown_past() {{
+  for i in $(seq 1 600); do
+    [[ $(stat -c %s "$O/trajectory.csv" 2>/dev/null || echo 0) -gt $1 ]] && return 0
+    sleep 0.05
+  done
+  return 1
+}}
+{fault}
+wait $L; echo $? >"$O.rc"
+# What is left of this run: node processes in this network namespace (there must be none).
+me=$(readlink /proc/self/ns/net)
+for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node); do
+  [[ "$(readlink /proc/$p/ns/net 2>/dev/null)" == "$me" ]] && echo "$p" >>"$O.left"
+done
+touch "$O.left"
+"#,
+        out = out.display()
+    );
+    let o = in_netns(&script, timeout);
+    let launch_log =
+        std::fs::read_to_string(format!("{}.launch.log", out.display())).unwrap_or_default();
+    let ctx = format!(
+        "stderr:\n{}\nlaunch.log:\n{launch_log}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rc = std::fs::read_to_string(format!("{}.rc", out.display()))
+        .unwrap_or_default()
+        .trim()
+        .to_string();
+    FaultRun { out, rc, ctx }
+}
+
+/// The distributed run in `out` equals `world_node simulate` of Example 2 with `extra`: the
+/// final states, steps and edge events in summary.json, and trajectory.csv byte for byte.
+pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) {
+    let sim_out = out_dir(sim_name);
+    let reference = simulate("scenarios/example2.toml", &sim_out, extra);
+    let s = read_json(&out.join("summary.json"));
+    for key in [
+        "final_positions",
+        "final_velocities",
+        "steps",
+        "edge_events",
+    ] {
+        assert_eq!(s[key], reference[key], "{key} differs from simulate");
+    }
+    let a = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv of the run");
+    let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate's trajectory.csv");
+    assert!(a == b, "trajectory.csv differs from world_node simulate's");
+}
