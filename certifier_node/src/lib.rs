@@ -115,6 +115,11 @@ pub struct CertifyOptions {
     pub structured_margin: StructuredMargin,
 }
 
+/// The most monomials per Gram row (the SOS basis of half the certificate's degree) the
+/// certifier builds: above it, a weight of degree 64 in two parameters (561) used to make it
+/// try to allocate terabytes.
+pub const MAX_BASIS_LEN: usize = 200;
+
 /// Default certification tolerance: certified needs a verified margin c* above it.
 pub const DEFAULT_CERTIFY_TOL: f64 = 1e-6;
 
@@ -429,7 +434,25 @@ pub fn certify(
     for s in constraints {
         deg_h = deg_h.max(2 * d_r + s.degree());
     }
-    let dense_gram = (n - 1) * power_vector_len(r, half_degree(deg_h));
+    let basis_len = power_vector_len(r, half_degree(deg_h));
+    if basis_len > MAX_BASIS_LEN {
+        // Refused before anything is built: every Gram block has at least this many rows.
+        let (i, j, d) = scenario
+            .edges
+            .iter()
+            .map(|e| (e.i + 1, e.j + 1, e.weight.degree()))
+            .max_by_key(|&(_, _, d)| d)
+            .unwrap_or((0, 0, 0));
+        return Err(CertifyError::bad(
+            "graph.edges",
+            format!(
+                "the weight of agents {i}-{j} has degree {d}: the SOS certificate of degree \
+                 {deg_h} needs {basis_len} monomials per Gram row, above the limit \
+                 {MAX_BASIS_LEN} (memory grows like the 4th power of that)"
+            ),
+        ));
+    }
+    let dense_gram = (n - 1) * basis_len;
     let formulation = match options.formulation {
         Formulation::Auto if dense_gram <= options.auto_dense_limit => Formulation::Paper,
         Formulation::Auto => Formulation::Structured,

@@ -36,13 +36,16 @@ fn exponents_of_degree(r: usize, left: u32, k: usize, cur: &mut Vec<u32>, out: &
 
 /// l(r, d) = C(r + d, d), the length of phi(r, d).
 pub fn power_vector_len(r: usize, d: u32) -> usize {
-    let mut num: u128 = 1;
-    let mut den: u128 = 1;
-    for k in 1..=d as u128 {
-        num *= r as u128 + k;
-        den *= k;
+    // C(r + k, k) = C(r + k - 1, k - 1) (r + k) / k, exact at every step; saturating, so that
+    // a huge degree is a huge number (and refused), never a wrapped one.
+    let mut c: u128 = 1;
+    for k in 1..=u128::from(d) {
+        c = c.saturating_mul(r as u128 + k) / k;
+        if c > usize::MAX as u128 {
+            return usize::MAX;
+        }
     }
-    (num / den) as usize
+    c as usize
 }
 
 /// Exponent-wise sum of two monomials.

@@ -511,3 +511,30 @@ fn structured_lambda2_margin_on_example2() {
         "{lb}"
     );
 }
+
+#[test]
+fn a_weight_of_huge_degree_is_refused_before_anything_is_built() {
+    let text = std::fs::read_to_string(scenario_path("example2.toml")).unwrap();
+    let text = text.replacen("\"3 + 2*t1\"", "\"(1 + t1 + t2)^64\"", 1);
+    let s = Scenario::from_toml_str(&text).expect("a valid scenario");
+    for formulation in [Formulation::Auto, Formulation::Structured] {
+        let options = CertifyOptions {
+            formulation,
+            ..CertifyOptions::default()
+        };
+        match certify(&s, &options) {
+            Err(certifier_node::CertifyError::BadInput { field, reason }) => {
+                assert_eq!(field, "graph.edges");
+                assert!(reason.contains("agents 1-2 has degree 64"), "{reason}");
+                assert!(reason.contains("561 monomials per Gram row"), "{reason}");
+            }
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    }
+    // It used to try to allocate 3 TB after 5.6 s; the refusal comes before anything is built.
+    assert_eq!(certifier_node::monomials::power_vector_len(2, 32), 561);
+    assert_eq!(
+        certifier_node::monomials::power_vector_len(40, 200),
+        usize::MAX
+    );
+}
