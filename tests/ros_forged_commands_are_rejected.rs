@@ -33,32 +33,28 @@ fn venv_python() -> PathBuf {
 
 /// Launches Example 2 with `args` and injects the forged commands beside it.
 fn run_with_forgery(name: &str, args: &str) -> (PathBuf, String) {
-    let out = out_dir(name);
-    let script = format!(
+    let inject = format!(
         r#"
-O={out}
-"$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O" \
-    {args} >"$O.launch.log" 2>&1 &
-L=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 60 inject-commands --agent 1 --count {PER_KIND} \
     >"$O.inject.json" 2>"$O.inject.err"; echo $? >"$O.inject.rc"
-wait $L; echo $? >"$O.rc"
 "#,
-        out = out.display(),
         py = venv_python().display(),
     );
-    let o = in_netns(&script, Duration::from_secs(300));
-    let file = |ext: &str| std::fs::read_to_string(format!("{}.{ext}", out.display()));
+    let r = launch_with_fault(name, args, &inject, Duration::from_secs(300));
     let ctx = format!(
-        "stderr:\n{}\nlaunch.log:\n{}\ninject: {} {}",
-        String::from_utf8_lossy(&o.stderr),
-        file("launch.log").unwrap_or_default(),
-        file("inject.json").unwrap_or_default(),
-        file("inject.err").unwrap_or_default(),
+        "{}\ninject: {} {}",
+        r.ctx,
+        r.marker("inject.json").unwrap_or_default(),
+        r.marker("inject.err").unwrap_or_default(),
     );
-    assert_eq!(file("inject.rc").unwrap_or_default().trim(), "0", "{ctx}");
-    assert_eq!(file("rc").unwrap_or_default().trim(), "0", "{ctx}");
-    (out, ctx)
+    assert_eq!(
+        r.marker("inject.rc").unwrap_or_default().trim(),
+        "0",
+        "{ctx}"
+    );
+    assert_eq!(r.rc, "0", "{ctx}");
+    r.assert_nothing_left();
+    (r.out, ctx)
 }
 
 fn assert_all_rejected(summary: &Value, ctx: &str) {
@@ -84,19 +80,11 @@ fn forged_commands_are_rejected_in_lockstep_and_the_run_equals_simulate() {
     let (out, ctx) = run_with_forgery("forged_commands_lockstep", "--mode lockstep");
     let s = read_json(&out.join("summary.json"));
     assert_all_rejected(&s, &ctx);
-    let sim_out = out_dir("forged_commands_lockstep_simulate");
-    let reference = simulate("scenarios/example2.toml", &sim_out, &[]);
-    for key in [
-        "final_positions",
-        "final_velocities",
-        "steps",
-        "max_input_norm",
-    ] {
-        assert_eq!(s[key], reference[key], "{key} differs from simulate");
-    }
-    let a = std::fs::read(out.join("trajectory.csv")).unwrap();
-    let b = std::fs::read(sim_out.join("trajectory.csv")).unwrap();
-    assert!(a == b, "trajectory.csv differs from world_node simulate's");
+    let sim = assert_equals_simulate(&out, "forged_commands_lockstep_simulate", &[]);
+    assert_eq!(
+        s["max_input_norm"], sim["max_input_norm"],
+        "max_input_norm differs"
+    );
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("REJECTED        agent_1: "), "{report}");
 }

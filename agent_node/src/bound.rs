@@ -18,8 +18,8 @@
 //! bounded: Psi^e(r_hat) = mu_1 and Psi^c(d_s) = mu_2 (errata notes in `barrier`).
 
 use formation_core::design::remark2_mu_max;
-use formation_core::vector::{norm, sub};
-use formation_core::Scenario;
+use formation_core::vector::norm;
+use formation_core::{MuSource, Scenario};
 
 use crate::barrier::{psi_c_gradient_factor, psi_e_gradient_factor};
 
@@ -37,13 +37,18 @@ pub fn input_bound(scenario: &Scenario, theta: &[f64]) -> f64 {
         .iter()
         .map(|&(_, _, w)| w.abs())
         .fold(1.0, f64::max);
-    let v_max = (2.0 * remark2_mu_max(scenario).max(0.0)).sqrt();
+    // Already computed when the scenario left mu to Remark 2.
+    let mu_max = match scenario.mu_source {
+        MuSource::Remark2 { mu_max } => mu_max,
+        MuSource::Given => remark2_mu_max(scenario),
+    };
+    let v_max = (2.0 * mu_max.max(0.0)).sqrt();
     let n = scenario.n_agents();
     let mut worst: f64 = 0.0;
     for i in 0..n {
         let mut total = 0.0;
         for j in (0..n).filter(|&j| j != i) {
-            let t = norm(&sub(&scenario.agents[i].offset, &scenario.agents[j].offset));
+            let t = norm(&scenario.tau_ij(i, j));
             if scenario.is_formation_edge(i, j) {
                 let r_hat = r.r_s - t;
                 total += psi_e_gradient_factor(r_hat, r_hat, scenario.mu1) * r_hat;

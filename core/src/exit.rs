@@ -199,8 +199,13 @@ impl Process {
             // The world's code, and its own for what only the launcher sees.
             Process::Launch => {
                 let mut c = Process::WorldRun.codes();
-                c.retain(|(e, _)| !matches!(e, Exit::BadInput | Exit::Lost | Exit::Failure));
-                c.retain(|(e, _)| !matches!(e, Exit::Sigint | Exit::Sigterm));
+                // Its own meanings of these (the signals and failure are added below).
+                c.retain(|(e, _)| {
+                    !matches!(
+                        e,
+                        Exit::BadInput | Exit::Lost | Exit::Failure | Exit::Sigint | Exit::Sigterm
+                    )
+                });
                 c.extend([
                     (Exit::BadInput, "a bad launch.sh argument, or the world's"),
                     (Exit::Lost, "the certifier died without a verdict, or the world's"),

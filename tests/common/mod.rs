@@ -384,7 +384,8 @@ touch "$O.left"
 
 /// The distributed run in `out` equals `world_node simulate` of Example 2 with `extra`: the
 /// final states, steps and edge events in summary.json, and trajectory.csv byte for byte.
-pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) {
+/// Returns simulate's summary.
+pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) -> Value {
     let sim_out = out_dir(sim_name);
     let reference = simulate("scenarios/example2.toml", &sim_out, extra);
     let s = read_json(&out.join("summary.json"));
@@ -399,4 +400,5 @@ pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) {
     let a = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv of the run");
     let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate's trajectory.csv");
     assert!(a == b, "trajectory.csv differs from world_node simulate's");
+    reference
 }

@@ -11,7 +11,7 @@ use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify, CertifyOptions, Formulation, StructuredMargin};
 use clap::{Parser, Subcommand, ValueEnum};
-use formation_core::exit::{Exit, Process};
+use formation_core::exit::Process;
 use formation_core::Scenario;
 
 mod run;
@@ -159,8 +159,7 @@ fn formulation(f: FormulationArg) -> Formulation {
 }
 
 fn bad_input(field: &str, reason: &str) -> ExitCode {
-    eprintln!("error: {field}: {reason}");
-    Exit::BadInput.into()
+    formation_ros::cli::BadInput::new(field, reason).report()
 }
 
 fn main() -> ExitCode {

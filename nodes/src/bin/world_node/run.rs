@@ -330,6 +330,26 @@ impl Io {
         ros::publish(&self.graph, g).await
     }
 
+    /// After the final status: lingers for the agents ([`FINAL_STATUS_LINGER`]), stops the
+    /// forwarding tasks, drops the endpoints, then the node.
+    async fn shutdown(mut self) {
+        self.linger(FINAL_STATUS_LINGER).await;
+        ros::stop_tasks(std::mem::take(&mut self.cmd_subs)).await;
+        let Io {
+            ros,
+            states,
+            neighbors,
+            graph,
+            certificate,
+            status,
+            clock,
+            ..
+        } = self;
+        // The endpoints go before the node (a `..` field would only go at the end of scope).
+        drop((states, neighbors, graph, certificate, status, clock));
+        ros.shutdown().await;
+    }
+
     /// After the final status: wait (up to `limit`) until the agents have left, so that
     /// reliable samples still in flight reach them.
     async fn linger(&self, limit: Duration) {
@@ -524,20 +544,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         ),
         Err(_) => tracing::warn!("world: STOPPED at step {steps} (t = {:.3}): {reason}", world.time()),
     }
-    io.linger(FINAL_STATUS_LINGER).await;
-    ros::stop_tasks(std::mem::take(&mut io.cmd_subs)).await;
-    let Io {
-        ros,
-        states,
-        neighbors,
-        graph,
-        certificate,
-        status,
-        clock,
-        ..
-    } = io;
-    drop((states, neighbors, graph, certificate, status, clock));
-    ros.shutdown().await;
+    io.shutdown().await;
     code
 }
 
