@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Launches the distributed formation system: the certifier, the world and one agent_node
-# process per agent; waits for the world to finish; restarts an agent or a certifier (before
-# its verdict) that crashed; shuts everything down (also on Ctrl-C, SIGTERM, or when a
+# process per agent; waits for the world to finish; restarts an agent, the world (from its
+# checkpoint) or a certifier (before its verdict) that crashed; shuts everything down (also on Ctrl-C, SIGTERM, or when a
 # process is lost for good); leaves DIR/summary.json, DIR/trajectory.csv,
 # DIR/logs/*.log and a one-screen DIR/report.txt (also printed).
 #
@@ -26,7 +26,8 @@
 #   --force             let the world write a trajectory.csv above 10 GB.
 #   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
 #                       with 1 while the world runs; an agent (re)joins from the latched state,
-#                       neighbour set and certificate. The world itself is not restarted yet.
+#                       neighbour set and certificate; the world resumes from DIR/checkpoint.json
+#                       (world_node run --resume) as its next incarnation.
 #
 # Exit status: the world's, or 2 for a bad launch.sh argument, 5 when the certifier died
 # without a verdict, 124 when --timeout expired: the system's one table, printed by
@@ -83,7 +84,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
   # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
@@ -131,7 +132,7 @@ start() { # name, command...
 # agent's own ends (0 finished, 2 bad input, 4/6 refused, 5 lost the world) are not crashes.
 crashed() { [[ "$1" == "$EXIT_FAILURE" || "$1" -ge 128 ]]; }
 
-restart() { # name code: start the same command again, its log appended
+restart() { # name code: start the same command again, its log appended (the world resumes)
   local name="$1" code="$2" now
   now=$(( ($(date +%s%N) - START_NS) / 1000000 ))
   RESTARTS_OF[$name]=$(( ${RESTARTS_OF[$name]:-0} + 1 ))
@@ -140,6 +141,7 @@ restart() { # name code: start the same command again, its log appended
   RESTARTS+=("$entry")
   echo "launch.sh: $name crashed (exit $code); restart ${RESTARTS_OF[$name]} of $MAX_RESTARTS" >&2
   echo "=== launch.sh: restarted after exit $code ===" >>"$OUT/logs/$name.log"
+  [[ "$name" == world && "${CMD_OF[$name]}" != *" --resume "* ]] && CMD_OF[$name]+=" --resume "
   eval "${CMD_OF[$name]}" >>"$OUT/logs/$name.log" 2>&1 &
   PID_OF[$name]=$!
   unset "CODE_OF[$name]"
@@ -164,13 +166,12 @@ kill_stalled() {
   done
 }
 
-# Restarts every crashed agent, and a certifier that crashed before the world had its
-# certificate, within --max-restarts.
+# Restarts every crashed agent, the world, and a certifier that crashed before the world had
+# its certificate, within --max-restarts.
 respawn() {
   [[ $RESPAWN -eq 1 && $STOPPING -eq 0 ]] || return 0
   local name c
   for name in "${NAMES[@]}"; do
-    [[ "$name" == world ]] && continue
     c="${CODE_OF[$name]:-}"
     [[ -n "$c" ]] && crashed "$c" || continue
     [[ "$name" == certifier && -e "$OUT/certificate.json" ]] && continue
@@ -247,9 +248,9 @@ TIMED_OUT=0
 CERT_DIED=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
+  respawn
   [[ -n "${CODE_OF[world]:-}" ]] && break
   kill_stalled
-  respawn
   # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
   # a certificate that never comes: stop the run. Once the world has the certificate
   # (certificate.json, written after the world relays it, latched, to later joiners) the

@@ -32,22 +32,7 @@ pkill -KILL -P $L -f -- "agent_node --scenario .* --id {agent}( |$)" && echo kil
         let name = format!("crashed_agent_seed{seed}");
         let args = format!("--t-final {HORIZON}");
         let r = launch_with_fault(&name, &args, &fault, Duration::from_secs(240));
-        let ctx = format!("seed {seed}: agent {agent} at {size} bytes\n{}", r.ctx);
-        assert!(
-            r.marker("killed").is_some(),
-            "agent {agent} was not killed\n{ctx}"
-        );
-        assert_eq!(r.rc, "0", "{ctx}");
-        r.assert_nothing_left();
-
-        let procs = read_json(&r.out.join("processes.json"));
-        let restarts = procs["restarts"].as_array().expect("restarts");
-        assert_eq!(restarts.len(), 1, "{procs}\n{ctx}");
-        assert_eq!(restarts[0]["name"], format!("agent_{agent}").as_str());
-        assert_eq!(restarts[0]["exit_code"], 137);
-        for (name, code) in procs["exit_codes"].as_object().expect("exit_codes") {
-            assert_eq!(code, 0, "{name}: {procs}\n{ctx}");
-        }
+        r.assert_one_restart_after_sigkill(&format!("agent_{agent}"));
         let report = std::fs::read_to_string(r.out.join("report.txt")).unwrap();
         let listed = format!("restarts        agent_{agent} (exit 137 at ");
         assert!(report.contains(&listed), "{report}");

@@ -14,8 +14,9 @@ const FREEZES: usize = 10;
 
 #[test]
 fn frozen_agent_answers_again_and_the_run_is_unchanged() {
-    // Progress is read from trajectory.csv's size (about 850 bytes a step, written in 8 kB
-    // blocks): 40 kB more after each freeze is about 50 steps.
+    // Progress is read from trajectory.csv's size (about 850 bytes a step, written in 64 kB
+    // blocks, recorder::WRITE_CHUNK): 40 kB more after each freeze is the next block, about
+    // 75 steps.
     let fault = format!(
         r#"
 if grown_past 50000; then

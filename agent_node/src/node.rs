@@ -14,7 +14,11 @@
 //!   neighbour's state of step k are in, once per step. Real time: on every new own state, from
 //!   the latest neighbour states.
 //! - **Stale and duplicate samples** (a step older than the one held) are ignored; malformed
-//!   ones are reported ([`Action::Warn`]) and ignored.
+//!   ones (wrong id or size, non-finite numbers, bad id lists) are reported ([`Action::Warn`])
+//!   and ignored.
+//! - **A restarted world** resumes from its checkpoint with a higher `incarnation` and a step
+//!   that may be lower than the one held: samples are ordered by (incarnation, step)
+//!   ([`Stamp`]), so the agent answers the resumed step (the same numbers in lockstep).
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -110,6 +114,19 @@ pub struct Stats {
     pub commands_sent: u64,
 }
 
+/// Where a sample belongs in the run: (world incarnation, step). A world restarted from its
+/// checkpoint publishes a higher incarnation, whose steps supersede every step of the
+/// earlier one.
+pub type Stamp = (u32, u64);
+
+fn state_stamp(s: &AgentState) -> Stamp {
+    (s.incarnation, s.step)
+}
+
+fn set_stamp(s: &NeighborSet) -> Stamp {
+    (s.incarnation, s.step)
+}
+
 /// Agent I's logic.
 pub struct AgentNode {
     me: usize,
@@ -122,7 +139,7 @@ pub struct AgentNode {
     neighbors: Option<NeighborSet>,
     /// The agents whose state topic is subscribed (0-based), with the latest state of each.
     others: BTreeMap<usize, Option<AgentState>>,
-    last_sent: Option<u64>,
+    last_sent: Option<Stamp>,
     u: Vec<f64>,
     stats: Stats,
 }
@@ -171,12 +188,17 @@ impl AgentNode {
         let mut actions = Vec::new();
         match event {
             Event::OwnState(s) => match self.check_state(&s, self.me) {
-                Ok(()) if self.own.as_ref().is_none_or(|o| s.step >= o.step) => self.own = Some(s),
+                Ok(()) if self.own.as_ref().is_none_or(|o| newer(&s, o)) => self.own = Some(s),
                 Ok(()) => {}
                 Err(e) => actions.push(Action::Warn(e)),
             },
             Event::NeighborSet(m) => match self.check_neighbors(&m) {
-                Ok(()) if self.neighbors.as_ref().is_none_or(|o| m.step >= o.step) => {
+                Ok(())
+                    if self
+                        .neighbors
+                        .as_ref()
+                        .is_none_or(|o| set_stamp(&m) >= set_stamp(o)) =>
+                {
                     self.neighbors = Some(m);
                     self.follow_prefetch(&mut actions);
                 }
@@ -186,7 +208,7 @@ impl AgentNode {
             Event::NeighborState(j, s) => match self.check_state(&s, j) {
                 Ok(()) => {
                     if let Some(slot) = self.others.get_mut(&j) {
-                        if slot.as_ref().is_none_or(|o| s.step >= o.step) {
+                        if slot.as_ref().is_none_or(|o| newer(&s, o)) {
                             *slot = Some(s);
                         }
                     }
@@ -198,7 +220,7 @@ impl AgentNode {
         }
         if self.certified && !actions.iter().any(|a| matches!(a, Action::Exit(_))) {
             if let Some(cmd) = self.command() {
-                self.last_sent = Some(cmd.step);
+                self.last_sent = Some((cmd.incarnation, cmd.step));
                 self.stats.commands_sent += 1;
                 actions.push(Action::Publish(cmd));
             }
@@ -268,8 +290,10 @@ impl AgentNode {
             }
             RunStatus::STATUS_ABORTED => {
                 actions.push(Action::Warn(format!(
-                    "agent {id}: the world aborted the run at step {} ({sent} commands sent, last for step {:?}): {}",
-                    g.step, self.last_sent, g.reason
+                    "agent {id}: the world aborted the run at step {} ({sent} commands sent, last for step {}): {}",
+                    g.step,
+                    self.last_sent.map_or("none".into(), |(_, k)| k.to_string()),
+                    g.reason
                 )));
                 actions.push(Action::Exit(Outcome::Lost));
             }
@@ -314,11 +338,11 @@ impl AgentNode {
     fn command(&mut self) -> Option<ControlInput> {
         let own = self.own.as_ref()?;
         let set = self.neighbors.as_ref()?;
-        let k = own.step;
-        if self.last_sent.is_some_and(|s| s >= k) {
+        let (k, stamp) = (own.step, state_stamp(own));
+        if self.last_sent.is_some_and(|s| s >= stamp) {
             return None;
         }
-        if self.mode == Mode::Lockstep && set.step != k {
+        if self.mode == Mode::Lockstep && set_stamp(set) != stamp {
             return None;
         }
         let mut list = Vec::with_capacity(set.neighbors.len());
@@ -329,7 +353,7 @@ impl AgentNode {
                 self.stats.waits_for_new_neighbor += 1;
                 return None;
             };
-            if self.mode == Mode::Lockstep && state.step != k {
+            if self.mode == Mode::Lockstep && state_stamp(state) != stamp {
                 return None;
             }
             list.push(Neighbor {
@@ -353,6 +377,7 @@ impl AgentNode {
                 frame_id: "world".into(),
             },
             step: k,
+            incarnation: own.incarnation,
             id: self.me as u32 + 1,
             u: self.u.clone(),
         })
@@ -377,6 +402,17 @@ impl AgentNode {
                 ),
             ));
         }
+        if let Some(x) = s
+            .position
+            .iter()
+            .chain(&s.velocity)
+            .find(|x| !x.is_finite())
+        {
+            return Err(invalid(
+                "state",
+                format!("agent {}: component {x} is not finite", s.id),
+            ));
+        }
         Ok(())
     }
 
@@ -392,6 +428,9 @@ impl AgentNode {
                 m.neighbors.len(),
                 m.weights.len()
             ));
+        }
+        if let Some(w) = m.weights.iter().find(|w| !w.is_finite()) {
+            return bad(format!("weight {w} is not finite"));
         }
         for list in [&m.neighbors, &m.prefetch] {
             if let Some(w) = list.windows(2).find(|w| w[0] >= w[1]) {
@@ -413,6 +452,11 @@ impl AgentNode {
         }
         Ok(())
     }
+}
+
+/// `a` supersedes or repeats `b` (a duplicate changes nothing).
+fn newer(a: &AgentState, b: &AgentState) -> bool {
+    state_stamp(a) >= state_stamp(b)
 }
 
 /// A message that cannot be used, with the reason.
@@ -445,6 +489,7 @@ mod tests {
                 frame_id: "world".into(),
             },
             step,
+            incarnation: 0,
             id: j as u32 + 1,
             position: s.agents[j].position.clone(),
             velocity: vec![0.0; s.dimension],
@@ -456,6 +501,7 @@ mod tests {
         NeighborSet {
             header: Header::default(),
             step,
+            incarnation: 0,
             id: ME as u32 + 1,
             neighbors: neighbors.to_vec(),
             weights: vec![1.0; neighbors.len()],
@@ -499,12 +545,73 @@ mod tests {
 
     /// Feeds the own state, the neighbour set and the neighbours' states of `step`.
     fn feed_step(a: &mut AgentNode, s: &Scenario, step: u64) -> Vec<Action> {
-        let mut out = a.handle(Event::OwnState(state(s, ME, step)));
-        out.extend(a.handle(Event::NeighborSet(set(step, &[2, 4, 5], &[2, 4, 5]))));
+        feed_stamp(a, s, (0, step))
+    }
+
+    /// [`feed_step`] for a world incarnation.
+    fn feed_stamp(a: &mut AgentNode, s: &Scenario, (inc, step): Stamp) -> Vec<Action> {
+        let own = AgentState {
+            incarnation: inc,
+            ..state(s, ME, step)
+        };
+        let mut out = a.handle(Event::OwnState(own));
+        let links = NeighborSet {
+            incarnation: inc,
+            ..set(step, &[2, 4, 5], &[2, 4, 5])
+        };
+        out.extend(a.handle(Event::NeighborSet(links)));
         for j in [1, 3, 4] {
-            out.extend(a.handle(Event::NeighborState(j, state(s, j, step))));
+            let other = AgentState {
+                incarnation: inc,
+                ..state(s, j, step)
+            };
+            out.extend(a.handle(Event::NeighborState(j, other)));
         }
         out
+    }
+
+    #[test]
+    fn a_restarted_world_is_answered_at_its_resumed_step() {
+        let s = example2();
+        let mut a = agent(Mode::Lockstep);
+        a.handle(Event::Certificate(certificate(true)));
+        for k in 0..=7 {
+            assert_eq!(published(&feed_step(&mut a, &s, k)).len(), 1);
+        }
+        // Incarnation 1 resumes at step 5 (its checkpoint): answered, with its incarnation.
+        let out = feed_stamp(&mut a, &s, (1, 5));
+        let cmds = published(&out);
+        assert_eq!(cmds.len(), 1, "{out:?}");
+        assert_eq!((cmds[0].incarnation, cmds[0].step), (1, 5));
+        // The same numbers as the first answer of step 5 (the data are the same).
+        let mut fresh = agent(Mode::Lockstep);
+        fresh.handle(Event::Certificate(certificate(true)));
+        let first = feed_step(&mut fresh, &s, 5);
+        assert_eq!(published(&first)[0].u, cmds[0].u);
+        // A late sample of the earlier incarnation changes nothing.
+        assert!(published(&feed_stamp(&mut a, &s, (0, 8))).is_empty());
+        assert_eq!(published(&feed_stamp(&mut a, &s, (1, 6))).len(), 1);
+    }
+
+    #[test]
+    fn lockstep_does_not_mix_incarnations() {
+        let s = example2();
+        let mut a = agent(Mode::Lockstep);
+        a.handle(Event::Certificate(certificate(true)));
+        let own = AgentState {
+            incarnation: 1,
+            ..state(&s, ME, 3)
+        };
+        a.handle(Event::OwnState(own));
+        let links = NeighborSet {
+            incarnation: 1,
+            ..set(3, &[2, 4, 5], &[2, 4, 5])
+        };
+        a.handle(Event::NeighborSet(links));
+        // Neighbours still at (0, 3): the same step of the earlier world is not this one.
+        for j in [1, 3, 4] {
+            assert!(published(&a.handle(Event::NeighborState(j, state(&s, j, 3)))).is_empty());
+        }
     }
 
     #[test]
@@ -711,6 +818,10 @@ mod tests {
         self_link.weights = vec![1.0];
         let mut no_prefetch = set(0, &[2], &[]);
         no_prefetch.weights = vec![1.0];
+        let mut nan_position = state(&s, ME, 0);
+        nan_position.position[0] = f64::NAN;
+        let mut inf_weight = set(0, &[2], &[2]);
+        inf_weight.weights = vec![f64::INFINITY];
         for (event, why) in [
             (Event::OwnState(wrong_id), "id 1 on agent 3's topic"),
             (Event::OwnState(short), "components"),
@@ -720,6 +831,8 @@ mod tests {
                 Event::NeighborSet(no_prefetch),
                 "missing from the prefetch list",
             ),
+            (Event::OwnState(nan_position), "component NaN is not finite"),
+            (Event::NeighborSet(inf_weight), "weight inf is not finite"),
         ] {
             let out = a.handle(event);
             assert!(

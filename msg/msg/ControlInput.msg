@@ -3,6 +3,9 @@
 std_msgs/Header header
 # The step k whose states produced this input (lockstep: the world applies it on [t_k, t_k+1)).
 uint64 step
+# The world incarnation of that state (AgentState.incarnation): the world ignores a command
+# of an earlier incarnation (sent before it restarted).
+uint32 incarnation
 # Agent id, 1-based.
 uint32 id
 # u_i(k), length n.

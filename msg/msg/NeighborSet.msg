@@ -3,6 +3,9 @@
 std_msgs/Header header
 # Step index k.
 uint64 step
+# World incarnation: 0 for the run's first world process, one more after each restart from a
+# checkpoint. A newer incarnation supersedes every step of an older one (its step may be lower).
+uint32 incarnation
 # Agent id, 1-based.
 uint32 id
 # Neighbour ids (1-based), strictly increasing.

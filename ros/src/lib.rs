@@ -25,6 +25,7 @@ use formation_msgs::RosMessage;
 
 pub mod cli;
 pub mod log;
+pub mod wire;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;
 use ros2_client::{

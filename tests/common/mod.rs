@@ -318,6 +318,27 @@ impl FaultRun {
         std::fs::read_to_string(format!("{}.{ext}", self.out.display())).ok()
     }
 
+    /// launch.sh restarted exactly one process, `name`, after a SIGKILL (exit 137), and the
+    /// run completed: exit 0, every final exit code 0. Returns processes.json.
+    pub fn assert_one_restart_after_sigkill(&self, name: &str) -> Value {
+        assert!(
+            self.marker("killed").is_some(),
+            "{name} was not killed\n{}",
+            self.ctx
+        );
+        assert_eq!(self.rc, "0", "{}", self.ctx);
+        self.assert_nothing_left();
+        let procs = read_json(&self.out.join("processes.json"));
+        let restarts = procs["restarts"].as_array().expect("restarts");
+        assert_eq!(restarts.len(), 1, "{procs}\n{}", self.ctx);
+        assert_eq!(restarts[0]["name"], name, "{procs}");
+        assert_eq!(restarts[0]["exit_code"], 137, "{procs}");
+        for (process, code) in procs["exit_codes"].as_object().expect("exit_codes") {
+            assert_eq!(code, 0, "{process}: {procs}\n{}", self.ctx);
+        }
+        procs
+    }
+
     /// No node process of the run outlived launch.sh.
     pub fn assert_nothing_left(&self) {
         let left = self.marker("left").expect("the script lists what is left");
@@ -382,20 +403,20 @@ touch "$O.left"
     FaultRun { out, rc, ctx }
 }
 
-/// The distributed run in `out` equals `world_node simulate` of Example 2 with `extra`: the
-/// final states, steps and edge events in summary.json, and trajectory.csv byte for byte.
-/// Returns simulate's summary.
+/// The distributed run in `out` equals `world_node simulate` of Example 2 with `extra`: every
+/// field of summary.json but the wall time and the rejected commands (which only the
+/// distributed world has), and trajectory.csv byte for byte. Returns simulate's summary.
 pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) -> Value {
     let sim_out = out_dir(sim_name);
     let reference = simulate("scenarios/example2.toml", &sim_out, extra);
     let s = read_json(&out.join("summary.json"));
-    for key in [
-        "final_positions",
-        "final_velocities",
-        "steps",
-        "edge_events",
-    ] {
-        assert_eq!(s[key], reference[key], "{key} differs from simulate");
+    let fields = reference
+        .as_object()
+        .expect("simulate's summary is an object");
+    for (key, value) in fields {
+        if key != "wall_seconds" && key != "rejected_commands" {
+            assert_eq!(&s[key], value, "{key} differs from simulate");
+        }
     }
     let a = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv of the run");
     let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate's trajectory.csv");

@@ -18,6 +18,11 @@
 //!   hold); one older than the held one is rejected as stale; an agent silent for longer than
 //!   the timeout ends the run.
 //!
+//! A command of an earlier world incarnation (`ControlInput.incarnation`: sent to the world
+//! before it restarted from its checkpoint) is ignored like a second command for a step: it
+//! is expected traffic, not a bad sample. One for a later incarnation is rejected as a future
+//! step.
+//!
 //! Decision: a non-finite command is rejected, where `world_node simulate` stops on it (exit
 //! 3). Both runs agree whenever the controller is sound (its inputs are finite); a NaN from
 //! the network is what the check is for. A non-finite *state* still stops the run (exit 3).
@@ -29,7 +34,10 @@ use std::time::{Duration, Instant};
 use formation_msgs::ControlInput;
 
 /// Why a command was rejected.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum Reason {
     /// A component is NaN or infinite.
     NonFinite,
@@ -89,6 +97,13 @@ pub struct Limits {
     pub dim: usize,
     /// The bound on |u_i|.
     pub u_max: f64,
+    /// The world's incarnation (0, one more after each restart from a checkpoint).
+    pub incarnation: u32,
+}
+
+/// Sent to the world before it restarted: ignored, not rejected.
+fn from_earlier_world(m: &ControlInput, limits: Limits) -> bool {
+    m.incarnation < limits.incarnation
 }
 
 /// Checks agent `i`'s (0-based) command against the world at step `world_step`.
@@ -119,6 +134,13 @@ pub fn check_command(
             format!("component {x} for step {}", m.step),
         );
     }
+    if m.incarnation > limits.incarnation {
+        let detail = format!(
+            "for world incarnation {} while the world is incarnation {}",
+            m.incarnation, limits.incarnation
+        );
+        return reject(Reason::FutureStep, detail);
+    }
     if m.step > world_step {
         let detail = format!(
             "for step {} while the world is at step {world_step}",
@@ -143,10 +165,28 @@ fn scaled_norm(u: &[f64]) -> f64 {
     scale * u.iter().map(|x| (x / scale).powi(2)).sum::<f64>().sqrt()
 }
 
-/// Rejected commands, counted per agent and reason.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Rejected commands, counted per agent and reason. Serialised (for the world's checkpoint) as
+/// a list of (1-based agent, reason, count).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(into = "Vec<(usize, Reason, u64)>", from = "Vec<(usize, Reason, u64)>")]
 pub struct Rejections {
     counts: BTreeMap<(usize, Reason), u64>,
+}
+
+impl From<Rejections> for Vec<(usize, Reason, u64)> {
+    fn from(r: Rejections) -> Self {
+        r.counts
+            .into_iter()
+            .map(|((a, why), c)| (a, why, c))
+            .collect()
+    }
+}
+
+impl From<Vec<(usize, Reason, u64)>> for Rejections {
+    fn from(list: Vec<(usize, Reason, u64)>) -> Self {
+        let counts = list.into_iter().map(|(a, why, c)| ((a, why), c)).collect();
+        Rejections { counts }
+    }
 }
 
 impl Rejections {
@@ -204,6 +244,9 @@ impl StepCommands {
     /// (copy its u into the inputs), `Ok(false)` for a second one (ignored), `Err` when it is
     /// rejected (count it; the run goes on).
     pub fn offer(&mut self, i: usize, m: &ControlInput) -> Result<bool, Rejection> {
+        if from_earlier_world(m, self.limits) {
+            return Ok(false);
+        }
         check_command(i, m, self.limits, self.step)?;
         if m.step < self.step {
             return Err(Rejection {
@@ -275,6 +318,9 @@ impl HeldCommands {
         world_step: u64,
         now: Instant,
     ) -> Result<bool, Rejection> {
+        if from_earlier_world(m, self.limits) {
+            return Ok(false);
+        }
         check_command(i, m, self.limits, world_step)?;
         if m.step < self.last_step[i] {
             return Err(Rejection {
@@ -314,6 +360,7 @@ mod tests {
     const LIMITS: Limits = Limits {
         dim: 2,
         u_max: 100.0,
+        incarnation: 0,
     };
 
     fn cmd(agent: u32, step: u64, u: &[f64]) -> ControlInput {
@@ -369,6 +416,33 @@ mod tests {
         assert_eq!(map["agent_1"]["non_finite"], 2);
         assert_eq!(map["agent_1"]["too_large"], 2);
         assert_eq!(map.len(), 1);
+    }
+
+    #[test]
+    fn commands_to_an_earlier_world_are_ignored_and_to_a_later_one_rejected() {
+        let restarted = Limits {
+            incarnation: 2,
+            ..LIMITS
+        };
+        let of = |incarnation: u32, step: u64| ControlInput {
+            incarnation,
+            ..cmd(1, step, &[1.0, 1.0])
+        };
+        let mut c = StepCommands::new(1, restarted);
+        c.begin(40);
+        // Latched from before the restart, for a step the resumed world has not reached.
+        assert_eq!(c.offer(0, &of(1, 47)), Ok(false));
+        let r = c.offer(0, &of(3, 40)).unwrap_err();
+        assert_eq!(r.reason, Reason::FutureStep);
+        assert_eq!(
+            r.detail,
+            "for world incarnation 3 while the world is incarnation 2"
+        );
+        assert!(!c.complete());
+        assert_eq!(c.offer(0, &of(2, 40)), Ok(true));
+        let mut h = HeldCommands::new(1, restarted, Instant::now());
+        assert_eq!(h.offer(0, &of(1, 47), 40, Instant::now()), Ok(false));
+        assert_eq!(h.step_of(0), 0);
     }
 
     #[test]

@@ -3,15 +3,17 @@
 //! the run metrics of Problem 1, and the in-process run (`world_node simulate`).
 //! Pure computation and file output; the `world_node run` binary adds ROS 2.
 
+pub mod checkpoint;
 pub mod commands;
 pub mod dynamics;
 pub mod edges;
 pub mod metrics;
 pub mod plot;
+pub mod recorder;
 pub mod report;
 pub mod sim;
 pub mod world;
 
 pub use edges::{EdgeChanges, EdgeSet, Link};
 pub use sim::{simulate, RunSettings, SimError, SimOptions, Summary};
-pub use world::World;
+pub use world::{World, WorldSnapshot};

@@ -13,28 +13,42 @@ use crate::world::World;
 /// exceeds this.
 pub const CONNECTIVITY_TOLERANCE: f64 = 1e-9;
 
-/// Running aggregate over a run.
-#[derive(Clone, Debug)]
+/// Running aggregate over a run. Serialisable for the world's checkpoint; its numbers may be
+/// infinite (no pair yet, a barrier at its pole), which JSON spells as text
+/// ([`crate::checkpoint::float`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunMetrics {
+    #[serde(with = "crate::checkpoint::float")]
     pub d_s: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub r_z: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub min_distance: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub min_distance_time: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub min_connectivity: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub min_connectivity_time: f64,
     pub connected_throughout: bool,
     pub formation_edges_kept: bool,
     /// First formation edge found missing: (time, i, j), 0-based.
     pub first_formation_break: Option<(f64, usize, usize)>,
+    #[serde(with = "crate::checkpoint::float")]
     pub formation_error: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub velocity_disagreement: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub max_input_norm: f64,
     pub edges_added: usize,
     pub edges_removed: usize,
+    #[serde(with = "crate::checkpoint::float")]
     pub lyapunov_initial: f64,
+    #[serde(with = "crate::checkpoint::float")]
     pub lyapunov_max: f64,
     /// Times a pair entered r_z while linked, switching Psi^c on (errata item 6).
     pub collision_barrier_activations: usize,
+    #[serde(with = "crate::checkpoint::float")]
     current_connectivity: f64,
     barrier_active: Vec<bool>,
 }

@@ -56,8 +56,9 @@ pub fn render(
     if let Some(c) = cert {
         certificate_lines(&mut out, c);
     }
-    if let Some(s) = summary {
-        summary_lines(&mut out, s);
+    match summary {
+        Some(s) => summary_lines(&mut out, s),
+        None => no_summary_line(&mut out, &procs["exit_codes"]["world"]),
     }
     if let Some(w) = world {
         line(
@@ -186,6 +187,24 @@ fn restarts_line(out: &mut String, restarts: &Value) {
         })
         .collect();
     line(out, format!("  restarts        {}", items.join(", ")));
+}
+
+/// Without summary.json the world did not end its run: say how it ended.
+fn no_summary_line(out: &mut String, world: &Value) {
+    let how = match world.as_i64() {
+        Some(code) if code > 128 => {
+            format!("was killed by signal {} (exit {code})", code - 128)
+        }
+        Some(code) => format!("ended with exit {code}"),
+        None => "never ended".to_string(),
+    };
+    line(
+        out,
+        format!(
+            "  NO SUMMARY      the world {how} before writing summary.json; trajectory.csv \
+             holds whole rows up to its last step"
+        ),
+    );
 }
 
 fn exit_code_line(out: &mut String, codes: &Value) {
@@ -364,6 +383,17 @@ formation run: 6 agents, 8 processes, mode lockstep, isolated
             "{r}"
         );
         assert!(!render("d", &procs(), None, None, None).contains("restarts"));
+    }
+
+    #[test]
+    fn a_world_killed_before_its_summary_is_named() {
+        let mut p = procs();
+        p["exit_codes"]["world"] = json!(137);
+        let r = render("d", &p, None, None, None);
+        assert!(
+            r.contains("  NO SUMMARY      the world was killed by signal 9 (exit 137) before"),
+            "{r}"
+        );
     }
 
     #[test]

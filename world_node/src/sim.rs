@@ -13,6 +13,7 @@ use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::RunMetrics;
+pub use crate::recorder::Recorder;
 use crate::world::{check_theta, World};
 
 /// Overrides of the scenario's run settings.
@@ -277,79 +278,6 @@ impl Summary {
 /// Problem 1 count as met in the world's log (the in-process tests assert the same 1e-3 for the
 /// full horizons; the shorter real-time test, with held commands, 1e-2).
 pub const OBJECTIVE_TOLERANCE: f64 = 1e-3;
-
-/// Writes one CSV row per recorded step: t, then per agent position, velocity, input.
-pub struct Recorder {
-    writer: Option<csv::Writer<File>>,
-    every: usize,
-    row: Vec<String>,
-}
-
-impl Recorder {
-    pub fn new(
-        out_dir: Option<&Path>,
-        n: usize,
-        dim: usize,
-        every: usize,
-    ) -> Result<Recorder, SimError> {
-        let Some(dir) = out_dir else {
-            return Ok(Recorder {
-                writer: None,
-                every,
-                row: Vec::new(),
-            });
-        };
-        let path = dir.join("trajectory.csv");
-        let output = |source| SimError::Output {
-            path: path.display().to_string(),
-            source,
-        };
-        std::fs::create_dir_all(dir).map_err(output)?;
-        let mut writer = csv::Writer::from_path(&path).map_err(|e| output(e.into()))?;
-        let mut header = vec!["t".to_string()];
-        for i in 1..=n {
-            for quantity in ["x", "v", "u"] {
-                header.extend((0..dim).map(|k| format!("{quantity}{i}_{k}")));
-            }
-        }
-        writer.write_record(&header).map_err(|e| output(e.into()))?;
-        Ok(Recorder {
-            writer: Some(writer),
-            every,
-            row: Vec::with_capacity(header.len()),
-        })
-    }
-
-    /// Records step k's state and the input applied from it (every `every` steps, and
-    /// always when `force`).
-    pub fn record(&mut self, world: &World, inputs: &[f64], force: bool) -> std::io::Result<()> {
-        let Some(writer) = self.writer.as_mut() else {
-            return Ok(());
-        };
-        if !force && !world.step_index().is_multiple_of(self.every as u64) {
-            return Ok(());
-        }
-        let dim = world.dimension();
-        self.row.clear();
-        self.row.push(world.time().to_string());
-        for i in 0..world.n_agents() {
-            let u = &inputs[i * dim..(i + 1) * dim];
-            for part in [world.position(i), world.velocity(i), u] {
-                self.row.extend(part.iter().map(f64::to_string));
-            }
-        }
-        writer
-            .write_record(&self.row)
-            .map_err(std::io::Error::other)
-    }
-
-    pub fn finish(&mut self) -> std::io::Result<()> {
-        match self.writer.as_mut() {
-            Some(w) => w.flush(),
-            None => Ok(()),
-        }
-    }
-}
 
 /// Builds the summary from the final world and the metrics.
 pub fn summarize(

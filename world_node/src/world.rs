@@ -21,6 +21,18 @@ pub fn check_theta(s: &Scenario, theta: &[f64]) -> Result<(), ThetaError> {
     }
 }
 
+/// What of a [`World`] changes as it runs, for a checkpoint: with the scenario, theta and dt
+/// it gives the world back exactly. The edge set is the whole hysteresis state (Fig. 2 needs
+/// only which pairs are linked now) and carries the realised weights.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WorldSnapshot {
+    pub step_index: u64,
+    pub positions: Vec<f64>,
+    pub velocities: Vec<f64>,
+    /// (i, j, G_ij) with i < j, 0-based.
+    pub edges: Vec<(usize, usize, f64)>,
+}
+
 /// State of all agents plus the graph, agent-major flat storage (agent i at i*n..(i+1)*n).
 #[derive(Clone, Debug)]
 pub struct World {
@@ -60,6 +72,51 @@ impl World {
             edges: EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &s.weights_at(theta)),
             params: ControllerParams::from_scenario(s),
         }
+    }
+
+    /// The part of the world that changes as it runs.
+    pub fn snapshot(&self) -> WorldSnapshot {
+        WorldSnapshot {
+            step_index: self.step_index,
+            positions: self.positions.clone(),
+            velocities: self.velocities.clone(),
+            edges: self.edges.edges().collect(),
+        }
+    }
+
+    /// The world of scenario `s` at `theta` with step `dt`, in the state of `snap`; the
+    /// reason when `snap` does not fit the scenario.
+    pub fn restore(
+        s: &Scenario,
+        theta: &[f64],
+        dt: f64,
+        snap: &WorldSnapshot,
+    ) -> Result<World, String> {
+        let mut world = World::new(s, theta);
+        world.set_dt(dt);
+        let (n, values) = (world.n, world.n * world.dim);
+        for (name, v) in [
+            ("positions", &snap.positions),
+            ("velocities", &snap.velocities),
+        ] {
+            if v.len() != values {
+                return Err(format!("{name}: {} values, expected {values}", v.len()));
+            }
+        }
+        if let Some(e) = snap
+            .edges
+            .iter()
+            .find(|&&(i, j, w)| i >= j || j >= n || !w.is_finite())
+        {
+            return Err(format!(
+                "edge {e:?} is not a pair i < j < {n} with a finite weight"
+            ));
+        }
+        world.step_index = snap.step_index;
+        world.positions.clone_from(&snap.positions);
+        world.velocities.clone_from(&snap.velocities);
+        world.edges = EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &snap.edges);
+        Ok(world)
     }
 
     /// Overrides the integration step (for `--dt`).

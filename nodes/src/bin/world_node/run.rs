@@ -16,6 +16,12 @@
 //! Nothing is integrated before a connectivity certificate with `certified = true` arrives
 //! on `/formation/certificate`, unless `--allow-uncertified`. Exit codes:
 //! [`formation_core::exit::Process::WorldRun`].
+//!
+//! Every `--checkpoint-every` steps (and at step 0 once certified) the world writes
+//! OUT/checkpoint.json ([`world_node::checkpoint`]). `--resume` (launch.sh passes it when it
+//! restarts a crashed world) goes on from it as the next incarnation: the states it publishes
+//! carry the new incarnation, so the agents answer its step even though they saw later ones,
+//! and in lockstep the run's files are those of an uninterrupted run.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -30,6 +36,8 @@ use formation_ros::cli::{self, BadInput};
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
+use world_node::checkpoint::DEFAULT_CHECKPOINT_EVERY;
+use world_node::checkpoint::{Checkpoint, CheckpointWriter, CHECKPOINT_VERSION};
 use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
@@ -87,6 +95,13 @@ pub struct RunArgs {
     /// costs one delivery per process; 10 gives 10 Hz of sim time at dt = 0.01).
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
+    /// Write OUT/checkpoint.json every K steps (0: never).
+    #[arg(long, default_value_t = DEFAULT_CHECKPOINT_EVERY)]
+    checkpoint_every: u64,
+    /// Go on from OUT/checkpoint.json when there is one (a restarted world); without one,
+    /// start from the beginning.
+    #[arg(long)]
+    resume: bool,
 }
 
 /// After the final status, how long the world waits for the agents to leave (so that reliable
@@ -111,7 +126,7 @@ enum Event {
 /// Entry point of `world_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
-    let (scenario, settings) = match check(&args) {
+    let (scenario, settings, resume) = match check(&args) {
         Ok(x) => x,
         Err(e) => return e.report(),
     };
@@ -124,11 +139,12 @@ pub fn main(args: RunArgs) -> ExitCode {
              certificate; results say nothing about the paper's guarantees"
         );
     }
-    cli::run_node(run(args, scenario, settings))
+    cli::run_node(run(args, scenario, settings, resume))
 }
 
-/// The scenario and the run's settings, or the flag at fault; creates `--out`.
-fn check(args: &RunArgs) -> Result<(Scenario, RunSettings), BadInput> {
+/// The scenario, the run's settings and the checkpoint to resume from (`--resume`), or the
+/// flag at fault; creates `--out`.
+fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Checkpoint>), BadInput> {
     let scenario = cli::scenario(&args.scenario)?;
     let options = args.overrides.options(Some(args.out.clone()));
     let settings = RunSettings::resolve(&scenario, &options).map_err(|e| match e {
@@ -147,7 +163,20 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings), BadInput> {
     cli::at_least_one("--clock-every", args.clock_every)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| BadInput::new("--out", format!("{}: {e}", args.out.display())))?;
-    Ok((scenario, settings))
+    let resume = if args.resume {
+        Checkpoint::load(&args.out, &scenario, &settings)
+            .map_err(|e| BadInput::new("--resume", e))?
+    } else {
+        None
+    };
+    if let Some(c) = &resume {
+        c.world(&scenario)
+            .map_err(|e| BadInput::new("--resume", format!("checkpoint.json: {e}")))?;
+        ros::wire::from_hex::<Certificate>(&c.certificate).map_err(|e| {
+            BadInput::new("--resume", format!("checkpoint.json: the certificate: {e}"))
+        })?;
+    }
+    Ok((scenario, settings, resume))
 }
 
 struct Io {
@@ -233,13 +262,19 @@ impl Io {
     }
 
     /// Publishes every agent's state and neighbour set at the world's current step.
-    async fn publish_step(&mut self, world: &World, clock_every: u64) -> Result<(), ros::RosError> {
+    async fn publish_step(
+        &mut self,
+        world: &World,
+        clock_every: u64,
+        incarnation: u32,
+    ) -> Result<(), ros::RosError> {
         let k = world.step_index();
         let t = world.time();
         for i in 0..world.n_agents() {
             let state = AgentState {
                 header: header(t),
                 step: k,
+                incarnation,
                 id: (i + 1) as u32,
                 position: world.position(i).to_vec(),
                 velocity: world.velocity(i).to_vec(),
@@ -253,6 +288,7 @@ impl Io {
             let set = NeighborSet {
                 header: header(t),
                 step: k,
+                incarnation,
                 id: (i + 1) as u32,
                 neighbors: links.iter().map(|l| (l.j + 1) as u32).collect(),
                 weights: links.iter().map(|l| l.weight).collect(),
@@ -363,16 +399,16 @@ impl Io {
     }
 }
 
-/// Waits for a certificate. Ok(()) when certified (or allowed to run without).
+/// Waits for a certificate: the certified one (None when allowed to run without).
 async fn await_certificate(
     io: &mut Io,
     scenario: &Scenario,
     allow: bool,
     timeout: f64,
     out: &Path,
-) -> Result<(), Stop> {
+) -> Result<Option<Certificate>, Stop> {
     if allow {
-        return Ok(());
+        return Ok(None);
     }
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
     tracing::info!("world: waiting for the connectivity certificate on {NAMESPACE}/certificate");
@@ -406,7 +442,7 @@ async fn await_certificate(
                         c.c_star,
                         c.lambda2_lower_bound
                     );
-                    return Ok(());
+                    return Ok(Some(c));
                 }
                 return Err(Stop::Refused(
                     Verdict::of_refusal(&c.verdict),
@@ -439,7 +475,12 @@ pub fn refusal_text(c: &Certificate) -> String {
     s
 }
 
-async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
+async fn run(
+    args: RunArgs,
+    scenario: Scenario,
+    settings: RunSettings,
+    resume: Option<Checkpoint>,
+) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
     let margin = args.prefetch_margin.unwrap_or(0.5 * scenario.radii.r_s);
@@ -450,7 +491,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
             return Exit::Failure;
         }
     };
-    let mut run = match Run::new(io, &scenario, &args, &settings) {
+    let mut run = match Run::new(io, &scenario, &args, &settings, resume) {
         Ok(r) => r,
         Err(e) => {
             tracing::error!("{e}");
@@ -468,6 +509,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
 
     let mut outcome = run.start(&scenario).await;
     let run_started = Instant::now();
+    let first_step = run.world.step_index();
     if outcome.is_ok() {
         outcome = match args.mode {
             Mode::Lockstep => run.lockstep().await,
@@ -475,6 +517,8 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         };
     }
     let run_wall = run_started.elapsed().as_secs_f64();
+    let checkpoints = run.checkpoints.report();
+    let incarnation = run.limits.incarnation;
     let Run {
         mut io,
         world,
@@ -484,6 +528,8 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         rejections,
         ..
     } = run;
+    // The run is over, whatever its end: nothing is left to resume.
+    Checkpoint::remove(&args.out);
     if let Err(e) = recorder.finish() {
         tracing::error!("trajectory.csv: {e}");
     }
@@ -514,7 +560,7 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
     }
     let steps = world.step_index();
     let rate = if run_wall > 0.0 {
-        steps as f64 / run_wall
+        (steps - first_step) as f64 / run_wall
     } else {
         0.0
     };
@@ -526,6 +572,9 @@ async fn run(args: RunArgs, scenario: Scenario, settings: RunSettings) -> Exit {
         "run_wall_seconds": run_wall,
         "steps_per_second": rate,
         "exit_code": code.code(),
+        "incarnation": incarnation,
+        "resumed_at_step": (incarnation > 0).then_some(first_step),
+        "checkpoints": checkpoints,
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
         tracing::warn!("world_run.json not written: {e}");
@@ -563,6 +612,37 @@ struct Run<'a> {
     rejections: Rejections,
     args: &'a RunArgs,
     settings: &'a RunSettings,
+    /// The step whose states were published last.
+    published: Option<u64>,
+    /// The first step of this incarnation (0, or the checkpoint's step): its commands get the
+    /// start-up timeout (the agents discover a new world first).
+    first_step: u64,
+    /// The accepted certificate (wire hex) for the checkpoint; empty when uncertified.
+    certificate: String,
+    /// The scenario file's digest, for the checkpoint.
+    digest: String,
+    checkpoints: CheckpointLog,
+}
+
+/// The checkpoints of this incarnation: where they go, how many, their cost.
+struct CheckpointLog {
+    writer: CheckpointWriter,
+    /// The next checkpoint's sequence number.
+    sequence: u64,
+    written: u64,
+    seconds: f64,
+    last_step: Option<u64>,
+}
+
+impl CheckpointLog {
+    fn report(&self) -> serde_json::Value {
+        let mean_us = if self.written > 0 {
+            1e6 * self.seconds / self.written as f64
+        } else {
+            0.0
+        };
+        serde_json::json!({"written": self.written, "mean_microseconds": mean_us})
+    }
 }
 
 fn lost(e: impl std::fmt::Display) -> Stop {
@@ -574,17 +654,71 @@ fn trajectory_error(e: std::io::Error) -> Stop {
 }
 
 impl<'a> Run<'a> {
+    /// A new run, or the next incarnation of the one `resume` checkpointed.
     fn new(
         io: Io,
         scenario: &Scenario,
         args: &'a RunArgs,
         settings: &'a RunSettings,
+        resume: Option<Checkpoint>,
     ) -> Result<Run<'a>, world_node::SimError> {
         let (n, dim) = (scenario.n_agents(), scenario.dimension);
-        let mut world = World::new(scenario, &settings.theta);
-        world.set_dt(settings.dt);
-        let recorder = Recorder::new(Some(&args.out), n, dim, settings.record_every)?;
-        let metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
+        let mut checkpoints = CheckpointLog {
+            writer: CheckpointWriter::open(&args.out).map_err(|source| {
+                world_node::SimError::Output {
+                    path: args.out.join("checkpoint.*").display().to_string(),
+                    source,
+                }
+            })?,
+            sequence: 0,
+            written: 0,
+            seconds: 0.0,
+            last_step: None,
+        };
+        let (world, recorder, metrics, rejections, incarnation, certificate) = match resume {
+            Some(c) => {
+                let world = c
+                    .world(scenario)
+                    .map_err(|reason| world_node::SimError::Setting {
+                        flag: "--resume",
+                        reason,
+                    })?;
+                let every = settings.record_every;
+                let recorder = Recorder::resume(&args.out, every, c.trajectory_bytes)?;
+                tracing::info!(
+                    "world: incarnation {} resumes at step {} (t = {}) from checkpoint {} in {}",
+                    c.incarnation + 1,
+                    world.step_index(),
+                    world.time(),
+                    c.sequence,
+                    args.out.display()
+                );
+                let inc = c.incarnation + 1;
+                checkpoints.sequence = c.sequence + 1;
+                (
+                    world,
+                    recorder,
+                    c.metrics,
+                    c.rejected_commands,
+                    inc,
+                    c.certificate,
+                )
+            }
+            None => {
+                let mut world = World::new(scenario, &settings.theta);
+                world.set_dt(settings.dt);
+                let recorder = Recorder::new(Some(&args.out), n, dim, settings.record_every)?;
+                let metrics = RunMetrics::new(&world, scenario.radii.d_s, scenario.radii.r_z);
+                (
+                    world,
+                    recorder,
+                    metrics,
+                    Rejections::default(),
+                    0,
+                    String::new(),
+                )
+            }
+        };
         let u_max = scenario
             .u_max
             .unwrap_or_else(|| agent_node::input_bound(scenario, &settings.theta));
@@ -598,38 +732,112 @@ impl<'a> Run<'a> {
         );
         Ok(Run {
             io,
+            first_step: world.step_index(),
             world,
             recorder,
             metrics,
             inputs: vec![0.0; n * dim],
             formation: scenario.formation_edges.clone(),
-            limits: Limits { dim, u_max },
-            rejections: Rejections::default(),
+            limits: Limits {
+                dim,
+                u_max,
+                incarnation,
+            },
+            rejections,
             args,
             settings,
+            published: None,
+            certificate,
+            digest: scenario.digest.clone(),
+            checkpoints,
         })
     }
 
     /// Step 0 for everyone to see (and inspect.py) while the certificate is pending, then the
-    /// certificate.
+    /// certificate. A resumed world relays the certificate of its checkpoint again (latched,
+    /// for agents that restart later) and publishes its step.
     async fn start(&mut self, scenario: &Scenario) -> Result<(), Stop> {
+        if self.limits.incarnation > 0 {
+            return self.resume().await;
+        }
         self.publish_step().await?;
         self.publish_graph(GraphState::STATUS_WAITING_FOR_CERTIFICATE)
             .await?;
         let a = self.args;
-        await_certificate(
+        let accepted = await_certificate(
             &mut self.io,
             scenario,
             a.allow_uncertified,
             a.certificate_timeout,
             &a.out,
         )
-        .await
+        .await?;
+        if let Some(c) = accepted {
+            self.certificate = ros::wire::to_hex(&c).map_err(lost)?;
+        }
+        Ok(())
+    }
+
+    async fn resume(&mut self) -> Result<(), Stop> {
+        if !self.certificate.is_empty() {
+            // Checked by `check` before the node started.
+            let c: Certificate = ros::wire::from_hex(&self.certificate).map_err(lost)?;
+            self.io.verdict = c.verdict.clone();
+            ros::publish(&self.io.certificate, c).await.map_err(lost)?;
+        }
+        self.publish_step().await?;
+        self.publish_graph(GraphState::STATUS_RUNNING).await
     }
 
     async fn publish_step(&mut self) -> Result<(), Stop> {
         let every = self.args.clock_every;
-        self.io.publish_step(&self.world, every).await.map_err(lost)
+        let incarnation = self.limits.incarnation;
+        self.io
+            .publish_step(&self.world, every, incarnation)
+            .await
+            .map_err(lost)?;
+        self.published = Some(self.world.step_index());
+        Ok(())
+    }
+
+    /// OUT/checkpoint.json every `--checkpoint-every` steps (once per step): written before
+    /// the step's states go out, so a restart from it repeats nothing the agents have not
+    /// been asked. A failed write is logged; the run goes on.
+    fn checkpoint_if_due(&mut self) {
+        let (k, every) = (self.world.step_index(), self.args.checkpoint_every);
+        if every == 0 || !k.is_multiple_of(every) || self.checkpoints.last_step == Some(k) {
+            return;
+        }
+        let started = Instant::now();
+        if let Err(e) = self.write_checkpoint() {
+            tracing::warn!("world: checkpoint at step {k} not written: {e}");
+            return;
+        }
+        self.checkpoints.written += 1;
+        self.checkpoints.seconds += started.elapsed().as_secs_f64();
+        self.checkpoints.last_step = Some(k);
+    }
+
+    fn write_checkpoint(&mut self) -> std::io::Result<()> {
+        let s = self.settings;
+        let c = Checkpoint {
+            version: CHECKPOINT_VERSION,
+            sequence: self.checkpoints.sequence,
+            scenario_digest: self.digest.clone(),
+            theta: s.theta.clone(),
+            dt: s.dt,
+            steps: s.steps,
+            record_every: s.record_every,
+            incarnation: self.limits.incarnation,
+            world: self.world.snapshot(),
+            metrics: self.metrics.clone(),
+            rejected_commands: self.rejections.clone(),
+            trajectory_bytes: self.recorder.commit()?,
+            certificate: self.certificate.clone(),
+        };
+        self.checkpoints.writer.write(&c)?;
+        self.checkpoints.sequence += 1;
+        Ok(())
     }
 
     async fn publish_graph(&mut self, status: u8) -> Result<(), Stop> {
@@ -757,11 +965,12 @@ impl<'a> Run<'a> {
         let mut grace = self.args.stall_grace;
         loop {
             let k = self.world.step_index();
-            if k > 0 {
+            self.checkpoint_if_due();
+            if self.published != Some(k) {
                 self.publish_step().await?;
                 self.publish_graph_if_due().await?;
             }
-            let timeout = if k == 0 {
+            let timeout = if k == self.first_step {
                 self.args.startup_timeout
             } else {
                 self.args.step_timeout
@@ -784,11 +993,13 @@ impl<'a> Run<'a> {
         self.collect(&mut first, args.startup_timeout).await?;
         let period = Duration::from_secs_f64(self.settings.dt / args.realtime_factor);
         let start = tokio::time::Instant::now();
+        let first_step = self.world.step_index();
         let mut held = HeldCommands::new(n, self.limits, Instant::now());
         let silence = Duration::from_secs_f64(args.step_timeout);
         let mut late_steps = 0u64;
         let mut stale = 0u64;
         loop {
+            self.checkpoint_if_due();
             self.take_latest_commands(&mut held)?;
             let k = self.world.step_index();
             if let Some(i) = held.silent(Instant::now(), silence) {
@@ -802,10 +1013,11 @@ impl<'a> Run<'a> {
             }
             if k == self.settings.steps {
                 self.record_last()?;
+                let steps = k - first_step;
                 tracing::info!(
-                    "world: realtime: {late_steps} of {k} steps behind real time; {stale} of {} \
+                    "world: realtime: {late_steps} of {steps} steps behind real time; {stale} of {} \
                      agent-steps held a command older than the current step",
-                    k * n as u64
+                    steps * n as u64
                 );
                 return Ok(());
             }
@@ -815,7 +1027,7 @@ impl<'a> Run<'a> {
             // before the next step takes the latest commands.
             self.publish_step().await?;
             self.publish_graph_if_due().await?;
-            let due = start + period.mul_f64(self.world.step_index() as f64);
+            let due = start + period.mul_f64((self.world.step_index() - first_step) as f64);
             if tokio::time::Instant::now() > due {
                 late_steps += 1;
             }

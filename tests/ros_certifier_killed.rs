@@ -1,7 +1,8 @@
 //! A certifier killed after its verdict changes nothing: the world relays the certificate it
 //! accepted (latched), so an agent that starts only after the certifier died still gets it, and
 //! the run completes, equal to `world_node simulate`. (Agent 6 is started by hand after the
-//! kill; the world waits for its first command.)
+//! kill; the world waits for its first command.) One killed before its verdict is restarted
+//! by launch.sh and the run completes, equal to `world_node simulate`.
 
 mod common;
 
@@ -45,6 +46,38 @@ fn certifier_killed_after_its_verdict_changes_nothing() {
     assert_equals_simulate(
         &r.out,
         "certifier_killed_after_verdict_simulate",
+        &["--t-final", "5"],
+    );
+}
+
+/// Kills the certifier as soon as it exists (it takes about 0.3 s to its verdict and the world
+/// writes certificate.json only after relaying it); notes if the certificate was already out.
+const EARLY_KILL: &str = r#"
+for i in $(seq 1 3000); do
+  P=$(pgrep -P $L -f -- "certifier_node run") && break
+  sleep 0.01
+done
+[[ -e "$O/certificate.json" ]] && echo yes >"$O.late"
+kill -KILL $P && echo killed >"$O.killed"
+"#;
+
+#[test]
+fn certifier_killed_before_its_verdict_is_restarted() {
+    let r = launch_with_fault(
+        "certifier_killed_before_verdict",
+        "--t-final 5",
+        EARLY_KILL,
+        Duration::from_secs(240),
+    );
+    assert!(
+        r.marker("late").is_none(),
+        "killed after the verdict\n{}",
+        r.ctx
+    );
+    r.assert_one_restart_after_sigkill("certifier");
+    assert_equals_simulate(
+        &r.out,
+        "certifier_killed_before_verdict_simulate",
         &["--t-final", "5"],
     );
 }
