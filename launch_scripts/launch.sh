@@ -10,10 +10,14 @@
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
-#       [--no-respawn] [--max-restarts K] [--force]
+#       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair "loss P% duplicate P%"]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
+#   --hosts      (implies --isolated) every process in a network namespace of its own with its
+#                own address on a bridge: separate machines on one LAN (launch_scripts/hosts.sh).
+#   --impair T   (implies --isolated) impair every link: "loss 5% duplicate 1%" (iptables on
+#                each packet sent; delay and reordering are not available yet).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --no-build   do not run `cargo build --release` first.
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
@@ -43,14 +47,17 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3
+RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR=""
 WORLD_EXTRA=()
+source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; SCENARIO="$2"; shift 2 ;;
     --out) [[ $# -ge 2 ]] || die "--out needs a directory"; OUT="$2"; shift 2 ;;
     --mode) [[ $# -ge 2 ]] || die "--mode needs lockstep or realtime"; MODE="$2"; shift 2 ;;
     --isolated) ISOLATED=1; shift ;;
+    --hosts) HOSTS=1; ISOLATED=1; shift ;;
+    --impair) [[ $# -ge 2 ]] || die "--impair needs a text like 'loss 5%'"; IMPAIR="$2"; ISOLATED=1; shift 2 ;;
     --allow-uncertified) ALLOW=1; shift ;;
     --no-build) BUILD=0; shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
@@ -72,6 +79,7 @@ done
 [[ "$TIMEOUT" =~ ^[0-9]+$ && "$TIMEOUT" -gt 0 ]] || die "--timeout: expected a positive integer, got '$TIMEOUT'"
 [[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
 [[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
+[[ -z "$IMPAIR" ]] || impair_parse "$IMPAIR"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -84,9 +92,14 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
+  if [[ $HOSTS -eq 1 ]]; then
+    hosts_lan_up || die "--hosts: cannot set up the bridge"
+  elif [[ -n "$IMPAIR" ]]; then
+    impair_apply lo 127.0.0.1 || die "--impair: iptables failed (is it installed? setup.sh)"
+  fi
   # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
   echo $$ >"$OUT/netns.pid"
   echo "$ROS_DOMAIN_ID" >"$OUT/netns.domain"
@@ -120,12 +133,30 @@ RESTARTS=()            # one JSON object per restart, for processes.json and the
 NAMES=()
 STOPPING=0
 
+declare -A HOST_OF=()  # name -> host number (--hosts)
+spawn() { # name append: runs CMD_OF[name], its log truncated or appended (1)
+  local name="$1" append="$2" log="$OUT/logs/$1.log"
+  if [[ $HOSTS -eq 1 ]]; then
+    eval "host_spawn ${HOST_OF[$name]} \"\$log\" $append ${CMD_OF[$name]}"
+    PID_OF[$name]=$HOST_PID
+  elif [[ $append -eq 1 ]]; then
+    # exec: the node replaces the background subshell, so $! is the node's pid and its
+    # parent is this shell (the tests find nodes with pgrep -P).
+    eval "exec ${CMD_OF[$name]}" >>"$log" 2>&1 &
+    PID_OF[$name]=$!
+  else
+    eval "exec ${CMD_OF[$name]}" >"$log" 2>&1 &
+    PID_OF[$name]=$!
+  fi
+}
+
 start() { # name, command...
   local name="$1"; shift
   CMD_OF[$name]="$(printf '%q ' "$@")"
-  "$@" >"$OUT/logs/$name.log" 2>&1 &
-  PID_OF[$name]=$!
+  echo "$name: ${CMD_OF[$name]}" >>"$OUT/commands.txt"
   NAMES+=("$name")
+  HOST_OF[$name]=${#NAMES[@]}
+  spawn "$name" 0
 }
 
 # A crash: ended by a signal, or with 1 (any other failure), while the run goes on. An
@@ -142,8 +173,7 @@ restart() { # name code: start the same command again, its log appended (the wor
   echo "launch.sh: $name crashed (exit $code); restart ${RESTARTS_OF[$name]} of $MAX_RESTARTS" >&2
   echo "=== launch.sh: restarted after exit $code ===" >>"$OUT/logs/$name.log"
   [[ "$name" == world && "${CMD_OF[$name]}" != *" --resume "* ]] && CMD_OF[$name]+=" --resume "
-  eval "${CMD_OF[$name]}" >>"$OUT/logs/$name.log" 2>&1 &
-  PID_OF[$name]=$!
+  spawn "$name" 1
   unset "CODE_OF[$name]"
 }
 
@@ -228,7 +258,11 @@ trap on_signal INT TERM
 trap 'stop_all 2' EXIT
 
 START_NS=$(date +%s%N)
-echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ -n "${FORMATION_NETNS:-}" ]] && echo ', isolated network namespace'), logs in $OUT/logs" >&2
+WHERE=""
+[[ -n "${FORMATION_NETNS:-}" ]] && WHERE=", isolated network namespace"
+[[ $HOSTS -eq 1 ]] && WHERE+=", one host per process on bridge $HOSTS_BRIDGE"
+[[ -n "$IMPAIR" ]] && WHERE+=", links impaired: $IMPAIR"
+echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs in $OUT/logs" >&2
 if [[ $CERTIFIER -eq 1 ]]; then
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
 fi
@@ -295,6 +329,8 @@ WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
   echo "  \"agents\": $N,"
   echo "  \"mode\": \"$MODE\","
   echo "  \"isolated\": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),"
+  echo "  \"hosts\": $([[ $HOSTS -eq 1 ]] && echo true || echo false),"
+  echo "  \"impair\": \"$IMPAIR\","
   WALL_MS=$(( (END_NS - START_NS) / 1000000 ))
   printf '  "wall_seconds": %d.%03d,\n' $((WALL_MS / 1000)) $((WALL_MS % 1000))
   echo "  \"exit_code\": $WORLD_CODE,"

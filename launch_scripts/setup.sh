@@ -12,7 +12,7 @@ cd "$ROOT"
 # cmake, g++: building the formation_msgs interface package for rclpy;
 # iproute2, util-linux: the network namespaces that keep every DDS run on this machine;
 # procps: pgrep/pkill, with which the fault tests find, freeze and kill node processes.
-PACKAGES=(libopenblas-dev libgfortran-12-dev pkg-config cmake g++ iproute2 util-linux procps)
+PACKAGES=(libopenblas-dev libgfortran-12-dev pkg-config cmake g++ iproute2 util-linux procps iptables)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

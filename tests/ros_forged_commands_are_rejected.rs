@@ -89,11 +89,16 @@ fn forged_commands_are_rejected_in_lockstep_and_the_run_equals_simulate() {
     assert!(report.contains("REJECTED        agent_1: "), "{report}");
 }
 
+/// At 1x (10 ms a step). Decision: not at 4x, as this test first ran: at 4x (2.5 ms a step)
+/// on 2 cores beside the lockstep test's 8 processes, 30-98% of the agent-steps held an older
+/// command, and zero-order holds of stale barrier commands broke a formation edge at t = 0.39
+/// in one run of four (all 50 forged commands rejected): a throughput limit of real time on
+/// this machine (issue 11), not something a forged sample did.
 #[test]
 fn forged_commands_are_rejected_in_real_time_and_the_objectives_hold() {
     let (out, ctx) = run_with_forgery(
         "forged_commands_realtime",
-        "--mode realtime --realtime-factor 4 --t-final 20",
+        "--mode realtime --realtime-factor 1 --t-final 10",
     );
     let s = read_json(&out.join("summary.json"));
     assert_all_rejected(&s, &ctx);

@@ -217,7 +217,10 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> Exit {
         };
         let actions = match tokio::time::timeout(Duration::from_secs_f64(timeout), rx.recv()).await
         {
-            Ok(Some(Input::Node(event))) => agent.handle(event),
+            Ok(Some(Input::Node(event))) => {
+                tracing::trace!("agent {id}: {}", describe(&event));
+                agent.handle(event)
+            }
             Ok(Some(Input::Signal(code))) => break code,
             Ok(None) => break Exit::Failure,
             Err(_) => agent.on_timeout(timeout),
@@ -233,4 +236,17 @@ async fn run(args: Args, scenario: Scenario, me: usize) -> Exit {
     );
     shell.shutdown().await;
     code
+}
+
+/// An event in a few words, for the trace log (`RUST_LOG=agent_node=trace`).
+fn describe(event: &Event) -> String {
+    match event {
+        Event::OwnState(s) => format!("own state ({}, {})", s.incarnation, s.step),
+        Event::NeighborSet(s) => format!("neighbour set ({}, {})", s.incarnation, s.step),
+        Event::NeighborState(j, s) => {
+            format!("state of agent {} ({}, {})", j + 1, s.incarnation, s.step)
+        }
+        Event::Certificate(c) => format!("certificate ({})", c.verdict),
+        Event::RunStatus(s) => format!("run status {} at step {}", s.status, s.step),
+    }
 }

@@ -912,7 +912,10 @@ impl<'a> Run<'a> {
                 Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
                 Ok(Some(Event::Cert(_))) => {}
                 Ok(Some(Event::Cmd(i, m))) => match commands.offer(i, &m) {
-                    Ok(true) => self.apply(i, &m.u),
+                    Ok(true) => {
+                        tracing::trace!("world: command of agent {} for step {}", i + 1, m.step);
+                        self.apply(i, &m.u)
+                    }
                     Ok(false) => {}
                     Err(r) => self.reject(&r),
                 },

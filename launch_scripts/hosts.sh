@@ -1,0 +1,101 @@
+# Sourced by launch.sh: separate hosts on one LAN (--hosts) and link impairments (--impair),
+# inside the run's own network namespace (launch.sh --isolated), with iproute2 and iptables.
+#
+# --hosts: the run's namespace holds a bridge, fbr0 (10.77.255.254/16), the LAN. Each process
+# starts in a network namespace of its own (`unshare --net`, so the namespace ends with the
+# process and nothing is left behind), gets a veth pair whose other end joins the bridge, the
+# address 10.77.0.K/16 on eth0 and the multicast route, and only then execs the node: it talks
+# to the others as a machine on the same LAN would (multicast discovery across the bridge).
+#
+# --impair "loss P% duplicate P%": iptables rules in every host (eth0 with --hosts, lo
+# without). Loss: `-m statistic --mode random --probability` drops packets as they arrive
+# (INPUT), so the sender never learns of it, as on a real network; a DROP on OUTPUT would
+# fail the sender's sendto with EPERM, which RustDDS takes for a congested socket (that
+# method measured 9 steps/s at 1% loss where silent loss gives far more). Duplicates: TEE
+# clones a packet as it leaves (POSTROUTING) to a gateway that delivers the copy too: the
+# bridge, which forwards it (unicast only; multicast copies stay at the bridge), or
+# 127.0.0.1 on lo. Delay and reordering need an NFQUEUE
+# handler (the kernel here has no sch_netem) and are refused for now.
+
+HOSTS_BRIDGE=fbr0
+HOSTS_GATEWAY=10.77.255.254
+IMPAIR_LOSS="" IMPAIR_DUP=""
+
+# Parses --impair's text into IMPAIR_LOSS / IMPAIR_DUP (probabilities); dies naming the field.
+impair_parse() { # text
+  local words=($1) i=0 key value
+  while [[ $i -lt ${#words[@]} ]]; do
+    key="${words[$i]}" value="${words[$((i + 1))]:-}"
+    case "$key" in
+      loss|duplicate)
+        [[ "$value" =~ ^([0-9]+(\.[0-9]+)?)%$ ]] \
+          || die "--impair: $key: expected a percentage like 5%, got '$value'"
+        awk -v p="${BASH_REMATCH[1]}" 'BEGIN { exit !(p >= 0 && p < 100) }' \
+          || die "--impair: $key: $value is not in [0%, 100%)"
+        value="$(awk -v p="${BASH_REMATCH[1]}" 'BEGIN { printf "%.6f", p / 100 }')"
+        [[ $key == loss ]] && IMPAIR_LOSS="$value" || IMPAIR_DUP="$value"
+        i=$((i + 2)) ;;
+      delay|reorder)
+        die "--impair: $key needs an NFQUEUE handler (no sch_netem on this kernel), not built yet; loss and duplicate work" ;;
+      *) die "--impair: unknown impairment '$key' (loss P%, duplicate P%)" ;;
+    esac
+  done
+  [[ -n "$IMPAIR_LOSS$IMPAIR_DUP" ]] || die "--impair: nothing to apply in '$1'"
+}
+
+# The impairment rules for packets through `dev`, in the current namespace; TEE's copies go
+# through `gateway`.
+impair_apply() { # dev gateway
+  local dev="$1" gateway="$2"
+  if [[ -n "$IMPAIR_DUP" ]]; then
+    iptables -t mangle -A POSTROUTING -o "$dev" -m statistic --mode random \
+      --probability "$IMPAIR_DUP" -j TEE --gateway "$gateway"
+  fi
+  if [[ -n "$IMPAIR_LOSS" ]]; then
+    iptables -A INPUT -i "$dev" -m statistic --mode random --probability "$IMPAIR_LOSS" -j DROP
+  fi
+}
+
+# The LAN: the bridge in the run's namespace, forwarding on (for TEE's copies).
+hosts_lan_up() {
+  # Multicast floods to every port (no IGMP snooping querier on this LAN).
+  ip link add "$HOSTS_BRIDGE" type bridge mcast_snooping 0
+  ip addr add "$HOSTS_GATEWAY/16" dev "$HOSTS_BRIDGE"
+  ip link set "$HOSTS_BRIDGE" up
+  sysctl -qw net.ipv4.ip_forward=1
+}
+
+# Starts `command...` as host number `k` in the background (its pid in HOST_PID), with stdout
+# and stderr to `log` (appended when `append` is 1).
+host_spawn() { # k log append command...
+  local k="$1" log="$2" append="$3"; shift 3
+  local up_fifo="$OUT/.host_$k.up" go_fifo="$OUT/.host_$k.go" veth="fh$k" up go
+  rm -f "$up_fifo" "$go_fifo" && mkfifo "$up_fifo" "$go_fifo"
+  # Two fifos, which this shell holds open both ways (so its own opens never block): the
+  # child says "up" once it is in its new namespace, and execs the node on "go", once its
+  # interface is configured.
+  exec {up}<>"$up_fifo" {go}<>"$go_fifo"
+  local boot='echo up >"$0"; read -r _ <"$1"; shift; exec "$@"'
+  if [[ "$append" -eq 1 ]]; then
+    unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >>"$log" 2>&1 &
+  else
+    unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >"$log" 2>&1 &
+  fi
+  HOST_PID=$!
+  read -r -t 30 _ <&"$up" || echo "launch.sh: host $k did not come up" >&2
+  ip link del "$veth" 2>/dev/null
+  ip link add "$veth" type veth peer name eth0 netns "/proc/$HOST_PID/ns/net"
+  ip link set "$veth" master "$HOSTS_BRIDGE" up
+  nsenter --net="/proc/$HOST_PID/ns/net" -- bash -c "
+    set -e
+    ip link set lo up
+    ip addr add 10.77.$((k / 250)).$((k % 250 + 1))/16 dev eth0
+    ip link set eth0 multicast on up
+    ip route add 224.0.0.0/4 dev eth0
+    $(declare -f impair_apply); IMPAIR_LOSS='$IMPAIR_LOSS' IMPAIR_DUP='$IMPAIR_DUP'
+    [[ -z \"\$IMPAIR_LOSS\$IMPAIR_DUP\" ]] || impair_apply eth0 $HOSTS_GATEWAY
+  "
+  echo go >&"$go"
+  exec {up}>&- {go}>&-
+  rm -f "$up_fifo" "$go_fifo"
+}
