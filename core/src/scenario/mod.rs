@@ -13,6 +13,8 @@
 //!   is legitimately not (yet) an edge.
 //! - The realised theta defaults to the midpoint of the sampling box `uncertainty.bounds`
 //!   (itself defaulting to [-1, 1] per parameter), and must lie in Omega.
+//! - With `uncertainty.constraints = []` the box `uncertainty.bounds` is Omega (one
+//!   constraint (hi - t)(t - lo) >= 0 per parameter), not all of R^r.
 //! - The formation graph E^f must connect all agents: preserving it is what keeps G(t)
 //!   connected (Theorem 2).
 //!
@@ -161,5 +163,31 @@ mod tests {
             "{why}"
         );
         assert!(s.foreign_certificate("").unwrap().contains("digest none"));
+    }
+
+    /// `constraints = []` used to make Omega all of R^r (the certifier's witness search then
+    /// "refuted" at theta = (-254, -153)); the bounds define Omega instead.
+    #[test]
+    fn no_constraints_means_omega_is_the_bounds_box() {
+        let text = include_str!("../../../scenarios/example2.toml")
+            .replace("constraints = [\"1 - t1^2 - t2^2\"]", "constraints = []")
+            .replace(
+                "bounds = [[-1, 1], [-1, 1]]",
+                "bounds = [[-1, 1], [-0.5, 2]]",
+            );
+        assert!(text.contains("constraints = []"));
+        let s = Scenario::from_toml_str(&text).unwrap();
+        assert_eq!(s.constraints.len(), 2);
+        assert_eq!(s.constraint_texts[1], "(2 - t2)*(t2 - (-0.5))");
+        for (theta, inside) in [
+            ([0.0, 0.0], true),
+            ([1.0, 2.0], true),
+            ([-1.0, -0.5], true),
+            ([0.0, -0.6], false),
+            ([1.01, 0.0], false),
+            ([-254.0, -153.0], false),
+        ] {
+            assert_eq!(s.in_omega(&theta), inside, "{theta:?}");
+        }
     }
 }

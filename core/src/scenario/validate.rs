@@ -17,6 +17,8 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     let radii = check_radii(&raw.model)?;
     let (parameters, constraints, constraint_texts) = check_parameters(&raw.uncertainty)?;
     let bounds = check_bounds(&raw.uncertainty, parameters.len())?;
+    let (constraints, constraint_texts) =
+        box_if_unconstrained(constraints, constraint_texts, &parameters, &bounds)?;
     let theta = check_theta(&raw.uncertainty, &bounds, &constraints, &constraint_texts)?;
     let agents = check_agents(&raw.agents, dimension)?;
     let edges = check_edges(&raw.graph, &parameters, &agents, &radii)?;
@@ -211,6 +213,31 @@ fn check_bounds(u: &RawUncertainty, r: usize) -> Result<Vec<(f64, f64)>, Scenari
             ),
         })
         .collect()
+}
+
+/// With no constraint, Omega is the box `bounds` (else Omega would be all of R^r, which no
+/// certificate can cover and where the witness search walked off to theta = (-254, -153)):
+/// each parameter t in [lo, hi] gets the constraint (hi - t) * (t - lo) >= 0 (eq. 3), a
+/// quadratic, so that the certificate's constant multipliers can use it.
+fn box_if_unconstrained(
+    constraints: Vec<Poly>,
+    texts: Vec<String>,
+    parameters: &[String],
+    bounds: &[(f64, f64)],
+) -> Result<(Vec<Poly>, Vec<String>), ScenarioError> {
+    if !constraints.is_empty() {
+        return Ok((constraints, texts));
+    }
+    let mut polys = Vec::new();
+    let mut out = Vec::new();
+    for (name, &(lo, hi)) in parameters.iter().zip(bounds) {
+        let text = format!("({hi} - {name})*({name} - ({lo}))");
+        let p =
+            Poly::parse(&text, parameters).or_else(|e| err("uncertainty.bounds", e.to_string()))?;
+        polys.push(p);
+        out.push(text);
+    }
+    Ok((polys, out))
 }
 
 fn check_theta(
