@@ -23,6 +23,7 @@ use openblas_src as _;
 
 pub mod basis;
 pub mod bench;
+pub mod escalation;
 pub mod monomials;
 pub mod problems;
 pub mod ring;
@@ -113,12 +114,19 @@ pub struct CertifyOptions {
     pub c_space: CSpace,
     /// What the structured formulation bounds.
     pub structured_margin: StructuredMargin,
+    /// Wall-clock budget (seconds, from the start of the SDPs) of the hierarchy that raises
+    /// the multiplier degree and drops term sparsity before answering `inconclusive`
+    /// ([`escalation`]); 0 turns it off.
+    pub escalation_seconds: f64,
 }
 
 /// The most monomials per Gram row (the SOS basis of half the certificate's degree) the
 /// certifier builds: above it, a weight of degree 64 in two parameters (561) used to make it
 /// try to allocate terabytes.
 pub const MAX_BASIS_LEN: usize = 200;
+
+/// Default time budget of the hierarchy ([`CertifyOptions::escalation_seconds`]).
+pub const DEFAULT_ESCALATION_SECONDS: f64 = 60.0;
 
 /// Default certification tolerance: certified needs a verified margin c* above it.
 pub const DEFAULT_CERTIFY_TOL: f64 = 1e-6;
@@ -149,6 +157,7 @@ impl Default for CertifyOptions {
             term_sparsity: true,
             c_space: CSpace::Gram,
             structured_margin: StructuredMargin::Grounded,
+            escalation_seconds: DEFAULT_ESCALATION_SECONDS,
         }
     }
 }
@@ -193,6 +202,9 @@ pub struct CertificateReport {
     pub certified: bool,
     /// Serialised as "certified", "refuted" or "inconclusive".
     pub verdict: Verdict,
+    /// Which verified SDP certified (Theorem 1's c* or a margin program, with its degree and
+    /// term sparsity); empty when not certified.
+    pub certified_by: String,
     /// "paper" or "structured" (what actually ran).
     pub formulation: String,
     /// The M of the deciding SDP.
@@ -201,6 +213,8 @@ pub struct CertificateReport {
     pub c_subtracted: String,
     /// How the deciding SDP's PSD blocks are laid out (dense, sparsity, cliques).
     pub structure: String,
+    /// The grounded node (1-based) when the margin is lambda_min(L_g), else null.
+    pub ground_node: Option<usize>,
     /// The deciding SDP's optimum as returned (paper: Theorem 1's c*; structured: the
     /// grounded margin gamma*), null if the solver returned no point.
     pub c_star: Option<f64>,
@@ -210,6 +224,8 @@ pub struct CertificateReport {
     pub lambda_lower_bound: Option<f64>,
     /// Sampled upper bound on the same quantity (min over the sampled/refined thetas).
     pub lambda_upper_bound: f64,
+    /// lambda_upper_bound - lambda_lower_bound: how much of the margin is not known.
+    pub gap: Option<f64>,
     /// Where the upper bound was found.
     pub lambda_upper_theta: Vec<f64>,
     /// What lambda_lower_bound / lambda_upper_bound bound.
@@ -234,10 +250,14 @@ pub struct CertificateReport {
     pub iterations: u32,
     pub p_degree: u32,
     pub r_degree: u32,
+    /// Multiplier degree of the margin program whose bound is reported.
+    pub margin_r_degree: u32,
     /// Half degree d_H of the Gram basis phi(r, d_H).
     pub gram_half_degree: u32,
     pub verification: Option<Verification>,
     pub margin_verification: Option<Verification>,
+    /// The rungs the hierarchy tried after level 0 (empty when level 0 decided).
+    pub hierarchy: Vec<escalation::RungReport>,
     pub tolerances: Tolerances,
     pub notes: Vec<String>,
 }
@@ -273,11 +293,15 @@ impl CertificateReport {
         s.push_str(&format!("  structure     {}\n", self.structure));
         s.push_str(&format!("  margin        {}\n", self.margin_quantity));
         s.push_str(&format!(
-            "                certified lower bound {}, sampled upper bound {:.6} at theta = {:?}\n",
+            "                certified lower bound {}, sampled upper bound {:.6} at theta = {:?}, gap {}\n",
             f(self.lambda_lower_bound),
             self.lambda_upper_bound,
-            round_vec(&self.lambda_upper_theta)
+            round_vec(&self.lambda_upper_theta),
+            self.gap.map_or("n/a".to_string(), |g| format!("{g:.3e}"))
         ));
+        if !self.certified_by.is_empty() {
+            s.push_str(&format!("  certified by  {}\n", self.certified_by));
+        }
         if let Some(l2) = self.lambda2_lower_bound {
             s.push_str(&format!("  lambda_2      >= {l2:.6} on all of Omega\n"));
         }
@@ -320,7 +344,7 @@ fn grounded_lambda(lg: &SymMatPoly, theta: &[f64]) -> f64 {
     min_symmetric_eigenvalue(m)
 }
 
-struct Solved {
+pub(crate) struct Solved {
     built: Built,
     sol: SdpSolution,
     ver: Option<Verification>,
@@ -330,7 +354,7 @@ struct Solved {
 /// equilibration off (what rescued the dense N = 20 instance, which stops with
 /// NumericalError at iteration 1 under equilibration), then with both on. The first
 /// `Solved` wins, else the first point (AlmostSolved), else the last status.
-fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
+pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
     let attempts = [
         settings.clone(),
         SolveSettings {
@@ -412,6 +436,7 @@ pub fn certify(
     for (name, v) in [
         ("certify_tol", options.certify_tol),
         ("witness_tol", options.witness_tol),
+        ("escalation_seconds", options.escalation_seconds),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(CertifyError::bad(
@@ -488,195 +513,115 @@ pub fn certify(
         ));
     }
     let tol = options.certify_tol;
-    let start = Instant::now();
-    let cpu_start = sdp::thread_cpu_seconds();
-
-    // ---- SDPs.
     let ground = options
         .ground_node
         .unwrap_or_else(|| default_ground_node(scenario));
-    let (main, margin, basis_text, c_text, margin_quantity);
-    let lhat_main: SymMatPoly;
-    match formulation {
-        Formulation::Paper => {
-            lhat_main = reduced_laplacian(scenario, options.basis);
-            let mut m = solve_built(
-                build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
-                &options.solver,
-            )?;
-            if m.sol.has_point() {
-                m.ver = Some(verify_theorem1(
-                    &m.built,
-                    &m.sol.x,
-                    &lhat_main,
-                    constraints,
-                    bounds,
-                ));
-            }
-            let lhat_orth = if options.basis == BasisKind::Orthonormal {
-                lhat_main.clone()
-            } else {
-                reduced_laplacian(scenario, BasisKind::Orthonormal)
-            };
-            let mut g = solve_built(
-                build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
-                &options.solver,
-            )?;
-            if g.sol.has_point() {
-                g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
-            }
-            basis_text = options.basis.describe(n);
-            c_text = match options.c_space {
-                CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
-                CSpace::Polynomial => "c I subtracted in polynomial space: H(theta) - c I is SOS, trace(P_bar) = 1 (not eq. 12 as printed)",
-            }
-            .to_string();
-            margin_quantity = "min over Omega of lambda_min(M^T L M), M orthonormal = smallest eigenvalue of L on the complement of 1".to_string();
-            main = m;
-            margin = Some(g);
-        }
-        _ => {
-            let kind = match options.structured_margin {
-                StructuredMargin::Grounded => BasisKind::Grounded { node: ground },
-                StructuredMargin::Lambda2 => BasisKind::PathIncidence,
-            };
-            lhat_main = reduced_laplacian(scenario, kind);
-            let metric = (kind == BasisKind::PathIncidence).then(|| basis::basis_gram(kind, n, r));
-            let mut m = solve_built(
-                problems::build_margin_metric(
-                    &lhat_main,
-                    metric.as_ref(),
-                    constraints,
-                    d_r,
-                    options.sparsity,
-                    options.term_sparsity,
-                ),
-                &options.solver,
-            )?;
-            if m.sol.has_point() {
-                m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
-            }
-            basis_text = kind.describe(n);
-            if metric.is_some() {
-                c_text = "gamma M^T M subtracted in polynomial space: M^T L M - gamma M^T M - sum R_i s_i is SOS (P = I)".to_string();
-                margin_quantity = "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), via the path-incidence M".to_string();
-            } else {
-                c_text = "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string();
-                margin_quantity = format!(
-                    "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
-                    ground + 1
-                );
-            }
-            main = m;
-            margin = None;
-        }
-    }
-    let solve_seconds = start.elapsed().as_secs_f64();
-    let structure = match formulation {
-        Formulation::Paper => format!(
-            "dense P_bar, R_bar_i and Gram matrix ({} rows), one PSD cone each",
-            main.built.gram.dim
-        ),
-        _ => {
-            let g = &main.built.gram;
-            let layout = match options.sparsity {
-                Sparsity::Dense => "dense R_i and S".to_string(),
-                Sparsity::Pattern => "R_i and S restricted to L_g's pattern, one sparse cone each (Clarabel's chordal decomposition)".to_string(),
-                Sparsity::ChordalPattern => "R_i and S on a node-aligned chordal extension of L_g's pattern, one sparse cone each".to_string(),
-                Sparsity::GramChordal | Sparsity::Cliques => format!(
-                    "R_i restricted to L_g's pattern; S = sum of {} clique blocks (largest {} rows){}",
-                    g.clique_dims.len(),
-                    g.clique_dims.iter().copied().max().unwrap_or(0),
-                    if options.sparsity == Sparsity::Cliques {
-                        " over a minimum-degree chordal extension of L_g's node graph"
-                    } else {
-                        " over a chordal extension of the Gram rows' graph"
-                    }
-                ),
-            };
-            format!(
-                "{layout}; term sparsity {}",
-                if options.term_sparsity {
-                    "on (vanishing coefficients get no free Gram entries)"
-                } else {
-                    "off"
-                }
-            )
-        }
-    };
-    let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
-
-    // ---- Sampling: upper bound and witness.
-    let t_sample = Instant::now();
-    let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
     let grounded = formulation == Formulation::Structured
         && options.structured_margin == StructuredMargin::Grounded;
-    let (upper, witness_min) = if !grounded {
-        let f = |t: &[f64]| restricted_lambda(scenario, t);
-        let m = minimise_over_omega(scenario, &f, budget);
-        (m.clone(), m)
-    } else {
-        // L_g(theta) is PD iff L is PD on 1-perp, so minimising lambda_min(L_g) also
-        // finds the witnesses; the witness eigenvalue is recomputed on 1-perp.
-        let f = |t: &[f64]| grounded_lambda(&lhat_main, t);
-        let m = minimise_over_omega(scenario, &f, budget);
-        let w = sampling::Minimum {
-            value: restricted_lambda(scenario, &m.theta),
-            ..m.clone()
-        };
-        (m, w)
-    };
+
+    // ---- Sampling first: the hierarchy below runs only when no witness exists.
+    let t_sample = Instant::now();
+    let lhat_grounded =
+        grounded.then(|| reduced_laplacian(scenario, BasisKind::Grounded { node: ground }));
+    let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
+    let (verdict_min, upper) = sample_omega(scenario, budget, lhat_grounded.as_ref());
     let sampling_seconds = t_sample.elapsed().as_secs_f64();
-    let witness = (witness_min.value <= options.witness_tol).then(|| witness_min.clone());
+    let witness = witness_of(scenario, &verdict_min, options.witness_tol, &mut notes);
 
-    // ---- Verdict.
-    let certified_sdp = accepted(&main.sol, &main.ver, tol);
-    let (certified, verdict) = match (certified_sdp, &witness) {
-        (true, None) => (true, Verdict::Certified),
-        (false, Some(_)) => (false, Verdict::Refuted),
-        (true, Some(w)) => {
-            notes.push(format!(
-                "contradiction: the SDP certifies but theta = {:?} gives lambda = {}; reported as inconclusive",
-                w.theta, w.value
-            ));
-            (false, Verdict::Inconclusive)
-        }
-        (false, None) => (false, Verdict::Inconclusive),
-    };
+    // ---- Level 0: the SDPs as configured.
+    let start = Instant::now();
+    let cpu_start = sdp::thread_cpu_seconds();
+    let level0 = solve_level0(scenario, options, formulation, ground, d_p, d_r)?;
+    let theorem1 =
+        formulation == Formulation::Paper && accepted(&level0.main.sol, &level0.main.ver, tol);
+    let margin0 = level0.margin.as_ref().unwrap_or(&level0.main);
 
-    // Margin bounds.
-    let (margin_sol, margin_ver) = match &margin {
-        Some(g) => (&g.sol, &g.ver),
-        None => (&main.sol, &main.ver),
+    // ---- The hierarchy (module `escalation`): only while the answer is open.
+    let term0 = formulation == Formulation::Structured && options.term_sparsity;
+    let certified0 = theorem1 || accepted(&margin0.sol, &margin0.ver, tol);
+    let loose = gap_is_loose(margin_bound(margin0, &mut Vec::new()), upper.value);
+    let rung0 = escalation::Rung {
+        half_r: d_r,
+        term_sparsity: term0,
+        structured: formulation == Formulation::Structured,
+        layout: match formulation {
+            Formulation::Paper => Sparsity::Dense,
+            _ => options.sparsity,
+        },
     };
-    // The verified margin is a valid bound whenever the solver returned a point (the
-    // verification pays for any infeasibility); AlmostSolved is kept with a note.
-    let margin_ok = matches!(margin_sol.status, SolverStatus::Solved)
-        || (matches!(margin_sol.status, SolverStatus::AlmostSolved)
-            && margin_ver
-                .as_ref()
-                .is_some_and(|v| v.gram_min_eigenvalue > -GRAM_EIGENVALUE_SLACK));
-    if matches!(margin_sol.status, SolverStatus::AlmostSolved) && margin_ok {
+    let dense_ok = dense_gram <= options.auto_dense_limit;
+    let mut rungs = escalation::rungs(rung0, dense_ok);
+    if witness.is_some() || options.escalation_seconds <= 0.0 {
+        rungs.clear();
+    } else if certified0 || upper.value <= tol {
+        // Decided, or no certificate can exist (the bound is below the sampled value): only
+        // the same-degree rungs, and only when the bound may be a sparsity restriction's loss.
+        rungs.retain(|r| r.half_r == d_r && loose);
+    }
+    let program = escalation::MarginProgram {
+        lhat: &level0.margin_lhat,
+        metric: level0.metric.as_ref(),
+        constraints,
+        bounds,
+        solver: &options.solver,
+        max_dense_gram: options.max_dense_gram,
+    };
+    let (hierarchy, climbed) = escalation::climb(
+        &program,
+        &rungs,
+        (margin0.sol.seconds, rung0),
+        start,
+        options.escalation_seconds,
+        // Stop at a certificate whose bound meets the sampled value, or at the last rung of
+        // level 0's degree (raising it for a tighter bound alone is not worth the time).
+        |k, s| {
+            accepted(&s.sol, &s.ver, tol)
+                && (!gap_is_loose(margin_bound(s, &mut Vec::new()), upper.value)
+                    || rungs.get(k + 1).is_none_or(|next| next.half_r > d_r))
+        },
+    )?;
+    if !hierarchy.is_empty() {
+        notes.push(hierarchy_note(rung0, &rungs, &hierarchy));
+    }
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
+
+    // ---- The best margin program (every one is a valid bound) and the verdict.
+    let mut candidates: Vec<(&Solved, escalation::Rung)> = vec![(margin0, rung0)];
+    candidates.extend(climbed.iter().zip(&rungs).map(|(s, r)| (s, *r)));
+    let (best, best_rung) = best_margin(&candidates);
+    // Name the best bound's program when it certifies, else the first that does.
+    let best_pair = (best, best_rung);
+    let by_margin = std::iter::once(&best_pair)
+        .chain(&candidates)
+        .find(|(s, _)| accepted(&s.sol, &s.ver, tol));
+    let certified_by =
+        match (theorem1, by_margin) {
+            (true, _) => "Theorem 1 (eq. 12): verified c* > tol".to_string(),
+            (false, Some((_, rung))) => {
+                format!(
+            "the margin program (Lemma 3 with P = I/2): verified lower bound on {} > tol, {}{}",
+            level0.margin_symbol,
+            rung.describe(),
+            if *rung == rung0 { "" } else { " (raised by the hierarchy)" }
+        )
+            }
+            (false, None) => String::new(),
+        };
+    let certified_sdp = !certified_by.is_empty();
+    if formulation == Formulation::Paper && !theorem1 && certified_sdp {
         notes.push(
-            "margin SDP ended AlmostSolved; its bound is the verified (eigenvalue-corrected) value"
+            "Theorem 1's c* did not certify, the verified margin did: lambda_min(M^T L M) > 0 on Omega is (6) with P = I/2 (Lemma 3)"
                 .to_string(),
         );
     }
-    let lambda_lower_bound = if margin_ok {
-        margin_ver.as_ref().map(|v| v.verified)
-    } else {
-        None
-    };
-    if !margin_ok {
-        notes.push(format!(
-            "margin SDP returned {:?}: no certified lower bound",
-            margin_sol.status
-        ));
-    }
-    let lambda2_lower_bound = match formulation {
-        _ if !grounded => lambda_lower_bound,
+    let (certified, verdict) = decide(certified_sdp, &witness, &mut notes);
+    let lambda_lower_bound = margin_bound(best, &mut notes);
+    let lambda2_lower_bound = if grounded {
         // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
-        _ => lambda_lower_bound.filter(|v| *v > 0.0),
+        lambda_lower_bound.filter(|v| *v > 0.0)
+    } else {
+        lambda_lower_bound
     };
     if let Some(lb) = lambda_lower_bound {
         if lb > upper.value + BOUND_CONSISTENCY_RTOL * (1.0 + upper.value.abs()) {
@@ -686,6 +631,11 @@ pub fn certify(
             ));
         }
     }
+    // The deciding SDP: Theorem 1 in the paper formulation, the best margin program otherwise.
+    let main = match formulation {
+        Formulation::Paper => &level0.main,
+        _ => best,
+    };
     if !main.sol.has_point() {
         notes.push(format!("deciding SDP returned {:?}", main.sol.status));
     } else if !certified_sdp {
@@ -708,6 +658,8 @@ pub fn certify(
             main.built.gram.removed_rows
         ));
     }
+    let structure = structure_text(formulation, options, &level0.main.built.gram);
+    let margin_report = level0.margin.is_some().then_some(best);
 
     Ok(CertificateReport {
         scenario: scenario.name.clone(),
@@ -715,32 +667,37 @@ pub fn certify(
         n_params: r,
         certified,
         verdict,
+        certified_by,
         formulation: formulation.name().to_string(),
-        basis: basis_text,
-        c_subtracted: c_text,
+        basis: level0.basis_text,
+        c_subtracted: level0.c_text,
         structure,
+        ground_node: grounded.then_some(ground + 1),
         c_star: main.ver.as_ref().map(|v| v.raw),
         c_star_verified: main.ver.as_ref().map(|v| v.verified),
         lambda_lower_bound,
         lambda_upper_bound: upper.value,
+        gap: lambda_lower_bound.map(|lb| upper.value - lb),
         lambda_upper_theta: upper.theta.clone(),
-        margin_quantity,
+        margin_quantity: level0.margin_quantity,
         lambda2_lower_bound,
         witness_theta: witness.as_ref().map(|w| w.theta.clone()),
         witness_lambda: witness.as_ref().map(|w| w.value),
         solver_status: main.sol.status_text(),
-        margin_solver_status: margin_sol.status_text(),
+        margin_solver_status: best.sol.status_text(),
         sdp_size: main.sol.size.clone(),
-        margin_sdp_size: margin.as_ref().map(|g| g.sol.size.clone()),
+        margin_sdp_size: margin_report.map(|g| g.sol.size.clone()),
         solve_seconds,
         solve_cpu_seconds,
         sampling_seconds,
         iterations: main.sol.iterations,
         p_degree: 2 * d_p,
         r_degree: 2 * d_r,
+        margin_r_degree: 2 * best_rung.half_r,
         gram_half_degree: main.built.d_h,
         verification: main.ver.clone(),
-        margin_verification: margin.as_ref().and_then(|g| g.ver.clone()),
+        margin_verification: margin_report.and_then(|g| g.ver.clone()),
+        hierarchy,
         tolerances: Tolerances {
             certify_tol: tol,
             witness_tol: options.witness_tol,
@@ -749,4 +706,346 @@ pub fn certify(
         },
         notes,
     })
+}
+
+/// The level-0 SDPs and what they are about.
+struct Level0 {
+    /// Theorem 1 (paper) or the margin program (structured).
+    main: Solved,
+    /// The paper formulation's separate margin SDP (orthonormal M).
+    margin: Option<Solved>,
+    /// The matrix the margin program bounds, and its metric (path-incidence M only).
+    margin_lhat: SymMatPoly,
+    metric: Option<SymMatPoly>,
+    basis_text: String,
+    c_text: String,
+    margin_quantity: String,
+    /// Short name of the bounded quantity, for messages.
+    margin_symbol: &'static str,
+}
+
+fn solve_level0(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    formulation: Formulation,
+    ground: usize,
+    d_p: u32,
+    d_r: u32,
+) -> Result<Level0, CertifyError> {
+    let n = scenario.n_agents();
+    let r = scenario.n_params();
+    let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
+    if formulation == Formulation::Paper {
+        let lhat_main = reduced_laplacian(scenario, options.basis);
+        let mut m = solve_built(
+            build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
+            &options.solver,
+        )?;
+        if m.sol.has_point() {
+            m.ver = Some(verify_theorem1(
+                &m.built,
+                &m.sol.x,
+                &lhat_main,
+                constraints,
+                bounds,
+            ));
+        }
+        let lhat_orth = if options.basis == BasisKind::Orthonormal {
+            lhat_main
+        } else {
+            reduced_laplacian(scenario, BasisKind::Orthonormal)
+        };
+        let mut g = solve_built(
+            build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
+            &options.solver,
+        )?;
+        if g.sol.has_point() {
+            g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
+        }
+        let c_text = match options.c_space {
+            CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
+            CSpace::Polynomial => "c I subtracted in polynomial space: H(theta) - c I is SOS, trace(P_bar) = 1 (not eq. 12 as printed)",
+        };
+        return Ok(Level0 {
+            main: m,
+            margin: Some(g),
+            margin_lhat: lhat_orth,
+            metric: None,
+            basis_text: options.basis.describe(n),
+            c_text: c_text.to_string(),
+            margin_quantity: "min over Omega of lambda_min(M^T L M), M orthonormal = smallest eigenvalue of L on the complement of 1".to_string(),
+            margin_symbol: "lambda_min(M^T L M)",
+        });
+    }
+    let kind = match options.structured_margin {
+        StructuredMargin::Grounded => BasisKind::Grounded { node: ground },
+        StructuredMargin::Lambda2 => BasisKind::PathIncidence,
+    };
+    let lhat_main = reduced_laplacian(scenario, kind);
+    let metric = (kind == BasisKind::PathIncidence).then(|| basis::basis_gram(kind, n, r));
+    let mut m = solve_built(
+        problems::build_margin_metric(
+            &lhat_main,
+            metric.as_ref(),
+            constraints,
+            d_r,
+            options.sparsity,
+            options.term_sparsity,
+        ),
+        &options.solver,
+    )?;
+    if m.sol.has_point() {
+        m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
+    }
+    let (c_text, margin_quantity, margin_symbol) = if metric.is_some() {
+        (
+            "gamma M^T M subtracted in polynomial space: M^T L M - gamma M^T M - sum R_i s_i is SOS (P = I)".to_string(),
+            "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), via the path-incidence M".to_string(),
+            "lambda_2",
+        )
+    } else {
+        (
+            "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string(),
+            format!(
+                "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
+                ground + 1
+            ),
+            "lambda_min(L_g)",
+        )
+    };
+    Ok(Level0 {
+        main: m,
+        margin: None,
+        margin_lhat: lhat_main,
+        metric,
+        basis_text: kind.describe(n),
+        c_text,
+        margin_quantity,
+        margin_symbol,
+    })
+}
+
+/// Samples Omega twice when the margin is the grounded one: the witness search minimises the
+/// quantity the verdict is about (lambda_min of L on the complement of 1; minimising
+/// lambda_min(L_g) instead has the same sign everywhere but another landscape, and its local
+/// search can stop short of a negative region), and the upper bound minimises the margin's own
+/// quantity. Returns (verdict quantity's minimum, margin quantity's minimum).
+fn sample_omega(
+    scenario: &Scenario,
+    budget: SearchBudget,
+    grounded: Option<&SymMatPoly>,
+) -> (sampling::Minimum, sampling::Minimum) {
+    let f = |t: &[f64]| restricted_lambda(scenario, t);
+    let verdict_min = minimise_over_omega(scenario, &f, budget);
+    let upper = match grounded {
+        None => verdict_min.clone(),
+        Some(lg) => {
+            let g = |t: &[f64]| grounded_lambda(lg, t);
+            minimise_over_omega(scenario, &g, budget)
+        }
+    };
+    (verdict_min, upper)
+}
+
+/// A refutation needs a non-positive eigenvalue: a computed value in (0, witness_tol] is
+/// numerically singular, not disconnected, and is reported as such (inconclusive) unless a
+/// round theta next to it is exactly disconnected ([`snap_to_zero`]).
+fn witness_of(
+    scenario: &Scenario,
+    m: &sampling::Minimum,
+    witness_tol: f64,
+    notes: &mut Vec<String>,
+) -> Option<sampling::Minimum> {
+    if m.value <= 0.0 {
+        return Some(m.clone());
+    }
+    if m.value <= witness_tol {
+        if let Some(w) = snap_to_zero(scenario, m) {
+            notes.push(format!(
+                "the search ended at lambda = {:.3e}; at the round theta = {:?} next to it the weights are >= 0 and the positive ones leave the graph disconnected: lambda = 0 exactly",
+                m.value, w.theta
+            ));
+            return Some(w);
+        }
+        notes.push(format!(
+            "numerically singular: at theta = {:?} the smallest eigenvalue of L on the complement of 1 is {:.3e}, positive but <= witness_tol {:e}; not a refutation",
+            m.theta, m.value, witness_tol
+        ));
+    }
+    None
+}
+
+/// A theta where the search stopped at a tiny positive eigenvalue often sits a rounding
+/// error away from a zero weight (a corner of a box where 1 - t1 t2 = 0, reached by
+/// bisection to 1 - 1e-16): rounded to 12, 9 or 6 decimals, is it in Omega with every weight
+/// >= 0 and the positive-weight graph disconnected? Then lambda_2 = 0 exactly there.
+fn snap_to_zero(scenario: &Scenario, m: &sampling::Minimum) -> Option<sampling::Minimum> {
+    [12, 9, 6].into_iter().find_map(|digits| {
+        let scale = 10f64.powi(digits);
+        let theta: Vec<f64> = m
+            .theta
+            .iter()
+            .map(|x| (x * scale).round() / scale)
+            .collect();
+        let exact = scenario.in_omega(&theta) && exactly_disconnected(scenario, &theta);
+        exact.then_some(sampling::Minimum {
+            theta,
+            value: 0.0,
+            evaluations: m.evaluations,
+        })
+    })
+}
+
+/// Every weight >= 0 and the edges of positive weight do not connect all agents: L is then
+/// PSD with a kernel of dimension >= 2, so its smallest eigenvalue on 1-perp is exactly 0.
+fn exactly_disconnected(scenario: &Scenario, theta: &[f64]) -> bool {
+    let weights = scenario.weights_at(theta);
+    if weights.iter().any(|&(_, _, w)| w < 0.0) {
+        return false;
+    }
+    let n = scenario.n_agents();
+    let mut root: Vec<usize> = (0..n).collect();
+    fn find(root: &mut [usize], mut a: usize) -> usize {
+        while root[a] != a {
+            root[a] = root[root[a]];
+            a = root[a];
+        }
+        a
+    }
+    let mut components = n;
+    for (i, j, w) in weights {
+        let (a, b) = (find(&mut root, i), find(&mut root, j));
+        if w > 0.0 && a != b {
+            root[a] = b;
+            components -= 1;
+        }
+    }
+    components > 1
+}
+
+fn decide(
+    certified_sdp: bool,
+    witness: &Option<sampling::Minimum>,
+    notes: &mut Vec<String>,
+) -> (bool, Verdict) {
+    match (certified_sdp, witness) {
+        (true, None) => (true, Verdict::Certified),
+        (false, Some(_)) => (false, Verdict::Refuted),
+        (true, Some(w)) => {
+            notes.push(format!(
+                "contradiction: the SDP certifies but theta = {:?} gives lambda = {}; reported as inconclusive",
+                w.theta, w.value
+            ));
+            (false, Verdict::Inconclusive)
+        }
+        (false, None) => (false, Verdict::Inconclusive),
+    }
+}
+
+/// The verified margin of a solve, when it is a valid bound: Solved, or AlmostSolved with a
+/// Gram matrix above -[`GRAM_EIGENVALUE_SLACK`] (the verification pays for the rest).
+fn margin_bound(s: &Solved, notes: &mut Vec<String>) -> Option<f64> {
+    let ok = match s.sol.status {
+        SolverStatus::Solved => true,
+        SolverStatus::AlmostSolved => s
+            .ver
+            .as_ref()
+            .is_some_and(|v| v.gram_min_eigenvalue > -GRAM_EIGENVALUE_SLACK),
+        _ => false,
+    };
+    if !ok {
+        notes.push(format!(
+            "margin SDP returned {:?}: no certified lower bound",
+            s.sol.status
+        ));
+        return None;
+    }
+    if s.sol.status == SolverStatus::AlmostSolved {
+        notes.push(
+            "margin SDP ended AlmostSolved; its bound is the verified (eigenvalue-corrected) value"
+                .to_string(),
+        );
+    }
+    s.ver.as_ref().map(|v| v.verified)
+}
+
+/// The candidate with the largest verified bound (the first when none has one).
+fn best_margin<'a>(
+    candidates: &[(&'a Solved, escalation::Rung)],
+) -> (&'a Solved, escalation::Rung) {
+    let value = |s: &Solved| margin_bound(s, &mut Vec::new()).unwrap_or(f64::NEG_INFINITY);
+    candidates.iter().copied().fold(candidates[0], |best, c| {
+        if value(c.0) > value(best.0) {
+            c
+        } else {
+            best
+        }
+    })
+}
+
+/// Absolute and relative slack of "the bounds meet" (the ring family meets to 1e-9).
+pub const GAP_ATOL: f64 = 1e-6;
+pub const GAP_RTOL: f64 = 1e-4;
+
+fn gap_is_loose(lower: Option<f64>, upper: f64) -> bool {
+    lower.is_none_or(|lb| upper - lb > GAP_ATOL + GAP_RTOL * upper.abs())
+}
+
+fn hierarchy_note(
+    rung0: escalation::Rung,
+    rungs: &[escalation::Rung],
+    reports: &[escalation::RungReport],
+) -> String {
+    let tried: Vec<String> = reports
+        .iter()
+        .zip(rungs)
+        .map(|(rep, rung)| {
+            let value = rep
+                .verified
+                .map_or("no bound".to_string(), |v| format!("verified {v:.6}"));
+            format!(
+                "{}: {} ({value}, {:.2} s)",
+                rung.describe(),
+                rep.outcome,
+                rep.seconds
+            )
+        })
+        .collect();
+    format!(
+        "level 0 ({}) left it open, the hierarchy tried: {}",
+        rung0.describe(),
+        tried.join("; ")
+    )
+}
+
+fn structure_text(formulation: Formulation, options: &CertifyOptions, g: &sos::GramInfo) -> String {
+    if formulation == Formulation::Paper {
+        return format!(
+            "dense P_bar, R_bar_i and Gram matrix ({} rows), one PSD cone each",
+            g.dim
+        );
+    }
+    let layout = match options.sparsity {
+        Sparsity::Dense => "dense R_i and S".to_string(),
+        Sparsity::Pattern => "R_i and S restricted to L_g's pattern, one sparse cone each (Clarabel's chordal decomposition)".to_string(),
+        Sparsity::ChordalPattern => "R_i and S on a node-aligned chordal extension of L_g's pattern, one sparse cone each".to_string(),
+        Sparsity::GramChordal | Sparsity::Cliques => format!(
+            "R_i restricted to L_g's pattern; S = sum of {} clique blocks (largest {} rows){}",
+            g.clique_dims.len(),
+            g.clique_dims.iter().copied().max().unwrap_or(0),
+            if options.sparsity == Sparsity::Cliques {
+                " over a minimum-degree chordal extension of L_g's node graph"
+            } else {
+                " over a chordal extension of the Gram rows' graph"
+            }
+        ),
+    };
+    format!(
+        "{layout}; term sparsity {} (level 0)",
+        if options.term_sparsity {
+            "on (vanishing coefficients get no free Gram entries)"
+        } else {
+            "off"
+        }
+    )
 }

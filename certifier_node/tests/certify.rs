@@ -7,6 +7,9 @@ use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify, CertificateReport, CertifyOptions, Formulation, Verdict};
 use formation_core::Scenario;
 
+mod common;
+use common::{custom, pair, path3};
+
 fn scenario_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../scenarios")
@@ -34,53 +37,6 @@ fn structured(s: &Scenario) -> CertificateReport {
     run(s, Formulation::Structured, BasisKind::Orthonormal)
 }
 
-/// A small scenario on Example 3's radii (r_s = 5, r_z = 2.5): `positions` double as the
-/// offsets (y = 0), `edges` are 1-based with weight texts, E^f = `formation`.
-fn custom(
-    positions: &[[f64; 2]],
-    edges: &[(usize, usize, &str)],
-    formation: &[(usize, usize)],
-    params: &[&str],
-    constraints: &[&str],
-) -> Scenario {
-    let mut t = String::from("name = \"custom\"\n[model]\ndimension = 2\nr_a = 0.75\nr_s = 5.0\nr_z = 2.5\nr_c = 0.9375\nd_s = 1.875\nepsilon = 0.1\n");
-    t.push_str("[uncertainty]\n");
-    let q = |v: &[&str]| {
-        v.iter()
-            .map(|x| format!("\"{x}\""))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    t.push_str(&format!(
-        "parameters = [{}]\nconstraints = [{}]\n",
-        q(params),
-        q(constraints)
-    ));
-    t.push_str("[graph]\nedges = [\n");
-    for (i, j, w) in edges {
-        t.push_str(&format!(
-            "  {{ between = [{i}, {j}], weight = \"{w}\" }},\n"
-        ));
-    }
-    t.push_str("]\n[formation]\nedges = [");
-    t.push_str(
-        &formation
-            .iter()
-            .map(|(i, j)| format!("[{i}, {j}]"))
-            .collect::<Vec<_>>()
-            .join(", "),
-    );
-    t.push_str("]\n");
-    for p in positions {
-        t.push_str(&format!(
-            "[[agents]]\nposition = [{}, {}]\nvelocity = [0.0, 0.0]\noffset = [{}, {}]\n",
-            p[0], p[1], p[0], p[1]
-        ));
-    }
-    t.push_str("[simulation]\ndt = 0.01\nt_final = 1.0\n");
-    Scenario::from_toml_str(&t).unwrap_or_else(|e| panic!("{e}\n{t}"))
-}
-
 /// K4 with constant weight 2 (square of side 3): L = 2 (4 I - J), lambda_2 = 8; no
 /// uncertain parameter. Theorem 1 with orthonormal M: L_hat = 8 I, so P L_hat + L_hat P =
 /// 16 P with trace P = 1 gives c* = 16 / 3. Grounded: L_g = 2 (4 I_3 - J_3), lambda_min = 2.
@@ -101,25 +57,13 @@ fn complete4() -> Scenario {
 /// with weights a, b is a + b - sqrt(a^2 - a b + b^2), increasing in a: the margin is at
 /// t = -1, 1.5 - sqrt(0.75).
 fn path_interval() -> Scenario {
-    custom(
-        &[[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]],
-        &[(1, 2, "1 + 0.5*t"), (2, 3, "1")],
-        &[(1, 2), (2, 3)],
-        &["t"],
-        &["1 - t^2"],
-    )
+    path3("1 + 0.5*t", "1", &["t"], &["1 - t^2"])
 }
 
 /// The same path with the bridge 1-2 weighted t: disconnected at t = 0, negative below;
 /// the minimum over [-1, 1] is -sqrt(3) at t = -1.
 fn path_bridge() -> Scenario {
-    custom(
-        &[[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]],
-        &[(1, 2, "t"), (2, 3, "1")],
-        &[(1, 2), (2, 3)],
-        &["t"],
-        &["1 - t^2"],
-    )
+    path3("t", "1", &["t"], &["1 - t^2"])
 }
 
 #[test]
@@ -268,7 +212,8 @@ fn example2_with_constant_g35_reproduces_the_notes() {
 /// Configurable degrees. With c subtracted in Gram space (eq. 12), H's highest-degree
 /// diagonal terms must be able to carry c: P of degree 2 with a constant multiplier makes
 /// deg H = 3, whose degree-4 Gram diagonal is forced to 0, so c* = 0 exactly (reported with
-/// a note); a degree-2 multiplier restores it.
+/// a note); a degree-2 multiplier restores it. The verdict does not hang on c* alone: the
+/// verified margin (0.45309 > 0) certifies either way, and says so.
 #[test]
 fn degree_two_p_needs_degree_two_multipliers() {
     let s = load("example2.toml");
@@ -282,7 +227,8 @@ fn degree_two_p_needs_degree_two_multipliers() {
     let r = certify(&s, &options(2, 0)).unwrap();
     assert_eq!((r.p_degree, r.gram_half_degree), (2, 2));
     assert!(r.c_star.unwrap().abs() < 1e-6);
-    assert_eq!(r.verdict, Verdict::Inconclusive);
+    assert_eq!(r.verdict, Verdict::Certified);
+    assert!(r.certified_by.contains("margin"), "{}", r.certified_by);
     assert!(
         r.notes.iter().any(|n| n.contains("r_degree")),
         "{:?}",
@@ -291,6 +237,11 @@ fn degree_two_p_needs_degree_two_multipliers() {
     let r = certify(&s, &options(2, 2)).unwrap();
     assert_eq!((r.p_degree, r.r_degree, r.gram_half_degree), (2, 2, 2));
     assert_eq!(r.verdict, Verdict::Certified);
+    assert!(
+        r.certified_by.starts_with("Theorem 1"),
+        "{}",
+        r.certified_by
+    );
     assert!(c0 > 0.0 && r.c_star.unwrap() > 0.0);
     // The margin is a property of the graph, not of the degrees.
     assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
@@ -431,15 +382,6 @@ fn box_omega_with_two_multipliers() {
 /// grounded Laplacian is the 1 x 1 matrix w, margin 0.5. w = t: refuted at t = -1, -2.
 #[test]
 fn two_agents_one_edge() {
-    let pair = |w: &str| {
-        custom(
-            &[[0.0, 0.0], [3.0, 0.0]],
-            &[(1, 2, w)],
-            &[(1, 2)],
-            &["t"],
-            &["1 - t^2"],
-        )
-    };
     let s = pair("1 + 0.5*t");
     let p = paper(&s);
     let g = structured(&s);

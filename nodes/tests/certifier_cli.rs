@@ -36,11 +36,22 @@ fn cli_json_has_the_documented_fields_and_exit_codes() {
         "solver_status",
         "sdp_size",
         "solve_seconds",
+        "certified_by",
+        "gap",
+        "hierarchy",
+        "ground_node",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["certified"], true);
     assert!(v["witness_theta"].is_null());
+    assert!(v["certified_by"].as_str().unwrap().starts_with("Theorem 1"));
+    let gap = v["gap"].as_f64().unwrap();
+    let (lb, ub) = (
+        v["lambda_lower_bound"].as_f64().unwrap(),
+        v["lambda_upper_bound"].as_f64().unwrap(),
+    );
+    assert!((gap - (ub - lb)).abs() < 1e-12);
     for key in ["gram_dim", "variables", "constraints"] {
         assert!(v["sdp_size"][key].as_u64().unwrap() > 0, "{key}");
     }
@@ -102,6 +113,14 @@ fn cli_bad_input_is_reported_without_panic() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: formulation:"));
+
+    let out = bin()
+        .args(["certify", "--escalation-seconds=-1", "--scenario"])
+        .arg(scenario_path("example2.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: escalation_seconds:"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -122,6 +122,10 @@ enum Cmd {
         /// term sparsity: they get none, a restriction that shrinks the cliques).
         #[arg(long)]
         no_term_sparsity: bool,
+        /// Seconds (from the start of the SDPs) the hierarchy may spend raising the multiplier
+        /// degree and dropping term sparsity before answering inconclusive; 0 turns it off.
+        #[arg(long, default_value_t = certifier_node::DEFAULT_ESCALATION_SECONDS)]
+        escalation_seconds: f64,
         /// Show Clarabel's iteration log.
         #[arg(long)]
         verbose: bool,
@@ -178,6 +182,7 @@ fn main() -> ExitCode {
             sparsity,
             no_equilibrate,
             no_term_sparsity,
+            escalation_seconds,
             tol,
             json,
             verbose,
@@ -195,6 +200,7 @@ fn main() -> ExitCode {
                 p_degree,
                 r_degree,
                 certify_tol: tol,
+                escalation_seconds,
                 structured_margin: match margin {
                     MarginArg::Grounded => StructuredMargin::Grounded,
                     MarginArg::Lambda2 => StructuredMargin::Lambda2,
