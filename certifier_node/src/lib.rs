@@ -391,11 +391,24 @@ fn accepted(sol: &SdpSolution, ver: &Option<Verification>, tol: f64) -> bool {
     }
 }
 
-/// Decides whether G(t0, theta) is connected for every theta in Omega (module docs).
-pub fn certify(
+/// What [`check_input`] decided: the formulation and the degrees the SDPs will have.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputPlan {
+    pub formulation: Formulation,
+    /// Half degrees of P(theta) and of the multipliers R_i(theta).
+    pub d_p: u32,
+    pub d_r: u32,
+    /// Degree of L_hat (the largest weight degree).
+    pub lhat_deg: u32,
+    /// Monomials per Gram row.
+    pub basis_len: usize,
+}
+
+/// The checks [`certify`] makes before it builds anything: sizes only, cheap for any input.
+pub fn check_input(
     scenario: &Scenario,
     options: &CertifyOptions,
-) -> Result<CertificateReport, CertifyError> {
+) -> Result<InputPlan, CertifyError> {
     let n = scenario.n_agents();
     let r = scenario.n_params();
     if n < 2 {
@@ -423,7 +436,6 @@ pub fn certify(
     let d_p = half_degree(options.p_degree);
     let d_r = half_degree(options.r_degree);
     let constraints = &scenario.constraints;
-    let bounds = &scenario.bounds;
     let lhat_deg = scenario
         .edges
         .iter()
@@ -468,6 +480,29 @@ pub fn certify(
             ),
         ));
     }
+    Ok(InputPlan {
+        formulation,
+        d_p,
+        d_r,
+        lhat_deg,
+        basis_len,
+    })
+}
+
+/// Decides whether G(t0, theta) is connected for every theta in Omega (module docs).
+pub fn certify(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+) -> Result<CertificateReport, CertifyError> {
+    let InputPlan {
+        formulation,
+        d_p,
+        d_r,
+        lhat_deg,
+        ..
+    } = check_input(scenario, options)?;
+    let (n, r) = (scenario.n_agents(), scenario.n_params());
+    let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     let mut notes: Vec<String> = Vec::new();
     let top_from_p = lhat_deg + 2 * d_p;
     let top_from_r = constraints
