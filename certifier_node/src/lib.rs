@@ -433,6 +433,20 @@ pub fn check_input(
             ));
         }
     }
+    for (name, v) in [
+        ("p_degree", options.p_degree),
+        ("r_degree", options.r_degree),
+    ] {
+        if v > formation_core::poly::MAX_DEGREE {
+            return Err(CertifyError::bad(
+                name,
+                format!(
+                    "{v} is above the limit {}",
+                    formation_core::poly::MAX_DEGREE
+                ),
+            ));
+        }
+    }
     let d_p = half_degree(options.p_degree);
     let d_r = half_degree(options.r_degree);
     let constraints = &scenario.constraints;

@@ -15,6 +15,8 @@
 //! where W(t0) takes the largest sampled G_ij(theta) over Omega. mu_1 = mu_2 =
 //! MU_MARGIN * mu_max.
 
+use std::collections::HashMap;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -26,6 +28,31 @@ pub const MU_MARGIN: f64 = 2.0;
 
 /// Samples of Omega used for sampled bounds (not certificates).
 pub const OMEGA_SAMPLES: usize = 4096;
+
+/// Rejection sampling of Omega draws at most this many points per sample kept.
+pub const MAX_TRIES_PER_SAMPLE: usize = 50;
+
+/// The most polynomial terms Remark 2's sampling may evaluate (about 0.7 s): a weight such as
+/// `(1 + t1 + t2)^64` has 2145 terms, each evaluated at every sample of Omega.
+pub const MAX_SAMPLED_TERMS: f64 = 1e8;
+
+/// The term evaluations [`remark2_mu_max`] costs at most: (distinct weight terms, constraint
+/// terms, total), the weights at [`OMEGA_SAMPLES`] points and the constraints at up to
+/// [`MAX_TRIES_PER_SAMPLE`] times as many (rejection).
+pub fn sampling_work(s: &Scenario) -> (usize, usize, f64) {
+    let mut seen = std::collections::HashSet::new();
+    let weights: usize = s
+        .edges
+        .iter()
+        .filter(|e| seen.insert(e.weight_text.as_str()))
+        .map(|e| e.weight.terms().count())
+        .sum();
+    let constraints: usize = s.constraints.iter().map(|c| c.terms().count()).sum();
+    let samples = OMEGA_SAMPLES as f64;
+    let total =
+        samples * weights as f64 + (MAX_TRIES_PER_SAMPLE as f64 * samples) * constraints as f64;
+    (weights, constraints, total)
+}
 
 /// Our non-circular reading of Remark 2's mu_max (module docs).
 pub fn remark2_mu_max(s: &Scenario) -> f64 {
@@ -39,10 +66,14 @@ pub fn remark2_mu_max(s: &Scenario) -> f64 {
         let yij = norm(&sub(&y(i), &y(j)));
         total += yij * yij / (rhat - yij);
     }
-    // (1/2) y^T (L(t0, theta) (x) I) y with the largest sampled weight of each edge.
+    // (1/2) y^T (L(t0, theta) (x) I) y with the largest sampled weight of each edge (one
+    // maximum per distinct weight text: the default weight is sampled once).
     let samples = omega_samples(s, OMEGA_SAMPLES, 0);
+    let mut gmax_of: HashMap<&str, f64> = HashMap::new();
     for e in &s.edges {
-        let gmax = samples.iter().map(|t| e.weight.eval(t)).fold(0.0, f64::max);
+        let gmax = *gmax_of
+            .entry(e.weight_text.as_str())
+            .or_insert_with(|| samples.iter().map(|t| e.weight.eval(t)).fold(0.0, f64::max));
         let yij = norm(&sub(&y(e.i), &y(e.j)));
         total += 0.5 * gmax * yij * yij;
     }
@@ -72,7 +103,7 @@ pub fn remark2_mu_max(s: &Scenario) -> f64 {
 pub fn omega_samples(s: &Scenario, count: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = vec![s.theta.clone()];
-    let max_tries = 50 * count.max(1);
+    let max_tries = MAX_TRIES_PER_SAMPLE * count.max(1);
     let mut tries = 0;
     while out.len() < count && tries < max_tries {
         tries += 1;
@@ -100,6 +131,19 @@ pub fn resolve_mu(
         s.mu2 = m2;
         s.mu_source = MuSource::Given;
         return Ok(());
+    }
+    let (weights, constraints, work) = sampling_work(s);
+    if work > MAX_SAMPLED_TERMS {
+        return Err(ScenarioError {
+            field: "model.mu_1".into(),
+            reason: format!(
+                "Remark 2 would evaluate {work:.3e} polynomial terms sampling Omega (weights: \
+                 {weights} terms at {OMEGA_SAMPLES} points, constraints: {constraints} terms at \
+                 up to {} points), above the limit {MAX_SAMPLED_TERMS:e}: set mu_1 and mu_2, or \
+                 use fewer or lower-degree polynomials",
+                MAX_TRIES_PER_SAMPLE * OMEGA_SAMPLES
+            ),
+        });
     }
     let mu_max = remark2_mu_max(s);
     if !(mu_max.is_finite() && mu_max > 0.0) {

@@ -31,6 +31,16 @@ pub const MAX_DEGREE: u32 = 64;
 /// expanded (by the number of monomials of that degree, and by the product of the term counts).
 pub const MAX_TERMS: usize = 10_000;
 
+/// Above this degree [`Poly::eval`] tabulates the powers of theta once instead of calling
+/// `powi` per factor (a degree-64 weight has 2145 terms); at or below it, as always.
+const EVAL_TABLE_DEGREE: u32 = 8;
+
+/// Most term multiplications (one per pair of terms multiplied) that expanding products and
+/// powers may take, for one polynomial or all those of one scenario together (about 0.3 s;
+/// `(1 + t1 + t2)^64` takes 1.4e5). Without it, a text of sums of products that cancel could
+/// expand for minutes within the degree and term limits.
+pub const MAX_EXPANSION: u64 = 4_000_000;
+
 /// A polynomial text that does not parse: `position` is the 1-based character column.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("at column {position}: {message}")]
@@ -99,6 +109,26 @@ impl Poly {
     /// Value at `theta` (length `nvars`).
     pub fn eval(&self, theta: &[f64]) -> f64 {
         debug_assert_eq!(theta.len(), self.nvars);
+        let degree = self.degree();
+        if degree > EVAL_TABLE_DEGREE {
+            // One table of powers t_k^e, then a product of lookups per term.
+            let row = degree as usize + 1;
+            let mut powers = vec![1.0; theta.len() * row];
+            for (k, &t) in theta.iter().enumerate() {
+                for e in 1..row {
+                    powers[k * row + e] = powers[k * row + e - 1] * t;
+                }
+            }
+            return self
+                .terms
+                .iter()
+                .map(|(m, c)| {
+                    m.iter()
+                        .enumerate()
+                        .fold(*c, |acc, (k, &e)| acc * powers[k * row + e as usize])
+                })
+                .sum();
+        }
         self.terms
             .iter()
             .map(|(m, c)| {
@@ -127,6 +157,13 @@ impl Poly {
         acc
     }
 
+    /// `self += k * other`, in place.
+    fn add_scaled(&mut self, other: &Poly, k: f64) {
+        for (m, c) in &other.terms {
+            self.add_term(m.clone(), k * c);
+        }
+    }
+
     fn add_term(&mut self, monomial: Monomial, c: f64) {
         use std::collections::btree_map::Entry;
         if c == 0.0 {
@@ -151,11 +188,23 @@ impl Poly {
     /// `1e-3`; `^` takes a non-negative integer exponent; `/` divides by a non-zero
     /// constant; parentheses group. Multiplication is explicit (`2*t1`, not `2t1`).
     pub fn parse(text: &str, names: &[String]) -> Result<Poly, PolyParseError> {
+        Poly::parse_within(text, names, &mut MAX_EXPANSION.clone())
+    }
+
+    /// [`Poly::parse`] spending at most `*budget` term multiplications on products and
+    /// powers, and taking what it spent off `*budget`: the polynomials of one scenario share
+    /// one budget of [`MAX_EXPANSION`].
+    pub fn parse_within(
+        text: &str,
+        names: &[String],
+        budget: &mut u64,
+    ) -> Result<Poly, PolyParseError> {
         let mut parser = Parser {
             chars: text.chars().collect(),
             pos: 0,
             names,
             depth: 0,
+            budget,
         };
         parser.skip_ws();
         if parser.peek().is_none() {
@@ -266,6 +315,8 @@ struct Parser<'a> {
     names: &'a [String],
     /// Current nesting of parentheses and unary signs (see [`MAX_NESTING`]).
     depth: usize,
+    /// Term multiplications still allowed (see [`MAX_EXPANSION`]).
+    budget: &'a mut u64,
 }
 
 /// The number of monomials of degree <= `degree` in `nvars` variables, C(degree + nvars,
@@ -279,6 +330,14 @@ fn monomials_up_to(degree: u32, nvars: usize) -> usize {
         }
     }
     c as usize
+}
+
+/// How many variables occur in any of `polys`.
+fn used_vars(polys: &[&Poly]) -> usize {
+    let nvars = polys.first().map_or(0, |p| p.nvars);
+    (0..nvars)
+        .filter(|&k| polys.iter().any(|p| p.terms.keys().any(|m| m[k] > 0)))
+        .count()
 }
 
 impl Parser<'_> {
@@ -315,7 +374,14 @@ impl Parser<'_> {
 
     /// Refuses a polynomial of `degree` with at most `terms` terms above the limits, before
     /// it is built.
-    fn check_size(&self, at: usize, degree: u64, terms: usize) -> Result<(), PolyParseError> {
+    /// `vars`: the operands' variables (those that occur), which bound the result's monomials.
+    fn check_size(
+        &self,
+        at: usize,
+        degree: u64,
+        terms: usize,
+        vars: usize,
+    ) -> Result<(), PolyParseError> {
         let error = |message: String| PolyParseError {
             position: at + 1,
             message,
@@ -325,7 +391,7 @@ impl Parser<'_> {
                 "the expanded polynomial has degree {degree}, above the limit {MAX_DEGREE}"
             )));
         }
-        let bound = terms.min(monomials_up_to(degree as u32, self.nvars()));
+        let bound = terms.min(monomials_up_to(degree as u32, vars));
         if bound > MAX_TERMS {
             return Err(error(format!(
                 "the expanded polynomial may have {bound} terms, above the limit {MAX_TERMS}"
@@ -355,13 +421,38 @@ impl Parser<'_> {
         let mut acc = self.term()?;
         loop {
             if self.eat('+') {
-                acc = &acc + &self.term()?;
+                let rhs = self.term()?;
+                acc.add_scaled(&rhs, 1.0);
             } else if self.eat('-') {
-                acc = &acc - &self.term()?;
+                let rhs = self.term()?;
+                acc.add_scaled(&rhs, -1.0);
             } else {
                 return Ok(acc);
             }
+            if acc.terms.len() > MAX_TERMS {
+                return Err(self.error(format!(
+                    "the polynomial has more than {MAX_TERMS} terms (the limit) here"
+                )));
+            }
         }
+    }
+
+    /// Takes the `cost` of the product about to be expanded at `at` off the budget, or
+    /// refuses it.
+    fn spend(&mut self, at: usize, cost: u64) -> Result<(), PolyParseError> {
+        if cost > *self.budget {
+            return Err(PolyParseError {
+                position: at + 1,
+                message: format!(
+                    "expanding this needs {cost} more term multiplications, beyond the \
+                     {MAX_EXPANSION} that all the polynomials of a scenario may use together \
+                     ({} left)",
+                    self.budget
+                ),
+            });
+        }
+        *self.budget -= cost;
+        Ok(())
     }
 
     /// term := unary (('*' | '/') unary)*
@@ -373,7 +464,8 @@ impl Parser<'_> {
                 let rhs = self.unary()?;
                 let degree = u64::from(acc.degree()) + u64::from(rhs.degree());
                 let terms = acc.terms.len().saturating_mul(rhs.terms.len());
-                self.check_size(at, degree, terms)?;
+                self.check_size(at, degree, terms, used_vars(&[&acc, &rhs]))?;
+                self.spend(at, (acc.terms.len() as u64) * (rhs.terms.len() as u64))?;
                 acc = &acc * &rhs;
             } else if self.eat('/') {
                 self.skip_ws();
@@ -433,8 +525,14 @@ impl Parser<'_> {
         }
         let degree = u64::from(base.degree()) * u64::from(k);
         let terms = base.terms.len().saturating_pow(k);
-        self.check_size(start, degree, terms)?;
-        Ok(base.pow(k))
+        self.check_size(start, degree, terms, used_vars(&[&base]))?;
+        // base^k by k products, each charged before it is expanded.
+        let mut acc = Poly::constant(base.nvars, 1.0);
+        for _ in 0..k {
+            self.spend(start, (acc.terms.len() as u64) * (base.terms.len() as u64))?;
+            acc = &acc * &base;
+        }
+        Ok(acc)
     }
 
     /// atom := number | name | '(' expr ')'
@@ -605,6 +703,48 @@ mod tests {
         assert!(err.message.contains("may have 135751 terms"), "{err}");
         assert_eq!(monomials_up_to(3, 0), 1);
         assert_eq!(monomials_up_to(u32::MAX, 40), usize::MAX);
+        // Only the variables that occur count: declaring a third does not refuse it.
+        let three: Vec<String> = ["t1", "t2", "t3"].map(String::from).to_vec();
+        assert_eq!(
+            Poly::parse("(1 + t1 + t2)^64", &three)
+                .unwrap()
+                .terms()
+                .count(),
+            2145
+        );
+    }
+
+    /// Products that cancel keep every partial result within the degree and term limits,
+    /// yet repeated they expanded for minutes; sums grew past the term limit unchecked.
+    #[test]
+    fn the_expansion_work_is_bounded_per_polynomial_and_per_scenario() {
+        let product = "(1 + t1 + t2)^32*(1 + t1 + t2)^32";
+        let cancelling = vec![format!("{product} - {product}"); 8].join(" + ");
+        let err = Poly::parse(&cancelling, &names()).unwrap_err();
+        assert!(err.message.contains("term multiplications"), "{err}");
+        assert!(err.message.contains("4000000"), "{err}");
+        // One budget shared by several parses: the second product no longer fits.
+        let mut budget = 400_000;
+        Poly::parse_within(product, &names(), &mut budget).unwrap();
+        assert!(budget < 100_000, "{budget}");
+        assert!(Poly::parse_within(product, &names(), &mut budget).is_err());
+        let three: Vec<String> = ["t1", "t2", "t3"].map(String::from).to_vec();
+        let sum = "(1+t1+t2)^64 + (1+t1+t3)^64 + (1+t2+t3)^64 + t1*t2*t3*(1+t1+t2)^61 + \
+                   t1*t2*t3^2*(1+t1+t3)^60 + t1^2*t2*t3*(1+t2+t3)^60";
+        let err = Poly::parse(sum, &three).unwrap_err();
+        assert!(err.message.contains("more than 10000 terms"), "{err}");
+    }
+
+    #[test]
+    fn high_degree_evaluation_by_a_table_of_powers_matches_powi() {
+        let p = Poly::parse("(0.5 + t1 - 0.25*t2)^20", &names()).unwrap();
+        for theta in [[0.3f64, -0.7], [1.0, 1.0], [-0.9, 0.2]] {
+            let direct: f64 = p
+                .terms()
+                .map(|(m, c)| c * theta[0].powi(m[0] as i32) * theta[1].powi(m[1] as i32))
+                .sum();
+            assert!((p.eval(&theta) - direct).abs() <= 1e-12 * direct.abs().max(1.0));
+        }
     }
 
     #[test]

@@ -15,11 +15,14 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     }
     let dimension = check_dimension(raw.model.dimension)?;
     let radii = check_radii(&raw.model)?;
-    let (parameters, constraints, constraint_texts) = check_parameters(&raw.uncertainty)?;
+    // All the scenario's polynomials share one expansion budget (poly::MAX_EXPANSION).
+    let mut budget = crate::poly::MAX_EXPANSION;
+    let (parameters, constraints, constraint_texts) =
+        check_parameters(&raw.uncertainty, &mut budget)?;
     let bounds = check_bounds(&raw.uncertainty, parameters.len())?;
     let theta = check_theta(&raw.uncertainty, &bounds, &constraints, &constraint_texts)?;
     let agents = check_agents(&raw.agents, dimension)?;
-    let edges = check_edges(&raw.graph, &parameters, &agents, &radii)?;
+    let edges = check_edges(&raw.graph, &parameters, &agents, &radii, &mut budget)?;
     let formation_edges = check_formation(&raw.formation, &edges, agents.len())?;
     let (dt, t_final, record_every) = check_simulation(&raw.simulation)?;
 
@@ -159,7 +162,7 @@ fn check_radii(m: &RawModel) -> Result<Radii, ScenarioError> {
 
 type Parameters = (Vec<String>, Vec<Poly>, Vec<String>);
 
-fn check_parameters(u: &RawUncertainty) -> Result<Parameters, ScenarioError> {
+fn check_parameters(u: &RawUncertainty, budget: &mut u64) -> Result<Parameters, ScenarioError> {
     let mut seen = BTreeSet::new();
     for (k, name) in u.parameters.iter().enumerate() {
         let field = format!("uncertainty.parameters[{k}]");
@@ -180,7 +183,7 @@ fn check_parameters(u: &RawUncertainty) -> Result<Parameters, ScenarioError> {
     }
     let mut constraints = Vec::new();
     for (k, text) in u.constraints.iter().enumerate() {
-        let p = Poly::parse(text, &u.parameters)
+        let p = Poly::parse_within(text, &u.parameters, budget)
             .or_else(|e| err(format!("uncertainty.constraints[{k}]"), e.to_string()))?;
         constraints.push(p);
     }
@@ -316,6 +319,7 @@ fn check_edges(
     names: &[String],
     agents: &[AgentInit],
     radii: &Radii,
+    budget: &mut u64,
 ) -> Result<Vec<UncertainEdge>, ScenarioError> {
     let mut edges = Vec::new();
     let mut seen = BTreeSet::new();
@@ -328,7 +332,7 @@ fn check_edges(
                 format!("duplicate edge [{}, {}]", i + 1, j + 1),
             );
         }
-        let weight = Poly::parse(&e.weight, names)
+        let weight = Poly::parse_within(&e.weight, names, budget)
             .or_else(|pe| err(format!("{field}.weight"), pe.to_string()))?;
         let d = distance(agents, i, j);
         if d >= radii.r_s {
@@ -351,7 +355,8 @@ fn check_edges(
     }
     let default = match &g.default_weight {
         Some(text) => Some(
-            Poly::parse(text, names).or_else(|pe| err("graph.default_weight", pe.to_string()))?,
+            Poly::parse_within(text, names, budget)
+                .or_else(|pe| err("graph.default_weight", pe.to_string()))?,
         ),
         None => None,
     };
