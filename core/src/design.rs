@@ -21,7 +21,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::scenario::{MuSource, Scenario, ScenarioError};
-use crate::vector::{norm, sub};
+use crate::vector::{distance, norm, sub};
 
 /// mu_1 = mu_2 = MU_MARGIN * mu_max when the scenario does not set them.
 pub const MU_MARGIN: f64 = 2.0;
@@ -82,15 +82,22 @@ pub fn remark2_mu_max(s: &Scenario) -> f64 {
             .iter()
             .map(|a| norm(&a.velocity).powi(2))
             .sum::<f64>();
+    // Sums over all pairs, as the bound is defined: no allocation per pair, and the edges
+    // (sorted by (i, j)) found by binary search.
     for i in 0..n {
-        for j in i + 1..n {
-            let tau = norm(&s.tau_ij(i, j));
-            let d = norm(&sub(&s.agents[i].position, &s.agents[j].position));
+        let (a, b) = (&s.agents[i], &s.agents[i + 1..]);
+        for (k, other) in b.iter().enumerate() {
+            let j = i + 1 + k;
+            let tau = distance(&a.offset, &other.offset);
+            let d = distance(&a.position, &other.position);
             if d < r.r_z {
                 total += (d - tau).powi(2) / (d - r.d_s);
             }
             total += (r.r_z - tau).powi(2) / (r.r_z - r.d_s);
-            if !s.edges.iter().any(|e| (e.i, e.j) == (i, j)) {
+            if s.edges
+                .binary_search_by_key(&(i, j), |e| (e.i, e.j))
+                .is_err()
+            {
                 total += 0.5 * (r.r_s - r.epsilon + tau).powi(2);
             }
         }

@@ -7,7 +7,7 @@ use super::raw::*;
 use super::types::*;
 use crate::design;
 use crate::poly::Poly;
-use crate::vector::{norm, sub};
+use crate::vector::{close_pairs, distance, norm, sub};
 
 pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     if raw.name.trim().is_empty() {
@@ -22,7 +22,18 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     let bounds = check_bounds(&raw.uncertainty, parameters.len())?;
     let theta = check_theta(&raw.uncertainty, &bounds, &constraints, &constraint_texts)?;
     let agents = check_agents(&raw.agents, dimension)?;
-    let edges = check_edges(&raw.graph, &parameters, &agents, &radii, &mut budget)?;
+    // Every pair closer than r_s at t0 (d_s < r_z <= r_s - epsilon, so this holds all the
+    // pairs the edge and separation rules look at), without comparing all pairs.
+    let positions: Vec<&[f64]> = agents.iter().map(|a| a.position.as_slice()).collect();
+    let close = close_pairs(&positions, radii.r_s);
+    let edges = check_edges(
+        &raw.graph,
+        &parameters,
+        &agents,
+        &radii,
+        &close,
+        &mut budget,
+    )?;
     let formation_edges = check_formation(&raw.formation, &edges, agents.len())?;
     let (dt, t_final, record_every) = check_simulation(&raw.simulation)?;
 
@@ -50,7 +61,7 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
         digest: String::new(),
     };
     check_formation_geometry(&scenario)?;
-    check_initial_separation(&scenario)?;
+    check_initial_separation(&scenario, &close)?;
     scenario.warnings = assumption3_warnings(&scenario);
     design::resolve_mu(&mut scenario, raw.model.mu_1, raw.model.mu_2)?;
     Ok(scenario)
@@ -310,15 +321,13 @@ fn check_pair(field: &str, pair: &[i64], n: usize) -> Result<(usize, usize), Sce
     Ok((i.min(j), i.max(j)))
 }
 
-fn distance(agents: &[AgentInit], i: usize, j: usize) -> f64 {
-    norm(&sub(&agents[i].position, &agents[j].position))
-}
-
+/// `close`: the pairs closer than r_s at t0, as [`close_pairs`] gives them.
 fn check_edges(
     g: &RawGraph,
     names: &[String],
     agents: &[AgentInit],
     radii: &Radii,
+    close: &[(usize, usize, f64)],
     budget: &mut u64,
 ) -> Result<Vec<UncertainEdge>, ScenarioError> {
     let mut edges = Vec::new();
@@ -334,7 +343,7 @@ fn check_edges(
         }
         let weight = Poly::parse_within(&e.weight, names, budget)
             .or_else(|pe| err(format!("{field}.weight"), pe.to_string()))?;
-        let d = distance(agents, i, j);
+        let d = distance(&agents[i].position, &agents[j].position);
         if d >= radii.r_s {
             return err(
                 format!("{field}.between"),
@@ -360,32 +369,29 @@ fn check_edges(
         ),
         None => None,
     };
-    for i in 0..agents.len() {
-        for j in i + 1..agents.len() {
-            let d = distance(agents, i, j);
-            if seen.contains(&(i, j)) || d >= radii.r_s - radii.epsilon {
-                continue;
-            }
-            match (&default, &g.default_weight) {
-                (Some(w), Some(text)) => edges.push(UncertainEdge {
-                    i,
-                    j,
-                    weight: w.clone(),
-                    weight_text: text.clone(),
-                }),
-                _ => {
-                    return err(
-                        "graph.edges",
-                        format!(
-                            "agents {} and {} are {d:.4} apart at t0, within r_s - epsilon = {}, \
-                             so they form an edge, but no weight is listed for it \
-                             (list it, or set graph.default_weight)",
-                            i + 1,
-                            j + 1,
-                            radii.r_s - radii.epsilon
-                        ),
-                    )
-                }
+    for &(i, j, d) in close {
+        if seen.contains(&(i, j)) || d >= radii.r_s - radii.epsilon {
+            continue;
+        }
+        match (&default, &g.default_weight) {
+            (Some(w), Some(text)) => edges.push(UncertainEdge {
+                i,
+                j,
+                weight: w.clone(),
+                weight_text: text.clone(),
+            }),
+            _ => {
+                return err(
+                    "graph.edges",
+                    format!(
+                        "agents {} and {} are {d:.4} apart at t0, within r_s - epsilon = {}, \
+                         so they form an edge, but no weight is listed for it \
+                         (list it, or set graph.default_weight)",
+                        i + 1,
+                        j + 1,
+                        radii.r_s - radii.epsilon
+                    ),
+                )
             }
         }
     }
@@ -409,7 +415,7 @@ fn check_formation(
             );
         }
         // Assumption 2: the desired topology is contained in the initial graph.
-        if !edges.iter().any(|e| (e.i, e.j) == (i, j)) {
+        if edges.binary_search_by_key(&(i, j), |e| (e.i, e.j)).is_err() {
             return err(
                 field,
                 format!(
@@ -436,18 +442,16 @@ fn check_formation(
 
 /// The first node not reachable from node 0, if any.
 fn first_unreached(n: usize, edges: &[(usize, usize)]) -> Option<usize> {
+    let mut neighbours = vec![Vec::new(); n];
+    for &(a, b) in edges {
+        neighbours[a].push(b);
+        neighbours[b].push(a);
+    }
     let mut reached = vec![false; n];
     let mut stack = vec![0];
     reached[0] = true;
     while let Some(v) = stack.pop() {
-        for &(a, b) in edges {
-            let other = if a == v {
-                b
-            } else if b == v {
-                a
-            } else {
-                continue;
-            };
+        for &other in &neighbours[v] {
             if !reached[other] {
                 reached[other] = true;
                 stack.push(other);
@@ -491,24 +495,23 @@ fn check_formation_geometry(s: &Scenario) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-fn check_initial_separation(s: &Scenario) -> Result<(), ScenarioError> {
-    for i in 0..s.n_agents() {
-        for j in i + 1..s.n_agents() {
-            let d = distance(&s.agents, i, j);
-            if d <= s.radii.d_s {
-                return err(
-                    "agents.position",
-                    format!(
-                        "agents {} and {} start {d:.4} apart, not beyond d_s = {}",
-                        i + 1,
-                        j + 1,
-                        s.radii.d_s
-                    ),
-                );
-            }
-        }
+/// `close`: the pairs closer than r_s at t0 (d_s < r_s), in (i, j) order.
+fn check_initial_separation(
+    s: &Scenario,
+    close: &[(usize, usize, f64)],
+) -> Result<(), ScenarioError> {
+    match close.iter().find(|&&(_, _, d)| d <= s.radii.d_s) {
+        Some(&(i, j, d)) => err(
+            "agents.position",
+            format!(
+                "agents {} and {} start {d:.4} apart, not beyond d_s = {}",
+                i + 1,
+                j + 1,
+                s.radii.d_s
+            ),
+        ),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Assumption 3 (r_s - |tau_ij| > d_s + |tau_ij| for all pairs) cannot hold for every pair
@@ -518,9 +521,11 @@ fn assumption3_warnings(s: &Scenario) -> Vec<String> {
     let mut violating = 0;
     let mut worst: f64 = 0.0;
     let n = s.n_agents();
+    // All pairs, as the assumption is stated (counted, with the largest |tau_ij|), but
+    // without allocating.
     for i in 0..n {
         for j in i + 1..n {
-            let tau = norm(&s.tau_ij(i, j));
+            let tau = distance(&s.agents[i].offset, &s.agents[j].offset);
             if tau >= limit {
                 violating += 1;
                 worst = worst.max(tau);
