@@ -538,9 +538,10 @@ pub fn certify(
         d_p,
         d_r,
         lhat_deg,
-        ..
+        basis_len,
     } = check_input(scenario, options)?;
     let (n, r) = (scenario.n_agents(), scenario.n_params());
+    let dense_gram = (n - 1) * basis_len;
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     let mut notes: Vec<String> = Vec::new();
     let top_from_p = lhat_deg + 2 * d_p;
