@@ -24,6 +24,7 @@ use openblas_src as _;
 pub mod basis;
 pub mod bench;
 pub mod escalation;
+pub mod memory;
 pub mod monomials;
 pub mod problems;
 pub mod ring;
@@ -355,6 +356,10 @@ pub(crate) struct Solved {
 /// NumericalError at iteration 1 under equilibration), then with both on. The first
 /// `Solved` wins, else the first point (AlmostSolved), else the last status.
 pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
+    // Refused before Clarabel allocates anything (module `memory`).
+    let dims: Vec<usize> = built.problem.blocks.iter().map(|b| b.dim).collect();
+    memory::check(&dims, memory::available_bytes())
+        .map_err(|r| CertifyError::bad("scenario", r))?;
     let attempts = [
         settings.clone(),
         SolveSettings {

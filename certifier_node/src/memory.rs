@@ -1,0 +1,109 @@
+//! How much memory an SDP will take, checked against the machine before Clarabel starts
+//! (issue 12: an oversized certificate used to abort on a failed multi-terabyte allocation).
+//!
+//! Clarabel's KKT system holds, for every PSD cone of dimension d, a dense block of
+//! svec(d)^2 numbers (svec(d) = d (d + 1) / 2), and its factorisation and work copies take a
+//! few times that. The model below is fitted to `certifier_node bench` (peak resident memory,
+//! README): [`BYTES_PER_KKT_ENTRY`] x sum of svec(d)^2 + [`BASE_BYTES`] gives 12 MiB for the
+//! paper formulation of N = 6 (Gram 20; measured 12.5 MiB) and 456 MiB for N = 20 (Gram 76;
+//! measured 454.5 MiB).
+
+/// The process before any SDP (binary, scenario, sampling).
+pub const BASE_BYTES: u64 = 10 << 20;
+
+/// Bytes per entry of a PSD cone's dense KKT block: 8 for the number, times about 6.5 for the
+/// factorisation and Clarabel's copies (fitted, module docs).
+pub const BYTES_PER_KKT_ENTRY: u64 = 52;
+
+/// The estimated peak memory of solving an SDP with PSD cones of these dimensions.
+pub fn estimated_bytes(psd_dims: &[usize]) -> u64 {
+    let entries: u64 = psd_dims
+        .iter()
+        .map(|&d| {
+            let svec = (d as u64).saturating_mul(d as u64 + 1) / 2;
+            svec.saturating_mul(svec)
+        })
+        .fold(0, u64::saturating_add);
+    BASE_BYTES.saturating_add(entries.saturating_mul(BYTES_PER_KKT_ENTRY))
+}
+
+/// `MemAvailable` of /proc/meminfo, when it can be read.
+pub fn available_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    parse_mem_available(&text)
+}
+
+fn parse_mem_available(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
+}
+
+/// Refuses an SDP whose estimate exceeds `available` (None: unknown, nothing refused), with
+/// the figures.
+pub fn check(psd_dims: &[usize], available: Option<u64>) -> Result<(), String> {
+    let need = estimated_bytes(psd_dims);
+    match available {
+        Some(have) if need > have => {
+            let largest = psd_dims.iter().max().copied().unwrap_or(0);
+            Err(format!(
+                "the SDP ({} PSD blocks, the largest {largest} x {largest}) needs about {} of \
+                 memory to solve, and this machine has {} available: use the structured \
+                 formulation (--formulation structured) or lower --p-degree / --r-degree",
+                psd_dims.len(),
+                human(need),
+                human(have)
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
+fn human(bytes: u64) -> String {
+    let gib = bytes as f64 / (1u64 << 30) as f64;
+    if gib >= 1.0 {
+        format!("{gib:.1} GiB")
+    } else {
+        format!("{:.0} MiB", bytes as f64 / (1u64 << 20) as f64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MIB: f64 = (1u64 << 20) as f64;
+
+    #[test]
+    fn the_model_meets_the_measured_peaks() {
+        // Paper formulation: one Gram block and P's and R's (bench table, README).
+        let n6 = estimated_bytes(&[20, 3, 3]) as f64 / MIB;
+        let n20 = estimated_bytes(&[76, 3, 3]) as f64 / MIB;
+        assert!((n6 - 12.5).abs() < 0.25 * 12.5, "N = 6: {n6} MiB");
+        assert!((n20 - 454.5).abs() < 0.25 * 454.5, "N = 20: {n20} MiB");
+        assert!(
+            estimated_bytes(&[1_000_000]) == u64::MAX || estimated_bytes(&[1_000_000]) > 1 << 50
+        );
+    }
+
+    #[test]
+    fn an_sdp_larger_than_the_machine_is_refused_with_the_figures() {
+        let dims = [796, 5, 5];
+        let err = check(&dims, Some(8 << 30)).unwrap_err();
+        assert!(
+            err.starts_with("the SDP (3 PSD blocks, the largest 796 x 796) needs about"),
+            "{err}"
+        );
+        assert!(err.contains("this machine has 8.0 GiB available"), "{err}");
+        assert!(check(&[76, 3, 3], Some(8 << 30)).is_ok());
+        assert!(check(&dims, None).is_ok(), "unknown memory refuses nothing");
+    }
+
+    #[test]
+    fn mem_available_is_read_from_meminfo() {
+        let text = "MemTotal:       24000000 kB\nMemFree:  100 kB\nMemAvailable:   20000000 kB\n";
+        assert_eq!(parse_mem_available(text), Some(20_000_000 * 1024));
+        assert_eq!(parse_mem_available("MemTotal: 1 kB\n"), None);
+        assert!(available_bytes().is_some_and(|b| b > 0));
+    }
+}
