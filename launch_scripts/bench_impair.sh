@@ -61,7 +61,7 @@ realtime() { # label, launch.sh args...
 /"final_formation_error"/ { gsub(/,/, "", $2); fe = $2 }
 /"connected_throughout"/ { gsub(/,/, "", $2); conn = $2 }
 /"collision"/ { gsub(/,/, "", $2); coll = $2 }
-END { printf "| %s | %.2f%% (%d of %d) | %s | %s | %s |\n", label, n > 0 ? 100 * s / n : 0, s, n, conn, coll == "false" ? "none" : "YES", fe }
+END { printf "| %s | %.2f%% (%d of %d) | %s | %s | %s |\n", label, (n > 0 ? 100 * s / n : 0), s, n, conn, (coll == "false" ? "none" : "YES"), fe }
 AWK
 }
 echo

@@ -384,6 +384,35 @@ pub fn advance(
     Ok(())
 }
 
+/// Wall seconds a run must still need, by the first steps' rate, for [`long_run_notice`] to
+/// say so.
+pub const LONG_RUN_SECONDS: f64 = 10.0;
+
+/// The notice `simulate` prints on stderr once, after its first second of steps (or after
+/// its first step, if that took longer), when the rest of the run will take more than
+/// [`LONG_RUN_SECONDS`]: `done` of `total` steps took `elapsed` seconds.
+pub fn long_run_notice(done: u64, total: u64, elapsed: f64) -> Option<String> {
+    if done == 0 || done >= total {
+        return None;
+    }
+    let rest = elapsed / done as f64 * (total - done) as f64;
+    (rest > LONG_RUN_SECONDS).then(|| {
+        format!(
+            "simulate: {total} steps; the first {done} took {elapsed:.1} s, so about {} more \
+             (a shorter --t-final or a larger --dt is quicker)",
+            duration_text(rest)
+        )
+    })
+}
+
+fn duration_text(seconds: f64) -> String {
+    match seconds {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{:.1} h", s / 3600.0),
+    }
+}
+
 /// Runs the scenario in one process (`world_node simulate`).
 pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let started = Instant::now();
@@ -404,8 +433,16 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let mut metrics = RunMetrics::new(&world, s.radii.d_s, s.radii.r_z);
     let mut inputs = vec![0.0; world.n_agents() * dim];
     let mut stop = None;
+    let mut noticed = false;
     loop {
         world.all_inputs(&mut inputs);
+        let elapsed = started.elapsed().as_secs_f64();
+        if !noticed && world.step_index() > 0 && elapsed > 1.0 {
+            noticed = true;
+            if let Some(line) = long_run_notice(world.step_index(), settings.steps, elapsed) {
+                eprintln!("{line}");
+            }
+        }
         if world.step_index() == settings.steps {
             // The last row: the final state and the input it would get next.
             recorder.record(&world, &inputs, true).map_err(io)?;
@@ -505,6 +542,29 @@ mod tests {
             "{} >= {bound}",
             run.max_input_norm
         );
+    }
+
+    #[test]
+    fn a_long_run_is_announced_from_its_first_steps() {
+        let line = long_run_notice(100, 1_000_000, 1.0).expect("about 3 h more");
+        assert_eq!(
+            line,
+            "simulate: 1000000 steps; the first 100 took 1.0 s, so about 2.8 h more (a \
+             shorter --t-final or a larger --dt is quicker)"
+        );
+        assert_eq!(
+            long_run_notice(100, 1000, 1.0),
+            None,
+            "9 s more is not long"
+        );
+        assert!(long_run_notice(100, 2000, 1.0)
+            .unwrap()
+            .contains("about 19 s more"));
+        assert!(long_run_notice(1, 3, 30.0)
+            .unwrap()
+            .contains("about 60 s more"));
+        assert_eq!(long_run_notice(0, 10, 5.0), None);
+        assert_eq!(long_run_notice(10, 10, 5.0), None);
     }
 
     #[test]
