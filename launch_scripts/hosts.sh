@@ -66,9 +66,9 @@ hosts_lan_up() {
 }
 
 # Starts `command...` as host number `k` in the background (its pid in HOST_PID), with stdout
-# and stderr to `log` (appended when `append` is 1).
-host_spawn() { # k log append command...
-  local k="$1" log="$2" append="$3"; shift 3
+# and stderr appended to `log`.
+host_spawn() { # k log command...
+  local k="$1" log="$2"; shift 2
   local up_fifo="$OUT/.host_$k.up" go_fifo="$OUT/.host_$k.go" veth="fh$k" up go
   rm -f "$up_fifo" "$go_fifo" && mkfifo "$up_fifo" "$go_fifo"
   # Two fifos, which this shell holds open both ways (so its own opens never block): the
@@ -76,11 +76,7 @@ host_spawn() { # k log append command...
   # interface is configured.
   exec {up}<>"$up_fifo" {go}<>"$go_fifo"
   local boot='echo up >"$0"; read -r _ <"$1"; shift; exec "$@"'
-  if [[ "$append" -eq 1 ]]; then
-    unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >>"$log" 2>&1 &
-  else
-    unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >"$log" 2>&1 &
-  fi
+  unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >>"$log" 2>&1 &
   HOST_PID=$!
   read -r -t 30 _ <&"$up" || echo "launch.sh: host $k did not come up" >&2
   ip link del "$veth" 2>/dev/null

@@ -30,7 +30,7 @@
 #   --force             let the world write a trajectory.csv above 10 GB.
 #   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
 #                       with 1 while the world runs; an agent (re)joins from the latched state,
-#                       neighbour set and certificate; the world resumes from DIR/checkpoint.json
+#                       neighbour set and certificate; the world resumes from DIR/checkpoint.0/.1
 #                       (world_node run --resume) as its next incarnation.
 #
 # Exit status: the world's, or 2 for a bad launch.sh argument, 5 when the certifier died
@@ -134,18 +134,16 @@ NAMES=()
 STOPPING=0
 
 declare -A HOST_OF=()  # name -> host number (--hosts)
-spawn() { # name append: runs CMD_OF[name], its log truncated or appended (1)
+spawn() { # name append: runs CMD_OF[name], its log truncated first unless append is 1
   local name="$1" append="$2" log="$OUT/logs/$1.log"
+  [[ $append -eq 1 ]] || : >"$log"
   if [[ $HOSTS -eq 1 ]]; then
-    eval "host_spawn ${HOST_OF[$name]} \"\$log\" $append ${CMD_OF[$name]}"
+    eval "host_spawn ${HOST_OF[$name]} \"\$log\" ${CMD_OF[$name]}"
     PID_OF[$name]=$HOST_PID
-  elif [[ $append -eq 1 ]]; then
+  else
     # exec: the node replaces the background subshell, so $! is the node's pid and its
     # parent is this shell (the tests find nodes with pgrep -P).
     eval "exec ${CMD_OF[$name]}" >>"$log" 2>&1 &
-    PID_OF[$name]=$!
-  else
-    eval "exec ${CMD_OF[$name]}" >"$log" 2>&1 &
     PID_OF[$name]=$!
   fi
 }

@@ -7,6 +7,7 @@
 //! checkpoint keeps; [`Recorder::resume`] cuts the file back to that length, so the rows a
 //! restarted world writes again replace those written after the checkpoint.
 
+use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
@@ -94,14 +95,15 @@ impl Recorder {
         if !force && !world.step_index().is_multiple_of(self.every as u64) {
             return Ok(());
         }
+        // Formatted straight into the buffer (the same digits as `to_string`, no allocation per
+        // number: `simulate` records every step by default).
         let dim = world.dimension();
-        self.buffer.push_str(&world.time().to_string());
+        let _ = write!(self.buffer, "{}", world.time());
         for i in 0..world.n_agents() {
             let u = &inputs[i * dim..(i + 1) * dim];
             for part in [world.position(i), world.velocity(i), u] {
                 for x in part {
-                    self.buffer.push(',');
-                    self.buffer.push_str(&x.to_string());
+                    let _ = write!(self.buffer, ",{x}");
                 }
             }
         }

@@ -17,8 +17,8 @@
 //! on `/formation/certificate`, unless `--allow-uncertified`. Exit codes:
 //! [`formation_core::exit::Process::WorldRun`].
 //!
-//! Every `--checkpoint-every` steps (and at step 0 once certified) the world writes
-//! OUT/checkpoint.json ([`world_node::checkpoint`]). `--resume` (launch.sh passes it when it
+//! Every `--checkpoint-every` steps (and at step 0 once certified) the world writes a
+//! checkpoint, OUT/checkpoint.0 or .1 ([`world_node::checkpoint`]). `--resume` (launch.sh passes it when it
 //! restarts a crashed world) goes on from it as the next incarnation: the states it publishes
 //! carry the new incarnation, so the agents answer its step even though they saw later ones,
 //! and in lockstep the run's files are those of an uninterrupted run.
@@ -95,11 +95,11 @@ pub struct RunArgs {
     /// costs one delivery per process; 10 gives 10 Hz of sim time at dt = 0.01).
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
-    /// Write OUT/checkpoint.json every K steps (0: never).
+    /// Write a checkpoint (OUT/checkpoint.0, .1) every K steps (0: never).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_EVERY)]
     checkpoint_every: u64,
-    /// Go on from OUT/checkpoint.json when there is one (a restarted world); without one,
-    /// start from the beginning.
+    /// Go on from the newest checkpoint in OUT when there is one (a restarted world); without
+    /// one, start from the beginning.
     #[arg(long)]
     resume: bool,
 }
@@ -142,9 +142,17 @@ pub fn main(args: RunArgs) -> ExitCode {
     cli::run_node(run(args, scenario, settings, resume))
 }
 
-/// The scenario, the run's settings and the checkpoint to resume from (`--resume`), or the
-/// flag at fault; creates `--out`.
-fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Checkpoint>), BadInput> {
+/// What a resumed world goes on from, checked before the node starts.
+struct Resume {
+    checkpoint: Checkpoint,
+    world: World,
+    /// The certificate to relay again (None: the run was uncertified).
+    certificate: Option<Certificate>,
+}
+
+/// The scenario, the run's settings and what to resume from (`--resume`), or the flag at
+/// fault; creates `--out`.
+fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>), BadInput> {
     let scenario = cli::scenario(&args.scenario)?;
     let options = args.overrides.options(Some(args.out.clone()));
     let settings = RunSettings::resolve(&scenario, &options).map_err(|e| match e {
@@ -163,20 +171,31 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Checkpoint>), 
     cli::at_least_one("--clock-every", args.clock_every)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| BadInput::new("--out", format!("{}: {e}", args.out.display())))?;
-    let resume = if args.resume {
+    let checkpoint = if args.resume {
         Checkpoint::load(&args.out, &scenario, &settings)
             .map_err(|e| BadInput::new("--resume", e))?
     } else {
         None
     };
-    if let Some(c) = &resume {
-        c.world(&scenario)
-            .map_err(|e| BadInput::new("--resume", format!("checkpoint.json: {e}")))?;
-        ros::wire::from_hex::<Certificate>(&c.certificate).map_err(|e| {
-            BadInput::new("--resume", format!("checkpoint.json: the certificate: {e}"))
-        })?;
-    }
+    let resume = checkpoint.map(|c| resume_from(c, &scenario)).transpose()?;
     Ok((scenario, settings, resume))
+}
+
+fn resume_from(checkpoint: Checkpoint, scenario: &Scenario) -> Result<Resume, BadInput> {
+    let bad = |what: String| BadInput::new("--resume", format!("the checkpoint: {what}"));
+    let world = checkpoint.world(scenario).map_err(bad)?;
+    let certificate = match checkpoint.certificate.as_str() {
+        "" => None,
+        hex => Some(
+            ros::wire::from_hex::<Certificate>(hex)
+                .map_err(|e| bad(format!("the certificate: {e}")))?,
+        ),
+    };
+    Ok(Resume {
+        checkpoint,
+        world,
+        certificate,
+    })
 }
 
 struct Io {
@@ -479,7 +498,7 @@ async fn run(
     args: RunArgs,
     scenario: Scenario,
     settings: RunSettings,
-    resume: Option<Checkpoint>,
+    resume: Option<Resume>,
 ) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
@@ -619,6 +638,8 @@ struct Run<'a> {
     first_step: u64,
     /// The accepted certificate (wire hex) for the checkpoint; empty when uncertified.
     certificate: String,
+    /// A resumed world's certificate, relayed again at its start.
+    relay: Option<Certificate>,
     /// The scenario file's digest, for the checkpoint.
     digest: String,
     checkpoints: CheckpointLog,
@@ -631,7 +652,6 @@ struct CheckpointLog {
     sequence: u64,
     written: u64,
     seconds: f64,
-    last_step: Option<u64>,
 }
 
 impl CheckpointLog {
@@ -660,7 +680,7 @@ impl<'a> Run<'a> {
         scenario: &Scenario,
         args: &'a RunArgs,
         settings: &'a RunSettings,
-        resume: Option<Checkpoint>,
+        resume: Option<Resume>,
     ) -> Result<Run<'a>, world_node::SimError> {
         let (n, dim) = (scenario.n_agents(), scenario.dimension);
         let mut checkpoints = CheckpointLog {
@@ -673,16 +693,15 @@ impl<'a> Run<'a> {
             sequence: 0,
             written: 0,
             seconds: 0.0,
-            last_step: None,
         };
+        let mut relay = None;
         let (world, recorder, metrics, rejections, incarnation, certificate) = match resume {
-            Some(c) => {
-                let world = c
-                    .world(scenario)
-                    .map_err(|reason| world_node::SimError::Setting {
-                        flag: "--resume",
-                        reason,
-                    })?;
+            Some(Resume {
+                checkpoint: c,
+                world,
+                certificate,
+            }) => {
+                relay = certificate;
                 let every = settings.record_every;
                 let recorder = Recorder::resume(&args.out, every, c.trajectory_bytes)?;
                 tracing::info!(
@@ -747,6 +766,7 @@ impl<'a> Run<'a> {
             args,
             settings,
             published: None,
+            relay,
             certificate,
             digest: scenario.digest.clone(),
             checkpoints,
@@ -779,9 +799,7 @@ impl<'a> Run<'a> {
     }
 
     async fn resume(&mut self) -> Result<(), Stop> {
-        if !self.certificate.is_empty() {
-            // Checked by `check` before the node started.
-            let c: Certificate = ros::wire::from_hex(&self.certificate).map_err(lost)?;
+        if let Some(c) = self.relay.take() {
             self.io.verdict = c.verdict.clone();
             ros::publish(&self.io.certificate, c).await.map_err(lost)?;
         }
@@ -800,12 +818,12 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// OUT/checkpoint.json every `--checkpoint-every` steps (once per step): written before
-    /// the step's states go out, so a restart from it repeats nothing the agents have not
-    /// been asked. A failed write is logged; the run goes on.
+    /// A checkpoint every `--checkpoint-every` steps (both loops call this once per step),
+    /// written before the step's states go out, so a restart from it repeats nothing the
+    /// agents have not been asked. A failed write is logged; the run goes on.
     fn checkpoint_if_due(&mut self) {
         let (k, every) = (self.world.step_index(), self.args.checkpoint_every);
-        if every == 0 || !k.is_multiple_of(every) || self.checkpoints.last_step == Some(k) {
+        if every == 0 || !k.is_multiple_of(every) {
             return;
         }
         let started = Instant::now();
@@ -815,7 +833,6 @@ impl<'a> Run<'a> {
         }
         self.checkpoints.written += 1;
         self.checkpoints.seconds += started.elapsed().as_secs_f64();
-        self.checkpoints.last_step = Some(k);
     }
 
     fn write_checkpoint(&mut self) -> std::io::Result<()> {
