@@ -2,7 +2,7 @@
 # Lockstep Example 2 under impaired links (launch.sh --hosts --impair), one run per row, all
 # in this one invocation on this machine: steps/s, the ratio to the unimpaired --hosts run,
 # and whether trajectory.csv still equals `world_node simulate`'s byte for byte; then real
-# time at 1x over the whole horizon, without and with 5% loss: the share of agent-steps that
+# time at 1x over the whole horizon, without and with impairment: the share of agent-steps that
 # held an older command (stale) and the objectives. Prints markdown tables (the README's).
 # Needs root (network namespaces) and iptables.
 #
@@ -14,7 +14,7 @@ REALTIME=1
 [[ "${2:-}" == --no-realtime ]] && REALTIME=0
 OUT="$ROOT/target/bench_impair"
 rm -rf "$OUT" && mkdir -p "$OUT"
-cargo build --release -q -p formation_nodes --manifest-path "$ROOT/Cargo.toml"
+cargo build --release -q -p formation_nodes -p formation_netem --manifest-path "$ROOT/Cargo.toml"
 "$ROOT/target/release/world_node" simulate --scenario "$ROOT/scenarios/example2.toml" \
   --out "$OUT/simulate" --t-final "$T_FINAL" >/dev/null 2>&1
 
@@ -37,7 +37,8 @@ rows+=("$(run "one namespace, loopback" lo --isolated)")
 rows+=("$(run "--hosts, no impairment" hosts --hosts)")
 base="$(cut -d'|' -f2 <<<"${rows[1]}")"
 i=0
-for imp in "loss 1%" "loss 5%" "duplicate 5%" "loss 5% duplicate 1%" "loss 10%" "loss 20%"; do
+for imp in "loss 1%" "loss 5%" "duplicate 5%" "loss 5% duplicate 1%" "loss 10%" "loss 20%" \
+  "delay 2ms" "delay 2ms 1ms" "delay 2ms reorder 5%" "loss 5% delay 2ms 1ms duplicate 1%"; do
   rows+=("$(run "--hosts --impair \"$imp\"" "imp$i" --hosts --impair "$imp")")
   i=$((i + 1))
 done
@@ -69,3 +70,5 @@ echo "| Example 2 real time at 1x, whole horizon | stale agent-steps | connected
 echo "|---|---|---|---|---|"
 realtime "--hosts" hosts --hosts
 realtime "--hosts --impair \"loss 5%\"" loss5 --hosts --impair "loss 5%"
+realtime "--hosts --impair \"loss 5% delay 2ms 1ms duplicate 1%\"" all --hosts \
+  --impair "loss 5% delay 2ms 1ms duplicate 1%"

@@ -7,40 +7,70 @@
 # address 10.77.0.K/16 on eth0 and the multicast route, and only then execs the node: it talks
 # to the others as a machine on the same LAN would (multicast discovery across the bridge).
 #
-# --impair "loss P% duplicate P%": iptables rules in every host (eth0 with --hosts, lo
-# without). Loss: `-m statistic --mode random --probability` drops packets as they arrive
-# (INPUT), so the sender never learns of it, as on a real network; a DROP on OUTPUT would
-# fail the sender's sendto with EPERM, which RustDDS takes for a congested socket (that
-# method measured 9 steps/s at 1% loss where silent loss gives far more). Duplicates: TEE
-# clones a packet as it leaves (POSTROUTING) to a gateway that delivers the copy too: the
-# bridge, which forwards it (unicast only; multicast copies stay at the bridge), or
-# 127.0.0.1 on lo. Delay and reordering need an NFQUEUE
-# handler (the kernel here has no sch_netem) and are refused for now.
+# --impair "loss P% delay D [J] duplicate P% reorder P%", as netem would take it: iptables rules
+# in every host (eth0 with --hosts, lo without). Loss: `-m statistic --mode random
+# --probability` drops packets as they arrive (INPUT), so the sender never learns of it, as on
+# a real network; a DROP on OUTPUT would fail the sender's sendto with EPERM, which RustDDS
+# takes for a congested socket (that method measured 9 steps/s at 1% loss where silent loss
+# gives far more). Duplicates: TEE clones a packet as it leaves (POSTROUTING) to a gateway that
+# delivers the copy too: the bridge, which forwards it (unicast only; multicast copies stay at
+# the bridge), or 127.0.0.1 on lo. Delay, jitter and reordering (the kernel here has no
+# sch_netem): an NFQUEUE rule after the loss rule hands each arriving packet to `link_impair`
+# (the netem crate), which holds it D +- J (uniform) and accepts it then; reorder P% sends
+# that share at once, past the delayed ones (netem's meaning; it needs a delay). One handler
+# per host, started before its rule (no packet meets a queue nobody reads) and ended with the
+# host's node.
 
 HOSTS_BRIDGE=fbr0
 HOSTS_GATEWAY=10.77.255.254
-IMPAIR_LOSS="" IMPAIR_DUP=""
+IMPAIR_LOSS="" IMPAIR_DUP="" IMPAIR_DELAY_US="" IMPAIR_JITTER_US=0 IMPAIR_REORDER=0
 
-# Parses --impair's text into IMPAIR_LOSS / IMPAIR_DUP (probabilities); dies naming the field.
+# A percentage word as a probability in [0, 1); dies naming the impairment.
+impair_probability() { # key value
+  [[ "$2" =~ ^([0-9]+(\.[0-9]+)?)%$ ]] \
+    || die "--impair: $1: expected a percentage like 5%, got '$2'"
+  awk -v p="${BASH_REMATCH[1]}" 'BEGIN { exit !(p >= 0 && p < 100) }' \
+    || die "--impair: $1: $2 is not in [0%, 100%)"
+  awk -v p="${BASH_REMATCH[1]}" 'BEGIN { printf "%.6f", p / 100 }'
+}
+
+# A time word (2ms, 500us, 0.1s) in whole microseconds, at most 10 s; fails when it is not one.
+impair_microseconds() { # value
+  [[ "$1" =~ ^([0-9]+(\.[0-9]+)?)(us|ms|s)$ ]] || return 1
+  awk -v v="${BASH_REMATCH[1]}" -v unit="${BASH_REMATCH[3]}" 'BEGIN {
+    us = v * (unit == "s" ? 1e6 : unit == "ms" ? 1e3 : 1)
+    if (us > 1e7) exit 1
+    printf "%d", us + 0.5 }'
+}
+
+# Parses --impair's text into IMPAIR_LOSS / IMPAIR_DUP / IMPAIR_REORDER (probabilities) and
+# IMPAIR_DELAY_US / IMPAIR_JITTER_US; dies naming the field.
 impair_parse() { # text
   local words=($1) i=0 key value
   while [[ $i -lt ${#words[@]} ]]; do
     key="${words[$i]}" value="${words[$((i + 1))]:-}"
     case "$key" in
-      loss|duplicate)
-        [[ "$value" =~ ^([0-9]+(\.[0-9]+)?)%$ ]] \
-          || die "--impair: $key: expected a percentage like 5%, got '$value'"
-        awk -v p="${BASH_REMATCH[1]}" 'BEGIN { exit !(p >= 0 && p < 100) }' \
-          || die "--impair: $key: $value is not in [0%, 100%)"
-        value="$(awk -v p="${BASH_REMATCH[1]}" 'BEGIN { printf "%.6f", p / 100 }')"
-        [[ $key == loss ]] && IMPAIR_LOSS="$value" || IMPAIR_DUP="$value"
-        i=$((i + 2)) ;;
-      delay|reorder)
-        die "--impair: $key needs an NFQUEUE handler (no sch_netem on this kernel), not built yet; loss and duplicate work" ;;
-      *) die "--impair: unknown impairment '$key' (loss P%, duplicate P%)" ;;
+      loss) IMPAIR_LOSS="$(impair_probability loss "$value")" || exit 2; i=$((i + 2)) ;;
+      duplicate) IMPAIR_DUP="$(impair_probability duplicate "$value")" || exit 2; i=$((i + 2)) ;;
+      reorder) IMPAIR_REORDER="$(impair_probability reorder "$value")" || exit 2; i=$((i + 2)) ;;
+      delay)
+        IMPAIR_DELAY_US="$(impair_microseconds "$value")" \
+          || die "--impair: delay: expected a time like 2ms (at most 10s), got '$value'"
+        i=$((i + 2))
+        # An optional second time: the jitter.
+        if IMPAIR_JITTER_US="$(impair_microseconds "${words[$i]:-}")"; then
+          ((IMPAIR_JITTER_US <= IMPAIR_DELAY_US)) \
+            || die "--impair: delay: the jitter ${words[$i]} exceeds the delay $value"
+          i=$((i + 1))
+        else
+          IMPAIR_JITTER_US=0
+        fi ;;
+      *) die "--impair: unknown impairment '$key' (loss P%, delay D [J], duplicate P%, reorder P%)" ;;
     esac
   done
-  [[ -n "$IMPAIR_LOSS$IMPAIR_DUP" ]] || die "--impair: nothing to apply in '$1'"
+  [[ "$IMPAIR_REORDER" == 0 || -n "$IMPAIR_DELAY_US" ]] \
+    || die "--impair: reorder: needs a delay (reordered packets overtake delayed ones)"
+  [[ -n "$IMPAIR_LOSS$IMPAIR_DUP$IMPAIR_DELAY_US" ]] || die "--impair: nothing to apply in '$1'"
 }
 
 # The impairment rules for packets through `dev`, in the current namespace; TEE's copies go
@@ -54,6 +84,20 @@ impair_apply() { # dev gateway
   if [[ -n "$IMPAIR_LOSS" ]]; then
     iptables -A INPUT -i "$dev" -m statistic --mode random --probability "$IMPAIR_LOSS" -j DROP
   fi
+}
+
+# With a delay: starts `link_impair` (its parent is this shell, or the node it execs: the
+# handler ends with it) and, once it has bound queue 0, queues every packet arriving on `dev`
+# (after impair_apply's loss rule: a lost packet is not delayed).
+impair_delay_start() { # dev link_impair
+  [[ -n "$IMPAIR_DELAY_US" ]] || return 0
+  local dev="$1" handler="$2" ready="" fd
+  exec {fd}< <(exec "$handler" --queue 0 --delay-us "$IMPAIR_DELAY_US" \
+    --jitter-us "$IMPAIR_JITTER_US" --reorder "$IMPAIR_REORDER" --seed "$RANDOM")
+  read -r -t 10 ready <&"$fd"
+  exec {fd}<&-
+  [[ "$ready" == "ready queue 0" ]] || return 1
+  iptables -A INPUT -i "$dev" -j NFQUEUE --queue-num 0
 }
 
 # The LAN: the bridge in the run's namespace, forwarding on (for TEE's copies).
@@ -75,7 +119,15 @@ host_spawn() { # k log command...
   # child says "up" once it is in its new namespace, and execs the node on "go", once its
   # interface is configured.
   exec {up}<>"$up_fifo" {go}<>"$go_fifo"
-  local boot='echo up >"$0"; read -r _ <"$1"; shift; exec "$@"'
+  local boot='echo up >"$0"; read -r _ <"$1"; shift; '
+  if [[ -n "$IMPAIR_DELAY_US" ]]; then
+    # The delay handler runs in the host's namespace, a child of what becomes the node.
+    boot+="$(declare -f impair_delay_start); IMPAIR_DELAY_US=$IMPAIR_DELAY_US"
+    boot+=" IMPAIR_JITTER_US=$IMPAIR_JITTER_US IMPAIR_REORDER=$IMPAIR_REORDER;"
+    boot+=" impair_delay_start eth0 $(printf %q "$BIN/link_impair")"
+    boot+=' || { echo "launch.sh: host: link_impair did not start" >&2; exit 1; }; '
+  fi
+  boot+='exec "$@"'
   unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >>"$log" 2>&1 &
   HOST_PID=$!
   read -r -t 30 _ <&"$up" || echo "launch.sh: host $k did not come up" >&2

@@ -10,14 +10,15 @@
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
-#       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair "loss P% duplicate P%"]
+#       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
 #   --hosts      (implies --isolated) every process in a network namespace of its own with its
 #                own address on a bridge: separate machines on one LAN (launch_scripts/hosts.sh).
-#   --impair T   (implies --isolated) impair every link: "loss 5% duplicate 1%" (iptables on
-#                each packet sent; delay and reordering are not available yet).
+#   --impair T   (implies --isolated) impair every link, netem's words: "loss 5% delay 2ms 1ms
+#                duplicate 1% reorder 5%" (iptables, and link_impair on an NFQUEUE for the
+#                delay: launch_scripts/hosts.sh).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --no-build   do not run `cargo build --release` first.
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
@@ -107,12 +108,17 @@ fi
 
 if [[ $BUILD -eq 1 ]]; then
   echo "launch.sh: cargo build --release (no-op when up to date)" >&2
-  (cd "$ROOT" && cargo build --release -q -p formation_nodes) \
+  (cd "$ROOT" && cargo build --release -q -p formation_nodes -p formation_netem) \
     || { echo "launch.sh: error: build failed" >&2; exit 1; }
 fi
-for b in world_node agent_node certifier_node; do
+NEEDED=(world_node agent_node certifier_node)
+[[ -n "$IMPAIR_DELAY_US" ]] && NEEDED+=(link_impair)
+for b in "${NEEDED[@]}"; do
   [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
 done
+if [[ -n "$IMPAIR" && $HOSTS -eq 0 ]]; then
+  impair_delay_start lo "$BIN/link_impair" || die "--impair: link_impair did not start (see above)"
+fi
 # EXIT_OK=0, EXIT_REFUTED=4, ...: the codes of formation_core::exit, from the binary itself.
 eval "$("$BIN/world_node" exit-codes --shell)"
 
@@ -209,6 +215,20 @@ respawn() {
 
 alive() { kill -0 "$1" 2>/dev/null; }
 
+# After its final status the world waits (up to 3 s) until no agent subscribes any more; an
+# agent that crashed and was restarted leaves its old subscriptions matched until their lease
+# runs out, so once every agent has finished (exit 0: they leave on that status), SIGTERM ends
+# the wait (the world keeps the run's exit status).
+end_linger() {
+  [[ $LINGER_CUT -eq 0 && ${#RESTARTS[@]} -gt 0 ]] || return 0
+  local name
+  for name in "${NAMES[@]}"; do
+    [[ "$name" == agent_* && "${CODE_OF[$name]:-}" != "$EXIT_OK" ]] && return 0
+  done
+  LINGER_CUT=1
+  kill -TERM "${PID_OF[world]}" 2>/dev/null
+}
+
 reap() { # collect exit codes of finished processes
   local name pid
   for name in "${NAMES[@]}"; do
@@ -278,10 +298,12 @@ PROCS=${#NAMES[@]}
 DEADLINE=$(( $(date +%s) + TIMEOUT ))
 TIMED_OUT=0
 CERT_DIED=0
+LINGER_CUT=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
   respawn
   [[ -n "${CODE_OF[world]:-}" ]] && break
+  end_linger
   kill_stalled
   # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
   # a certificate that never comes: stop the run. Once the world has the certificate

@@ -21,12 +21,21 @@ pub fn bin(name: &str) -> PathBuf {
     root().join("target").join("release").join(name)
 }
 
-/// Builds the three node binaries once per test binary (a no-op when up to date).
+/// Builds the three node binaries and link_impair once per test binary (a no-op when up to
+/// date).
 pub fn ensure_built() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
         let out = Command::new(env!("CARGO"))
-            .args(["build", "--release", "-q", "-p", "formation_nodes"])
+            .args([
+                "build",
+                "--release",
+                "-q",
+                "-p",
+                "formation_nodes",
+                "-p",
+                "formation_netem",
+            ])
             .current_dir(root())
             .output()
             .expect("run cargo build");
@@ -357,7 +366,7 @@ impl FaultRun {
 /// the parent of every node process) and `grown_past BYTES` (waits, up to 30 s, until
 /// trajectory.csv is larger: the run is under way); it must not wait for `$L` itself. Then
 /// the script waits for launch.sh and lists the node processes left in the namespace
-/// ([`FaultRun::assert_nothing_left`]).
+/// ([`FaultRun::assert_nothing_left`]), and those it named in `$O.watch`.
 pub fn launch_with_fault(
     name: &str,
     launch_args: &str,
@@ -384,6 +393,14 @@ wait $L; echo $? >"$O.rc"
 me=$(readlink /proc/self/ns/net)
 for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node); do
   [[ "$(readlink /proc/$p/ns/net 2>/dev/null)" == "$me" ]] && echo "$p" >>"$O.left"
+done
+# Processes the fault script asked to see gone ($O.watch, one pid a line, e.g. link_impair
+# handlers in hosts of their own): they end with their parents, so allow them 5 s (a zombie
+# waiting for init to reap it has ended).
+running() {{ local s; s="$(awk '{{ print $3 }}' "/proc/$1/stat" 2>/dev/null)"; [[ -n "$s" && "$s" != Z ]]; }}
+for p in $(cat "$O.watch" 2>/dev/null); do
+  for i in $(seq 1 100); do running "$p" || break; sleep 0.05; done
+  running "$p" && echo "$p" >>"$O.left"
 done
 touch "$O.left"
 "#,

@@ -197,6 +197,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     }
     tracing::info!("certifier: published on {NAMESPACE}/certificate (transient-local)");
     let mut code = report.exit();
+    let mut run_over = false;
     let deadline = args
         .exit_after
         .map(|t| tokio::time::Instant::now() + Duration::from_secs_f64(t));
@@ -226,13 +227,21 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
                         g.status,
                         g.step
                     );
+                    run_over = true;
                     break;
                 }
             }
         }
     }
-    // Stay briefly for subscribers still being served.
-    ros::linger(LINGER, || publisher.get_subscription_count(&node.node) > 0).await;
+    // Stay briefly for subscribers still being served, unless the run is over (then nobody
+    // needs the certificate: waiting would only wait out the lease of a crashed agent's
+    // subscription) or a signal says go.
+    if !run_over {
+        ros::linger(LINGER, || {
+            ros::stop_requested().is_none() && publisher.get_subscription_count(&node.node) > 0
+        })
+        .await;
+    }
     ros::stop_tasks([status_task]).await;
     drop(publisher);
     node.shutdown().await;

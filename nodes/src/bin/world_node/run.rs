@@ -406,13 +406,19 @@ impl Io {
     }
 
     /// After the final status: wait (up to `limit`) until the agents have left, so that
-    /// reliable samples still in flight reach them.
+    /// reliable samples still in flight reach them. A SIGINT/SIGTERM ends the wait: the run is
+    /// over and its files are written, so the exit status stays the run's. (An agent that
+    /// crashed and was restarted leaves its old subscriptions matched until its lease runs out,
+    /// so the world would wait the whole limit; launch.sh sends SIGTERM once every agent has
+    /// exited.)
     async fn linger(&self, limit: Duration) {
         let node = &self.ros.node;
         ros::linger(limit, || {
-            self.states
-                .iter()
-                .any(|p| p.get_subscription_count(node) > 0)
+            ros::stop_requested().is_none()
+                && self
+                    .states
+                    .iter()
+                    .any(|p| p.get_subscription_count(node) > 0)
         })
         .await;
     }
