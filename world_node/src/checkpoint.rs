@@ -41,7 +41,8 @@ pub const CHECKPOINT_FILES: [&str; 2] = ["checkpoint.0", "checkpoint.1"];
 const MAGIC: &str = "formation-checkpoint";
 
 /// Bumped when the layout changes: an older checkpoint is refused, not misread.
-pub const CHECKPOINT_VERSION: u32 = 1;
+/// 2: the metrics keep the active collision barriers as a list of pairs (was N x N flags).
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// Steps between two checkpoints of `world_node run` by default. Measured on Example 2 (the
 /// README's reliability table): a checkpoint costs about 1% of a lockstep step, so every 10th
@@ -433,7 +434,9 @@ mod tests {
             version: 99,
             ..c.clone()
         };
-        assert!(refused(newer).contains("the version is 99, this run's is 1"));
+        assert!(refused(newer).contains(&format!(
+            "the version is 99, this run's is {CHECKPOINT_VERSION}"
+        )));
         std::fs::write(&Checkpoint::paths(&dir)[0], "{\"version\": 1").unwrap();
         let err = Checkpoint::load(&dir, &s, &settings)
             .unwrap_err()

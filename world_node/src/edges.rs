@@ -72,7 +72,39 @@ impl EdgeSet {
         self.adjacency.iter().map(Vec::len).sum::<usize>() / 2
     }
 
-    /// Applies the hysteresis to every pair, given `distance(i, j) = |x_ij|`.
+    /// Applies the hysteresis given the pairs closer than r_s (`near`: (i, j, |x_ij|) with
+    /// i < j, any order, every such pair) and `distance(i, j) = |x_ij|` for the current
+    /// edges: O(|E| + |near|). Same result as [`EdgeSet::update`] over all pairs: a pair
+    /// is added only below r_s - epsilon < r_s (so it is in `near`) and removed only if it
+    /// is an edge; `changes` lists pairs in (i, j) order, as the all-pairs loop does.
+    pub fn update_near(
+        &mut self,
+        near: &[(usize, usize, f64)],
+        distance: impl Fn(usize, usize) -> f64,
+    ) -> EdgeChanges {
+        let mut changes = EdgeChanges::default();
+        for (i, j, _) in self.edges() {
+            if distance(i, j) >= self.remove_at {
+                changes.removed.push((i, j));
+            }
+        }
+        for &(i, j, d) in near {
+            if d < self.add_below && !self.contains(i, j) {
+                changes.added.push((i, j));
+            }
+        }
+        changes.added.sort_unstable();
+        for &(i, j) in &changes.removed {
+            self.remove(i, j);
+        }
+        for &(i, j) in &changes.added {
+            self.insert(i, j, NEW_EDGE_WEIGHT);
+        }
+        changes
+    }
+
+    /// Applies the hysteresis to every pair, given `distance(i, j) = |x_ij|`: O(N^2), the
+    /// reference [`EdgeSet::update_near`] is tested against.
     pub fn update(&mut self, distance: impl Fn(usize, usize) -> f64) -> EdgeChanges {
         let mut changes = EdgeChanges::default();
         let n = self.adjacency.len();

@@ -7,6 +7,8 @@ pub mod checkpoint;
 pub mod commands;
 pub mod dynamics;
 pub mod edges;
+pub mod generate;
+pub mod grid;
 pub mod metrics;
 pub mod plot;
 pub mod recorder;

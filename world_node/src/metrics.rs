@@ -4,7 +4,9 @@
 //! and the Lyapunov-like function W of (17) as a diagnostic.
 
 use agent_node::barrier::{psi_c, psi_e};
-use formation_core::graph::{laplacian, restricted_min_eigenvalue};
+use formation_core::graph::{
+    laplacian, restricted_min_eigenvalue, restricted_min_eigenvalue_sparse,
+};
 
 use crate::edges::EdgeChanges;
 use crate::world::World;
@@ -13,9 +15,20 @@ use crate::world::World;
 /// exceeds this.
 pub const CONNECTIVITY_TOLERANCE: f64 = 1e-9;
 
+/// Up to this many agents the connectivity metric is the dense eigenvalue solve, after
+/// every step that changed the edge set (Examples 2 and 3: the numbers of `summary.json`
+/// do not change). Above it the dense solve (O(N^3) work, O(N^2) memory) is replaced by
+/// the sparse Lanczos estimate at most every [`LARGE_CONNECTIVITY_EVERY`] steps, and by an
+/// exact component count after every step that changed the edge set.
+pub const DENSE_CONNECTIVITY_MAX: usize = 128;
+
+/// Above [`DENSE_CONNECTIVITY_MAX`] agents, the eigenvalue is computed at most this often
+/// (in steps; `summary.json` says so in `connectivity_every`).
+pub const LARGE_CONNECTIVITY_EVERY: u64 = 100;
+
 /// Running aggregate over a run. Serialisable for the world's checkpoint; its numbers may be
 /// infinite (no pair yet, a barrier at its pole), which JSON spells as text
-/// ([`crate::checkpoint::float`]).
+/// ([`crate::checkpoint::float`]). Memory O(N + |E|).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunMetrics {
     #[serde(with = "crate::checkpoint::float")]
@@ -37,8 +50,6 @@ pub struct RunMetrics {
     #[serde(with = "crate::checkpoint::float")]
     pub formation_error: f64,
     #[serde(with = "crate::checkpoint::float")]
-    pub velocity_disagreement: f64,
-    #[serde(with = "crate::checkpoint::float")]
     pub max_input_norm: f64,
     pub edges_added: usize,
     pub edges_removed: usize,
@@ -50,13 +61,22 @@ pub struct RunMetrics {
     pub collision_barrier_activations: usize,
     #[serde(with = "crate::checkpoint::float")]
     current_connectivity: f64,
-    barrier_active: Vec<bool>,
+    /// Linked pairs (i < j, sorted) inside r_z after the last observation.
+    barrier_active: Vec<(usize, usize)>,
+    /// Large N: the step of the last eigenvalue and whether the edges changed since.
+    connectivity_step: u64,
+    connectivity_stale: bool,
+}
+
+/// How the connectivity metric of an N-agent run is computed: `None` for the dense solve
+/// after every edge change, else the eigenvalue's rate in steps.
+pub fn connectivity_every(n: usize) -> Option<u64> {
+    (n > DENSE_CONNECTIVITY_MAX).then_some(LARGE_CONNECTIVITY_EVERY)
 }
 
 impl RunMetrics {
     /// Observes the world at t0.
     pub fn new(world: &World, d_s: f64, r_z: f64) -> Self {
-        let n = world.n_agents();
         let mut m = RunMetrics {
             d_s,
             r_z,
@@ -68,7 +88,6 @@ impl RunMetrics {
             formation_edges_kept: true,
             first_formation_break: None,
             formation_error: 0.0,
-            velocity_disagreement: 0.0,
             max_input_norm: 0.0,
             edges_added: 0,
             edges_removed: 0,
@@ -76,7 +95,9 @@ impl RunMetrics {
             lyapunov_max: 0.0,
             collision_barrier_activations: 0,
             current_connectivity: connectivity(world),
-            barrier_active: vec![false; n * n],
+            barrier_active: Vec::new(),
+            connectivity_step: world.step_index(),
+            connectivity_stale: false,
         };
         m.lyapunov_initial = lyapunov(world);
         m.observe_state(world);
@@ -95,10 +116,30 @@ impl RunMetrics {
     pub fn observe_step(&mut self, world: &World, changes: &EdgeChanges) {
         self.edges_added += changes.added.len();
         self.edges_removed += changes.removed.len();
-        if !changes.is_empty() {
-            self.current_connectivity = connectivity(world);
+        match connectivity_every(world.n_agents()) {
+            None if !changes.is_empty() => self.current_connectivity = connectivity(world),
+            None => {}
+            Some(every) => self.observe_large_connectivity(world, changes, every),
         }
         self.observe_state(world);
+    }
+
+    /// Large N: a disconnected edge set (components counted exactly, O(N + |E|)) has a
+    /// restricted eigenvalue <= 0 (a vector constant on each component and orthogonal to 1
+    /// gives 0), so it is caught at the step it happens; the eigenvalue itself (negative
+    /// weights can make a connected edge set's negative) every `every` steps at most.
+    fn observe_large_connectivity(&mut self, world: &World, changes: &EdgeChanges, every: u64) {
+        if !changes.is_empty() {
+            self.connectivity_stale = true;
+            if !edges_connected(world) {
+                self.connected_throughout = false;
+            }
+        }
+        if self.connectivity_stale && world.step_index() >= self.connectivity_step + every {
+            self.current_connectivity = connectivity(world);
+            self.connectivity_step = world.step_index();
+            self.connectivity_stale = false;
+        }
     }
 
     pub fn edge_events(&self) -> usize {
@@ -111,7 +152,6 @@ impl RunMetrics {
 
     fn observe_state(&mut self, world: &World) {
         let t = world.time();
-        let n = world.n_agents();
         if self.current_connectivity < self.min_connectivity {
             self.min_connectivity = self.current_connectivity;
             self.min_connectivity_time = t;
@@ -119,36 +159,105 @@ impl RunMetrics {
         if self.current_connectivity <= CONNECTIVITY_TOLERANCE {
             self.connected_throughout = false;
         }
-        let mut formation_error: f64 = 0.0;
-        let mut velocity_disagreement: f64 = 0.0;
-        for i in 0..n {
-            for j in i + 1..n {
-                let d = world.distance(i, j);
-                if d < self.min_distance {
-                    self.min_distance = d;
-                    self.min_distance_time = t;
-                }
-                velocity_disagreement =
-                    velocity_disagreement.max(diff_norm(world.velocity(i), world.velocity(j)));
-                let linked = world.edges().contains(i, j);
-                let active = linked && d < self.r_z;
-                if active && !self.barrier_active[i * n + j] {
-                    self.collision_barrier_activations += 1;
-                }
-                self.barrier_active[i * n + j] = active;
-                if world.is_formation_pair(i, j) {
-                    formation_error = formation_error.max(y_norm(world, i, j));
-                    if !linked && self.formation_edges_kept {
-                        self.formation_edges_kept = false;
-                        self.first_formation_break = Some((t, i, j));
+        self.observe_distances(world, t);
+        self.observe_barriers(world);
+        self.observe_formation(world, t);
+        self.lyapunov_max = self.lyapunov_max.max(lyapunov(world));
+    }
+
+    /// The minimum pairwise distance: a pair can lower it below r_s only if it is closer
+    /// than r_s, and those pairs are the world's near pairs; only while the minimum so far
+    /// is above r_s (no pair was ever that close) must every pair be looked at. The same
+    /// distances and the same strict comparison as over all pairs: the same bits.
+    fn observe_distances(&mut self, world: &World, t: f64) {
+        for &(_, _, d) in world.near_pairs() {
+            if d < self.min_distance {
+                self.min_distance = d;
+                self.min_distance_time = t;
+            }
+        }
+        if self.min_distance > world.params().r_s {
+            let n = world.n_agents();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let d = world.distance(i, j);
+                    if d < self.min_distance {
+                        self.min_distance = d;
+                        self.min_distance_time = t;
                     }
                 }
             }
         }
-        self.formation_error = formation_error;
-        self.velocity_disagreement = velocity_disagreement;
-        self.lyapunov_max = self.lyapunov_max.max(lyapunov(world));
     }
+
+    /// Counts the linked pairs that entered r_z since the last observation (Psi^c switched
+    /// on, errata item 6). Only linked pairs can be active: O(|E|).
+    fn observe_barriers(&mut self, world: &World) {
+        let mut previous = std::mem::take(&mut self.barrier_active)
+            .into_iter()
+            .peekable();
+        let mut active = Vec::new();
+        for (i, j, _) in world.edges().edges() {
+            if world.distance(i, j) < self.r_z {
+                while previous.next_if(|&p| p < (i, j)).is_some() {}
+                if previous.next_if_eq(&(i, j)).is_none() {
+                    self.collision_barrier_activations += 1;
+                }
+                active.push((i, j));
+            }
+        }
+        self.barrier_active = active;
+    }
+
+    /// The formation error max |y_ij| over E^f and the first formation edge seen broken,
+    /// in (i, j) order: O(|E^f|).
+    fn observe_formation(&mut self, world: &World, t: f64) {
+        let mut formation_error: f64 = 0.0;
+        for &(i, j) in world.formation_edges() {
+            formation_error = formation_error.max(y_norm(world, i, j));
+            if self.formation_edges_kept && !world.edges().contains(i, j) {
+                self.formation_edges_kept = false;
+                self.first_formation_break = Some((t, i, j));
+            }
+        }
+        self.formation_error = formation_error;
+    }
+}
+
+/// The largest velocity disagreement max over pairs |rho_i - rho_j| (Problem 1), of the
+/// world now. Only its final value is reported, so it is computed once, at the end, over
+/// all pairs (O(N^2) once, where it used to be every step).
+pub fn velocity_disagreement(world: &World) -> f64 {
+    let n = world.n_agents();
+    let mut spread: f64 = 0.0;
+    for i in 0..n {
+        for j in i + 1..n {
+            spread = spread.max(diff_norm(world.velocity(i), world.velocity(j)));
+        }
+    }
+    spread
+}
+
+/// Whether the current edge set joins every agent (union-find, O(N + |E|)).
+fn edges_connected(world: &World) -> bool {
+    let n = world.n_agents();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut components = n;
+    for (i, j, _) in world.edges().edges() {
+        let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+        if a != b {
+            parent[a] = b;
+            components -= 1;
+        }
+    }
+    components <= 1
 }
 
 fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
@@ -177,9 +286,16 @@ fn y_norm(world: &World, i: usize, j: usize) -> f64 {
         .sqrt()
 }
 
-/// Restricted smallest eigenvalue of the current weighted Laplacian.
+/// Restricted smallest eigenvalue of the current weighted Laplacian: the dense solve up to
+/// [`DENSE_CONNECTIVITY_MAX`] agents, the sparse Lanczos estimate above.
 pub fn connectivity(world: &World) -> f64 {
-    restricted_min_eigenvalue(&laplacian(world.n_agents(), world.edges().edges()))
+    let n = world.n_agents();
+    if n <= DENSE_CONNECTIVITY_MAX {
+        restricted_min_eigenvalue(&laplacian(n, world.edges().edges()))
+    } else {
+        let edges: Vec<_> = world.edges().edges().collect();
+        restricted_min_eigenvalue_sparse(n, &edges)
+    }
 }
 
 /// W of (17): each linked pair counted once, formation pairs with Psi^e, pairs inside r_z

@@ -12,7 +12,7 @@ use formation_core::scenario::horizon_problem;
 use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
-use crate::metrics::RunMetrics;
+use crate::metrics::{connectivity_every, RunMetrics};
 pub use crate::recorder::Recorder;
 use crate::world::{check_theta, World};
 
@@ -166,6 +166,11 @@ pub struct Summary {
     pub connected_throughout: bool,
     pub min_algebraic_connectivity: f64,
     pub min_algebraic_connectivity_time: f64,
+    /// Above `metrics::DENSE_CONNECTIVITY_MAX` agents: the eigenvalue was computed (sparse
+    /// Lanczos) at most every this many steps, disconnection checked exactly every step;
+    /// absent (the dense solve after every edge change) for smaller teams.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub connectivity_every: Option<u64>,
     pub formation_edges_kept: bool,
     /// First formation edge seen broken: time and 1-based agent ids.
     pub first_formation_break: Option<(f64, usize, usize)>,
@@ -314,10 +319,11 @@ pub fn summarize(
         connected_throughout: m.connected_throughout,
         min_algebraic_connectivity: m.min_connectivity,
         min_algebraic_connectivity_time: m.min_connectivity_time,
+        connectivity_every: connectivity_every(world.n_agents()),
         formation_edges_kept: m.formation_edges_kept,
         first_formation_break: m.first_formation_break.map(|(t, i, j)| (t, i + 1, j + 1)),
         final_formation_error: m.formation_error,
-        final_velocity_disagreement: m.velocity_disagreement,
+        final_velocity_disagreement: crate::metrics::velocity_disagreement(world),
         max_input_norm: m.max_input_norm,
         edge_events: m.edge_events(),
         edges_added: m.edges_added,

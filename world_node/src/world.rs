@@ -6,6 +6,7 @@ use formation_core::Scenario;
 
 use crate::dynamics::zoh_step;
 use crate::edges::{EdgeChanges, EdgeSet, Link};
+use crate::grid::{self, PairGrid};
 
 /// A theta given on the command line that cannot be used.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -43,9 +44,16 @@ pub struct World {
     positions: Vec<f64>,
     velocities: Vec<f64>,
     offsets: Vec<f64>,
-    formation: Vec<bool>,
+    /// E^f as sorted adjacency lists (memory O(N + |E^f|), not an N x N table).
+    formation: Vec<Vec<usize>>,
+    /// E^f as (i, j) with i < j, sorted.
+    formation_edges: Vec<(usize, usize)>,
     edges: EdgeSet,
     params: ControllerParams,
+    /// The pairs closer than r_s now, (i, j, |x_ij|) with i < j, in no particular order:
+    /// the candidates of the hysteresis and of the minimum distance.
+    near: Vec<(usize, usize, f64)>,
+    grid: PairGrid,
 }
 
 impl World {
@@ -55,12 +63,20 @@ impl World {
         let flat = |f: fn(&formation_core::AgentInit) -> &Vec<f64>| -> Vec<f64> {
             s.agents.iter().flat_map(|a| f(a).iter().copied()).collect()
         };
-        let mut formation = vec![false; n * n];
+        let mut formation = vec![Vec::new(); n];
+        let mut formation_edges = Vec::with_capacity(s.formation_edges.len());
         for &(i, j) in &s.formation_edges {
-            formation[i * n + j] = true;
-            formation[j * n + i] = true;
+            formation[i].push(j);
+            formation[j].push(i);
+            formation_edges.push((i.min(j), i.max(j)));
         }
-        World {
+        formation.iter_mut().for_each(|f| {
+            f.sort_unstable();
+            f.dedup();
+        });
+        formation_edges.sort_unstable();
+        formation_edges.dedup();
+        let mut world = World {
             n,
             dim: s.dimension,
             dt: s.dt,
@@ -69,9 +85,20 @@ impl World {
             velocities: flat(|a| &a.velocity),
             offsets: flat(|a| &a.offset),
             formation,
+            formation_edges,
             edges: EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &s.weights_at(theta)),
             params: ControllerParams::from_scenario(s),
-        }
+            near: Vec::new(),
+            grid: PairGrid::default(),
+        };
+        world.find_near_pairs();
+        world
+    }
+
+    /// Refreshes [`World::near_pairs`] from the positions (cells of side r_s).
+    fn find_near_pairs(&mut self) {
+        self.grid
+            .pairs_within(&self.positions, self.dim, self.params.r_s, &mut self.near);
     }
 
     /// The part of the world that changes as it runs.
@@ -116,6 +143,7 @@ impl World {
         world.positions.clone_from(&snap.positions);
         world.velocities.clone_from(&snap.velocities);
         world.edges = EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &snap.edges);
+        world.find_near_pairs();
         Ok(world)
     }
 
@@ -156,7 +184,15 @@ impl World {
         &self.velocities
     }
     pub fn is_formation_pair(&self, i: usize, j: usize) -> bool {
-        self.formation[i * self.n + j]
+        self.formation[i].binary_search(&j).is_ok()
+    }
+    /// E^f as (i, j) with i < j, sorted.
+    pub fn formation_edges(&self) -> &[(usize, usize)] {
+        &self.formation_edges
+    }
+    /// Every pair closer than r_s now: (i, j, |x_ij|) with i < j, in no particular order.
+    pub fn near_pairs(&self) -> &[(usize, usize, f64)] {
+        &self.near
     }
     pub fn params(&self) -> &ControllerParams {
         &self.params
@@ -171,12 +207,7 @@ impl World {
 
     /// |x_i - x_j|.
     pub fn distance(&self, i: usize, j: usize) -> f64 {
-        let (a, b) = (self.position(i), self.position(j));
-        a.iter()
-            .zip(b)
-            .map(|(p, q)| (p - q) * (p - q))
-            .sum::<f64>()
-            .sqrt()
+        grid::distance(self.position(i), self.position(j))
     }
 
     /// Agents other than i within `radius` of agent i (ascending ids), into `out`.
@@ -228,18 +259,13 @@ impl World {
             );
         }
         self.step_index += 1;
-        let positions = &self.positions;
-        let dim = self.dim;
-        self.edges.update(|i, j| {
-            let (a, b) = (
+        self.find_near_pairs();
+        let (positions, dim) = (&self.positions, self.dim);
+        self.edges.update_near(&self.near, |i, j| {
+            grid::distance(
                 &positions[i * dim..(i + 1) * dim],
                 &positions[j * dim..(j + 1) * dim],
-            );
-            a.iter()
-                .zip(b)
-                .map(|(p, q)| (p - q) * (p - q))
-                .sum::<f64>()
-                .sqrt()
+            )
         })
     }
 }

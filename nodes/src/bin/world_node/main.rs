@@ -6,6 +6,7 @@
 //! - `world_node report --run DIR`: the one-screen report of a distributed run.
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
+//! - `world_node generate --agents N --out FILE`: a lattice team of N agents (`world_node::generate`).
 //!
 //! Exit status of each subcommand: `formation_core::exit::Process` (in `--help`).
 
@@ -48,6 +49,30 @@ enum Command {
     Info(InfoArgs),
     /// Prints the exit-status table of every process (a Markdown table, as in the README).
     ExitCodes(ExitCodesArgs),
+    /// Writes a scenario of N agents on a lattice (valid initial graph and formation).
+    Generate(GenerateArgs),
+}
+
+#[derive(clap::Args)]
+struct GenerateArgs {
+    /// Number of agents (2 to 100,000).
+    #[arg(long)]
+    agents: usize,
+    /// Seed of the position and velocity noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Position noise around the lattice, each coordinate in [-J, J].
+    #[arg(long, default_value_t = 0.5)]
+    jitter: f64,
+    /// Initial velocities, each coordinate in [-S, S].
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Horizon of the scenario.
+    #[arg(long = "t-final", default_value_t = 10.0)]
+    t_final: f64,
+    /// Scenario file to write.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -103,6 +128,7 @@ fn main() -> ExitCode {
             }
         },
         Command::Info(args) => run_info(args),
+        Command::Generate(args) => run_generate(args),
         Command::ExitCodes(args) => {
             if args.shell {
                 print!("{}", Exit::shell_assignments());
@@ -129,6 +155,43 @@ fn run_info(args: InfoArgs) -> ExitCode {
     } else {
         println!("name {name}\nn_agents {n}\ndimension {dim}");
     }
+    ExitCode::SUCCESS
+}
+
+fn run_generate(args: GenerateArgs) -> ExitCode {
+    use world_node::generate::{swarm_toml, SwarmSpec};
+    let spec = SwarmSpec {
+        seed: args.seed,
+        jitter: args.jitter,
+        speed: args.speed,
+        t_final: args.t_final,
+        ..SwarmSpec::new(args.agents)
+    };
+    let text = match swarm_toml(&spec) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::BadInput.into();
+        }
+    };
+    // Validated as any scenario file before it is written.
+    let scenario = match Scenario::from_toml_str(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::BadInput.into();
+        }
+    };
+    if let Err(e) = std::fs::write(&args.out, text) {
+        eprintln!("error: --out: {}: {e}", args.out.display());
+        return ExitCode::FAILURE;
+    }
+    println!(
+        "wrote {}: {} agents, {} formation edges",
+        args.out.display(),
+        scenario.n_agents(),
+        scenario.formation_edges.len()
+    );
     ExitCode::SUCCESS
 }
 
