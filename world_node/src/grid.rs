@@ -137,8 +137,11 @@ impl PairGrid {
                 entry.0 = cell_of(entry.1 as usize);
             }
         }
-        // (cell, id) pairs are distinct, so the order is fully determined.
-        self.agents.sort_unstable();
+        // (cell, id) pairs are distinct, so the order is fully determined. Most steps no
+        // agent changes cell and the check is all the work.
+        if !self.agents.is_sorted() {
+            self.agents.sort_unstable();
+        }
         self.cells.clear();
         let mut start = 0;
         for x in 1..=self.agents.len() {

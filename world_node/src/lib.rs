@@ -14,6 +14,7 @@ pub mod plot;
 pub mod recorder;
 pub mod report;
 pub mod sim;
+pub mod sweep;
 pub mod world;
 
 pub use edges::{EdgeChanges, EdgeSet, Link};

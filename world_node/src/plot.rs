@@ -169,6 +169,74 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     Ok(paths.to_vec())
 }
 
+/// The sweep's points over Omega (2 parameters): green where every objective of Problem 1
+/// was met, red where one was not; a filled disc where G(t0, theta) is connected, a ring
+/// where it is not (the certificate's concern); a cross at each objective's worst case.
+pub fn sweep_scatter(
+    path: &Path,
+    r: &crate::sweep::SweepReport,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (800, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in &r.points {
+        x0 = x0.min(p.theta[0]);
+        x1 = x1.max(p.theta[0]);
+        y0 = y0.min(p.theta[1]);
+        y1 = y1.max(p.theta[1]);
+    }
+    let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1e-6);
+    let c = &r.counts;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "{}: objectives met at {} of {} (green met, red not; ring: G(t0) disconnected)",
+                r.scenario, c.objectives_met, c.points
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(15)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(x0 - pad..x1 + pad, y0 - pad..y1 + pad)?;
+    chart
+        .configure_mesh()
+        .x_desc(r.parameters[0].as_str())
+        .y_desc(r.parameters[1].as_str())
+        .draw()?;
+    for p in &r.points {
+        let color = if p.objectives_met {
+            GREEN.mix(0.8)
+        } else {
+            RED.mix(0.9)
+        };
+        let style = if p.initial_connectivity > crate::metrics::CONNECTIVITY_TOLERANCE {
+            color.filled()
+        } else {
+            color.stroke_width(1)
+        };
+        chart.draw_series(std::iter::once(Circle::new(
+            (p.theta[0], p.theta[1]),
+            3,
+            style,
+        )))?;
+    }
+    for w in &r.worst {
+        chart.draw_series(std::iter::once(Cross::new(
+            (w.theta[0], w.theta[1]),
+            7,
+            BLACK.stroke_width(2),
+        )))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
 fn paths_figure(
     path: &Path,
     t: &Trajectory,

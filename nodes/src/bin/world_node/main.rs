@@ -7,6 +7,7 @@
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
 //! - `world_node generate --agents N --out FILE`: a lattice team of N agents (`world_node::generate`).
+//! - `world_node sweep --scenario FILE --samples K`: K runs over Omega (`world_node::sweep`).
 //!
 //! Exit status of each subcommand: `formation_core::exit::Process` (in `--help`).
 
@@ -51,6 +52,29 @@ enum Command {
     ExitCodes(ExitCodesArgs),
     /// Writes a scenario of N agents on a lattice (valid initial graph and formation).
     Generate(GenerateArgs),
+    /// Simulates K values of theta over Omega in parallel: sweep.json, the worst case of
+    /// each objective with its theta, and a scatter figure for 2 parameters.
+    Sweep(SweepArgs),
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Scenario file (TOML, see scenarios/).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Number of sampled values of theta (besides the realised theta and the certifier's
+    /// worst-margin point).
+    #[arg(long)]
+    samples: usize,
+    /// Seed of the sampler.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Runs in parallel (default: the number of cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output folder for sweep.json and sweep_scatter.svg (default out/sweep_NAME).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -129,6 +153,7 @@ fn main() -> ExitCode {
         },
         Command::Info(args) => run_info(args),
         Command::Generate(args) => run_generate(args),
+        Command::Sweep(args) => run_sweep(args),
         Command::ExitCodes(args) => {
             if args.shell {
                 print!("{}", Exit::shell_assignments());
@@ -156,6 +181,83 @@ fn run_info(args: InfoArgs) -> ExitCode {
         println!("name {name}\nn_agents {n}\ndimension {dim}");
     }
     ExitCode::SUCCESS
+}
+
+/// The certifier's sampled minimiser of the restricted eigenvalue of G(t0, theta) over
+/// Omega (its refutation witness, or the worst-margin point), when the dense eigenvalue per
+/// sample is affordable.
+fn worst_margin_point(s: &Scenario) -> Option<world_node::sweep::NamedPoint> {
+    use certifier_node::sampling::{minimise_over_omega, SearchBudget};
+    if s.n_params() == 0 || s.n_agents() > world_node::metrics::DENSE_CONNECTIVITY_MAX {
+        return None;
+    }
+    let f = |t: &[f64]| certifier_node::restricted_lambda(s, t);
+    let m = minimise_over_omega(s, &f, SearchBudget::for_size(s.n_agents()));
+    s.in_omega(&m.theta).then(|| world_node::sweep::NamedPoint {
+        source: "worst_margin".into(),
+        theta: m.theta,
+    })
+}
+
+fn run_sweep(args: SweepArgs) -> ExitCode {
+    use world_node::sweep::{sweep, SweepError, SweepOptions};
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::BadInput.into();
+        }
+    };
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    let options = SweepOptions {
+        samples: args.samples,
+        seed: args.seed,
+        jobs,
+        extra: if args.samples == 0 {
+            Vec::new()
+        } else {
+            worst_margin_point(&scenario).into_iter().collect()
+        },
+    };
+    let started = std::time::Instant::now();
+    let progress = |done: usize, total: usize| {
+        if done == total || done.is_multiple_of((total / 20).max(1)) {
+            eprintln!(
+                "sweep: {done}/{total} runs ({:.0}%), {:.1} s",
+                100.0 * done as f64 / total as f64,
+                started.elapsed().as_secs_f64()
+            );
+        }
+    };
+    let report = match sweep(&scenario, &options, &progress) {
+        Ok(r) => r,
+        Err(e @ SweepError::BadInput { .. }) => {
+            eprintln!("error: {e}");
+            return Exit::BadInput.into();
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    print!("{}", report.table());
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("out/sweep_{}", scenario.name)));
+    match report.write(&out) {
+        Ok(files) => {
+            for f in files {
+                println!("  wrote {}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn run_generate(args: GenerateArgs) -> ExitCode {
