@@ -29,6 +29,9 @@ pub struct PairGrid {
     cells: Vec<(Key, usize, usize)>,
     /// One cursor into `cells` per forward offset.
     cursors: Vec<usize>,
+    /// The forward offsets of the grid's dimension (computed once).
+    offsets: Vec<Key>,
+    offsets_dim: usize,
 }
 
 /// |a - b| summed in coordinate order.
@@ -82,9 +85,12 @@ impl PairGrid {
         out.clear();
         let n = positions.len().checked_div(dim).unwrap_or(0);
         self.sort_into_cells(positions, dim, n, radius);
-        let offsets = forward_offsets(dim.min(3));
+        if self.offsets.is_empty() || self.offsets_dim != dim.min(3) {
+            self.offsets_dim = dim.min(3);
+            self.offsets = forward_offsets(self.offsets_dim);
+        }
         self.cursors.clear();
-        self.cursors.resize(offsets.len(), 0);
+        self.cursors.resize(self.offsets.len(), 0);
         let at = |i: u32| &positions[i as usize * dim..(i as usize + 1) * dim];
         let mut emit = |a: u32, b: u32| {
             let d = distance(at(a), at(b));
@@ -100,7 +106,7 @@ impl PairGrid {
                     emit(self.agents[x].1, self.agents[y].1);
                 }
             }
-            for (o, cursor) in offsets.iter().zip(self.cursors.iter_mut()) {
+            for (o, cursor) in self.offsets.iter().zip(self.cursors.iter_mut()) {
                 let target = add(key, *o);
                 while *cursor < self.cells.len() && self.cells[*cursor].0 < target {
                     *cursor += 1;

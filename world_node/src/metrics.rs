@@ -66,6 +66,12 @@ pub struct RunMetrics {
     /// Large N: the step of the last eigenvalue and whether the edges changed since.
     connectivity_step: u64,
     connectivity_stale: bool,
+    /// Scratch buffers reused every step (no allocation per step): the next active list,
+    /// the union-find parents. Empty between steps.
+    #[serde(skip)]
+    scratch_active: Vec<(usize, usize)>,
+    #[serde(skip)]
+    scratch_parent: Vec<usize>,
 }
 
 /// How the connectivity metric of an N-agent run is computed: `None` for the dense solve
@@ -98,6 +104,8 @@ impl RunMetrics {
             barrier_active: Vec::new(),
             connectivity_step: world.step_index(),
             connectivity_stale: false,
+            scratch_active: Vec::new(),
+            scratch_parent: Vec::new(),
         };
         m.lyapunov_initial = lyapunov(world);
         m.observe_state(world);
@@ -131,9 +139,10 @@ impl RunMetrics {
     fn observe_large_connectivity(&mut self, world: &World, changes: &EdgeChanges, every: u64) {
         if !changes.is_empty() {
             self.connectivity_stale = true;
-            if !edges_connected(world) {
+            if !edges_connected(world, &mut self.scratch_parent) {
                 self.connected_throughout = false;
             }
+            self.scratch_parent.clear();
         }
         if self.connectivity_stale && world.step_index() >= self.connectivity_step + every {
             self.current_connectivity = connectivity(world);
@@ -193,20 +202,21 @@ impl RunMetrics {
     /// Counts the linked pairs that entered r_z since the last observation (Psi^c switched
     /// on, errata item 6). Only linked pairs can be active: O(|E|).
     fn observe_barriers(&mut self, world: &World) {
-        let mut previous = std::mem::take(&mut self.barrier_active)
-            .into_iter()
-            .peekable();
-        let mut active = Vec::new();
+        let mut active = std::mem::take(&mut self.scratch_active);
+        let mut previous = self.barrier_active.iter().peekable();
         for (i, j, _) in world.edges().edges() {
             if world.distance(i, j) < self.r_z {
-                while previous.next_if(|&p| p < (i, j)).is_some() {}
-                if previous.next_if_eq(&(i, j)).is_none() {
+                while previous.next_if(|&&p| p < (i, j)).is_some() {}
+                if previous.next_if(|&&p| p == (i, j)).is_none() {
                     self.collision_barrier_activations += 1;
                 }
                 active.push((i, j));
             }
         }
-        self.barrier_active = active;
+        // The old list becomes the next step's (cleared) buffer.
+        std::mem::swap(&mut self.barrier_active, &mut active);
+        active.clear();
+        self.scratch_active = active;
     }
 
     /// The formation error max |y_ij| over E^f and the first formation edge seen broken,
@@ -238,10 +248,11 @@ pub fn velocity_disagreement(world: &World) -> f64 {
     spread
 }
 
-/// Whether the current edge set joins every agent (union-find, O(N + |E|)).
-fn edges_connected(world: &World) -> bool {
+/// Whether the current edge set joins every agent (union-find, O(N + |E|), in `parent`).
+fn edges_connected(world: &World, parent: &mut Vec<usize>) -> bool {
     let n = world.n_agents();
-    let mut parent: Vec<usize> = (0..n).collect();
+    parent.clear();
+    parent.extend(0..n);
     fn root(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
             parent[i] = parent[parent[i]];
@@ -251,7 +262,7 @@ fn edges_connected(world: &World) -> bool {
     }
     let mut components = n;
     for (i, j, _) in world.edges().edges() {
-        let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+        let (a, b) = (root(parent, i), root(parent, j));
         if a != b {
             parent[a] = b;
             components -= 1;
