@@ -7,11 +7,14 @@ pub mod checkpoint;
 pub mod commands;
 pub mod dynamics;
 pub mod edges;
+pub mod generate;
+pub mod grid;
 pub mod metrics;
 pub mod plot;
 pub mod recorder;
 pub mod report;
 pub mod sim;
+pub mod sweep;
 pub mod world;
 
 pub use edges::{EdgeChanges, EdgeSet, Link};
