@@ -183,3 +183,44 @@ fn an_invalid_scenario_file_is_refused_with_exit_2() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--dt"));
 }
+
+/// Issue 14: the 50-agent ring over 400 s at dt = 0.001 wrote 2.4 GB of trajectory.csv when the
+/// scenario gave no `record_every`. The bounded default (100 rows per simulated second, fewer
+/// under a 64 MB cap) keeps it well under 100 MB and says so in summary.json.
+#[test]
+fn a_long_fine_run_without_a_rate_writes_a_bounded_trajectory() {
+    let out = out_dir("bounded_trajectory");
+    let text = std::fs::read_to_string(root().join("scenarios/example3.toml")).expect("example3");
+    let unrated: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("record_every"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(unrated, text, "example3.toml sets record_every");
+    let scenario = out.join("ring50_unrated.toml");
+    std::fs::write(&scenario, unrated).expect("write the scenario");
+    let scenario = scenario.to_string_lossy().into_owned();
+    let (_, s) = simulate_ok(&scenario, &out, &["--dt", "0.001", "--t-final", "400"]);
+    assert_eq!(s["steps"], 400_000, "{s}");
+    assert_eq!(s["record_every_source"], "default_cap", "{s}");
+    let every = s["record_every"].as_u64().expect("record_every");
+    let bytes = std::fs::metadata(out.join("trajectory.csv"))
+        .expect("trajectory.csv")
+        .len();
+    assert!(bytes < 100_000_000, "{bytes} bytes");
+    // One header, a row every `every` steps from step 0, and the last step's.
+    let rows = std::fs::read_to_string(out.join("trajectory.csv"))
+        .expect("read trajectory.csv")
+        .lines()
+        .count() as u64;
+    let last = u64::from(400_000 % every != 0);
+    assert_eq!(rows, 1 + (400_000 / every + 1) + last, "{every}");
+    // Example 2 (dt = 0.01, no record_every) still records every step.
+    let (_, s2) = simulate_ok(
+        "scenarios/example2.toml",
+        &out_dir("bounded_trajectory_example2"),
+        &["--t-final", "1"],
+    );
+    assert_eq!(s2["record_every"], 1, "{s2}");
+    assert_eq!(s2["record_every_source"], "default_rate", "{s2}");
+}

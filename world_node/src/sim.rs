@@ -32,6 +32,55 @@ pub struct SimOptions {
 /// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
 pub const MAX_TRAJECTORY_BYTES: u64 = 10_000_000_000;
 
+/// Rows per second of simulated time when neither `--record-every` nor
+/// `simulation.record_every` says (the examples' dt = 0.01 records every step).
+pub const DEFAULT_RECORD_HZ: f64 = 100.0;
+
+/// The default bound on `trajectory.csv` (estimated as [`trajectory_bytes`]): when 100 Hz
+/// would write more, the default records fewer rows. A 50-agent ring over 400 s at
+/// dt = 0.001 wrote 2.4 GB every step; now it records every 46th step, about 60 MB.
+pub const DEFAULT_TRAJECTORY_CAP: u64 = 64_000_000;
+
+/// Where a run's `record_every` came from (summary.json `record_every_source`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordSource {
+    /// `--record-every`.
+    Flag,
+    /// `simulation.record_every`.
+    Scenario,
+    /// [`DEFAULT_RECORD_HZ`].
+    DefaultRate,
+    /// [`DEFAULT_TRAJECTORY_CAP`] asked for fewer rows than the default rate.
+    DefaultCap,
+}
+
+/// The default `record_every` of a run: about [`DEFAULT_RECORD_HZ`], or fewer rows if that
+/// would exceed [`DEFAULT_TRAJECTORY_CAP`] (the first and the last step are always written).
+pub fn default_record_every(
+    n_agents: usize,
+    dim: usize,
+    dt: f64,
+    steps: u64,
+) -> (usize, RecordSource) {
+    let at_rate = ((1.0 / (DEFAULT_RECORD_HZ * dt)).round() as usize).max(1);
+    if trajectory_bytes(n_agents, dim, steps, at_rate) <= DEFAULT_TRAJECTORY_CAP {
+        return (at_rate, RecordSource::DefaultRate);
+    }
+    // rows = steps / k + 2 must fit the cap: k >= steps / (cap / row - 2).
+    let row = trajectory_bytes(n_agents, dim, 0, 1) / 2;
+    let rows = (DEFAULT_TRAJECTORY_CAP / row.max(1))
+        .saturating_sub(2)
+        .max(1);
+    let mut every = steps.div_ceil(rows).max(1) as usize;
+    while every < steps as usize
+        && trajectory_bytes(n_agents, dim, steps, every) > DEFAULT_TRAJECTORY_CAP
+    {
+        every += 1;
+    }
+    (every.max(at_rate), RecordSource::DefaultCap)
+}
+
 /// Bytes per value of a `trajectory.csv` row, an upper estimate (full-precision floats are
 /// about 20 characters and a comma; Example 2 measures 846 bytes for 37 values).
 const BYTES_PER_VALUE: u64 = 24;
@@ -57,7 +106,8 @@ pub struct Overrides {
     /// Horizon (default: the scenario's).
     #[arg(long = "t-final")]
     pub t_final: Option<f64>,
-    /// Write every K-th step to trajectory.csv (default: the scenario's, else 1).
+    /// Write every K-th step to trajectory.csv (default: the scenario's, else about 100 rows
+    /// per simulated second, fewer if the file would exceed 64 MB; summary.json says which).
     #[arg(long = "record-every")]
     pub record_every: Option<usize>,
     /// Write trajectory.csv even when it would exceed 10 GB.
@@ -100,6 +150,7 @@ pub struct RunSettings {
     pub dt: f64,
     pub steps: u64,
     pub record_every: usize,
+    pub record_source: RecordSource,
 }
 
 impl RunSettings {
@@ -113,14 +164,18 @@ impl RunSettings {
             let flag = if which == "dt" { "--dt" } else { "--t-final" };
             return Err(SimError::Setting { flag, reason });
         }
-        let record_every = o.record_every.unwrap_or(s.record_every);
+        let steps = (t_final / dt).round() as u64;
+        let (record_every, record_source) = match (o.record_every, s.record_every) {
+            (Some(k), _) => (k, RecordSource::Flag),
+            (None, Some(k)) => (k, RecordSource::Scenario),
+            (None, None) => default_record_every(s.n_agents(), s.dimension, dt, steps),
+        };
         if record_every == 0 {
             return Err(SimError::Setting {
                 flag: "--record-every",
                 reason: "must be at least 1".into(),
             });
         }
-        let steps = (t_final / dt).round() as u64;
         let bytes = trajectory_bytes(s.n_agents(), s.dimension, steps, record_every);
         if o.out_dir.is_some() && !o.force && bytes > MAX_TRAJECTORY_BYTES {
             return Err(SimError::Setting {
@@ -142,8 +197,17 @@ impl RunSettings {
             dt,
             steps,
             record_every,
+            record_source,
         })
     }
+}
+
+fn every_step() -> usize {
+    1
+}
+
+fn from_scenario() -> RecordSource {
+    RecordSource::Scenario
 }
 
 /// `summary.json`.
@@ -156,6 +220,12 @@ pub struct Summary {
     pub dt: f64,
     pub steps: u64,
     pub t_final: f64,
+    /// Every how many steps trajectory.csv has a row (and the last step), and why
+    /// ([`RecordSource`]: the flag, the scenario, or the bounded default).
+    #[serde(default = "every_step")]
+    pub record_every: usize,
+    #[serde(default = "from_scenario")]
+    pub record_every_source: RecordSource,
     /// False when the run stopped early (non-finite input); `stop_reason` says why.
     pub completed: bool,
     pub stop_reason: Option<String>,
@@ -310,6 +380,8 @@ pub fn summarize(
         dt: settings.dt,
         steps: world.step_index(),
         t_final: world.time(),
+        record_every: settings.record_every,
+        record_every_source: settings.record_source,
         completed: stop.is_none(),
         stop_reason: stop,
         d_s: s.radii.d_s,
@@ -513,9 +585,11 @@ mod tests {
         });
         assert_eq!(flag, "--dt");
         assert_eq!(RunSettings::resolve(&s, &short(1.0)).unwrap().steps, 100);
-        // 9e6 s at dt = 0.01: about 800 GB of trajectory.csv, refused unless forced or thinned.
+        // 9e6 s at dt = 0.01 recording every step: about 800 GB of trajectory.csv, refused
+        // unless forced or thinned.
         let long = SimOptions {
             out_dir: Some(PathBuf::from("unused")),
+            record_every: Some(1),
             ..short(9e6)
         };
         let (flag, reason) = flag_of(long.clone());
@@ -534,8 +608,43 @@ mod tests {
             ..long
         };
         assert!(RunSettings::resolve(&s, &thinned).is_ok());
+        // Without a rate the default thins it below its cap instead.
+        let default = RunSettings::resolve(
+            &s,
+            &SimOptions {
+                record_every: None,
+                ..thinned
+            },
+        )
+        .unwrap();
+        assert_eq!(default.record_source, RecordSource::DefaultCap);
+        assert!(
+            trajectory_bytes(6, 2, default.steps, default.record_every) <= DEFAULT_TRAJECTORY_CAP
+        );
         // Example 2's own run: 846 bytes a row measured, the estimate is above it.
         assert!(trajectory_bytes(6, 2, 6000, 1) > 6002 * 846);
+    }
+
+    #[test]
+    fn the_default_rate_is_100_hz_and_the_cap_thins_it() {
+        // The examples' dt = 0.01: every step, as before the default existed.
+        assert_eq!(
+            default_record_every(6, 2, 0.01, 6000),
+            (1, RecordSource::DefaultRate)
+        );
+        assert_eq!(
+            default_record_every(6, 2, 0.001, 60_000),
+            (10, RecordSource::DefaultRate)
+        );
+        // The 50-agent ring over 400 s at dt = 0.001 (2.4 GB every step): the
+        // smallest rate within the cap, and one step less would exceed it.
+        let (every, source) = default_record_every(50, 2, 0.001, 400_000);
+        assert_eq!(source, RecordSource::DefaultCap);
+        assert!(trajectory_bytes(50, 2, 400_000, every) <= DEFAULT_TRAJECTORY_CAP);
+        assert!(trajectory_bytes(50, 2, 400_000, every - 1) > DEFAULT_TRAJECTORY_CAP);
+        // A cap smaller than two rows still records the first and the last.
+        let (every, _) = default_record_every(1_000_000, 3, 0.01, 100);
+        assert_eq!(every, 100);
     }
 
     #[test]

@@ -99,7 +99,8 @@ pub struct Scenario {
     pub formation_edges: Vec<(usize, usize)>,
     pub dt: f64,
     pub t_final: f64,
-    pub record_every: usize,
+    /// `simulation.record_every` when the file gives it; else the run picks a bounded default.
+    pub record_every: Option<usize>,
     /// Findings that do not refuse the scenario (Assumption 3, errata item 3).
     pub warnings: Vec<String>,
     /// SHA-256 of the scenario text, hex: a certificate carries the digest of the file it

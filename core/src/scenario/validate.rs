@@ -594,15 +594,12 @@ pub fn horizon_problem(dt: f64, t_final: f64) -> Result<(), (&'static str, Strin
     Ok(())
 }
 
-fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, usize), ScenarioError> {
+fn check_simulation(sim: &RawSimulation) -> Result<(f64, f64, Option<usize>), ScenarioError> {
     if let Err((which, reason)) = horizon_problem(sim.dt, sim.t_final) {
         return err(format!("simulation.{which}"), reason);
     }
-    if sim.record_every < 1 {
-        return err(
-            "simulation.record_every",
-            format!("must be >= 1, got {}", sim.record_every),
-        );
+    match sim.record_every {
+        Some(k) if k < 1 => err("simulation.record_every", format!("must be >= 1, got {k}")),
+        k => Ok((sim.dt, sim.t_final, k.map(|k| k as usize))),
     }
-    Ok((sim.dt, sim.t_final, sim.record_every as usize))
 }
