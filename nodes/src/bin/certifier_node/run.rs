@@ -197,7 +197,7 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
     }
     tracing::info!("certifier: published on {NAMESPACE}/certificate (transient-local)");
     let mut code = report.exit();
-    let mut run_over = false;
+    let mut run_finished = false;
     let deadline = args
         .exit_after
         .map(|t| tokio::time::Instant::now() + Duration::from_secs_f64(t));
@@ -227,16 +227,20 @@ async fn run(args: RunArgs, scenario: Scenario) -> Exit {
                         g.status,
                         g.step
                     );
-                    run_over = true;
+                    // Agents that ran steps had the certificate; after a refusal or an
+                    // abort at step 0 some may still wait for it to learn why.
+                    run_finished = g.status == RunStatus::STATUS_FINISHED;
                     break;
                 }
             }
         }
     }
-    // Stay briefly for subscribers still being served, unless the run is over (then nobody
-    // needs the certificate: waiting would only wait out the lease of a crashed agent's
-    // subscription) or a signal says go.
-    if !run_over {
+    // Stay briefly for subscribers still being served, unless the run finished (then every
+    // agent has had the certificate: waiting would only wait out the lease of a crashed
+    // agent's subscription) or a signal says go. After a refusal the agents learn from this
+    // certificate why they must not start (stress run 10 of 20 caught agents killed waiting
+    // for it when the certifier left at once on STATUS_REFUSED).
+    if !run_finished {
         ros::linger(LINGER, || {
             ros::stop_requested().is_none() && publisher.get_subscription_count(&node.node) > 0
         })
