@@ -11,6 +11,7 @@
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
+#       [--secure [--keystore DIR]]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -19,6 +20,10 @@
 #   --impair T   (implies --isolated) impair every link, netem's words: "loss 5% delay 2ms 1ms
 #                duplicate 1% reorder 5%" (iptables, and link_impair on an NFQUEUE for the
 #                delay: launch_scripts/hosts.sh).
+#   --secure     DDS Security: every node runs with its own enclave of an SROS2-layout keystore
+#                (authenticated, access-controlled per topic, encrypted); the keystore is
+#                created by launch_scripts/keystore.sh when absent, reused when present.
+#   --keystore DIR   the keystore of --secure (default OUT/keystore).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --no-build   do not run `cargo build --release` first.
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
@@ -48,7 +53,7 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR=""
+RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE=""
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -60,6 +65,8 @@ while [[ $# -gt 0 ]]; do
     --hosts) HOSTS=1; ISOLATED=1; shift ;;
     --impair) [[ $# -ge 2 ]] || die "--impair needs a text like 'loss 5%'"; IMPAIR="$2"; ISOLATED=1; shift 2 ;;
     --allow-uncertified) ALLOW=1; shift ;;
+    --secure) SECURE=1; shift ;;
+    --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
     --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
@@ -81,6 +88,7 @@ done
 [[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
 [[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
 [[ -z "$IMPAIR" ]] || impair_parse "$IMPAIR"
+[[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -126,6 +134,21 @@ eval "$("$BIN/world_node" exit-codes --shell)"
 INFO="$("$BIN/world_node" info --scenario "$SCENARIO" 2>&1)" || { echo "launch.sh: $INFO" >&2; exit "$EXIT_BAD_INPUT"; }
 N="$(awk '$1 == "n_agents" { print $2 }' <<<"$INFO")"
 [[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "--scenario: no agents in $SCENARIO"
+
+# --secure: one enclave per node (keystore.sh, idempotent); each node checks its own files
+# before it starts and refuses a bad one (exit 2, naming the file).
+if [[ $SECURE -eq 1 ]]; then
+  KEYSTORE="${KEYSTORE:-$OUT/keystore}"
+  WORLD_NODE="$BIN/world_node" "$ROOT/launch_scripts/keystore.sh" "$KEYSTORE" "$SCENARIO" >&2 \
+    || die "--secure: could not create or check the keystore $KEYSTORE (see above)"
+  KEYSTORE="$(cd "$KEYSTORE" && pwd)"
+fi
+ENCLAVE=()
+enclave() { # name: ENCLAVE=(--enclave DIR) of that node under --secure, else empty
+  ENCLAVE=()
+  [[ $SECURE -eq 1 ]] && ENCLAVE=(--enclave "$KEYSTORE/enclaves/formation/$1")
+  return 0
+}
 
 COMMON=(--mode "$MODE")
 ALLOW_FLAG=()
@@ -282,15 +305,20 @@ WHERE=""
 [[ -n "$IMPAIR" ]] && WHERE+=", links impaired: $IMPAIR"
 echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs in $OUT/logs" >&2
 if [[ $CERTIFIER -eq 1 ]]; then
-  start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json"
+  enclave certifier
+  start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json" \
+    "${ENCLAVE[@]}"
 fi
 GRACE=()
 [[ $RESPAWN -eq 1 ]] && GRACE=(--stall-grace "$MAX_RESTARTS")
+enclave world
 start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
-  "${GRACE[@]}" "${WORLD_EXTRA[@]}"
+  "${GRACE[@]}" "${WORLD_EXTRA[@]}" "${ENCLAVE[@]}"
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
-  start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}"
+  enclave "agent_$i"
+  start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
+    "${ENCLAVE[@]}"
 done
 PROCS=${#NAMES[@]}
 
@@ -351,6 +379,7 @@ WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
   echo "  \"isolated\": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),"
   echo "  \"hosts\": $([[ $HOSTS -eq 1 ]] && echo true || echo false),"
   echo "  \"impair\": \"$IMPAIR\","
+  echo "  \"secure\": $([[ $SECURE -eq 1 ]] && echo true || echo false),"
   WALL_MS=$(( (END_NS - START_NS) / 1000000 ))
   printf '  "wall_seconds": %d.%03d,\n' $((WALL_MS / 1000)) $((WALL_MS % 1000))
   echo "  \"exit_code\": $WORLD_CODE,"

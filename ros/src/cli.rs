@@ -33,6 +33,14 @@ pub fn scenario(path: &Path) -> Result<Scenario, BadInput> {
     Scenario::load(path).map_err(|e| BadInput::new("--scenario", e))
 }
 
+/// The node's DDS Security from `--enclave` or the `ROS_SECURITY_*` variables
+/// ([`crate::security::resolve`]; `node` is the fully qualified node name), its enclave's
+/// files checked: a bad one is refused here, before anything exists on the network.
+pub fn security(enclave: Option<&Path>, node: &str) -> Result<crate::security::Security, BadInput> {
+    let env = crate::security::SecurityEnv::from_process();
+    crate::security::resolve(enclave, &env, node)
+}
+
 /// `v` when it is a finite number > 0.
 pub fn positive(flag: &str, v: f64) -> Result<f64, BadInput> {
     if v.is_finite() && v > 0.0 {

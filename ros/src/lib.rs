@@ -25,6 +25,7 @@ use formation_msgs::RosMessage;
 
 pub mod cli;
 pub mod log;
+pub mod security;
 pub mod wire;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;
@@ -126,8 +127,19 @@ impl RosNode {
     /// (ros2-client's streams are not `Send`: every binary runs a current-thread runtime
     /// inside a `LocalSet`, see [`run_local`]).
     pub fn start(namespace: &str, name: &str) -> Result<RosNode, RosError> {
+        RosNode::start_secured(namespace, name, &security::Security::Off)
+    }
+
+    /// [`RosNode::start`] with DDS Security: with an enclave, the participant authenticates
+    /// with its certificate and obeys its governance and permissions (the enclave was
+    /// checked by [`security::resolve`] before this, so a refusal here is RustDDS's own).
+    pub fn start_secured(
+        namespace: &str,
+        name: &str,
+        security: &security::Security,
+    ) -> Result<RosNode, RosError> {
         let domain = domain_id()?;
-        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
+        let context = Context::with_options(security::context_options(domain, security))
             .map_err(|e| ros_err("ROS 2 context", e))?;
         let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
         let mut node = context

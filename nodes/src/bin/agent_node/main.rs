@@ -31,6 +31,7 @@ use clap::Parser;
 use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
 use formation_ros::cli::{self, BadInput};
+use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosError, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
@@ -61,6 +62,10 @@ struct Args {
     /// Seconds to wait for the certificate.
     #[arg(long, default_value_t = 900.0)]
     certificate_timeout: f64,
+    /// DDS Security enclave directory (SROS2 layout, launch_scripts/keystore.sh); without
+    /// it the ROS_SECURITY_* variables decide (formation_ros::security).
+    #[arg(long)]
+    enclave: Option<PathBuf>,
 }
 
 /// What reaches the agent's loop: an input of the node logic, or a stop signal. (Moving a
@@ -78,21 +83,21 @@ fn main() -> ExitCode {
     ros::init_node_process();
     let args = Args::parse();
     match check(&args) {
-        Ok((scenario, me)) => {
+        Ok((scenario, me, security)) => {
             if args.allow_uncertified {
                 eprintln!(
                     "WARNING: agent {}: --allow-uncertified: control WITHOUT a connectivity certificate",
                     me + 1
                 );
             }
-            cli::run_node(run(args, scenario, me))
+            cli::run_node(run(args, scenario, me, security))
         }
         Err(e) => e.report(),
     }
 }
 
-/// The scenario and the agent's 0-based index, or the flag at fault.
-fn check(args: &Args) -> Result<(Scenario, usize), BadInput> {
+/// The scenario, the agent's 0-based index and its security, or the flag at fault.
+fn check(args: &Args) -> Result<(Scenario, usize, Security), BadInput> {
     let scenario = cli::scenario(&args.scenario)?;
     let n = scenario.n_agents();
     if args.id < 1 || args.id > n as i64 {
@@ -101,7 +106,9 @@ fn check(args: &Args) -> Result<(Scenario, usize), BadInput> {
     }
     cli::positive("--idle-timeout", args.idle_timeout)?;
     cli::positive("--certificate-timeout", args.certificate_timeout)?;
-    Ok((scenario, args.id as usize - 1))
+    let name = format!("{NAMESPACE}/{}", ros::agent_node_name(args.id as usize));
+    let security = cli::security(args.enclave.as_deref(), &name)?;
+    Ok((scenario, args.id as usize - 1, security))
 }
 
 fn exit_code(outcome: Outcome) -> Exit {
@@ -123,8 +130,11 @@ struct Shell {
 }
 
 impl Shell {
-    fn start(id: usize) -> Result<(Shell, mpsc::UnboundedReceiver<Input>), RosError> {
-        let mut ros = RosNode::start(NAMESPACE, &ros::agent_node_name(id))?;
+    fn start(
+        id: usize,
+        security: &Security,
+    ) -> Result<(Shell, mpsc::UnboundedReceiver<Input>), RosError> {
+        let mut ros = RosNode::start_secured(NAMESPACE, &ros::agent_node_name(id), security)?;
         let (tx, rx) = mpsc::unbounded_channel();
         let own = ros.subscription(&topics::agent_state(id))?;
         let nbrs = ros.subscription(&topics::neighbor_set(id))?;
@@ -199,9 +209,9 @@ impl Shell {
     }
 }
 
-async fn run(args: Args, scenario: Scenario, me: usize) -> Exit {
+async fn run(args: Args, scenario: Scenario, me: usize, security: Security) -> Exit {
     let id = me + 1;
-    let (mut shell, mut rx) = match Shell::start(id) {
+    let (mut shell, mut rx) = match Shell::start(id, &security) {
         Ok(x) => x,
         Err(e) => {
             tracing::error!("agent {id}: {e}");

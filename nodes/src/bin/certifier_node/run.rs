@@ -19,6 +19,7 @@ use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{Certificate, RunStatus};
 use formation_ros::cli;
+use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 
@@ -35,6 +36,10 @@ pub struct RunArgs {
     /// until the world's final status or a signal).
     #[arg(long)]
     exit_after: Option<f64>,
+    /// DDS Security enclave directory (SROS2 layout, launch_scripts/keystore.sh); without
+    /// it the ROS_SECURITY_* variables decide (formation_ros::security).
+    #[arg(long)]
+    enclave: Option<PathBuf>,
 }
 
 enum Event {
@@ -96,16 +101,17 @@ pub fn main(args: RunArgs) -> ExitCode {
         if let Some(t) = args.exit_after {
             cli::non_negative("--exit-after", t)?;
         }
-        Ok(s)
+        let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/certifier"))?;
+        Ok((s, security))
     });
     match checked {
-        Ok(scenario) => cli::run_node(run(args, scenario)),
+        Ok((scenario, security)) => cli::run_node(run(args, scenario, security)),
         Err(e) => e.report(),
     }
 }
 
-async fn run(args: RunArgs, scenario: Scenario) -> Exit {
-    let mut node = match RosNode::start(NAMESPACE, "certifier") {
+async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
+    let mut node = match RosNode::start_secured(NAMESPACE, "certifier", &security) {
         Ok(n) => n,
         Err(e) => {
             tracing::error!("certifier: {e}");

@@ -33,6 +33,7 @@ use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
 use formation_ros::cli::{self, BadInput};
+use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
@@ -54,6 +55,10 @@ pub struct RunArgs {
     /// Scenario file (TOML, see scenarios/).
     #[arg(long)]
     scenario: PathBuf,
+    /// DDS Security enclave directory (SROS2 layout, launch_scripts/keystore.sh); without
+    /// it the ROS_SECURITY_* variables decide (formation_ros::security).
+    #[arg(long)]
+    enclave: Option<PathBuf>,
     /// Output folder for summary.json and trajectory.csv (created if needed).
     #[arg(long)]
     out: PathBuf,
@@ -126,7 +131,7 @@ enum Event {
 /// Entry point of `world_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
-    let (scenario, settings, resume) = match check(&args) {
+    let (scenario, settings, resume, security) = match check(&args) {
         Ok(x) => x,
         Err(e) => return e.report(),
     };
@@ -139,7 +144,7 @@ pub fn main(args: RunArgs) -> ExitCode {
              certificate; results say nothing about the paper's guarantees"
         );
     }
-    cli::run_node(run(args, scenario, settings, resume))
+    cli::run_node(run(args, scenario, settings, resume, security))
 }
 
 /// What a resumed world goes on from, checked before the node starts.
@@ -150,9 +155,9 @@ struct Resume {
     certificate: Option<Certificate>,
 }
 
-/// The scenario, the run's settings and what to resume from (`--resume`), or the flag at
-/// fault; creates `--out`.
-fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>), BadInput> {
+/// The scenario, the run's settings, what to resume from (`--resume`) and the node's
+/// security, or the flag at fault; creates `--out`.
+fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>, Security), BadInput> {
     let scenario = cli::scenario(&args.scenario)?;
     let options = args.overrides.options(Some(args.out.clone()));
     let settings = RunSettings::resolve(&scenario, &options).map_err(|e| match e {
@@ -169,6 +174,8 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>), BadI
     }
     cli::at_least_one("--graph-every", args.graph_every)?;
     cli::at_least_one("--clock-every", args.clock_every)?;
+    // Before --out is created: a refused enclave leaves nothing behind.
+    let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/world"))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| BadInput::new("--out", format!("{}: {e}", args.out.display())))?;
     let checkpoint = if args.resume {
@@ -178,7 +185,7 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>), BadI
         None
     };
     let resume = checkpoint.map(|c| resume_from(c, &scenario)).transpose()?;
-    Ok((scenario, settings, resume))
+    Ok((scenario, settings, resume, security))
 }
 
 fn resume_from(checkpoint: Checkpoint, scenario: &Scenario) -> Result<Resume, BadInput> {
@@ -229,8 +236,8 @@ fn header(t: f64) -> Header {
 }
 
 impl Io {
-    fn start(n: usize, prefetch_radius: f64) -> Result<Io, ros::RosError> {
-        let mut ros = RosNode::start(NAMESPACE, "world")?;
+    fn start(n: usize, prefetch_radius: f64, security: &Security) -> Result<Io, ros::RosError> {
+        let mut ros = RosNode::start_secured(NAMESPACE, "world", security)?;
         let (tx, rx) = mpsc::unbounded_channel();
         let mut states = Vec::with_capacity(n);
         let mut neighbors = Vec::with_capacity(n);
@@ -505,11 +512,12 @@ async fn run(
     scenario: Scenario,
     settings: RunSettings,
     resume: Option<Resume>,
+    security: Security,
 ) -> Exit {
     let started = Instant::now();
     let n = scenario.n_agents();
     let margin = args.prefetch_margin.unwrap_or(0.5 * scenario.radii.r_s);
-    let io = match Io::start(n, scenario.radii.r_s + margin) {
+    let io = match Io::start(n, scenario.radii.r_s + margin, &security) {
         Ok(io) => io,
         Err(e) => {
             tracing::error!("{e}");

@@ -1,0 +1,232 @@
+#!/usr/bin/env bash
+# Creates (or reuses) an SROS2-layout DDS Security keystore for one scenario:
+#
+#   DIR/public/{identity_ca,permissions_ca}.cert.pem     the two CA certificates
+#   DIR/private/{identity_ca,permissions_ca}.key.pem     their keys (separate keys)
+#   DIR/enclaves/governance.{xml,p7s}                     the domain governance, signed
+#   DIR/enclaves/formation/{certifier,world,agent_I}/     one enclave per node, each with
+#       key.pem, cert.pem (CN = the enclave path), identity_ca.cert.pem,
+#       permissions_ca.cert.pem, governance.p7s, permissions.xml, permissions.p7s
+#
+# Usage: launch_scripts/keystore.sh DIR SCENARIO
+#
+# The agents are those of SCENARIO (`world_node info` prints `n_agents N`). Idempotent: files
+# that exist are checked (each certificate against its CA and its dates, each signed document
+# against the permissions CA) and reused; only missing ones are created. A file that fails a
+# check is an error naming it (exit 2): the script never overwrites a key or a document.
+#
+# Choices, each because of what RustDDS 0.15 (ros2-client's `security` feature) accepts:
+# - EC P-256 keys, ECDSA-SHA256 signatures: RustDDS verifies signed documents with
+#   ECDSA P-256 only ("RSA-PSS not yet supported").
+# - Documents signed as S/MIME multipart/signed, clear text (`openssl smime -sign -text`, the
+#   default SMIME output): RustDDS parses exactly that 2-part MIME layout (what SROS2 writes);
+#   an `-outform PEM` PKCS#7 blob is refused ("Expected 2-part S/MIME document").
+# - Governance: authentication required, unauthenticated participants refused, join access
+#   control on; RTPS, discovery and liveliness protection and every topic's data and
+#   metadata ENCRYPT (AES-GCM with origin authentication is not used: ENCRYPT is what SROS2's
+#   default governance asks for and it was measured to work between RustDDS participants).
+# - Permissions follow the data flow of the nodes (nodes/src/bin/*) exactly, plus what
+#   ros2-client creates for every node (see permissions_xml below).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+die() { echo "keystore.sh: error: $*" >&2; exit 2; }
+[[ $# -eq 2 ]] || die "usage: keystore.sh DIR SCENARIO"
+DIR="$1" SCENARIO="$2"
+[[ -f "$SCENARIO" ]] || die "$SCENARIO: no such scenario file"
+command -v openssl >/dev/null || die "openssl not found (Debian package openssl)"
+
+WORLD_NODE="${WORLD_NODE:-$ROOT/target/release/world_node}"
+[[ -x "$WORLD_NODE" ]] || die "$WORLD_NODE not built (cargo build --release)"
+N="$("$WORLD_NODE" info --scenario "$SCENARIO" | awk '$1 == "n_agents" { print $2 }')" \
+  || die "$SCENARIO: world_node info refused it"
+[[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "$SCENARIO: world_node info printed no n_agents"
+
+DAYS=3650 # certificates and grants: ten years from creation
+umask 077
+mkdir -p "$DIR/public" "$DIR/private" "$DIR/enclaves"
+
+# --- CAs -----------------------------------------------------------------------------------
+
+new_key() { openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:P-256 -out "$1" 2>/dev/null; }
+
+# A self-signed CA certificate `public/NAME.cert.pem` with key `private/NAME.key.pem`.
+ensure_ca() {
+  local name="$1" cn="$2" key="$DIR/private/$1.key.pem" cert="$DIR/public/$1.cert.pem"
+  if [[ -f "$cert" ]]; then
+    [[ -f "$key" ]] || die "$key: missing (the CA certificate $cert exists)"
+    check_dates "$cert"
+    return
+  fi
+  [[ -f "$key" ]] || new_key "$key"
+  openssl req -x509 -new -key "$key" -sha256 -days "$DAYS" -subj "/CN=$cn" \
+    -addext basicConstraints=critical,CA:true -addext keyUsage=critical,keyCertSign,cRLSign \
+    -out "$cert" 2>/dev/null || die "$cert: openssl could not create it"
+}
+
+# Refuses a certificate outside its validity period.
+check_dates() {
+  openssl x509 -in "$1" -noout -checkend 0 >/dev/null 2>&1 || die "$1: expired or unreadable"
+  local nb; nb="$(openssl x509 -in "$1" -noout -startdate | cut -d= -f2)"
+  [[ "$(date -d "$nb" +%s)" -le "$(date +%s)" ]] || die "$1: not valid before $nb"
+}
+
+# --- documents -----------------------------------------------------------------------------
+
+sign() { # sign XML P7S: S/MIME multipart/signed by the permissions CA
+  openssl smime -sign -text -md sha256 -in "$1" -out "$2" \
+    -signer "$DIR/public/permissions_ca.cert.pem" -inkey "$DIR/private/permissions_ca.key.pem" \
+    || die "$2: openssl could not sign $1"
+}
+
+verify_signed() { # P7S: signed by the permissions CA, content intact
+  openssl smime -verify -in "$1" -CAfile "$DIR/public/permissions_ca.cert.pem" \
+    -purpose any -out /dev/null 2>/dev/null \
+    || die "$1: its signature does not verify against $DIR/public/permissions_ca.cert.pem"
+}
+
+ensure_signed() { # XML P7S
+  if [[ -f "$2" ]]; then verify_signed "$2"; else sign "$1" "$2"; fi
+}
+
+governance_xml() {
+  cat <<'EOF'
+<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-Security/20170801/omg_shared_ca_domain_governance.xsd">
+  <domain_access_rules>
+    <domain_rule>
+      <domains>
+        <id_range><min>0</min><max>232</max></id_range>
+      </domains>
+      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
+      <enable_join_access_control>true</enable_join_access_control>
+      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
+      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
+      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
+      <topic_access_rules>
+        <topic_rule>
+          <topic_expression>*</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
+      </topic_access_rules>
+    </domain_rule>
+  </domain_access_rules>
+</dds>
+EOF
+}
+
+topics_xml() { # DDS topic names, one <topic> each
+  local t
+  for t in "$@"; do printf '          <topic>%s</topic>\n' "$t"; done
+}
+
+# The grant of enclave NODE (e.g. /formation/world), publishing PUB (space-separated DDS
+# topic names) and subscribing SUB. Every node also gets what ros2-client creates on its own
+# (ros2-client 0.12 `Context`/`Node`/`Spinner`): the ROS graph topic `ros_discovery_info`
+# (written and read by every participant), `rt/rosout` and `rt/parameter_events` (written),
+# `rt/clock` (read by the spinner's sim-time reader, in every node, not only the world's
+# readers), and its own parameter services `rq/NODE/*Request` (read) and `rr/NODE/*Reply`
+# (written). DDS names: a ROS topic /a/b is `rt/a/b`.
+permissions_xml() {
+  local node="$1" pub="$2" sub="$3" nb na
+  nb="$(date -u +%Y-%m-%dT%H:%M:%S)"
+  na="$(date -u -d "+$DAYS days" +%Y-%m-%dT%H:%M:%S)"
+  # shellcheck disable=SC2086
+  cat <<EOF
+<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-Security/20170801/omg_shared_ca_permissions.xsd">
+  <permissions>
+    <grant name="$node">
+      <subject_name>CN=$node</subject_name>
+      <validity>
+        <not_before>$nb</not_before>
+        <not_after>$na</not_after>
+      </validity>
+      <allow_rule>
+        <domains><id_range><min>0</min><max>232</max></id_range></domains>
+        <publish>
+          <topics>
+$(topics_xml ros_discovery_info rt/rosout rt/parameter_events "rr${node}/*Reply" $pub)
+          </topics>
+        </publish>
+        <subscribe>
+          <topics>
+$(topics_xml ros_discovery_info rt/clock "rq${node}/*Request" $sub)
+          </topics>
+        </subscribe>
+      </allow_rule>
+      <default>DENY</default>
+    </grant>
+  </permissions>
+</dds>
+EOF
+}
+
+# The data flow (nodes/src/bin/*, topic table in ros/src/lib.rs `topics`).
+agent_topics() { local what="$1" i; for ((i = 1; i <= N; i++)); do printf 'rt/formation/agent_%d/%s ' "$i" "$what"; done; }
+pub_of() {
+  case "$1" in
+    certifier) echo "rt/formation/certificate" ;;
+    # The world relays the certificate it accepted, latched (world_node run.rs), so it
+    # publishes the certificate topic too.
+    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock" ;;
+    agent_*) echo "rt/formation/$1/cmd" ;;
+  esac
+}
+sub_of() {
+  case "$1" in
+    certifier) echo "rt/formation/status" ;;
+    world) echo "$(agent_topics cmd)rt/formation/certificate" ;;
+    # An agent reads its own state and neighbour set and the states of the agents of its
+    # prefetch list, which can be any agent as the team moves.
+    agent_*) echo "$(agent_topics state)rt/formation/$1/neighbors rt/formation/certificate rt/formation/status" ;;
+  esac
+}
+
+# --- enclaves ------------------------------------------------------------------------------
+
+ensure_enclave() {
+  local name="$1" node="/formation/$1" e="$DIR/enclaves/formation/$1"
+  mkdir -p "$e"
+  if [[ -f "$e/cert.pem" ]]; then
+    [[ -f "$e/key.pem" ]] || die "$e/key.pem: missing (its certificate exists)"
+    openssl verify -CAfile "$DIR/public/identity_ca.cert.pem" "$e/cert.pem" >/dev/null 2>&1 \
+      || die "$e/cert.pem: not signed by $DIR/public/identity_ca.cert.pem (or expired)"
+  else
+    [[ -f "$e/key.pem" ]] || new_key "$e/key.pem"
+    # -subj separates fields with '/': the slashes of the enclave path are escaped.
+    openssl req -new -key "$e/key.pem" -subj "/CN=${node//\//\\/}" -out "$e/cert.csr" 2>/dev/null \
+      || die "$e/cert.csr: openssl could not create it"
+    openssl x509 -req -in "$e/cert.csr" -CA "$DIR/public/identity_ca.cert.pem" \
+      -CAkey "$DIR/private/identity_ca.key.pem" -CAcreateserial -sha256 -days "$DAYS" \
+      -out "$e/cert.pem" 2>/dev/null || die "$e/cert.pem: openssl could not sign it"
+    rm -f "$e/cert.csr"
+  fi
+  cp_same "$DIR/public/identity_ca.cert.pem" "$e/identity_ca.cert.pem"
+  cp_same "$DIR/public/permissions_ca.cert.pem" "$e/permissions_ca.cert.pem"
+  cp_same "$DIR/enclaves/governance.p7s" "$e/governance.p7s"
+  if [[ ! -f "$e/permissions.p7s" ]]; then
+    permissions_xml "$node" "$(pub_of "$name")" "$(sub_of "$name")" >"$e/permissions.xml"
+  fi
+  ensure_signed "$e/permissions.xml" "$e/permissions.p7s"
+}
+
+# Copies SRC to DST, or checks that DST is the same file already.
+cp_same() {
+  if [[ -f "$2" ]]; then cmp -s "$1" "$2" || die "$2: differs from $1"; else cp "$1" "$2"; fi
+}
+
+ensure_ca identity_ca "formation identity CA"
+ensure_ca permissions_ca "formation permissions CA"
+[[ -f "$DIR/enclaves/governance.xml" ]] || governance_xml >"$DIR/enclaves/governance.xml"
+ensure_signed "$DIR/enclaves/governance.xml" "$DIR/enclaves/governance.p7s"
+ensure_enclave certifier
+ensure_enclave world
+for ((i = 1; i <= N; i++)); do ensure_enclave "agent_$i"; done
+rm -f "$DIR/public/identity_ca.cert.srl"
+echo "keystore $DIR: $((N + 2)) enclaves (certifier, world, agent_1..agent_$N)"
