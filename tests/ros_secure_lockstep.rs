@@ -1,0 +1,136 @@
+//! DDS Security (issue 10): Example 2 in lockstep with `launch.sh --secure` (every node
+//! authenticated with its own enclave, access control per topic, ENCRYPT governance) equals
+//! `world_node simulate` bit for bit; a tampered enclave is refused at start, exit 2, naming
+//! the file, by the node itself and by launch.sh, with nothing started.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::*;
+
+const T_FINAL: &str = "1.0";
+
+#[test]
+fn secure_lockstep_equals_simulate() {
+    let out = out_dir("secure_lockstep");
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--secure", "--t-final", T_FINAL],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    let procs = l.json("processes.json");
+    assert_eq!(procs["secure"], true, "{}", l.describe());
+    assert_eq!(procs["exit_codes"]["world"], 0, "{}", l.describe());
+    // The keystore was created beside the run, one enclave per node.
+    for name in ["certifier", "world", "agent_1", "agent_6"] {
+        let e = out.join("keystore/enclaves/formation").join(name);
+        assert!(e.join("permissions.p7s").is_file(), "no enclave {name}");
+    }
+    let commands = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
+    assert_eq!(commands.matches("--enclave").count(), 8, "{commands}");
+    assert_eq!(l.json("certificate_report.json")["certified"], true);
+    let summary = assert_equals_simulate(&out, "secure_lockstep_simulate", &["--t-final", T_FINAL]);
+    assert_eq!(summary["steps"], 100);
+    // Nothing the nodes create was denied by their permissions.
+    for name in ["world", "certifier", "agent_1", "agent_6"] {
+        let log = l.log(name);
+        assert!(
+            !log.contains("not allowed by security"),
+            "{name}:\n{}",
+            tail(&log, 20)
+        );
+    }
+}
+
+/// A keystore of Example 2 made by keystore.sh in `dir`.
+fn keystore(dir: &Path) {
+    ensure_built();
+    let out = std::process::Command::new(root().join("launch_scripts/keystore.sh"))
+        .arg(dir)
+        .arg(root().join("scenarios/example2.toml"))
+        .output()
+        .expect("keystore.sh");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn flip_byte_in(file: &Path, near: &str) {
+    let mut bytes = std::fs::read(file).expect("read");
+    let at = String::from_utf8_lossy(&bytes).find(near).expect("marker");
+    bytes[at] ^= 0x01;
+    std::fs::write(file, bytes).expect("write");
+}
+
+#[test]
+fn tampered_enclaves_refuse_to_start() {
+    let out = out_dir("secure_tampered");
+    let ks = out.join("keystore");
+    keystore(&ks);
+    let other = out.join("other_keystore");
+    keystore(&other);
+    let agent1 = ks.join("enclaves/formation/agent_1");
+    flip_byte_in(&agent1.join("permissions.p7s"), "rt/formation/agent_1/cmd");
+    // The world's identity from another keystore: signed by a different identity CA.
+    let world = ks.join("enclaves/formation/world");
+    for f in ["cert.pem", "key.pem"] {
+        let from = other.join("enclaves/formation/world").join(f);
+        std::fs::copy(from, world.join(f)).expect("copy");
+    }
+
+    // Each node refuses its enclave before it joins the domain (in a namespace all the same,
+    // should it not). The world's --out is not even created.
+    let script = format!(
+        "target/release/agent_node --scenario scenarios/example2.toml --id 1 --enclave {a}; \
+         echo \"agent rc=$?\"; \
+         target/release/world_node run --scenario scenarios/example2.toml --out {o} \
+           --enclave {w}; echo \"world rc=$?\"",
+        a = agent1.display(),
+        w = world.display(),
+        o = out.join("world_out").display()
+    );
+    let r = in_netns(&script, Duration::from_secs(60));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(stdout.contains("agent rc=2"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("world rc=2"), "{stdout}\n{stderr}");
+    let p7s = agent1.join("permissions.p7s").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {p7s}: its signature does not verify"
+        )),
+        "{stderr}"
+    );
+    let cert = world.join("cert.pem").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {cert}: not signed by the identity CA"
+        )),
+        "{stderr}"
+    );
+    assert!(
+        !out.join("world_out").exists(),
+        "the refused world created --out"
+    );
+
+    // launch.sh --secure on that keystore: refused before any node starts.
+    let run = out.join("run");
+    let l = launch(
+        "scenarios/example2.toml",
+        &run,
+        &["--secure", "--keystore", &ks.display().to_string()],
+        Duration::from_secs(60),
+    );
+    assert_eq!(l.code, 2, "{}", l.describe());
+    assert!(l.stderr.contains(&cert), "{}", l.describe());
+    assert!(
+        !run.join("processes.json").exists(),
+        "launch.sh started nodes"
+    );
+}
