@@ -22,6 +22,7 @@ RUNTIME_PKGS=(
   ros-jazzy-std-msgs
   ros-jazzy-builtin-interfaces
   ros-jazzy-rosgraph-msgs
+  ros-jazzy-visualization-msgs==5.3.6
 )
 # The wheels under-declare what building an interface package needs; this set is enough.
 BUILD_PKGS=(

@@ -1,6 +1,8 @@
 //! Generates the Rust message types from `msg/*.msg` (the ROS interface package in this
-//! directory is the one source of truth), and from `testdata/*.msg` the types the library's
-//! tests compile. See `src/codegen.rs`.
+//! directory is the one source of truth), from the vendored Jazzy interfaces in
+//! `ros_interfaces/<pkg>/msg/*.msg` (one module per package; the types `lib.rs` writes by hand
+//! are skipped), and from `testdata/*.msg` the types the library's tests compile. See
+//! `src/codegen.rs`.
 
 #[path = "src/codegen.rs"]
 #[allow(dead_code)]
@@ -17,12 +19,37 @@ fn main() {
         "formation_msgs",
         &out.join("formation_msgs.rs"),
     );
+    for package in FOREIGN_PACKAGES {
+        generate_dir(
+            &root.join("ros_interfaces").join(package).join("msg"),
+            package,
+            &out.join(format!("ros_{package}.rs")),
+        );
+    }
     generate_dir(
         &root.join("testdata"),
         "formation_msgs_testdata",
         &out.join("testdata_msgs.rs"),
     );
 }
+
+/// The vendored packages (`ros_interfaces/`), each generated into `OUT_DIR/ros_<pkg>.rs`.
+const FOREIGN_PACKAGES: &[&str] = &[
+    "builtin_interfaces",
+    "std_msgs",
+    "geometry_msgs",
+    "sensor_msgs",
+    "visualization_msgs",
+    "rosgraph_msgs",
+    "rcl_interfaces",
+];
+
+/// Types `src/lib.rs` writes by hand (with methods and derives of their own); still parsed.
+const HAND_WRITTEN: &[&str] = &[
+    "builtin_interfaces/Time",
+    "std_msgs/Header",
+    "rosgraph_msgs/Clock",
+];
 
 /// Parses every `.msg` file of `dir` as package `package` and writes the Rust code to `out`.
 fn generate_dir(dir: &Path, package: &str, out: &Path) {
@@ -43,6 +70,7 @@ fn generate_dir(dir: &Path, package: &str, out: &Path) {
         let text = std::fs::read_to_string(path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
         match codegen::parse_msg(package, name, &text) {
+            Ok(d) if HAND_WRITTEN.contains(&format!("{package}/{name}").as_str()) => drop(d),
             Ok(d) => defs.push(d),
             Err(e) => panic!("{e}"),
         }

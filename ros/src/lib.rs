@@ -393,6 +393,18 @@ pub mod topics {
         }
     }
 
+    impl<M: formation_msgs::RosMessage> Topic<M> {
+        /// The ROS 2 type name, `pkg/msg/Name` (what discovery and MCAP's schema name carry).
+        pub fn type_name(&self) -> String {
+            formation_msgs::MsgType::of::<M>().type_name()
+        }
+
+        /// The complete `ros2msg` definition of the topic's type, as MCAP stores it.
+        pub fn ros2msg_schema(&self) -> String {
+            M::ros2msg_schema()
+        }
+    }
+
     impl<M> fmt::Display for Topic<M> {
         fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
             match self.namespace.as_str() {
@@ -502,6 +514,12 @@ mod tests {
             ("formation_msgs", "ControlInput")
         );
         assert_eq!(type_of(&topics::clock()), ("rosgraph_msgs", "Clock"));
+        assert_eq!(topics::clock().type_name(), "rosgraph_msgs/msg/Clock");
+        let schema = topics::agent_state(1).ros2msg_schema();
+        assert!(
+            schema.contains("\nMSG: std_msgs/Header\n")
+                && schema.contains("\nMSG: builtin_interfaces/Time\n")
+        );
     }
 
     #[test]
