@@ -11,7 +11,7 @@
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
-#       [--secure [--keystore DIR]]
+#       [--secure [--keystore DIR]] [--record]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -24,6 +24,9 @@
 #                (authenticated, access-controlled per topic, encrypted); the keystore is
 #                created by launch_scripts/keystore.sh when absent, reused when present.
 #   --keystore DIR   the keystore of --secure (default OUT/keystore).
+#   --record     record every topic of the run into DIR/run.mcap (recorder_node: ros2msg
+#                schemas, CDR messages, as `ros2 bag record -s mcap`); in lockstep the world
+#                waits for the recorder before each step, so the recording misses nothing.
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --no-build   do not run `cargo build --release` first.
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
@@ -53,7 +56,7 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE=""
+RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -66,6 +69,7 @@ while [[ $# -gt 0 ]]; do
     --impair) [[ $# -ge 2 ]] || die "--impair needs a text like 'loss 5%'"; IMPAIR="$2"; ISOLATED=1; shift 2 ;;
     --allow-uncertified) ALLOW=1; shift ;;
     --secure) SECURE=1; shift ;;
+    --record) RECORD=1; shift ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
@@ -89,6 +93,8 @@ done
 [[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
 [[ -z "$IMPAIR" ]] || impair_parse "$IMPAIR"
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
+# The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
+[[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -101,7 +107,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg,run.mcap} "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
   if [[ $HOSTS -eq 1 ]]; then
@@ -121,6 +127,7 @@ if [[ $BUILD -eq 1 ]]; then
 fi
 NEEDED=(world_node agent_node certifier_node)
 [[ -n "$IMPAIR_DELAY_US" ]] && NEEDED+=(link_impair)
+[[ $RECORD -eq 1 ]] && NEEDED+=(recorder_node)
 for b in "${NEEDED[@]}"; do
   [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
 done
@@ -232,6 +239,8 @@ respawn() {
     c="${CODE_OF[$name]:-}"
     [[ -n "$c" ]] && crashed "$c" || continue
     [[ "$name" == certifier && -e "$OUT/certificate.json" ]] && continue
+    # A restarted recorder would start a new file; the lockstep world names its loss.
+    [[ "$name" == recorder ]] && continue
     (( ${RESTARTS_OF[$name]:-0} < MAX_RESTARTS )) && restart "$name" "$c"
   done
 }
@@ -304,6 +313,12 @@ WHERE=""
 [[ $HOSTS -eq 1 ]] && WHERE+=", one host per process on bridge $HOSTS_BRIDGE"
 [[ -n "$IMPAIR" ]] && WHERE+=", links impaired: $IMPAIR"
 echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs in $OUT/logs" >&2
+# The recorder first: its readers exist before the first samples (the world's gate makes
+# the recording complete in lockstep anyway).
+if [[ $RECORD -eq 1 ]]; then
+  start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap"
+  WORLD_EXTRA+=(--record)
+fi
 if [[ $CERTIFIER -eq 1 ]]; then
   enclave certifier
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json" \
@@ -398,4 +413,5 @@ if [[ -s "$OUT/trajectory.csv" && -s "$OUT/summary.json" ]] \
    && "$BIN/world_node" plot --run "$OUT" >"$OUT/logs/plot.log" 2>&1; then
   echo "  figures         $OUT/trajectories.svg, min_distance.svg, velocity_disagreement.svg" | tee -a "$OUT/report.txt"
 fi
+[[ -s "$OUT/run.mcap" ]] && echo "  recording       $OUT/run.mcap (MCAP: Foxglove, ros2 bag, launch_scripts/read_mcap.py)" | tee -a "$OUT/report.txt"
 exit "$WORLD_CODE"

@@ -23,6 +23,9 @@ RUNTIME_PKGS=(
   ros-jazzy-builtin-interfaces
   ros-jazzy-rosgraph-msgs
   ros-jazzy-visualization-msgs==5.3.6
+  # Reading launch.sh --record's run.mcap (launch_scripts/read_mcap.py, the recording test).
+  mcap==1.6.0
+  mcap-ros2-support==0.6.0
 )
 # The wheels under-declare what building an interface package needs; this set is enough.
 BUILD_PKGS=(

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Certificate.msg"
   "msg/GraphState.msg"
   "msg/RunStatus.msg"
+  "msg/RecorderProgress.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -35,6 +35,7 @@ fn node_libraries_and_messages_do_not_depend_on_dds() {
         "agent_node",
         "world_node",
         "certifier_node",
+        "formation_record",
     ] {
         let tree = normal_dependencies(package);
         for dds in ["ros2-client ", "rustdds ", "tokio "] {

@@ -130,17 +130,19 @@ pub enum Process {
     Agent,
     CertifierRun,
     CertifierCertify,
+    Recorder,
     Launch,
 }
 
 impl Process {
     /// Every process, in the order of the README's table.
-    pub const ALL: [Process; 6] = [
+    pub const ALL: [Process; 7] = [
         Process::WorldRun,
         Process::WorldSimulate,
         Process::Agent,
         Process::CertifierRun,
         Process::CertifierCertify,
+        Process::Recorder,
         Process::Launch,
     ];
 
@@ -152,6 +154,7 @@ impl Process {
             Process::Agent => "agent_node",
             Process::CertifierRun => "certifier_node run",
             Process::CertifierCertify => "certifier_node certify",
+            Process::Recorder => "recorder_node",
             Process::Launch => "launch.sh",
         }
     }
@@ -195,6 +198,11 @@ impl Process {
                     "refuted: a witness theta in Omega where G(t0, theta) is disconnected",
                 ),
                 (Exit::Inconclusive, "inconclusive: neither certified nor refuted"),
+            ],
+            Process::Recorder => vec![
+                (Exit::Ok, "the world's final status and graph are recorded"),
+                (Exit::BadInput, BAD),
+                (Exit::Lost, "nothing from the world for --idle-timeout"),
             ],
             // The world's code, and its own for what only the launcher sees.
             Process::Launch => {

@@ -109,7 +109,9 @@ pub mod msg {
     include!(concat!(env!("OUT_DIR"), "/formation_msgs.rs"));
 }
 
-pub use msg::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
+pub use msg::{
+    AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
+};
 
 /// `builtin_interfaces/msg/*`: `Duration` generated, `Time` by hand.
 pub mod builtin_interfaces {
@@ -244,13 +246,14 @@ mod tests {
     #[test]
     fn generated_types_match_the_msg_files() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
-        let cases: [(&str, &[(&str, &str)]); 6] = [
+        let cases: [(&str, &[(&str, &str)]); 7] = [
             ("AgentState", <AgentState as RosMessage>::FIELDS),
             ("ControlInput", <ControlInput as RosMessage>::FIELDS),
             ("NeighborSet", <NeighborSet as RosMessage>::FIELDS),
             ("Certificate", <Certificate as RosMessage>::FIELDS),
             ("GraphState", <GraphState as RosMessage>::FIELDS),
             ("RunStatus", <RunStatus as RosMessage>::FIELDS),
+            ("RecorderProgress", <RecorderProgress as RosMessage>::FIELDS),
         ];
         for (name, fields) in cases {
             let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
@@ -485,6 +488,22 @@ mod tests {
             }
         }
         text
+    }
+
+    /// rclpy gets every message too: the interface package lists each `.msg` file.
+    #[test]
+    fn the_interface_package_builds_every_msg_file() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cmake = std::fs::read_to_string(root.join("CMakeLists.txt")).unwrap();
+        for entry in std::fs::read_dir(root.join("msg")).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+            if name.ends_with(".msg") {
+                assert!(
+                    cmake.contains(&format!("\"msg/{name}\"")),
+                    "{name} not in CMakeLists.txt"
+                );
+            }
+        }
     }
 
     #[test]

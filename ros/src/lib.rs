@@ -30,7 +30,8 @@ pub mod wire;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription,
+    Context, MessageInfo, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    Subscription,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -256,13 +257,27 @@ where
     T: 'static,
     F: Fn(M) -> T + 'static,
 {
+    forward_with_info(sub, tx, move |m, _info| wrap(m))
+}
+
+/// [`forward`], handing `wrap` the sample's [`MessageInfo`] too (its source timestamp).
+pub fn forward_with_info<M, T, F>(
+    sub: Subscription<M>,
+    tx: tokio::sync::mpsc::UnboundedSender<T>,
+    wrap: F,
+) -> tokio::task::JoinHandle<()>
+where
+    M: DeserializeOwned + 'static,
+    T: 'static,
+    F: Fn(M, &MessageInfo) -> T + 'static,
+{
     tokio::task::spawn_local(async move {
         let stream = sub.async_stream();
         futures::pin_mut!(stream);
         while let Some(item) = stream.next().await {
             match item {
-                Ok((msg, _info)) => {
-                    if tx.send(wrap(msg)).is_err() {
+                Ok((msg, info)) => {
+                    if tx.send(wrap(msg, &info)).is_err() {
                         break;
                     }
                 }
@@ -360,8 +375,9 @@ pub mod topics {
 
     use formation_msgs::rosgraph_msgs::Clock;
     use formation_msgs::{
-        AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus,
+        AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
     };
+    use ros2_client::qos::History;
     use ros2_client::QosProfile;
 
     use super::{agent_namespace, qos, NAMESPACE};
@@ -390,6 +406,13 @@ pub mod topics {
         fn with_reader_qos(mut self, qos: QosProfile) -> Topic<M> {
             self.reader_qos = Some(qos);
             self
+        }
+
+        /// The same topic read with a history of `depth` samples (the recorder's readers:
+        /// a sample that arrives while the previous one is being written is not displaced).
+        pub fn read_deep(self, depth: usize) -> Topic<M> {
+            let qos = self.qos.clone().history(History::KeepLast { depth });
+            self.with_reader_qos(qos)
         }
     }
 
@@ -451,6 +474,12 @@ pub mod topics {
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
         Topic::new("/", "clock", qos::clock())
+    }
+
+    /// `/formation/recorder/progress`, published by the recorder (`recorder_node`): what it
+    /// holds, for the lockstep gate of a world started with `--record`.
+    pub fn recorder_progress() -> Topic<RecorderProgress> {
+        Topic::new(format!("{NAMESPACE}/recorder"), "progress", qos::state())
     }
 }
 

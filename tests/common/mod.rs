@@ -391,7 +391,7 @@ grown_past() {{
 wait $L; echo $? >"$O.rc"
 # What is left of this run: node processes in this network namespace (there must be none).
 me=$(readlink /proc/self/ns/net)
-for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node); do
+for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node; pgrep -x recorder_node); do
   [[ "$(readlink /proc/$p/ns/net 2>/dev/null)" == "$me" ]] && echo "$p" >>"$O.left"
 done
 # Processes the fault script asked to see gone ($O.watch, one pid a line, e.g. link_impair
@@ -439,4 +439,25 @@ pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) -> Val
     let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate's trajectory.csv");
     assert!(a == b, "trajectory.csv differs from world_node simulate's");
     reference
+}
+
+/// The Python of the venv of `launch_scripts/setup_venv.sh` (rclpy, the MCAP readers), or
+/// None when it is absent and FORMATION_REQUIRE_RCLPY is unset (the test then skips, saying
+/// so; CI sets it).
+pub fn venv_python() -> Option<PathBuf> {
+    let py = root().join(".venv/bin/python");
+    if py.exists() {
+        return Some(py);
+    }
+    if std::env::var_os("FORMATION_REQUIRE_RCLPY").is_some() {
+        panic!(
+            "FORMATION_REQUIRE_RCLPY is set but {} is missing: run launch_scripts/setup_venv.sh",
+            py.display()
+        );
+    }
+    eprintln!(
+        "SKIPPED: no venv at {} (launch_scripts/setup_venv.sh) and FORMATION_REQUIRE_RCLPY unset",
+        py.display()
+    );
+    None
 }

@@ -31,7 +31,9 @@ use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
-use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
+use formation_msgs::{
+    AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
+};
 use formation_ros::cli::{self, BadInput};
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
@@ -107,6 +109,11 @@ pub struct RunArgs {
     /// one, start from the beginning.
     #[arg(long)]
     resume: bool,
+    /// A recorder (recorder_node, launch.sh --record) records the run: in lockstep, wait
+    /// before each step until it reports the previous one recorded (at most --step-timeout),
+    /// so the recording misses no sample.
+    #[arg(long)]
+    record: bool,
 }
 
 /// After the final status, how long the world waits for the agents to leave (so that reliable
@@ -125,6 +132,8 @@ enum Stop {
 enum Event {
     Cmd(usize, ControlInput),
     Cert(Certificate),
+    /// The recorder's progress (`--record`); [`Io::next_event`] keeps the latest.
+    Recorded(RecorderProgress),
     Signal(Exit),
 }
 
@@ -226,6 +235,12 @@ struct Io {
     backlog: std::collections::VecDeque<Event>,
     prefetch_radius: f64,
     within: Vec<usize>,
+    /// The recorder's latest progress (`--record`).
+    recorded: Option<RecorderProgress>,
+    /// The steps of the latest graph and status samples published (what the recorder must
+    /// hold before the next step, `--record`).
+    graph_published: Option<u64>,
+    status_published: Option<u64>,
 }
 
 fn header(t: f64) -> Header {
@@ -236,7 +251,12 @@ fn header(t: f64) -> Header {
 }
 
 impl Io {
-    fn start(n: usize, prefetch_radius: f64, security: &Security) -> Result<Io, ros::RosError> {
+    fn start(
+        n: usize,
+        prefetch_radius: f64,
+        security: &Security,
+        record: bool,
+    ) -> Result<Io, ros::RosError> {
         let mut ros = RosNode::start_secured(NAMESPACE, "world", security)?;
         let (tx, rx) = mpsc::unbounded_channel();
         let mut states = Vec::with_capacity(n);
@@ -250,6 +270,10 @@ impl Io {
         }
         let cert = ros.subscription(&topics::certificate())?;
         cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
+        if record {
+            let sub = ros.subscription(&topics::recorder_progress())?;
+            cmd_subs.push(ros::forward(sub, tx.clone(), Event::Recorded));
+        }
         let graph = ros.publisher(&topics::graph())?;
         let certificate = ros.publisher(&topics::certificate())?;
         let status = ros.publisher(&topics::run_status())?;
@@ -273,6 +297,9 @@ impl Io {
             backlog: std::collections::VecDeque::new(),
             prefetch_radius,
             within: Vec::new(),
+            recorded: None,
+            graph_published: None,
+            status_published: None,
         })
     }
 
@@ -284,7 +311,23 @@ impl Io {
         if let Some(e) = self.backlog.pop_front() {
             return Ok(Some(e));
         }
-        tokio::time::timeout_at(deadline, self.rx.recv()).await
+        let e = tokio::time::timeout_at(deadline, self.rx.recv()).await;
+        if let Ok(Some(Event::Recorded(p))) = &e {
+            self.recorded = Some(p.clone());
+        }
+        e
+    }
+
+    /// Whether the recorder holds step `k` and the latest graph and status samples.
+    fn recorder_holds(&self, k: u64) -> bool {
+        let Some(p) = &self.recorded else {
+            return false;
+        };
+        let holds =
+            |have: i64, want: Option<u64>| want.is_none_or(|w| have >= 0 && have as u64 >= w);
+        holds(p.step, Some(k))
+            && holds(p.graph_step, self.graph_published)
+            && holds(p.status_step, self.status_published)
     }
 
     /// Publishes every agent's state and neighbour set at the world's current step.
@@ -388,7 +431,9 @@ impl Io {
             };
             ros::publish(&self.status, s).await?;
             self.last_status = Some(status);
+            self.status_published = Some(g.step);
         }
+        self.graph_published = Some(g.step);
         ros::publish(&self.graph, g).await
     }
 
@@ -456,6 +501,7 @@ async fn await_certificate(
             Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
             // No control before the certificate; kept for step 0.
             Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
+            Ok(Some(Event::Recorded(p))) => io.recorded = Some(p),
             Ok(Some(Event::Cert(c))) => {
                 if let Some(why) = scenario.foreign_certificate(&c.scenario_digest) {
                     tracing::warn!("world: ignored a certificate for '{}': {why}", c.scenario);
@@ -517,7 +563,8 @@ async fn run(
     let started = Instant::now();
     let n = scenario.n_agents();
     let margin = args.prefetch_margin.unwrap_or(0.5 * scenario.radii.r_s);
-    let io = match Io::start(n, scenario.radii.r_s + margin, &security) {
+    let record = args.record && args.mode == Mode::Lockstep;
+    let io = match Io::start(n, scenario.radii.r_s + margin, &security, record) {
         Ok(io) => io,
         Err(e) => {
             tracing::error!("{e}");
@@ -941,7 +988,7 @@ impl<'a> Run<'a> {
                 Err(_) => return Err(Stop::Lost(commands.missing_report(t, timeout))),
                 Ok(None) => return Err(Stop::Lost("event channel closed".into())),
                 Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
-                Ok(Some(Event::Cert(_))) => {}
+                Ok(Some(Event::Cert(_) | Event::Recorded(_))) => {}
                 Ok(Some(Event::Cmd(i, m))) => match commands.offer(i, &m) {
                     Ok(true) => {
                         tracing::trace!("world: command of agent {} for step {}", i + 1, m.step);
@@ -1001,6 +1048,9 @@ impl<'a> Run<'a> {
             let k = self.world.step_index();
             self.checkpoint_if_due();
             if self.published != Some(k) {
+                if self.args.record && k > self.first_step {
+                    self.await_recorder(k - 1).await?;
+                }
                 self.publish_step().await?;
                 self.publish_graph_if_due().await?;
             }
@@ -1016,6 +1066,36 @@ impl<'a> Run<'a> {
             }
             self.advance("computed")?;
         }
+    }
+
+    /// `--record`: waits (at most `--step-timeout`) until the recorder holds step `k` and the
+    /// latest graph and status samples, so that the next samples replace none it lacks
+    /// (formation_record's tracker module). Commands that arrive meanwhile wait in the
+    /// backlog, in their order.
+    async fn await_recorder(&mut self, k: u64) -> Result<(), Stop> {
+        let timeout = self.args.step_timeout;
+        let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(timeout);
+        let mut held = Vec::new();
+        let outcome = loop {
+            if self.io.recorder_holds(k) {
+                break Ok(());
+            }
+            match self.io.next_event(deadline).await {
+                Err(_) => {
+                    break Err(Stop::Lost(format!(
+                        "the recorder did not report step {k} recorded within {timeout} s"
+                    )))
+                }
+                Ok(None) => break Err(Stop::Lost("event channel closed".into())),
+                Ok(Some(Event::Signal(code))) => break Err(Stop::Signal(code)),
+                Ok(Some(Event::Recorded(_))) => {}
+                Ok(Some(other)) => held.push(other),
+            }
+        };
+        for e in held.into_iter().rev() {
+            self.io.backlog.push_front(e);
+        }
+        outcome
     }
 
     /// After every agent's first command, integrate at `--realtime-factor` with the latest
@@ -1081,7 +1161,7 @@ impl<'a> Run<'a> {
                         Err(r) => self.reject(&r),
                     }
                 }
-                Ok(Event::Cert(_)) => {}
+                Ok(Event::Cert(_) | Event::Recorded(_)) => {}
                 Ok(Event::Signal(code)) => return Err(Stop::Signal(code)),
                 Err(mpsc::error::TryRecvError::Empty) => return Ok(()),
                 Err(mpsc::error::TryRecvError::Disconnected) => {
