@@ -12,10 +12,11 @@ cd "$ROOT"
 # cmake, g++: building the formation_msgs interface package for rclpy;
 # iproute2, util-linux: the network namespaces that keep every DDS run on this machine;
 # procps: pgrep/pkill, with which the fault tests find, freeze and kill node processes;
+# fonts-dejavu-core: the text of the PNG figures (`world_node plot`, README "Outputs of a run").
 # libssl-dev (with pkg-config): ros2-client's `security` feature (RustDDS's DDS Security
 #   plugins link OpenSSL); openssl: launch_scripts/keystore.sh.
 PACKAGES=(libopenblas-dev libgfortran-12-dev pkg-config cmake g++ iproute2 util-linux procps iptables
-  libssl-dev openssl)
+  libssl-dev openssl fonts-dejavu-core)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

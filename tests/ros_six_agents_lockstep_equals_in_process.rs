@@ -58,9 +58,12 @@ fn six_agents_lockstep_equals_in_process() {
             "{key} differs from world_node simulate"
         );
     }
-    let a = std::fs::read(out.join("trajectory.csv")).expect("distributed trajectory.csv");
-    let b = std::fs::read(sim_out.join("trajectory.csv")).expect("simulate trajectory.csv");
-    assert!(a == b, "trajectory.csv differs from world_node simulate's");
+    // The records, byte for byte: states and inputs, lambda_2 and W, the edge events.
+    for file in ["trajectory.csv", "metrics.csv", "edges.csv"] {
+        let a = std::fs::read(out.join(file)).expect("distributed run's file");
+        let b = std::fs::read(sim_out.join(file)).expect("simulate's file");
+        assert!(a == b, "{file} differs from world_node simulate's");
+    }
 
     // The one-screen report is there and says so.
     let report = std::fs::read_to_string(out.join("report.txt")).expect("report.txt");
@@ -68,12 +71,21 @@ fn six_agents_lockstep_equals_in_process() {
     assert!(report.contains("steps/s"), "{report}");
     // launch.sh draws the run.
     for figure in [
+        "snapshots.svg",
         "trajectories.svg",
         "min_distance.svg",
         "velocity_disagreement.svg",
+        "algebraic_connectivity.svg",
+        "input_norms.svg",
+        "lyapunov.svg",
     ] {
         let svg = std::fs::read_to_string(out.join(figure)).expect(figure);
         assert!(svg.starts_with("<svg"), "{figure}");
+        assert!(
+            out.join(figure.replace(".svg", ".png")).is_file(),
+            "{figure}"
+        );
     }
+    assert!(out.join("report.html").is_file());
     assert!(report.contains("figures"), "{report}");
 }

@@ -97,16 +97,66 @@ fn example2_reaches_the_formation_without_collision_or_disconnection() {
         String::from_utf8_lossy(&plot.stderr)
     );
     for figure in [
-        "trajectories.svg",
-        "min_distance.svg",
-        "velocity_disagreement.svg",
+        "snapshots",
+        "trajectories",
+        "min_distance",
+        "velocity_disagreement",
+        "algebraic_connectivity",
+        "input_norms",
+        "lyapunov",
     ] {
-        let svg = std::fs::read_to_string(out.join(figure)).unwrap();
+        let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg") && svg.contains("example2"),
             "{figure}"
         );
+        let png = std::fs::read(out.join(format!("{figure}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG"), "{figure}.png");
     }
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("snapshots.svg"), "{page}");
+}
+
+#[test]
+fn plot_refuses_bad_snapshot_times_and_a_folder_without_the_records_with_exit_2() {
+    let out = out_dir("plot_refusals");
+    simulate_ok("scenarios/example2.toml", &out, &["--t-final", "1"]);
+    let plot = |args: &[&str]| {
+        Command::new(bin("world_node"))
+            .arg("plot")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let run = out.to_str().unwrap();
+    let bad = plot(&["--run", run, "--snapshot-times", "0,abc"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.starts_with("error: --snapshot-times: 'abc' is not a number"),
+        "{err}"
+    );
+    let late = plot(&["--run", run, "--snapshot-times", "0,5"]);
+    assert_eq!(late.status.code(), Some(2));
+    assert!(
+        !out.join("report.html").exists(),
+        "nothing written on bad input"
+    );
+    let empty = out_dir("plot_refusals_empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let missing = plot(&["--run", empty.to_str().unwrap()]);
+    assert_eq!(missing.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        err.starts_with("error: --run: ") && err.contains("summary.json"),
+        "{err}"
+    );
+    let ok = plot(&["--run", run, "--snapshot-times", "0,0.5,1"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
 }
 
 #[test]

@@ -42,7 +42,8 @@ const MAGIC: &str = "formation-checkpoint";
 
 /// Bumped when the layout changes: an older checkpoint is refused, not misread.
 /// 2: the metrics keep the active collision barriers as a list of pairs (was N x N flags).
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// 3: the metrics keep the current W of (17) (metrics.csv records it).
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 /// Steps between two checkpoints of `world_node run` by default. Measured on Example 2 (the
 /// README's reliability table): a checkpoint costs about 1% of a lockstep step, so every 10th

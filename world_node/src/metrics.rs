@@ -61,6 +61,9 @@ pub struct RunMetrics {
     pub collision_barrier_activations: usize,
     #[serde(with = "crate::checkpoint::float")]
     current_connectivity: f64,
+    /// W of (17) at the last observation (metrics.csv records it).
+    #[serde(with = "crate::checkpoint::float")]
+    current_lyapunov: f64,
     /// Linked pairs (i < j, sorted) inside r_z after the last observation.
     barrier_active: Vec<(usize, usize)>,
     /// Large N: the step of the last eigenvalue and whether the edges changed since.
@@ -101,6 +104,7 @@ impl RunMetrics {
             lyapunov_max: 0.0,
             collision_barrier_activations: 0,
             current_connectivity: connectivity(world),
+            current_lyapunov: 0.0,
             barrier_active: Vec::new(),
             connectivity_step: world.step_index(),
             connectivity_stale: false,
@@ -151,6 +155,18 @@ impl RunMetrics {
         }
     }
 
+    /// The connectivity metric of the last observed edge set (the restricted smallest
+    /// Laplacian eigenvalue, lambda_2 for nonnegative weights; above
+    /// [`DENSE_CONNECTIVITY_MAX`] agents as stale as [`LARGE_CONNECTIVITY_EVERY`] steps).
+    pub fn current_connectivity(&self) -> f64 {
+        self.current_connectivity
+    }
+
+    /// W of (17) at the last observed state.
+    pub fn current_lyapunov(&self) -> f64 {
+        self.current_lyapunov
+    }
+
     pub fn edge_events(&self) -> usize {
         self.edges_added + self.edges_removed
     }
@@ -171,7 +187,8 @@ impl RunMetrics {
         self.observe_distances(world, t);
         self.observe_barriers(world);
         self.observe_formation(world, t);
-        self.lyapunov_max = self.lyapunov_max.max(lyapunov(world));
+        self.current_lyapunov = lyapunov(world);
+        self.lyapunov_max = self.lyapunov_max.max(self.current_lyapunov);
     }
 
     /// The minimum pairwise distance: a pair can lower it below r_s only if it is closer

@@ -1,37 +1,156 @@
-//! `trajectory.csv`: one row per recorded step, t, then per agent position, velocity and the
-//! input applied from that state.
+//! The run's records, beside each other in its output folder:
 //!
-//! Rows are buffered and reach the file whole, [`WRITE_CHUNK`] bytes or so at a time, each in
-//! one `write`: a process killed at any moment leaves a file that ends with a complete row.
-//! [`Recorder::commit`] writes what is buffered and returns the file's length, which a
-//! checkpoint keeps; [`Recorder::resume`] cuts the file back to that length, so the rows a
-//! restarted world writes again replace those written after the checkpoint.
+//! - `trajectory.csv`: one row per recorded step, t, then per agent position, velocity and
+//!   the input applied from that state;
+//! - `metrics.csv`: the same rows' t and step with the connectivity metric (lambda_2 of the
+//!   current graph) and W of (17), as the run's metrics computed them;
+//! - `edges.csv`: the edge set of Fig. 2 as an event log, the initial edges (event
+//!   `initial`, weight G_ij(t0, theta)) at step 0, then every edge `added` (weight 1) or
+//!   `removed` at the step the hysteresis changed it; `formation` is 1 for pairs of E^f.
+//!   The graph at step k is the initial set plus the events of the steps up to k (the
+//!   hysteresis depends on history, so it cannot be recomputed from thinned rows).
+//!
+//! Rows are buffered and reach each file whole, [`WRITE_CHUNK`] bytes or so at a time, each
+//! in one `write`: a process killed at any moment leaves files that end with a complete
+//! row. [`Recorder::commit`] writes what is buffered and returns the trajectory's length,
+//! which a checkpoint keeps; [`Recorder::resume`] cuts the trajectory back to that length,
+//! and at the first record after it the other two logs back to the resumed step (both
+//! carry the step of each row), so the rows a restarted world writes again replace those
+//! written after the checkpoint.
 
 use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
 
+use crate::edges::EdgeChanges;
+use crate::metrics::RunMetrics;
 use crate::sim::SimError;
 use crate::world::World;
 
 /// Buffered bytes above which the rows are written out.
 pub const WRITE_CHUNK: usize = 64 * 1024;
 
-/// The file name in the run's output folder.
+/// The file names in the run's output folder.
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+pub const METRICS_FILE: &str = "metrics.csv";
+pub const EDGES_FILE: &str = "edges.csv";
 
-/// Writes `trajectory.csv` (or nothing, without an output folder).
+/// The header rows of `metrics.csv` and `edges.csv`.
+pub const METRICS_HEADER: &str = "t,step,algebraic_connectivity,lyapunov\n";
+pub const EDGES_HEADER: &str = "t,step,i,j,event,weight,formation\n";
+
+/// Writes the run's records (or nothing, without an output folder).
 pub struct Recorder {
-    file: Option<File>,
     every: usize,
+    logs: Option<Logs>,
+    /// The metrics' lambda_2 and W of the state being recorded ([`Recorder::observe`]).
+    observed: (f64, f64),
+}
+
+struct Logs {
+    trajectory: LogFile,
+    metrics: LogFile,
+    edges: LogFile,
+    start: Start,
+}
+
+/// What the first record of this process does to the event logs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Start {
+    /// A new run: log the initial edge set.
+    Fresh,
+    /// A resumed run: cut the logs back to the world's step.
+    Resumed,
+    Done,
+}
+
+/// One append-only CSV file and the rows not yet written.
+struct LogFile {
+    file: File,
+    path: String,
     buffer: String,
     /// Bytes already in the file.
     written: u64,
 }
 
+impl LogFile {
+    fn create(dir: &Path, name: &str, header: &str) -> Result<LogFile, SimError> {
+        let path = dir.join(name);
+        let file = File::create(&path).map_err(output_error(&path))?;
+        Ok(LogFile {
+            file,
+            path: path.display().to_string(),
+            buffer: header.to_string(),
+            written: 0,
+        })
+    }
+
+    /// The file cut back to `length` bytes (refused when it is shorter).
+    fn reopen(dir: &Path, name: &str, length: Option<u64>) -> Result<LogFile, SimError> {
+        let path = dir.join(name);
+        let fail = output_error(&path);
+        let mut file = OpenOptions::new().write(true).open(&path).map_err(&fail)?;
+        let found = file.metadata().map_err(&fail)?.len();
+        let length = length.unwrap_or(found);
+        if found < length {
+            return Err(fail(std::io::Error::other(format!(
+                "{found} bytes, shorter than the {length} bytes the checkpoint recorded"
+            ))));
+        }
+        file.set_len(length).map_err(&fail)?;
+        file.seek(SeekFrom::End(0)).map_err(&fail)?;
+        Ok(LogFile {
+            file,
+            path: path.display().to_string(),
+            buffer: String::new(),
+            written: length,
+        })
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if !self.buffer.is_empty() {
+            self.file.write_all(self.buffer.as_bytes())?;
+            self.written += self.buffer.len() as u64;
+            self.buffer.clear();
+        }
+        Ok(())
+    }
+
+    fn flush_if_full(&mut self) -> std::io::Result<()> {
+        if self.buffer.len() >= WRITE_CHUNK {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Keeps the header and the rows whose step (second column) is below `limit`.
+    fn keep_steps_below(&mut self, limit: u64) -> std::io::Result<()> {
+        self.flush()?;
+        let text = std::fs::read_to_string(&self.path)?;
+        let mut keep = 0;
+        for (n, line) in text.split_inclusive('\n').enumerate() {
+            let step = line.split(',').nth(1).and_then(|s| s.parse::<u64>().ok());
+            let kept = line.ends_with('\n')
+                && match step {
+                    Some(k) => k < limit,
+                    None => n == 0,
+                };
+            if !kept {
+                break;
+            }
+            keep += line.len();
+        }
+        self.file.set_len(keep as u64)?;
+        self.file.seek(SeekFrom::End(0))?;
+        self.written = keep as u64;
+        Ok(())
+    }
+}
+
 impl Recorder {
-    /// A new `trajectory.csv` in `out_dir` (created if needed) with its header row.
+    /// New `trajectory.csv`, `metrics.csv` and `edges.csv` in `out_dir` (created if
+    /// needed) with their header rows.
     pub fn new(
         out_dir: Option<&Path>,
         n: usize,
@@ -41,100 +160,155 @@ impl Recorder {
         let Some(dir) = out_dir else {
             return Ok(Recorder::nowhere(every));
         };
-        let path = dir.join(TRAJECTORY_FILE);
-        let fail = output_error(&path);
-        std::fs::create_dir_all(dir).map_err(&fail)?;
-        let file = File::create(&path).map_err(&fail)?;
-        let mut r = Recorder {
-            file: Some(file),
-            every,
-            buffer: String::new(),
-            written: 0,
+        std::fs::create_dir_all(dir).map_err(output_error(&dir.join(TRAJECTORY_FILE)))?;
+        let logs = Logs {
+            trajectory: LogFile::create(dir, TRAJECTORY_FILE, &header(n, dim))?,
+            metrics: LogFile::create(dir, METRICS_FILE, METRICS_HEADER)?,
+            edges: LogFile::create(dir, EDGES_FILE, EDGES_HEADER)?,
+            start: Start::Fresh,
         };
-        r.buffer.push_str(&header(n, dim));
-        Ok(r)
+        Ok(Recorder::with(every, logs))
     }
 
-    /// The `trajectory.csv` of an interrupted run, cut back to the `length` a checkpoint
-    /// recorded; new rows follow it.
+    /// The records of an interrupted run: `trajectory.csv` cut back to the `length` a
+    /// checkpoint recorded, the other logs at the first record (module docs); new rows
+    /// follow.
     pub fn resume(out_dir: &Path, every: usize, length: u64) -> Result<Recorder, SimError> {
-        let path = out_dir.join(TRAJECTORY_FILE);
-        let fail = output_error(&path);
-        let mut file = OpenOptions::new().write(true).open(&path).map_err(&fail)?;
-        let found = file.metadata().map_err(&fail)?.len();
-        if found < length {
-            return Err(fail(std::io::Error::other(format!(
-                "{found} bytes, shorter than the {length} bytes the checkpoint recorded"
-            ))));
-        }
-        file.set_len(length).map_err(&fail)?;
-        file.seek(SeekFrom::End(0)).map_err(&fail)?;
-        Ok(Recorder {
-            file: Some(file),
+        let logs = Logs {
+            trajectory: LogFile::reopen(out_dir, TRAJECTORY_FILE, Some(length))?,
+            metrics: LogFile::reopen(out_dir, METRICS_FILE, None)?,
+            edges: LogFile::reopen(out_dir, EDGES_FILE, None)?,
+            start: Start::Resumed,
+        };
+        Ok(Recorder::with(every, logs))
+    }
+
+    fn with(every: usize, logs: Logs) -> Recorder {
+        Recorder {
             every,
-            buffer: String::new(),
-            written: length,
-        })
+            logs: Some(logs),
+            observed: (f64::NAN, f64::NAN),
+        }
     }
 
     fn nowhere(every: usize) -> Recorder {
         Recorder {
-            file: None,
             every,
-            buffer: String::new(),
-            written: 0,
+            logs: None,
+            observed: (f64::NAN, f64::NAN),
         }
+    }
+
+    /// Takes the metrics' lambda_2 and W of the world's current state, for the next row of
+    /// `metrics.csv`.
+    pub fn observe(&mut self, metrics: &RunMetrics) {
+        self.observed = (metrics.current_connectivity(), metrics.current_lyapunov());
     }
 
     /// Records step k's state and the input applied from it (every `every` steps, and
     /// always when `force`).
     pub fn record(&mut self, world: &World, inputs: &[f64], force: bool) -> std::io::Result<()> {
-        if self.file.is_none() {
+        let Some(logs) = self.logs.as_mut() else {
             return Ok(());
-        }
-        if !force && !world.step_index().is_multiple_of(self.every as u64) {
+        };
+        logs.start_once(world)?;
+        let k = world.step_index();
+        if !force && !k.is_multiple_of(self.every as u64) {
             return Ok(());
         }
         // Formatted straight into the buffer (the same digits as `to_string`, no allocation per
         // number: `simulate` records every step by default).
         let dim = world.dimension();
-        let _ = write!(self.buffer, "{}", world.time());
+        let row = &mut logs.trajectory.buffer;
+        let _ = write!(row, "{}", world.time());
         for i in 0..world.n_agents() {
             let u = &inputs[i * dim..(i + 1) * dim];
             for part in [world.position(i), world.velocity(i), u] {
                 for x in part {
-                    let _ = write!(self.buffer, ",{x}");
+                    let _ = write!(row, ",{x}");
                 }
             }
         }
-        self.buffer.push('\n');
-        if self.buffer.len() >= WRITE_CHUNK {
-            self.write_buffer()?;
-        }
-        Ok(())
+        row.push('\n');
+        let (lambda2, w) = self.observed;
+        let _ = writeln!(logs.metrics.buffer, "{},{k},{lambda2},{w}", world.time());
+        logs.trajectory.flush_if_full()?;
+        logs.metrics.flush_if_full()
     }
 
-    /// Writes every buffered row; returns the file's length (0 without a file).
+    /// Logs the edges the step into the world's current state added and removed.
+    pub fn record_edges(&mut self, world: &World, changes: &EdgeChanges) -> std::io::Result<()> {
+        let Some(logs) = self.logs.as_mut() else {
+            return Ok(());
+        };
+        if changes.is_empty() {
+            return Ok(());
+        }
+        for &(i, j) in &changes.removed {
+            logs.edge_row(world, i, j, "removed", None);
+        }
+        for &(i, j) in &changes.added {
+            logs.edge_row(world, i, j, "added", Some(crate::edges::NEW_EDGE_WEIGHT));
+        }
+        logs.edges.flush_if_full()
+    }
+
+    /// Writes every buffered row; returns the trajectory's length (0 without files).
     pub fn commit(&mut self) -> std::io::Result<u64> {
-        self.write_buffer()?;
-        Ok(self.written)
+        self.finish()?;
+        Ok(self.logs.as_ref().map_or(0, |l| l.trajectory.written))
     }
 
     /// Writes every buffered row.
     pub fn finish(&mut self) -> std::io::Result<()> {
-        self.write_buffer()
-    }
-
-    fn write_buffer(&mut self) -> std::io::Result<()> {
-        let Some(file) = self.file.as_mut() else {
+        let Some(logs) = self.logs.as_mut() else {
             return Ok(());
         };
-        if !self.buffer.is_empty() {
-            file.write_all(self.buffer.as_bytes())?;
-            self.written += self.buffer.len() as u64;
-            self.buffer.clear();
+        for log in [&mut logs.trajectory, &mut logs.metrics, &mut logs.edges] {
+            log.flush()?;
         }
         Ok(())
+    }
+}
+
+impl Logs {
+    /// The first record of this process: the initial edge set of a new run, or the event
+    /// logs cut back to the step a resumed world starts from (its metrics row and the
+    /// events up to it come again / are in the checkpoint's edge set).
+    fn start_once(&mut self, world: &World) -> std::io::Result<()> {
+        match self.start {
+            Start::Fresh => {
+                for (i, j, w) in world.edges().edges() {
+                    self.edge_row(world, i, j, "initial", Some(w));
+                }
+            }
+            Start::Resumed => {
+                // Step k's row comes again; its edge events are in the checkpoint's set.
+                let k = world.step_index();
+                self.metrics.keep_steps_below(k)?;
+                self.edges.keep_steps_below(k + 1)?;
+            }
+            Start::Done => return Ok(()),
+        }
+        self.start = Start::Done;
+        Ok(())
+    }
+
+    /// One row of `edges.csv`, ids 1-based.
+    fn edge_row(&mut self, world: &World, i: usize, j: usize, event: &str, w: Option<f64>) {
+        let b = &mut self.edges.buffer;
+        let _ = write!(
+            b,
+            "{},{},{},{},{event},",
+            world.time(),
+            world.step_index(),
+            i + 1,
+            j + 1
+        );
+        if let Some(w) = w {
+            let _ = write!(b, "{w}");
+        }
+        let _ = writeln!(b, ",{}", u8::from(world.is_formation_pair(i, j)));
     }
 }
 
@@ -171,14 +345,18 @@ mod tests {
         dir
     }
 
-    /// Records steps 0..steps of Example 2 (inputs from the world itself).
-    fn record_steps(r: &mut Recorder, world: &mut World, steps: u64) {
+    /// Records steps 0..steps of Example 2 as a run does ([`crate::sim::advance`]: inputs
+    /// from the world itself, metrics, edge events).
+    fn record_steps(r: &mut Recorder, world: &mut World, m: &mut RunMetrics, steps: u64) {
         let mut u = vec![0.0; 12];
         for _ in 0..steps {
             world.all_inputs(&mut u);
-            r.record(world, &u, false).unwrap();
-            world.step(&u);
+            crate::sim::advance(world, &u, r, m).unwrap();
         }
+    }
+
+    fn metrics_of(world: &World) -> RunMetrics {
+        RunMetrics::new(world, 1.875, 2.5)
     }
 
     #[test]
@@ -186,10 +364,11 @@ mod tests {
         let s = example2();
         let dir = temp_dir("whole");
         let mut world = World::new(&s, &s.theta);
+        let mut m = metrics_of(&world);
         let mut r = Recorder::new(Some(&dir), 6, 2, 1).unwrap();
         let path = dir.join(TRAJECTORY_FILE);
         for _ in 0..200 {
-            record_steps(&mut r, &mut world, 1);
+            record_steps(&mut r, &mut world, &mut m, 1);
             // What a process killed now would leave.
             let on_disk = std::fs::read(&path).unwrap();
             assert!(on_disk.is_empty() || on_disk.ends_with(b"\n"));
@@ -206,29 +385,40 @@ mod tests {
     }
 
     #[test]
-    fn a_resumed_recorder_replaces_the_rows_after_the_checkpoint() {
+    fn a_resumed_recorder_replaces_the_rows_after_the_checkpoint_in_every_log() {
         let s = example2();
         let (a, b) = (temp_dir("straight"), temp_dir("resumed"));
         let mut world = World::new(&s, &s.theta);
+        let mut m = metrics_of(&world);
         let mut straight = Recorder::new(Some(&a), 6, 2, 3).unwrap();
-        record_steps(&mut straight, &mut world, 90);
+        record_steps(&mut straight, &mut world, &mut m, 90);
         straight.finish().unwrap();
 
         let mut world = World::new(&s, &s.theta);
+        let mut m = metrics_of(&world);
         let mut first = Recorder::new(Some(&b), 6, 2, 3).unwrap();
-        record_steps(&mut first, &mut world, 40);
+        record_steps(&mut first, &mut world, &mut m, 40);
         let length = first.commit().unwrap();
-        let at_checkpoint = world.clone();
-        // Rows after the checkpoint, then the crash.
-        record_steps(&mut first, &mut world, 25);
+        let (at_checkpoint, metrics_then) = (world.clone(), m.clone());
+        // Rows and edge events after the checkpoint (Example 2 adds edges from step 30 on),
+        // then the crash.
+        record_steps(&mut first, &mut world, &mut m, 25);
         first.finish().unwrap();
         drop(first);
-        let mut world = at_checkpoint;
+        let (mut world, mut m) = (at_checkpoint, metrics_then);
         let mut resumed = Recorder::resume(&b, 3, length).unwrap();
-        record_steps(&mut resumed, &mut world, 50);
+        record_steps(&mut resumed, &mut world, &mut m, 50);
         resumed.finish().unwrap();
-        let read = |d: &Path| std::fs::read(d.join(TRAJECTORY_FILE)).unwrap();
-        assert!(read(&a) == read(&b), "resumed trajectory differs");
+        for name in [TRAJECTORY_FILE, METRICS_FILE, EDGES_FILE] {
+            let read = |d: &Path| std::fs::read(d.join(name)).unwrap();
+            assert!(read(&a) == read(&b), "resumed {name} differs");
+        }
+        let edges = std::fs::read_to_string(a.join(EDGES_FILE)).unwrap();
+        assert!(
+            edges.lines().any(|l| l.contains(",added,")
+                && l.split(',').nth(1).unwrap().parse::<u64>().unwrap() > 40),
+            "{edges}"
+        );
         let err = Recorder::resume(&b, 3, 1 << 40).err().unwrap().to_string();
         assert!(
             err.contains("shorter than the 1099511627776 bytes"),
@@ -237,5 +427,41 @@ mod tests {
         for d in [a, b] {
             std::fs::remove_dir_all(d).unwrap();
         }
+    }
+
+    #[test]
+    fn the_edge_log_replays_to_the_worlds_edge_set_at_every_step() {
+        let s = example2();
+        let dir = temp_dir("replay");
+        let mut world = World::new(&s, &s.theta);
+        let mut m = metrics_of(&world);
+        // Thinned rows: the graph must not depend on them.
+        let mut r = Recorder::new(Some(&dir), 6, 2, 7).unwrap();
+        let mut truth = vec![world.edges().edges().collect::<Vec<_>>()];
+        for _ in 0..400 {
+            record_steps(&mut r, &mut world, &mut m, 1);
+            truth.push(world.edges().edges().collect());
+        }
+        r.finish().unwrap();
+        let log = crate::plot::EdgeLog::load_csv(&dir.join(EDGES_FILE), 6).unwrap();
+        assert!(
+            log.change_steps().len() > 3,
+            "Example 2 changes its edges early"
+        );
+        for (k, edges) in truth.iter().enumerate() {
+            let replayed: Vec<_> = log
+                .graph_at(k as u64)
+                .iter()
+                .map(|(&(i, j), e)| (i, j, e.weight))
+                .collect();
+            assert_eq!(&replayed, edges, "step {k}");
+        }
+        let formation: Vec<_> = log.graph_at(0).values().map(|e| e.formation).collect();
+        assert_eq!(
+            formation,
+            vec![true; 5],
+            "Example 2's E^f is its initial tree"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

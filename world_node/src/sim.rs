@@ -230,6 +230,9 @@ pub struct Summary {
     pub completed: bool,
     pub stop_reason: Option<String>,
     pub d_s: f64,
+    /// The model's radii of Fig. 2, for the figures (absent in files of older runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radii: Option<ModelRadii>,
     pub min_distance: f64,
     pub min_distance_time: f64,
     pub collision: bool,
@@ -268,6 +271,29 @@ pub struct Summary {
     #[serde(default)]
     pub rejected_commands: BTreeMap<String, BTreeMap<String, u64>>,
     pub wall_seconds: f64,
+}
+
+/// The radii of Fig. 2 a figure of the run needs (summary.json `radii`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ModelRadii {
+    pub r_a: f64,
+    pub r_c: f64,
+    pub r_z: f64,
+    pub r_s: f64,
+    pub epsilon: f64,
+}
+
+impl ModelRadii {
+    pub fn of(s: &Scenario) -> ModelRadii {
+        let r = &s.radii;
+        ModelRadii {
+            r_a: r.r_a,
+            r_c: r.r_c,
+            r_z: r.r_z,
+            r_s: r.r_s,
+            epsilon: r.epsilon,
+        }
+    }
 }
 
 impl Summary {
@@ -385,6 +411,7 @@ pub fn summarize(
         completed: stop.is_none(),
         stop_reason: stop,
         d_s: s.radii.d_s,
+        radii: Some(ModelRadii::of(s)),
         min_distance: m.min_distance,
         min_distance_time: m.min_distance_time,
         collision: m.collision(),
@@ -439,7 +466,7 @@ pub enum StepError {
 
 /// One step of a run, the same in every mode (in-process, lockstep, real time): refuse
 /// non-finite inputs (recording the state that produced them), record, integrate (1) with
-/// the inputs held, and observe the metrics.
+/// the inputs held, observe the metrics, and log the edge changes.
 pub fn advance(
     world: &mut World,
     inputs: &[f64],
@@ -447,6 +474,7 @@ pub fn advance(
     metrics: &mut RunMetrics,
 ) -> Result<(), StepError> {
     let dim = world.dimension();
+    recorder.observe(metrics);
     if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
         recorder
             .record(world, inputs, true)
@@ -459,6 +487,11 @@ pub fn advance(
     metrics.observe_inputs(inputs, dim);
     let changes = world.step(inputs);
     metrics.observe_step(world, &changes);
+    recorder
+        .record_edges(world, &changes)
+        .map_err(StepError::Output)?;
+    // For the next row, and for the last one a run records without a step.
+    recorder.observe(metrics);
     Ok(())
 }
 

@@ -2,7 +2,7 @@
 //!
 //! - `world_node simulate --scenario FILE --out DIR`: the whole run in one process.
 //! - `world_node run --scenario FILE`: the ROS 2 world node of the distributed run.
-//! - `world_node plot --run DIR`: SVG figures of a finished run.
+//! - `world_node plot --run DIR [--snapshot-times T,..]`: figures (SVG, PNG) and report.html.
 //! - `world_node report --run DIR`: the one-screen report of a distributed run.
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
@@ -41,8 +41,8 @@ enum Command {
     /// Runs the world as the ROS 2 node /formation/world (agents are separate processes).
     #[command(after_help = Process::WorldRun.help())]
     Run(run::RunArgs),
-    /// Draws a finished run (trajectories.svg, min_distance.svg, velocity_disagreement.svg).
-    Plot(PlotArgs),
+    /// Draws a finished run: the paper's figures as SVG and PNG, and report.html.
+    Plot(FigureArgs),
     /// Prints the one-screen report of a distributed run from its files (launch.sh keeps it
     /// as report.txt).
     Report(PlotArgs),
@@ -121,6 +121,17 @@ struct PlotArgs {
     /// A run folder holding summary.json and trajectory.csv.
     #[arg(long)]
     run: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct FigureArgs {
+    /// A run folder holding summary.json, trajectory.csv, metrics.csv and edges.csv.
+    #[arg(long)]
+    run: PathBuf,
+    /// Times of the graph snapshots, comma-separated seconds (default: t0, t_final / 60,
+    /// / 20, / 6, / 2 and t_final).
+    #[arg(long = "snapshot-times", allow_hyphen_values = true)]
+    snapshot_times: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -297,11 +308,21 @@ fn run_generate(args: GenerateArgs) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-fn run_plot(args: PlotArgs) -> ExitCode {
-    match world_node::plot::plot_run(&args.run) {
-        Ok(files) => {
-            for f in files {
+fn run_plot(args: FigureArgs) -> ExitCode {
+    use world_node::plot::{parse_times, plot_run, PlotOptions};
+    let outcome = args
+        .snapshot_times
+        .as_deref()
+        .map(parse_times)
+        .transpose()
+        .and_then(|snapshot_times| plot_run(&args.run, &PlotOptions { snapshot_times }));
+    match outcome {
+        Ok(outcome) => {
+            for f in outcome.files {
                 println!("wrote {}", f.display());
+            }
+            if outcome.font.is_none() {
+                eprintln!("warning: no system font found: the PNGs have no text (the SVGs do)");
             }
             ExitCode::SUCCESS
         }
