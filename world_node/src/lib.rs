@@ -11,6 +11,7 @@ pub mod generate;
 pub mod grid;
 pub mod metrics;
 pub mod plot;
+pub mod progress;
 pub mod recorder;
 pub mod report;
 pub mod sim;

@@ -13,6 +13,7 @@ use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::{connectivity_every, RunMetrics};
+use crate::progress::{Progress, ProgressMode, TICK_EVERY};
 pub use crate::recorder::Recorder;
 use crate::world::{check_theta, World};
 
@@ -27,6 +28,8 @@ pub struct SimOptions {
     pub out_dir: Option<PathBuf>,
     /// Go on even when `trajectory.csv` would exceed [`MAX_TRAJECTORY_BYTES`].
     pub force: bool,
+    /// How `simulate` shows its progress (default: not at all).
+    pub progress: ProgressMode,
 }
 
 /// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
@@ -125,6 +128,7 @@ impl Overrides {
             record_every: self.record_every,
             out_dir,
             force: self.force,
+            progress: ProgressMode::Quiet,
         }
     }
 }
@@ -499,8 +503,8 @@ pub fn advance(
 /// say so.
 pub const LONG_RUN_SECONDS: f64 = 10.0;
 
-/// The notice `simulate` prints on stderr once, after its first second of steps (or after
-/// its first step, if that took longer), when the rest of the run will take more than
+/// The notice `simulate` prints on stderr once (unless quiet), at its first progress tick
+/// ([`TICK_EVERY`] steps) after a second of steps, when the rest of the run will take more than
 /// [`LONG_RUN_SECONDS`]: `done` of `total` steps took `elapsed` seconds.
 pub fn long_run_notice(done: u64, total: u64, elapsed: f64) -> Option<String> {
     if done == 0 || done >= total {
@@ -545,13 +549,21 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let mut inputs = vec![0.0; world.n_agents() * dim];
     let mut stop = None;
     let mut noticed = false;
+    let progress = Progress::new(o.progress, "simulate", "steps", settings.steps);
     loop {
         world.all_inputs(&mut inputs);
-        let elapsed = started.elapsed().as_secs_f64();
-        if !noticed && world.step_index() > 0 && elapsed > 1.0 {
-            noticed = true;
-            if let Some(line) = long_run_notice(world.step_index(), settings.steps, elapsed) {
-                eprintln!("{line}");
+        let k = world.step_index();
+        // Progress and the long-run notice look at the clock every TICK_EVERY steps only.
+        if k.is_multiple_of(TICK_EVERY) {
+            progress.update(k);
+        }
+        if !noticed && k > 0 && k.is_multiple_of(TICK_EVERY) && o.progress != ProgressMode::Quiet {
+            let elapsed = started.elapsed().as_secs_f64();
+            if elapsed > 1.0 {
+                noticed = true;
+                if let Some(line) = long_run_notice(k, settings.steps, elapsed) {
+                    progress.note(&line);
+                }
             }
         }
         if world.step_index() == settings.steps {
@@ -572,6 +584,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
             Err(StepError::Output(e)) => return Err(io(e)),
         }
     }
+    progress.finish(world.step_index());
     recorder.finish().map_err(io)?;
     let summary = summarize(
         s,

@@ -17,7 +17,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use formation_core::exit::{markdown_table, Exit, Process};
 use formation_core::Scenario;
-use world_node::sim::Overrides;
+use world_node::progress::{Progress, ProgressMode};
+use world_node::sim::{Overrides, SimOptions};
 use world_node::simulate;
 
 mod run;
@@ -75,6 +76,9 @@ struct SweepArgs {
     /// Output folder for sweep.json and sweep_scatter.svg (default out/sweep_NAME).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -144,6 +148,9 @@ struct SimulateArgs {
     out: PathBuf,
     #[command(flatten)]
     overrides: Overrides,
+    /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn main() -> ExitCode {
@@ -232,17 +239,17 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
             worst_margin_point(&scenario).into_iter().collect()
         },
     };
-    let started = std::time::Instant::now();
+    let mode = ProgressMode::for_stderr(args.quiet);
+    let bar = std::sync::OnceLock::new();
     let progress = |done: usize, total: usize| {
-        if done == total || done.is_multiple_of((total / 20).max(1)) {
-            eprintln!(
-                "sweep: {done}/{total} runs ({:.0}%), {:.1} s",
-                100.0 * done as f64 / total as f64,
-                started.elapsed().as_secs_f64()
-            );
-        }
+        bar.get_or_init(|| Progress::new(mode, "sweep", "runs", total as u64))
+            .update(done as u64);
     };
-    let report = match sweep(&scenario, &options, &progress) {
+    let result = sweep(&scenario, &options, &progress);
+    if let (Some(bar), Ok(r)) = (bar.get(), &result) {
+        bar.finish(r.points.len() as u64);
+    }
+    let report = match result {
         Ok(r) => r,
         Err(e @ SweepError::BadInput { .. }) => {
             eprintln!("error: {e}");
@@ -344,7 +351,10 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     for w in &scenario.warnings {
         eprintln!("warning: {w}");
     }
-    let options = args.overrides.options(Some(args.out.clone()));
+    let options = SimOptions {
+        progress: ProgressMode::for_stderr(args.quiet),
+        ..args.overrides.options(Some(args.out.clone()))
+    };
     match simulate(&scenario, &options) {
         Ok(summary) => {
             print!("{}", summary.report());

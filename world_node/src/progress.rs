@@ -1,0 +1,192 @@
+//! Progress of long work (`simulate`, `sweep`): a bar with rate and ETA when stderr is a
+//! terminal (indicatif), else a plain line every [`LINE_SECONDS`], nothing with `--quiet`.
+//! Callers report every [`TICK_EVERY`] steps or so, so the hot loop pays one comparison a
+//! step; the bar and the lines are behind a mutex (sweeps report from many threads).
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ProgressMode {
+    /// A bar redrawn in place (stderr is a terminal).
+    Bar,
+    /// A plain line every [`LINE_SECONDS`] (stderr is a file or a pipe).
+    Lines,
+    /// Nothing (`--quiet`, and library callers by default).
+    #[default]
+    Quiet,
+}
+
+impl ProgressMode {
+    /// `--quiet` wins; else a bar on a terminal, plain lines otherwise.
+    pub fn choose(quiet: bool, stderr_is_terminal: bool) -> ProgressMode {
+        match (quiet, stderr_is_terminal) {
+            (true, _) => ProgressMode::Quiet,
+            (false, true) => ProgressMode::Bar,
+            (false, false) => ProgressMode::Lines,
+        }
+    }
+
+    /// For this process's stderr.
+    pub fn for_stderr(quiet: bool) -> ProgressMode {
+        use std::io::IsTerminal;
+        ProgressMode::choose(quiet, std::io::stderr().is_terminal())
+    }
+}
+
+/// Seconds between two plain lines.
+pub const LINE_SECONDS: f64 = 5.0;
+
+/// Steps between two reports of a run's loop.
+pub const TICK_EVERY: u64 = 1024;
+
+/// The plain progress line: `label: done/total unit (p%), rate unit/s, ETA`.
+pub fn plain_line(label: &str, unit: &str, done: u64, total: u64, elapsed: f64) -> String {
+    let share = if total == 0 {
+        100.0
+    } else {
+        100.0 * done as f64 / total as f64
+    };
+    let rate = if elapsed > 0.0 {
+        done as f64 / elapsed
+    } else {
+        0.0
+    };
+    let rate_text = if rate < 10.0 {
+        format!("{rate:.2}")
+    } else {
+        format!("{rate:.0}")
+    };
+    let eta = if rate > 0.0 && done < total {
+        format!("ETA {}", seconds_text((total - done) as f64 / rate))
+    } else {
+        "ETA -".into()
+    };
+    format!("{label}: {done}/{total} {unit} ({share:.0}%), {rate_text} {unit}/s, {eta}")
+}
+
+fn seconds_text(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{:.1} h", s / 3600.0),
+    }
+}
+
+/// The progress of one piece of work of `total` units.
+pub struct Progress {
+    mode: ProgressMode,
+    label: String,
+    unit: &'static str,
+    total: u64,
+    started: Instant,
+    bar: Option<ProgressBar>,
+    /// When the last plain line was printed.
+    last_line: Mutex<Instant>,
+}
+
+impl Progress {
+    pub fn new(mode: ProgressMode, label: &str, unit: &'static str, total: u64) -> Progress {
+        let bar = (mode == ProgressMode::Bar).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            let template =
+                format!("{label} [{{bar:40}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}}");
+            if let Ok(style) = ProgressStyle::with_template(&template) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar
+        });
+        let now = Instant::now();
+        Progress {
+            mode,
+            label: label.into(),
+            unit,
+            total,
+            started: now,
+            bar,
+            last_line: Mutex::new(now),
+        }
+    }
+
+    /// `done` units are done.
+    pub fn update(&self, done: u64) {
+        match self.mode {
+            ProgressMode::Quiet => {}
+            ProgressMode::Bar => {
+                if let Some(bar) = &self.bar {
+                    bar.set_position(done);
+                }
+            }
+            ProgressMode::Lines => {
+                let Ok(mut last) = self.last_line.lock() else {
+                    return;
+                };
+                if last.elapsed() >= Duration::from_secs_f64(LINE_SECONDS) {
+                    *last = Instant::now();
+                    eprintln!("{}", self.line(done));
+                }
+            }
+        }
+    }
+
+    /// A note above the bar (or a line of its own).
+    pub fn note(&self, text: &str) {
+        match (&self.bar, self.mode) {
+            (Some(bar), _) => bar.println(text),
+            (None, ProgressMode::Lines) => eprintln!("{text}"),
+            _ => {}
+        }
+    }
+
+    fn line(&self, done: u64) -> String {
+        let elapsed = self.started.elapsed().as_secs_f64();
+        plain_line(&self.label, self.unit, done, self.total, elapsed)
+    }
+
+    /// The work ended after `done` units: the bar is cleared, plain mode prints a last line.
+    pub fn finish(&self, done: u64) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+        if self.mode == ProgressMode::Lines {
+            eprintln!("{}", self.line(done));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quiet_silences_and_a_terminal_gets_the_bar_else_plain_lines() {
+        assert_eq!(ProgressMode::choose(true, true), ProgressMode::Quiet);
+        assert_eq!(ProgressMode::choose(true, false), ProgressMode::Quiet);
+        assert_eq!(ProgressMode::choose(false, true), ProgressMode::Bar);
+        assert_eq!(ProgressMode::choose(false, false), ProgressMode::Lines);
+        assert_eq!(ProgressMode::default(), ProgressMode::Quiet);
+    }
+
+    #[test]
+    fn a_plain_line_gives_the_count_share_rate_and_eta() {
+        assert_eq!(
+            plain_line("simulate", "steps", 2000, 80000, 2.0),
+            "simulate: 2000/80000 steps (2%), 1000 steps/s, ETA 78 s"
+        );
+        assert_eq!(
+            plain_line("sweep", "runs", 10, 1000, 60.0),
+            "sweep: 10/1000 runs (1%), 0.17 runs/s, ETA 99 min"
+        );
+        assert_eq!(
+            plain_line("sweep", "runs", 5, 5, 1.0),
+            "sweep: 5/5 runs (100%), 5.00 runs/s, ETA -"
+        );
+        assert_eq!(
+            plain_line("simulate", "steps", 0, 10, 0.0),
+            "simulate: 0/10 steps (0%), 0.00 steps/s, ETA -"
+        );
+    }
+}
