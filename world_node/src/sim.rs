@@ -13,6 +13,7 @@ use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::{connectivity_every, RunMetrics};
+use crate::progress::{Progress, ProgressMode, TICK_EVERY};
 pub use crate::recorder::Recorder;
 use crate::world::{check_theta, World};
 
@@ -27,6 +28,8 @@ pub struct SimOptions {
     pub out_dir: Option<PathBuf>,
     /// Go on even when `trajectory.csv` would exceed [`MAX_TRAJECTORY_BYTES`].
     pub force: bool,
+    /// How `simulate` shows its progress (default: not at all).
+    pub progress: ProgressMode,
 }
 
 /// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
@@ -125,6 +128,7 @@ impl Overrides {
             record_every: self.record_every,
             out_dir,
             force: self.force,
+            progress: ProgressMode::Quiet,
         }
     }
 }
@@ -230,6 +234,9 @@ pub struct Summary {
     pub completed: bool,
     pub stop_reason: Option<String>,
     pub d_s: f64,
+    /// The model's radii of Fig. 2, for the figures (absent in files of older runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radii: Option<ModelRadii>,
     pub min_distance: f64,
     pub min_distance_time: f64,
     pub collision: bool,
@@ -268,6 +275,29 @@ pub struct Summary {
     #[serde(default)]
     pub rejected_commands: BTreeMap<String, BTreeMap<String, u64>>,
     pub wall_seconds: f64,
+}
+
+/// The radii of Fig. 2 a figure of the run needs (summary.json `radii`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ModelRadii {
+    pub r_a: f64,
+    pub r_c: f64,
+    pub r_z: f64,
+    pub r_s: f64,
+    pub epsilon: f64,
+}
+
+impl ModelRadii {
+    pub fn of(s: &Scenario) -> ModelRadii {
+        let r = &s.radii;
+        ModelRadii {
+            r_a: r.r_a,
+            r_c: r.r_c,
+            r_z: r.r_z,
+            r_s: r.r_s,
+            epsilon: r.epsilon,
+        }
+    }
 }
 
 impl Summary {
@@ -385,6 +415,7 @@ pub fn summarize(
         completed: stop.is_none(),
         stop_reason: stop,
         d_s: s.radii.d_s,
+        radii: Some(ModelRadii::of(s)),
         min_distance: m.min_distance,
         min_distance_time: m.min_distance_time,
         collision: m.collision(),
@@ -439,7 +470,7 @@ pub enum StepError {
 
 /// One step of a run, the same in every mode (in-process, lockstep, real time): refuse
 /// non-finite inputs (recording the state that produced them), record, integrate (1) with
-/// the inputs held, and observe the metrics.
+/// the inputs held, observe the metrics, and log the edge changes.
 pub fn advance(
     world: &mut World,
     inputs: &[f64],
@@ -447,6 +478,7 @@ pub fn advance(
     metrics: &mut RunMetrics,
 ) -> Result<(), StepError> {
     let dim = world.dimension();
+    recorder.observe(metrics);
     if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
         recorder
             .record(world, inputs, true)
@@ -459,6 +491,11 @@ pub fn advance(
     metrics.observe_inputs(inputs, dim);
     let changes = world.step(inputs);
     metrics.observe_step(world, &changes);
+    recorder
+        .record_edges(world, &changes)
+        .map_err(StepError::Output)?;
+    // For the next row, and for the last one a run records without a step.
+    recorder.observe(metrics);
     Ok(())
 }
 
@@ -466,8 +503,8 @@ pub fn advance(
 /// say so.
 pub const LONG_RUN_SECONDS: f64 = 10.0;
 
-/// The notice `simulate` prints on stderr once, after its first second of steps (or after
-/// its first step, if that took longer), when the rest of the run will take more than
+/// The notice `simulate` prints on stderr once (unless quiet), at its first progress tick
+/// ([`TICK_EVERY`] steps) after a second of steps, when the rest of the run will take more than
 /// [`LONG_RUN_SECONDS`]: `done` of `total` steps took `elapsed` seconds.
 pub fn long_run_notice(done: u64, total: u64, elapsed: f64) -> Option<String> {
     if done == 0 || done >= total {
@@ -512,13 +549,21 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     let mut inputs = vec![0.0; world.n_agents() * dim];
     let mut stop = None;
     let mut noticed = false;
+    let progress = Progress::new(o.progress, "simulate", "steps", settings.steps);
     loop {
         world.all_inputs(&mut inputs);
-        let elapsed = started.elapsed().as_secs_f64();
-        if !noticed && world.step_index() > 0 && elapsed > 1.0 {
-            noticed = true;
-            if let Some(line) = long_run_notice(world.step_index(), settings.steps, elapsed) {
-                eprintln!("{line}");
+        let k = world.step_index();
+        // Progress and the long-run notice look at the clock every TICK_EVERY steps only.
+        if k.is_multiple_of(TICK_EVERY) {
+            progress.update(k);
+        }
+        if !noticed && k > 0 && k.is_multiple_of(TICK_EVERY) && o.progress != ProgressMode::Quiet {
+            let elapsed = started.elapsed().as_secs_f64();
+            if elapsed > 1.0 {
+                noticed = true;
+                if let Some(line) = long_run_notice(k, settings.steps, elapsed) {
+                    progress.note(&line);
+                }
             }
         }
         if world.step_index() == settings.steps {
@@ -539,6 +584,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
             Err(StepError::Output(e)) => return Err(io(e)),
         }
     }
+    progress.finish(world.step_index());
     recorder.finish().map_err(io)?;
     let summary = summarize(
         s,

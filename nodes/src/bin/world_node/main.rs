@@ -2,7 +2,7 @@
 //!
 //! - `world_node simulate --scenario FILE --out DIR`: the whole run in one process.
 //! - `world_node run --scenario FILE`: the ROS 2 world node of the distributed run.
-//! - `world_node plot --run DIR`: SVG figures of a finished run.
+//! - `world_node plot --run DIR [--snapshot-times T,..]`: figures (SVG, PNG) and report.html.
 //! - `world_node report --run DIR`: the one-screen report of a distributed run.
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
@@ -17,7 +17,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use formation_core::exit::{markdown_table, Exit, Process};
 use formation_core::Scenario;
-use world_node::sim::Overrides;
+use world_node::progress::{Progress, ProgressMode};
+use world_node::sim::{Overrides, SimOptions};
 use world_node::simulate;
 
 mod run;
@@ -41,8 +42,8 @@ enum Command {
     /// Runs the world as the ROS 2 node /formation/world (agents are separate processes).
     #[command(after_help = Process::WorldRun.help())]
     Run(run::RunArgs),
-    /// Draws a finished run (trajectories.svg, min_distance.svg, velocity_disagreement.svg).
-    Plot(PlotArgs),
+    /// Draws a finished run: the paper's figures as SVG and PNG, and report.html.
+    Plot(FigureArgs),
     /// Prints the one-screen report of a distributed run from its files (launch.sh keeps it
     /// as report.txt).
     Report(PlotArgs),
@@ -75,6 +76,9 @@ struct SweepArgs {
     /// Output folder for sweep.json and sweep_scatter.svg (default out/sweep_NAME).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -124,6 +128,17 @@ struct PlotArgs {
 }
 
 #[derive(clap::Args)]
+struct FigureArgs {
+    /// A run folder holding summary.json, trajectory.csv, metrics.csv and edges.csv.
+    #[arg(long)]
+    run: PathBuf,
+    /// Times of the graph snapshots, comma-separated seconds (default: t0, t_final / 60,
+    /// / 20, / 6, / 2 and t_final).
+    #[arg(long = "snapshot-times", allow_hyphen_values = true)]
+    snapshot_times: Option<String>,
+}
+
+#[derive(clap::Args)]
 struct SimulateArgs {
     /// Scenario file (TOML, see scenarios/).
     #[arg(long)]
@@ -133,6 +148,9 @@ struct SimulateArgs {
     out: PathBuf,
     #[command(flatten)]
     overrides: Overrides,
+    /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn main() -> ExitCode {
@@ -221,17 +239,17 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
             worst_margin_point(&scenario).into_iter().collect()
         },
     };
-    let started = std::time::Instant::now();
+    let mode = ProgressMode::for_stderr(args.quiet);
+    let bar = std::sync::OnceLock::new();
     let progress = |done: usize, total: usize| {
-        if done == total || done.is_multiple_of((total / 20).max(1)) {
-            eprintln!(
-                "sweep: {done}/{total} runs ({:.0}%), {:.1} s",
-                100.0 * done as f64 / total as f64,
-                started.elapsed().as_secs_f64()
-            );
-        }
+        bar.get_or_init(|| Progress::new(mode, "sweep", "runs", total as u64))
+            .update(done as u64);
     };
-    let report = match sweep(&scenario, &options, &progress) {
+    let result = sweep(&scenario, &options, &progress);
+    if let (Some(bar), Ok(r)) = (bar.get(), &result) {
+        bar.finish(r.points.len() as u64);
+    }
+    let report = match result {
         Ok(r) => r,
         Err(e @ SweepError::BadInput { .. }) => {
             eprintln!("error: {e}");
@@ -297,11 +315,21 @@ fn run_generate(args: GenerateArgs) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-fn run_plot(args: PlotArgs) -> ExitCode {
-    match world_node::plot::plot_run(&args.run) {
-        Ok(files) => {
-            for f in files {
+fn run_plot(args: FigureArgs) -> ExitCode {
+    use world_node::plot::{parse_times, plot_run, PlotOptions};
+    let outcome = args
+        .snapshot_times
+        .as_deref()
+        .map(parse_times)
+        .transpose()
+        .and_then(|snapshot_times| plot_run(&args.run, &PlotOptions { snapshot_times }));
+    match outcome {
+        Ok(outcome) => {
+            for f in outcome.files {
                 println!("wrote {}", f.display());
+            }
+            if outcome.font.is_none() {
+                eprintln!("warning: no system font found: the PNGs have no text (the SVGs do)");
             }
             ExitCode::SUCCESS
         }
@@ -323,7 +351,10 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     for w in &scenario.warnings {
         eprintln!("warning: {w}");
     }
-    let options = args.overrides.options(Some(args.out.clone()));
+    let options = SimOptions {
+        progress: ProgressMode::for_stderr(args.quiet),
+        ..args.overrides.options(Some(args.out.clone()))
+    };
     match simulate(&scenario, &options) {
         Ok(summary) => {
             print!("{}", summary.report());
