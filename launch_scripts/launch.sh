@@ -107,7 +107,8 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,stalled.json,trajectories.svg,min_distance.svg,velocity_disagreement.svg,run.mcap} "$OUT"/logs/*.log
+rm -f "$OUT"/{summary.json,trajectory.csv,metrics.csv,edges.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,report.html,stalled.json,run.mcap} \
+  "$OUT"/*.svg "$OUT"/*.png "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
   if [[ $HOSTS -eq 1 ]]; then
@@ -408,10 +409,11 @@ WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
 } >"$OUT/processes.json"
 
 "$BIN/world_node" report --run "$OUT" | tee "$OUT/report.txt"
-# Figures of the run (paths, minimum distance vs d_s, velocity spread) when it integrated.
+# Figures of the run (world_node plot: the paper's snapshots, paths, distances, ... as SVG
+# and PNG, and report.html) when it integrated.
 if [[ -s "$OUT/trajectory.csv" && -s "$OUT/summary.json" ]] \
    && "$BIN/world_node" plot --run "$OUT" >"$OUT/logs/plot.log" 2>&1; then
-  echo "  figures         $OUT/trajectories.svg, min_distance.svg, velocity_disagreement.svg" | tee -a "$OUT/report.txt"
+  echo "  figures         $OUT/report.html (snapshots, paths, distances, lambda_2, |u_i|, W: SVG and PNG)" | tee -a "$OUT/report.txt"
 fi
 [[ -s "$OUT/run.mcap" ]] && echo "  recording       $OUT/run.mcap (MCAP: Foxglove, ros2 bag, launch_scripts/read_mcap.py)" | tee -a "$OUT/report.txt"
 exit "$WORLD_CODE"
