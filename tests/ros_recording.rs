@@ -7,6 +7,7 @@
 //! `trajectory.csv`'s rows exactly. A recorder frozen before it could match anyone, and
 //! continued 2 s after the world has its certificate, still records everything: the world
 //! waited for it (without that gate the run ends while it is frozen and the file is empty).
+//! `world_node simulate --mcap` records the same states and commands.
 
 mod common;
 
@@ -39,6 +40,30 @@ fn a_recorded_lockstep_run_holds_every_sample_and_equals_simulate() {
     assert_eq!(rec["profile"], "ros2");
     assert_counts(&rec, &l.describe());
     assert_states_equal_the_trajectory(&rec, &out.join("trajectory.csv"));
+
+    // `world_node simulate --mcap` records the same states and commands in process.
+    let sim = out_dir("recording_simulate_mcap");
+    simulate(
+        "scenarios/example2.toml",
+        &sim,
+        &["--t-final", T_FINAL, "--mcap", "--quiet"],
+    );
+    let in_process = read_recording(&py, &sim, "simulate --mcap");
+    assert_eq!(in_process["profile"], "ros2");
+    for key in ["states", "commands"] {
+        assert!(
+            in_process[key] == rec[key],
+            "simulate --mcap's {key} differ"
+        );
+    }
+    for (topic, entry) in rec["topics"].as_object().expect("topics") {
+        if topic != "/formation/certificate" {
+            assert_eq!(
+                in_process["topics"][topic]["schema"], entry["schema"],
+                "{topic}"
+            );
+        }
+    }
 }
 
 #[test]

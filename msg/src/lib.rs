@@ -104,6 +104,41 @@ fn append_definition(t: &MsgType, seen: &mut std::collections::BTreeSet<String>,
     }
 }
 
+/// The names of the system's topics: the one source of truth for the ROS node shell's topic
+/// table (`formation_ros::topics`, which adds each topic's type and QoS) and for recordings
+/// made without DDS (`world_node simulate --mcap`).
+pub mod topic_names {
+    /// The namespace of every node and topic of the system.
+    pub const NAMESPACE: &str = "/formation";
+    /// The recorder's namespace (its progress topic).
+    pub const RECORDER_NAMESPACE: &str = "/formation/recorder";
+    /// Under an agent's namespace: its state, neighbour set (both by the world) and command.
+    pub const STATE: &str = "state";
+    pub const NEIGHBORS: &str = "neighbors";
+    pub const CMD: &str = "cmd";
+    /// Under [`NAMESPACE`].
+    pub const CERTIFICATE: &str = "certificate";
+    pub const GRAPH: &str = "graph";
+    pub const STATUS: &str = "status";
+    /// Under `/` (the ROS convention).
+    pub const CLOCK: &str = "clock";
+    /// Under [`RECORDER_NAMESPACE`].
+    pub const PROGRESS: &str = "progress";
+
+    /// Namespace of agent `id`'s topics (1-based).
+    pub fn agent_namespace(id: usize) -> String {
+        format!("{NAMESPACE}/agent_{id}")
+    }
+
+    /// The fully qualified name of `name` in `namespace`.
+    pub fn full(namespace: &str, name: &str) -> String {
+        match namespace {
+            "/" => format!("/{name}"),
+            ns => format!("{ns}/{name}"),
+        }
+    }
+}
+
 /// The generated `formation_msgs/msg/*` types.
 pub mod msg {
     include!(concat!(env!("OUT_DIR"), "/formation_msgs.rs"));

@@ -39,7 +39,7 @@ use serde::Serialize;
 pub use topics::Topic;
 
 /// The namespace of every node and topic of the system.
-pub const NAMESPACE: &str = "/formation";
+pub use formation_msgs::topic_names::{agent_namespace, NAMESPACE};
 
 /// The system's one exit-status table (`formation_core::exit`).
 pub use formation_core::Exit;
@@ -47,11 +47,6 @@ pub use formation_core::Exit;
 /// Node name of agent `id` (1-based).
 pub fn agent_node_name(id: usize) -> String {
     format!("agent_{id}")
-}
-
-/// Namespace of agent `id`'s topics.
-pub fn agent_namespace(id: usize) -> String {
-    format!("{NAMESPACE}/agent_{id}")
 }
 
 /// QoS profiles of the topics (table in the module docs).
@@ -374,6 +369,7 @@ pub mod topics {
     use std::marker::PhantomData;
 
     use formation_msgs::rosgraph_msgs::Clock;
+    use formation_msgs::topic_names as names;
     use formation_msgs::{
         AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
     };
@@ -430,56 +426,53 @@ pub mod topics {
 
     impl<M> fmt::Display for Topic<M> {
         fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-            match self.namespace.as_str() {
-                "/" => write!(f, "/{}", self.name),
-                ns => write!(f, "{ns}/{}", self.name),
-            }
+            f.write_str(&names::full(&self.namespace, &self.name))
         }
     }
 
     /// `/formation/agent_I/state` (agent `id`, 1-based), published by the world.
     pub fn agent_state(id: usize) -> Topic<AgentState> {
-        Topic::new(agent_namespace(id), "state", qos::state())
+        Topic::new(agent_namespace(id), names::STATE, qos::state())
     }
 
     /// `/formation/agent_I/neighbors`, published by the world (the sensing/link layer).
     pub fn neighbor_set(id: usize) -> Topic<NeighborSet> {
-        Topic::new(agent_namespace(id), "neighbors", qos::state())
+        Topic::new(agent_namespace(id), names::NEIGHBORS, qos::state())
     }
 
     /// `/formation/agent_I/cmd`, published by agent I. The world's reader keeps the last
     /// [`qos::COMMAND_READER_DEPTH`] samples, so that a burst of bad samples from another
     /// writer cannot displace the valid one before it is taken.
     pub fn control_input(id: usize) -> Topic<ControlInput> {
-        Topic::new(agent_namespace(id), "cmd", qos::state())
+        Topic::new(agent_namespace(id), names::CMD, qos::state())
             .with_reader_qos(qos::latched(qos::COMMAND_READER_DEPTH))
     }
 
     /// `/formation/certificate`, published by the certifier.
     pub fn certificate() -> Topic<Certificate> {
-        Topic::new(NAMESPACE, "certificate", qos::state())
+        Topic::new(NAMESPACE, names::CERTIFICATE, qos::state())
     }
 
     /// `/formation/graph`, published by the world: edges and run metrics, for tools.
     pub fn graph() -> Topic<GraphState> {
-        Topic::new(NAMESPACE, "graph", qos::state())
+        Topic::new(NAMESPACE, names::GRAPH, qos::state())
     }
 
     /// `/formation/status`, published by the world when the run status changes: what agents
     /// and the certifier read to know when the run is over.
     pub fn run_status() -> Topic<RunStatus> {
-        Topic::new(NAMESPACE, "status", qos::state())
+        Topic::new(NAMESPACE, names::STATUS, qos::state())
     }
 
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
-        Topic::new("/", "clock", qos::clock())
+        Topic::new("/", names::CLOCK, qos::clock())
     }
 
     /// `/formation/recorder/progress`, published by the recorder (`recorder_node`): what it
     /// holds, for the lockstep gate of a world started with `--record`.
     pub fn recorder_progress() -> Topic<RecorderProgress> {
-        Topic::new(format!("{NAMESPACE}/recorder"), "progress", qos::state())
+        Topic::new(names::RECORDER_NAMESPACE, names::PROGRESS, qos::state())
     }
 }
 

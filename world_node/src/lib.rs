@@ -9,6 +9,8 @@ pub mod dynamics;
 pub mod edges;
 pub mod generate;
 pub mod grid;
+pub mod mcap;
+pub mod messages;
 pub mod metrics;
 pub mod plot;
 pub mod progress;

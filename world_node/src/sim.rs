@@ -12,6 +12,9 @@ use formation_core::scenario::horizon_problem;
 use formation_core::{MuSource, Scenario};
 use serde::{Deserialize, Serialize};
 
+use formation_msgs::GraphState;
+
+use crate::mcap::McapLog;
 use crate::metrics::{connectivity_every, RunMetrics};
 use crate::progress::{Progress, ProgressMode, TICK_EVERY};
 pub use crate::recorder::Recorder;
@@ -30,6 +33,9 @@ pub struct SimOptions {
     pub force: bool,
     /// How `simulate` shows its progress (default: not at all).
     pub progress: ProgressMode,
+    /// Also record the run as the messages a distributed run carries, in `OUT/run.mcap`
+    /// ([`crate::mcap`]; needs `out_dir`).
+    pub mcap: bool,
 }
 
 /// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
@@ -129,6 +135,7 @@ impl Overrides {
             out_dir,
             force: self.force,
             progress: ProgressMode::Quiet,
+            mcap: false,
         }
     }
 }
@@ -547,6 +554,17 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     };
     let mut metrics = RunMetrics::new(&world, s.radii.d_s, s.radii.r_z);
     let mut inputs = vec![0.0; world.n_agents() * dim];
+    let mut mcap = match (&o.out_dir, o.mcap) {
+        (Some(dir), true) => {
+            // The world node's default prefetch radius, r_s + r_s / 2.
+            let prefetch = 1.5 * s.radii.r_s;
+            let path = dir.join(crate::mcap::MCAP_FILE);
+            let mut log = McapLog::create(&path, world.n_agents(), prefetch, &s.formation_edges)?;
+            log.graph(&world, GraphState::STATUS_RUNNING, "")?;
+            Some(log)
+        }
+        _ => None,
+    };
     let mut stop = None;
     let mut noticed = false;
     let progress = Progress::new(o.progress, "simulate", "steps", settings.steps);
@@ -564,6 +582,15 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
                 if let Some(line) = long_run_notice(k, settings.steps, elapsed) {
                     progress.note(&line);
                 }
+            }
+        }
+        if let Some(log) = mcap.as_mut() {
+            let last = k == settings.steps;
+            if last || k.is_multiple_of(settings.record_every as u64) {
+                log.step(&world, &inputs)?;
+            }
+            if k > 0 && k.is_multiple_of(crate::mcap::GRAPH_EVERY) {
+                log.graph(&world, GraphState::STATUS_RUNNING, "")?;
             }
         }
         if world.step_index() == settings.steps {
@@ -586,6 +613,14 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
     }
     progress.finish(world.step_index());
     recorder.finish().map_err(io)?;
+    if let Some(mut log) = mcap {
+        let (status, reason) = match &stop {
+            None => (GraphState::STATUS_FINISHED, ""),
+            Some(r) => (GraphState::STATUS_ABORTED, r.as_str()),
+        };
+        log.graph(&world, status, reason)?;
+        log.finish()?;
+    }
     let summary = summarize(
         s,
         &settings,

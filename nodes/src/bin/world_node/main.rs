@@ -151,6 +151,10 @@ struct SimulateArgs {
     /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
     #[arg(long)]
     quiet: bool,
+    /// Also write OUT/run.mcap: the run as the messages a distributed lockstep run carries
+    /// (states, neighbour sets, commands, graph, status, /clock), as launch.sh --record does.
+    #[arg(long)]
+    mcap: bool,
 }
 
 fn main() -> ExitCode {
@@ -353,13 +357,15 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     }
     let options = SimOptions {
         progress: ProgressMode::for_stderr(args.quiet),
+        mcap: args.mcap,
         ..args.overrides.options(Some(args.out.clone()))
     };
     match simulate(&scenario, &options) {
         Ok(summary) => {
             print!("{}", summary.report());
+            let mcap = if args.mcap { ", run.mcap" } else { "" };
             println!(
-                "  wrote {}/summary.json and trajectory.csv",
+                "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}",
                 args.out.display()
             );
             if summary.completed {

@@ -28,9 +28,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use formation_core::{Exit, Scenario, Verdict};
-use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
-use formation_msgs::std_msgs::Header;
 use formation_msgs::{
     AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
 };
@@ -42,10 +40,10 @@ use tokio::sync::mpsc;
 use world_node::checkpoint::DEFAULT_CHECKPOINT_EVERY;
 use world_node::checkpoint::{Checkpoint, CheckpointWriter, CHECKPOINT_VERSION};
 use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
-use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
+use world_node::metrics::RunMetrics;
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
-use world_node::{RunSettings, World};
+use world_node::{messages, RunSettings, World};
 
 /// How the world advances: lockstep waits for every agent's command of step k before
 /// integrating (deterministic); real time integrates at a factor with the latest commands held.
@@ -243,13 +241,6 @@ struct Io {
     status_published: Option<u64>,
 }
 
-fn header(t: f64) -> Header {
-    Header {
-        stamp: Time::from_secs_f64(t),
-        frame_id: "world".into(),
-    }
-}
-
 impl Io {
     fn start(
         n: usize,
@@ -338,31 +329,15 @@ impl Io {
         incarnation: u32,
     ) -> Result<(), ros::RosError> {
         let k = world.step_index();
-        let t = world.time();
         for i in 0..world.n_agents() {
-            let state = AgentState {
-                header: header(t),
-                step: k,
+            let state = messages::agent_state(world, i, incarnation);
+            let set = messages::neighbor_set(
+                world,
+                i,
+                self.prefetch_radius,
                 incarnation,
-                id: (i + 1) as u32,
-                position: world.position(i).to_vec(),
-                velocity: world.velocity(i).to_vec(),
-            };
-            let links = world.neighbors(i);
-            world.agents_within(i, self.prefetch_radius, &mut self.within);
-            let mut prefetch: Vec<u32> = self.within.iter().map(|&j| (j + 1) as u32).collect();
-            prefetch.extend(links.iter().map(|l| (l.j + 1) as u32));
-            prefetch.sort_unstable();
-            prefetch.dedup();
-            let set = NeighborSet {
-                header: header(t),
-                step: k,
-                incarnation,
-                id: (i + 1) as u32,
-                neighbors: links.iter().map(|l| (l.j + 1) as u32).collect(),
-                weights: links.iter().map(|l| l.weight).collect(),
-                prefetch,
-            };
+                &mut self.within,
+            );
             // Neighbour set first: the agent then knows whose states to wait for.
             ros::publish(&self.neighbors[i], set).await?;
             ros::publish(&self.states[i], state).await?;
@@ -371,9 +346,7 @@ impl Io {
             // Best effort: a lost clock sample is harmless.
             let _ = self
                 .clock
-                .async_publish(Clock {
-                    clock: Time::from_secs_f64(t),
-                })
+                .async_publish(messages::clock(world.time()))
                 .await;
         }
         Ok(())
@@ -387,49 +360,9 @@ impl Io {
         reason: &str,
         formation: &[(usize, usize)],
     ) -> Result<(), ros::RosError> {
-        let mut g = GraphState {
-            header: header(world.time()),
-            step: world.step_index(),
-            status,
-            reason: reason.to_string(),
-            n_agents: world.n_agents() as u32,
-            connected: connectivity(world) > CONNECTIVITY_TOLERANCE,
-            min_distance: f64::INFINITY,
-            formation_error: 0.0,
-            ..GraphState::default()
-        };
-        for (i, j, w) in world.edges().edges() {
-            g.edge_i.push((i + 1) as u32);
-            g.edge_j.push((j + 1) as u32);
-            g.edge_weight.push(w);
-        }
-        let n = world.n_agents();
-        for i in 0..n {
-            for j in i + 1..n {
-                g.min_distance = g.min_distance.min(world.distance(i, j));
-            }
-        }
-        for &(i, j) in formation {
-            let e: f64 = (0..world.dimension())
-                .map(|d| {
-                    let v = world.position(i)[d]
-                        - world.position(j)[d]
-                        - (world.offset(i)[d] - world.offset(j)[d]);
-                    v * v
-                })
-                .sum::<f64>()
-                .sqrt();
-            g.formation_error = g.formation_error.max(e);
-        }
+        let g = messages::graph_state(world, status, reason, formation);
         if self.last_status != Some(status) {
-            let s = RunStatus {
-                header: g.header.clone(),
-                step: g.step,
-                status,
-                reason: g.reason.clone(),
-                verdict: self.verdict.clone(),
-            };
-            ros::publish(&self.status, s).await?;
+            ros::publish(&self.status, messages::run_status(&g, &self.verdict)).await?;
             self.last_status = Some(status);
             self.status_published = Some(g.step);
         }

@@ -1,0 +1,143 @@
+//! `world_node simulate --mcap FILE`: the in-process run recorded as the messages a
+//! distributed lockstep run carries (`formation_record`, the recorder node's format): per
+//! recorded step each agent's state, neighbour set and command, `/formation/graph` and
+//! `/clock` every [`GRAPH_EVERY`] steps (the world node's defaults), the run status at the
+//! start and the end. Log and publish times are the simulated time: the file plays back at
+//! the run's own pace. There is no certificate in it (simulate does not certify).
+
+use std::path::Path;
+
+use formation_msgs::topic_names::{self as names, agent_namespace, NAMESPACE};
+use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RunStatus};
+use formation_record::{Channel, RecordCounts, Recording};
+
+use crate::messages;
+use crate::sim::SimError;
+use crate::world::World;
+
+/// `/formation/graph` and `/clock` every this many steps (`world_node run`'s defaults).
+pub const GRAPH_EVERY: u64 = 10;
+
+/// The recording of an in-process run.
+pub struct McapLog {
+    rec: Recording,
+    states: Vec<Channel>,
+    neighbors: Vec<Channel>,
+    commands: Vec<Channel>,
+    graph: Channel,
+    status: Channel,
+    clock: Channel,
+    prefetch_radius: f64,
+    formation: Vec<(usize, usize)>,
+    within: Vec<usize>,
+    last_status: Option<u8>,
+}
+
+/// The file name in the run's output folder (as `launch.sh --record` names it).
+pub const MCAP_FILE: &str = "run.mcap";
+
+fn record_error(e: formation_record::RecordError) -> SimError {
+    SimError::Output {
+        path: MCAP_FILE.into(),
+        source: std::io::Error::other(e.to_string()),
+    }
+}
+
+impl McapLog {
+    /// A new recording at `path` for `n` agents; `prefetch_radius` as the world node reports
+    /// it in neighbour sets, `formation` the pairs of E^f (0-based).
+    pub fn create(
+        path: &Path,
+        n: usize,
+        prefetch_radius: f64,
+        formation: &[(usize, usize)],
+    ) -> Result<McapLog, SimError> {
+        let mut rec = Recording::create(path).map_err(record_error)?;
+        let mut per_agent = |leaf: &str| -> Result<Vec<Channel>, SimError> {
+            (1..=n)
+                .map(|id| {
+                    let topic = names::full(&agent_namespace(id), leaf);
+                    match leaf {
+                        names::STATE => rec.channel::<AgentState>(&topic, ""),
+                        names::NEIGHBORS => rec.channel::<NeighborSet>(&topic, ""),
+                        _ => rec.channel::<ControlInput>(&topic, ""),
+                    }
+                    .map_err(record_error)
+                })
+                .collect()
+        };
+        let states = per_agent(names::STATE)?;
+        let neighbors = per_agent(names::NEIGHBORS)?;
+        let commands = per_agent(names::CMD)?;
+        let graph = rec
+            .channel::<GraphState>(&names::full(NAMESPACE, names::GRAPH), "")
+            .map_err(record_error)?;
+        let status = rec
+            .channel::<RunStatus>(&names::full(NAMESPACE, names::STATUS), "")
+            .map_err(record_error)?;
+        let clock = rec
+            .channel::<formation_msgs::rosgraph_msgs::Clock>(&names::full("/", names::CLOCK), "")
+            .map_err(record_error)?;
+        Ok(McapLog {
+            rec,
+            states,
+            neighbors,
+            commands,
+            graph,
+            status,
+            clock,
+            prefetch_radius,
+            formation: formation.to_vec(),
+            within: Vec::new(),
+            last_status: None,
+        })
+    }
+
+    /// The world's current step: every agent's state, neighbour set and command `inputs`
+    /// (agent-major), and the clock when due.
+    pub fn step(&mut self, world: &World, inputs: &[f64]) -> Result<(), SimError> {
+        let t = nanos(world.time());
+        let dim = world.dimension();
+        for i in 0..world.n_agents() {
+            let set = messages::neighbor_set(world, i, self.prefetch_radius, 0, &mut self.within);
+            self.write(self.neighbors[i], &set, t)?;
+            self.write(self.states[i], &messages::agent_state(world, i, 0), t)?;
+            let u = &inputs[i * dim..(i + 1) * dim];
+            self.write(self.commands[i], &messages::command(world, i, u, 0), t)?;
+        }
+        if world.step_index().is_multiple_of(GRAPH_EVERY) {
+            self.write(self.clock, &messages::clock(world.time()), t)?;
+        }
+        Ok(())
+    }
+
+    /// `/formation/graph` with `status`, and `/formation/status` when it changed.
+    pub fn graph(&mut self, world: &World, status: u8, reason: &str) -> Result<(), SimError> {
+        let t = nanos(world.time());
+        let g = messages::graph_state(world, status, reason, &self.formation);
+        if self.last_status != Some(status) {
+            self.write(self.status, &messages::run_status(&g, ""), t)?;
+            self.last_status = Some(status);
+        }
+        self.write(self.graph, &g, t)
+    }
+
+    fn write<M: serde::Serialize + formation_msgs::RosMessage>(
+        &mut self,
+        channel: Channel,
+        message: &M,
+        t: u64,
+    ) -> Result<(), SimError> {
+        self.rec.write(channel, message, t, t).map_err(record_error)
+    }
+
+    /// Writes the summary section and closes the file.
+    pub fn finish(self) -> Result<RecordCounts, SimError> {
+        self.rec.finish().map_err(record_error)
+    }
+}
+
+/// Simulated seconds as nanoseconds (MCAP's time unit).
+fn nanos(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
