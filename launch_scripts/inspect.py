@@ -8,6 +8,7 @@ and the built formation_msgs), in the same network namespace as the system:
     .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
     .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
     .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
+    .venv/bin/python launch_scripts/inspect.py markers --agents N [--certify --scenario-file F]
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
@@ -17,6 +18,11 @@ a final status:
 a certificate from outside the Rust code, for interoperability tests. `inject-commands`
 publishes N forged commands of each kind the world must reject (NaN, 1e300, wrong length,
 wrong id, a step 10^9 ahead) on agent I's cmd topic and waits until they are acknowledged.
+`markers` records /formation/markers (visualization_msgs/MarkerArray), every agent's state and
+/formation/graph until the world's final status and its final markers, and prints them as
+JSON (stamps in nanoseconds); with --certify it first waits until the world publishes them
+all, then publishes the certificate itself (run with launch.sh --no-certifier), so nothing
+of the run is missed.
 
 Exit status: 0 ok, 1 timeout (the wanted nodes/topics/messages did not show up), 2 usage.
 """
@@ -161,8 +167,8 @@ def cmd_echo(node, args):
     return 0
 
 
-def cmd_publish_certificate(node, args):
-    from formation_msgs.msg import Certificate, GraphState
+def make_certificate(args):
+    from formation_msgs.msg import Certificate
 
     msg = Certificate()
     msg.header.frame_id = "rclpy"
@@ -184,6 +190,13 @@ def cmd_publish_certificate(node, args):
     msg.solver_status = "external"
     msg.exit_code = 4 if args.refused else 0  # formation_core::Exit::Refuted
     msg.report_json = json.dumps({"source": "rclpy", "certified": msg.certified, "marker": args.marker})
+    return msg
+
+
+def cmd_publish_certificate(node, args):
+    from formation_msgs.msg import Certificate, GraphState
+
+    msg = make_certificate(args)
     pub = node.create_publisher(Certificate, "/formation/certificate", latched_qos())
     done = []
     node.create_subscription(
@@ -238,6 +251,63 @@ def cmd_inject_commands(node, args):
     return 0 if acked else 1
 
 
+def stamp_ns(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def plain_marker(m):
+    xyz = lambda p: [p.x, p.y, p.z]  # noqa: E731
+    return {
+        "frame": m.header.frame_id,
+        "stamp": stamp_ns(m.header),
+        "ns": m.ns,
+        "id": m.id,
+        "type": m.type,
+        "action": m.action,
+        "position": xyz(m.pose.position),
+        "scale": xyz(m.scale),
+        "color": [m.color.r, m.color.g, m.color.b, m.color.a],
+        "points": [xyz(p) for p in m.points],
+    }
+
+
+def cmd_markers(node, args):
+    from formation_msgs.msg import AgentState, Certificate, GraphState
+    from visualization_msgs.msg import MarkerArray
+
+    arrays, states, graphs = [], {i: {} for i in range(1, args.agents + 1)}, []
+    deep = latched_qos(depth=100_000)
+    node.create_subscription(MarkerArray, "/formation/markers", lambda a: arrays.append(
+        [plain_marker(m) for m in a.markers]), deep)
+    for i in states:
+        node.create_subscription(AgentState, f"/formation/agent_{i}/state", lambda s, i=i: states[i].__setitem__(
+            stamp_ns(s.header), list(s.position)), deep)
+    node.create_subscription(GraphState, "/formation/graph", lambda g: graphs.append({
+        "stamp": stamp_ns(g.header), "status": g.status,
+        "edges": [[int(a), int(b)] for a, b in zip(g.edge_i, g.edge_j)]}), deep)
+    deadline = time.monotonic() + args.timeout
+    topics = ["/formation/markers", "/formation/graph"] + [f"/formation/agent_{i}/state" for i in states]
+    while any(node.count_publishers(t) == 0 for t in topics):
+        if time.monotonic() > deadline:
+            print("the world's publishers did not show up", file=sys.stderr)
+            return 1
+        spin_for(node, 0.05)
+    if args.certify:
+        pub = node.create_publisher(Certificate, "/formation/certificate", latched_qos())
+        pub.publish(make_certificate(args))
+
+    def final_seen():
+        final = [g["stamp"] for g in graphs if g["status"] >= GraphState.STATUS_FINISHED]
+        return final and any(a and a[0]["stamp"] == final[0] for a in arrays)
+
+    while not final_seen() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    out = {"markers": arrays, "states": {str(i): {str(k): v for k, v in s.items()} for i, s in states.items()},
+           "graph": graphs}
+    print(json.dumps(out))
+    return 0 if final_seen() else 1
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait (default 30)")
@@ -257,6 +327,13 @@ def main():
     pc.add_argument("--scenario", default="external")
     pc.add_argument("--scenario-file", help="the scenario file certified (its SHA-256 goes into the message)")
     pc.add_argument("--marker", default="", help="free text copied into report_json")
+    pm = sub.add_parser("markers", help="record the live view with the states and the graph until the run ends")
+    pm.add_argument("--agents", type=int, required=True, help="number of agents")
+    pm.add_argument("--certify", action="store_true", help="publish the certificate once the world publishes")
+    pm.add_argument("--scenario", default="external")
+    pm.add_argument("--scenario-file", help="the scenario file certified (with --certify)")
+    pm.add_argument("--marker", default="", help="free text copied into report_json")
+    pm.add_argument("--refused", action="store_true", help=argparse.SUPPRESS)
     pi = sub.add_parser("inject-commands", help="publish forged commands on an agent's cmd topic")
     pi.add_argument("--agent", type=int, default=1)
     pi.add_argument("--count", type=int, default=10, help="samples of each kind (default 10)")
@@ -274,6 +351,7 @@ def main():
             "echo": cmd_echo,
             "publish-certificate": cmd_publish_certificate,
             "inject-commands": cmd_inject_commands,
+            "markers": cmd_markers,
         }[args.command](node, args)
     except KeyboardInterrupt:
         code = 130

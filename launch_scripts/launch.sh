@@ -9,6 +9,7 @@
 #   launch_scripts/launch.sh --scenario FILE --out DIR [--mode lockstep|realtime] [--isolated]
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
+#       [--markers-every K] [--markers-sensing]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]]
@@ -34,6 +35,8 @@
 #                       world waited for past --step-timeout (frozen, stuck) is killed and
 #                       restarted (world_node run --stall-grace).
 #   --force             let the world write a trajectory.csv above 10 GB.
+#   --markers-every K   the world's live view /formation/markers every K steps (default 10, 0: off);
+#   --markers-sensing   with the sensing circles r_s (README, "Watching a run live").
 #   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
 #                       with 1 while the world runs; an agent (re)joins from the latched state,
 #                       neighbour set and certificate; the world resumes from DIR/checkpoint.0/.1
@@ -74,6 +77,10 @@ while [[ $# -gt 0 ]]; do
     --no-respawn) RESPAWN=0; shift ;;
     --force) WORLD_EXTRA+=(--force); shift ;;
     --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; MAX_RESTARTS="$2"; shift 2 ;;
+    --markers-sensing) WORLD_EXTRA+=(--markers-sensing); shift ;;
+    --markers-every)
+      [[ $# -ge 2 && "$2" =~ ^[0-9]+$ ]] || die "--markers-every: expected an integer >= 0 (0: no markers), got '${2:-}'"
+      WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
     --t-final|--step-timeout|--realtime-factor|--record-every|--startup-timeout|--theta|--dt|--clock-every|--graph-every|--prefetch-margin)
       [[ $# -ge 2 ]] || die "$1 needs a value"; WORLD_EXTRA+=("$1" "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;

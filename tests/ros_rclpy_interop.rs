@@ -13,29 +13,10 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use common::*;
 use serde_json::Value;
-
-fn venv_python() -> Option<PathBuf> {
-    let py = root().join(".venv/bin/python");
-    if py.exists() {
-        return Some(py);
-    }
-    if std::env::var_os("FORMATION_REQUIRE_RCLPY").is_some() {
-        panic!(
-            "FORMATION_REQUIRE_RCLPY is set but {} is missing: run launch_scripts/setup_venv.sh",
-            py.display()
-        );
-    }
-    eprintln!(
-        "SKIPPED: no venv at {} (launch_scripts/setup_venv.sh) and FORMATION_REQUIRE_RCLPY unset",
-        py.display()
-    );
-    None
-}
 
 fn read_code(path: &std::path::Path) -> i32 {
     std::fs::read_to_string(path)

@@ -6,7 +6,8 @@
 //! # Names
 //! Nodes `/formation/world`, `/formation/certifier`, `/formation/agent_I` (I 1-based).
 //! Topics `/formation/agent_I/state`, `/formation/agent_I/cmd`, `/formation/agent_I/neighbors`,
-//! `/formation/certificate`, `/formation/status`, `/formation/graph`, `/clock`.
+//! `/formation/certificate`, `/formation/status`, `/formation/graph`, `/formation/markers`,
+//! `/clock`.
 //!
 //! # QoS per topic (all keep-last 1 on the writer, see [`qos`])
 //! | topic | reliability | durability | why |
@@ -17,6 +18,7 @@
 //! | `certificate` | reliable | transient-local | published once; late joiners must get it |
 //! | `status` | reliable | transient-local | published on every change; the final status (finished/aborted/refused) reaches everyone, late joiners too |
 //! | `graph` | reliable | transient-local | edges and metrics every `--graph-every` steps, for tools |
+//! | `markers` | reliable (never waits) | transient-local | RViz2 and Foxglove subscribe reliable by default (a best-effort writer would not match them); a late viewer gets the latest array; a full send window drops the array instead of slowing the run |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
 
 use std::time::Duration;
@@ -70,6 +72,15 @@ pub mod qos {
             })
             .durability(Durability::TransientLocal)
             .history(History::KeepLast { depth })
+    }
+
+    /// Reliable, transient-local, keep-last 1, and a full send window fails at once: the live
+    /// view (`/formation/markers`) matches RViz2's default reliable subscription, a late
+    /// viewer gets the latest array, and a slow one never holds the world back.
+    pub fn markers() -> QosProfile {
+        latched(1).reliability(Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        })
     }
 
     /// Best-effort, volatile, keep-last 1 (the ROS clock convention).
@@ -359,6 +370,7 @@ pub mod topics {
     use std::marker::PhantomData;
 
     use formation_msgs::rosgraph_msgs::Clock;
+    use formation_msgs::visualization_msgs::MarkerArray;
     use formation_msgs::{
         AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus,
     };
@@ -448,6 +460,12 @@ pub mod topics {
         Topic::new(NAMESPACE, "status", qos::state())
     }
 
+    /// `/formation/markers`, published by the world every `--markers-every` steps and at the
+    /// end: the live view (`world_node::markers`).
+    pub fn markers() -> Topic<MarkerArray> {
+        Topic::new(NAMESPACE, "markers", qos::markers())
+    }
+
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
         Topic::new("/", "clock", qos::clock())
@@ -505,6 +523,11 @@ mod tests {
         assert_eq!(topics::graph().to_string(), "/formation/graph");
         assert_eq!(topics::run_status().to_string(), "/formation/status");
         assert_eq!(topics::clock().to_string(), "/clock");
+        assert_eq!(topics::markers().to_string(), "/formation/markers");
+        assert_eq!(
+            topics::markers().type_name(),
+            "visualization_msgs/msg/MarkerArray"
+        );
         // The type name comes from the message type itself.
         fn type_of<M: RosMessage>(_: &Topic<M>) -> (&'static str, &'static str) {
             (M::PACKAGE, M::NAME)

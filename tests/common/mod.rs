@@ -440,3 +440,23 @@ pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) -> Val
     assert!(a == b, "trajectory.csv differs from world_node simulate's");
     reference
 }
+
+/// The venv's Python (launch_scripts/setup_venv.sh), or None with a printed SKIPPED line;
+/// with `FORMATION_REQUIRE_RCLPY` set (CI) a missing venv fails the test instead.
+pub fn venv_python() -> Option<PathBuf> {
+    let py = root().join(".venv/bin/python");
+    if py.exists() {
+        return Some(py);
+    }
+    if std::env::var_os("FORMATION_REQUIRE_RCLPY").is_some() {
+        panic!(
+            "FORMATION_REQUIRE_RCLPY is set but {} is missing: run launch_scripts/setup_venv.sh",
+            py.display()
+        );
+    }
+    eprintln!(
+        "SKIPPED: no venv at {} (launch_scripts/setup_venv.sh) and FORMATION_REQUIRE_RCLPY unset",
+        py.display()
+    );
+    None
+}

@@ -9,6 +9,7 @@ pub mod dynamics;
 pub mod edges;
 pub mod generate;
 pub mod grid;
+pub mod markers;
 pub mod metrics;
 pub mod plot;
 pub mod recorder;

@@ -2,7 +2,9 @@
 //!
 //! It owns the physics (the library's [`World`]: exact ZOH step, realised theta on the link
 //! weights, hysteresis), publishes every agent's state and neighbour set (the sensing/link
-//! layer), `/clock` and `/formation/graph`, and collects every agent's command.
+//! layer), `/clock`, `/formation/graph` and the live view `/formation/markers`
+//! ([`world_node::markers`], every `--markers-every` steps and at the end; it only reads the
+//! world, so the run is unchanged), and collects every agent's command.
 //!
 //! - **lockstep** (default): publish step k; wait until every agent's command for step k has
 //!   arrived (timeout `--step-timeout`, `--startup-timeout` for step 0); integrate. The inputs
@@ -31,6 +33,7 @@ use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::std_msgs::Header;
+use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
 use formation_ros::cli::{self, BadInput};
 use formation_ros::security::Security;
@@ -40,6 +43,7 @@ use tokio::sync::mpsc;
 use world_node::checkpoint::DEFAULT_CHECKPOINT_EVERY;
 use world_node::checkpoint::{Checkpoint, CheckpointWriter, CHECKPOINT_VERSION};
 use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
+use world_node::markers::{markers, MarkerScene};
 use world_node::metrics::{connectivity, RunMetrics, CONNECTIVITY_TOLERANCE};
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
@@ -100,6 +104,13 @@ pub struct RunArgs {
     /// costs one delivery per process; 10 gives 10 Hz of sim time at dt = 0.01).
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
+    /// Publish the live view /formation/markers (visualization_msgs/MarkerArray, frame
+    /// `world`) every K steps and at the end (0: never).
+    #[arg(long, default_value_t = DEFAULT_MARKERS_EVERY, allow_hyphen_values = true)]
+    markers_every: u64,
+    /// Also draw the sensing circles r_s in the markers.
+    #[arg(long)]
+    markers_sensing: bool,
     /// Write a checkpoint (OUT/checkpoint.0, .1) every K steps (0: never).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_EVERY)]
     checkpoint_every: u64,
@@ -108,6 +119,9 @@ pub struct RunArgs {
     #[arg(long)]
     resume: bool,
 }
+
+/// `--markers-every`: 10 Hz of sim time at dt = 0.01, a few percent of a lockstep step's cost.
+const DEFAULT_MARKERS_EVERY: u64 = 10;
 
 /// After the final status, how long the world waits for the agents to leave (so that reliable
 /// samples still in flight reach them) before its participant goes away.
@@ -174,6 +188,12 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>, Secur
     }
     cli::at_least_one("--graph-every", args.graph_every)?;
     cli::at_least_one("--clock-every", args.clock_every)?;
+    if args.markers_sensing && args.markers_every == 0 {
+        return Err(BadInput::new(
+            "--markers-sensing",
+            "draws into the markers, which --markers-every 0 turns off",
+        ));
+    }
     // Before --out is created: a refused enclave leaves nothing behind.
     let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/world"))?;
     std::fs::create_dir_all(&args.out)
@@ -219,6 +239,7 @@ struct Io {
     /// The certificate's verdict once it arrived (RunStatus.verdict).
     verdict: String,
     clock: Publisher<Clock>,
+    markers: Publisher<MarkerArray>,
     cmd_subs: Vec<tokio::task::JoinHandle<()>>,
     rx: mpsc::UnboundedReceiver<Event>,
     /// Commands that arrived while the world still waited for the certificate (agents may
@@ -254,6 +275,7 @@ impl Io {
         let certificate = ros.publisher(&topics::certificate())?;
         let status = ros.publisher(&topics::run_status())?;
         let clock = ros.publisher(&topics::clock())?;
+        let markers = ros.publisher(&topics::markers())?;
         tokio::task::spawn_local(async move {
             let code = ros::shutdown_signal().await;
             let _ = tx.send(Event::Signal(code));
@@ -268,6 +290,7 @@ impl Io {
             last_status: None,
             verdict: String::new(),
             clock,
+            markers,
             cmd_subs,
             rx,
             backlog: std::collections::VecDeque::new(),
@@ -405,10 +428,12 @@ impl Io {
             certificate,
             status,
             clock,
+            markers,
             ..
         } = self;
         // The endpoints go before the node (a `..` field would only go at the end of scope).
-        drop((states, neighbors, graph, certificate, status, clock));
+        drop((states, neighbors, graph, certificate));
+        drop((status, clock, markers));
         ros.shutdown().await;
     }
 
@@ -550,6 +575,8 @@ async fn run(
         };
     }
     let run_wall = run_started.elapsed().as_secs_f64();
+    run.publish_final_markers().await;
+    let markers = run.marker_log.report(args.markers_every);
     let checkpoints = run.checkpoints.report();
     let incarnation = run.limits.incarnation;
     let Run {
@@ -608,6 +635,7 @@ async fn run(
         "incarnation": incarnation,
         "resumed_at_step": (incarnation > 0).then_some(first_step),
         "checkpoints": checkpoints,
+        "markers": markers,
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
         tracing::warn!("world_run.json not written: {e}");
@@ -657,6 +685,37 @@ struct Run<'a> {
     /// The scenario file's digest, for the checkpoint.
     digest: String,
     checkpoints: CheckpointLog,
+    /// What the live view draws besides the world.
+    scene: MarkerScene,
+    marker_log: MarkerLog,
+}
+
+/// The marker arrays of this incarnation: how many, their cost, the last one's size.
+#[derive(Default)]
+struct MarkerLog {
+    attempts: u64,
+    /// Not sent: the send window was full ([`ros::qos::markers`] never waits).
+    dropped: u64,
+    seconds: f64,
+    /// Of `seconds`, building the arrays (the rest is the publish, which may also run other
+    /// tasks while it awaits).
+    build_seconds: f64,
+    /// CDR size of the final array.
+    final_bytes: Option<usize>,
+}
+
+impl MarkerLog {
+    fn report(&self, every: u64) -> serde_json::Value {
+        let mean_us = |s: f64| 1e6 * s / self.attempts.max(1) as f64;
+        serde_json::json!({
+            "every": every,
+            "published": self.attempts - self.dropped,
+            "dropped": self.dropped,
+            "mean_microseconds": mean_us(self.seconds),
+            "mean_build_microseconds": mean_us(self.build_seconds),
+            "final_bytes": self.final_bytes,
+        })
+    }
 }
 
 /// The checkpoints of this incarnation: where they go, how many, their cost.
@@ -784,6 +843,8 @@ impl<'a> Run<'a> {
             certificate,
             digest: scenario.digest.clone(),
             checkpoints,
+            scene: MarkerScene::new(scenario, args.markers_sensing),
+            marker_log: MarkerLog::default(),
         })
     }
 
@@ -795,6 +856,7 @@ impl<'a> Run<'a> {
             return self.resume().await;
         }
         self.publish_step().await?;
+        self.publish_markers_if_due().await;
         self.publish_graph(GraphState::STATUS_WAITING_FOR_CERTIFICATE)
             .await?;
         let a = self.args;
@@ -818,7 +880,39 @@ impl<'a> Run<'a> {
             ros::publish(&self.io.certificate, c).await.map_err(lost)?;
         }
         self.publish_step().await?;
+        self.publish_markers_if_due().await;
         self.publish_graph(GraphState::STATUS_RUNNING).await
+    }
+
+    /// The live view every `--markers-every` steps (0: never).
+    async fn publish_markers_if_due(&mut self) {
+        let every = self.args.markers_every;
+        if every > 0 && self.world.step_index().is_multiple_of(every) {
+            self.publish_markers().await;
+        }
+    }
+
+    /// The markers of the world now (the first of this incarnation clears the view); an
+    /// array the send window has no room for is dropped and counted, never waited for.
+    async fn publish_markers(&mut self) -> MarkerArray {
+        let started = Instant::now();
+        let log = &mut self.marker_log;
+        let array = markers(&self.world, &self.scene, log.attempts == 0);
+        log.build_seconds += started.elapsed().as_secs_f64();
+        if self.io.markers.async_publish(array.clone()).await.is_err() {
+            log.dropped += 1;
+        }
+        log.attempts += 1;
+        log.seconds += started.elapsed().as_secs_f64();
+        array
+    }
+
+    /// The final markers, when markers are on; records their size.
+    async fn publish_final_markers(&mut self) {
+        if self.args.markers_every > 0 {
+            let array = self.publish_markers().await;
+            self.marker_log.final_bytes = ros::wire::to_hex(&array).ok().map(|h| h.len() / 2);
+        }
     }
 
     async fn publish_step(&mut self) -> Result<(), Stop> {
@@ -1002,6 +1096,7 @@ impl<'a> Run<'a> {
             self.checkpoint_if_due();
             if self.published != Some(k) {
                 self.publish_step().await?;
+                self.publish_markers_if_due().await;
                 self.publish_graph_if_due().await?;
             }
             let timeout = if k == self.first_step {
@@ -1060,6 +1155,7 @@ impl<'a> Run<'a> {
             // Publish the new state at once: the agents have the whole period to answer it
             // before the next step takes the latest commands.
             self.publish_step().await?;
+            self.publish_markers_if_due().await;
             self.publish_graph_if_due().await?;
             let due = start + period.mul_f64((self.world.step_index() - first_step) as f64);
             if tokio::time::Instant::now() > due {

@@ -1,0 +1,409 @@
+//! The live view: the world as a `visualization_msgs/MarkerArray` (RViz2, Foxglove), built
+//! by a pure function of the world and the scenario; `world_node run` only publishes it.
+//!
+//! Namespaces and ids are fixed, so each array replaces the last one in place: agent I is
+//! id I in `agents`, `safety` and `sensing`; the three edge kinds are ids 0, 1, 2 of
+//! `edges` (an empty kind is sent as DELETE); the first array of a run starts with a
+//! DELETEALL, so nothing of an earlier run stays on screen.
+//!
+//! | ns | what | shape | colour |
+//! |---|---|---|---|
+//! | `agents` | body, radius r_a (Fig. 2) | disc (sphere in 3-D) | blue |
+//! | `safety` | radius d_s / 2 around each agent: two regions overlap iff \|x_ij\| < d_s (Problem 1's safety) | translucent disc | red |
+//! | `sensing` | radius r_s (optional) | faint disc | grey |
+//! | `edges` 0 | edges of E(t) in E^f | lines | green |
+//! | `edges` 1 | other edges of E(t0) | lines | light grey |
+//! | `edges` 2 | edges added after t0 (weight 1) | lines | orange |
+//! | `ghost` | the desired formation x_i = c + tau_i - mean(tau), c the centroid | translucent discs | lavender |
+//! | `ghost_edges` | E^f of the ghost | translucent lines | lavender |
+//!
+//! Positions use the first three coordinates (z = 0 in 2-D, y = z = 0 in 1-D).
+
+use formation_core::Scenario;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::geometry_msgs::{Point, Pose, Quaternion, Vector3};
+use formation_msgs::std_msgs::{ColorRGBA, Header};
+use formation_msgs::visualization_msgs::{Marker, MarkerArray};
+
+use crate::World;
+
+/// The frame every marker is in.
+pub const FRAME: &str = "world";
+
+/// Edge kinds, the ids of their `edges` markers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EdgeKind {
+    /// In E^f (Assumption 2: E^f is a subset of E(t0)).
+    Formation = 0,
+    /// In E(t0), not in E^f.
+    Initial = 1,
+    /// Not in E(t0): added by the hysteresis after t0 (weight 1).
+    Added = 2,
+}
+
+impl EdgeKind {
+    pub const ALL: [EdgeKind; 3] = [EdgeKind::Formation, EdgeKind::Initial, EdgeKind::Added];
+
+    pub fn color(self) -> ColorRGBA {
+        match self {
+            EdgeKind::Formation => rgba(0.1, 0.75, 0.2, 1.0),
+            EdgeKind::Initial => rgba(0.7, 0.7, 0.7, 1.0),
+            EdgeKind::Added => rgba(1.0, 0.55, 0.0, 1.0),
+        }
+    }
+}
+
+pub const AGENT_COLOR: ColorRGBA = rgba(0.15, 0.35, 1.0, 1.0);
+pub const SAFETY_COLOR: ColorRGBA = rgba(1.0, 0.2, 0.2, 0.25);
+pub const SENSING_COLOR: ColorRGBA = rgba(0.5, 0.5, 0.5, 0.06);
+pub const GHOST_COLOR: ColorRGBA = rgba(0.6, 0.55, 1.0, 0.35);
+
+const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
+    ColorRGBA { r, g, b, a }
+}
+
+/// Thickness of the discs in 2-D (m) and width of the lines, as fractions of r_a.
+const DISC_HEIGHT: f64 = 0.05;
+const LINE_WIDTH: f64 = 0.08;
+
+/// What the markers need of the scenario besides the world: radii, E(t0), what to draw.
+#[derive(Clone, Debug)]
+pub struct MarkerScene {
+    pub r_a: f64,
+    pub d_s: f64,
+    pub r_s: f64,
+    pub dimension: usize,
+    /// E(t0) as (i, j), i < j, sorted.
+    pub initial_edges: Vec<(usize, usize)>,
+    /// Draw the sensing circles r_s.
+    pub sensing: bool,
+}
+
+impl MarkerScene {
+    pub fn new(s: &Scenario, sensing: bool) -> MarkerScene {
+        let mut initial_edges: Vec<(usize, usize)> = s
+            .edges
+            .iter()
+            .map(|e| (e.i.min(e.j), e.i.max(e.j)))
+            .collect();
+        initial_edges.sort_unstable();
+        MarkerScene {
+            r_a: s.radii.r_a,
+            d_s: s.radii.d_s,
+            r_s: s.radii.r_s,
+            dimension: s.dimension,
+            initial_edges,
+            sensing,
+        }
+    }
+
+    /// The kind of the current edge (i, j), i < j.
+    pub fn kind(&self, world: &World, i: usize, j: usize) -> EdgeKind {
+        if world.is_formation_pair(i, j) {
+            EdgeKind::Formation
+        } else if self.initial_edges.binary_search(&(i, j)).is_ok() {
+            EdgeKind::Initial
+        } else {
+            EdgeKind::Added
+        }
+    }
+}
+
+/// The markers of the world now; `first` (the run's first array) prepends a DELETEALL.
+pub fn markers(world: &World, scene: &MarkerScene, first: bool) -> MarkerArray {
+    let header = Header {
+        stamp: Time::from_secs_f64(world.time()),
+        frame_id: FRAME.to_string(),
+    };
+    let base = Marker {
+        header,
+        pose: Pose {
+            orientation: Quaternion {
+                w: 1.0,
+                ..Quaternion::default()
+            },
+            ..Pose::default()
+        },
+        ..Marker::default()
+    };
+    let mut out = Vec::with_capacity(4 * world.n_agents() + 5);
+    if first {
+        out.push(Marker {
+            action: Marker::DELETEALL,
+            ..base.clone()
+        });
+    }
+    let points: Vec<Point> = (0..world.n_agents())
+        .map(|i| point(world.position(i)))
+        .collect();
+    let h = DISC_HEIGHT * scene.r_a;
+    discs(
+        &mut out,
+        &base,
+        scene,
+        "agents",
+        &points,
+        scene.r_a,
+        h,
+        AGENT_COLOR,
+    );
+    let below = |p: &Point, dz: f64| Point { z: p.z - dz, ..*p };
+    let lower: Vec<Point> = points.iter().map(|p| below(p, h)).collect();
+    discs(
+        &mut out,
+        &base,
+        scene,
+        "safety",
+        &lower,
+        scene.d_s / 2.0,
+        h,
+        SAFETY_COLOR,
+    );
+    if scene.sensing {
+        let lowest: Vec<Point> = points.iter().map(|p| below(p, 2.0 * h)).collect();
+        discs(
+            &mut out,
+            &base,
+            scene,
+            "sensing",
+            &lowest,
+            scene.r_s,
+            h,
+            SENSING_COLOR,
+        );
+    }
+    edges(&mut out, &base, world, scene, &points);
+    ghost(&mut out, &base, world, scene);
+    MarkerArray { markers: out }
+}
+
+/// The first three coordinates of `x` (missing ones 0).
+fn point(x: &[f64]) -> Point {
+    let c = |k: usize| x.get(k).copied().unwrap_or(0.0);
+    Point {
+        x: c(0),
+        y: c(1),
+        z: c(2),
+    }
+}
+
+/// One disc (2-D: flat cylinder; else sphere) of `radius` per point, ids 1..=N in `ns`.
+#[allow(clippy::too_many_arguments)]
+fn discs(
+    out: &mut Vec<Marker>,
+    base: &Marker,
+    scene: &MarkerScene,
+    ns: &str,
+    at: &[Point],
+    radius: f64,
+    height: f64,
+    color: ColorRGBA,
+) {
+    let flat = scene.dimension <= 2;
+    let (kind, z) = if flat {
+        (Marker::CYLINDER, height)
+    } else {
+        (Marker::SPHERE, 2.0 * radius)
+    };
+    for (i, p) in at.iter().enumerate() {
+        let mut m = base.clone();
+        m.ns = ns.to_string();
+        m.id = (i + 1) as i32;
+        m.r#type = kind;
+        m.pose.position = p.clone();
+        m.scale = Vector3 {
+            x: 2.0 * radius,
+            y: 2.0 * radius,
+            z,
+        };
+        m.color = color.clone();
+        out.push(m);
+    }
+}
+
+/// One LINE_LIST per edge kind (ids 0, 1, 2 of `edges`); an empty kind is a DELETE.
+fn edges(out: &mut Vec<Marker>, base: &Marker, world: &World, scene: &MarkerScene, at: &[Point]) {
+    let mut lists: [Vec<Point>; 3] = Default::default();
+    for (i, j, _) in world.edges().edges() {
+        let list = &mut lists[scene.kind(world, i, j) as usize];
+        list.push(at[i].clone());
+        list.push(at[j].clone());
+    }
+    for (kind, points) in EdgeKind::ALL.into_iter().zip(lists) {
+        out.push(line_list(
+            base,
+            "edges",
+            kind as i32,
+            points,
+            kind.color(),
+            scene,
+        ));
+    }
+}
+
+fn line_list(
+    base: &Marker,
+    ns: &str,
+    id: i32,
+    points: Vec<Point>,
+    color: ColorRGBA,
+    scene: &MarkerScene,
+) -> Marker {
+    let mut m = base.clone();
+    m.ns = ns.to_string();
+    m.id = id;
+    m.r#type = Marker::LINE_LIST;
+    m.action = if points.is_empty() {
+        Marker::DELETE
+    } else {
+        Marker::ADD
+    };
+    m.points = points;
+    m.scale.x = LINE_WIDTH * scene.r_a;
+    m.color = color;
+    m
+}
+
+/// The desired formation around the centroid: x_i* = c + tau_i - mean(tau), where E^f's
+/// formation error |x_ij - tau_ij| (Problem 1) is zero; the agents cover it at convergence.
+pub fn ghost_positions(world: &World) -> Vec<Point> {
+    let (n, dim) = (world.n_agents(), world.dimension());
+    let mut shift = vec![0.0; dim];
+    for i in 0..n {
+        for (d, s) in shift.iter_mut().enumerate() {
+            *s += (world.position(i)[d] - world.offset(i)[d]) / n as f64;
+        }
+    }
+    (0..n)
+        .map(|i| {
+            let x: Vec<f64> = (0..dim).map(|d| shift[d] + world.offset(i)[d]).collect();
+            point(&x)
+        })
+        .collect()
+}
+
+fn ghost(out: &mut Vec<Marker>, base: &Marker, world: &World, scene: &MarkerScene) {
+    let at = ghost_positions(world);
+    let h = DISC_HEIGHT * scene.r_a;
+    discs(out, base, scene, "ghost", &at, scene.r_a, h, GHOST_COLOR);
+    let points = world
+        .formation_edges()
+        .iter()
+        .flat_map(|&(i, j)| [at[i].clone(), at[j].clone()])
+        .collect();
+    out.push(line_list(
+        base,
+        "ghost_edges",
+        0,
+        points,
+        GHOST_COLOR,
+        scene,
+    ));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example2() -> Scenario {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/example2.toml");
+        Scenario::load(std::path::Path::new(path)).unwrap()
+    }
+
+    fn world(s: &Scenario) -> World {
+        World::new(s, &s.theta)
+    }
+
+    fn find<'a>(a: &'a MarkerArray, ns: &str, id: i32) -> &'a Marker {
+        a.markers
+            .iter()
+            .find(|m| m.ns == ns && m.id == id)
+            .unwrap_or_else(|| panic!("no marker {ns}/{id}"))
+    }
+
+    #[test]
+    fn counts_ids_and_frame() {
+        let s = example2();
+        let w = world(&s);
+        let a = markers(&w, &MarkerScene::new(&s, false), false);
+        // 6 agents, 6 safety regions, 3 edge kinds, 6 ghosts, 1 ghost edge list.
+        assert_eq!(a.markers.len(), 6 + 6 + 3 + 6 + 1);
+        assert!(a.markers.iter().all(|m| m.header.frame_id == "world"));
+        assert!(a.markers.iter().all(|m| m.pose.orientation.w == 1.0));
+        for i in 1..=6 {
+            let m = find(&a, "agents", i);
+            assert_eq!(m.r#type, Marker::CYLINDER);
+            assert_eq!(m.pose.position.x, w.position(i as usize - 1)[0]);
+            assert_eq!(m.pose.position.y, w.position(i as usize - 1)[1]);
+            assert_eq!((m.pose.position.z, m.scale.x), (0.0, 1.5));
+            assert_eq!(find(&a, "safety", i).scale.x, s.radii.d_s);
+        }
+        let with_sensing = markers(&w, &MarkerScene::new(&s, true), true);
+        assert_eq!(with_sensing.markers.len(), a.markers.len() + 6 + 1);
+        assert_eq!(with_sensing.markers[0].action, Marker::DELETEALL);
+        assert_eq!(find(&with_sensing, "sensing", 3).scale.x, 2.0 * s.radii.r_s);
+    }
+
+    /// The same world gives the same (ns, id) list whatever the step: RViz replaces in place.
+    #[test]
+    fn ids_are_stable_and_unique() {
+        let s = example2();
+        let mut w = world(&s);
+        let scene = MarkerScene::new(&s, true);
+        let ids = |a: &MarkerArray| -> Vec<(String, i32)> {
+            a.markers.iter().map(|m| (m.ns.clone(), m.id)).collect()
+        };
+        let before = ids(&markers(&w, &scene, false));
+        let mut set = before.clone();
+        set.sort();
+        set.dedup();
+        assert_eq!(set.len(), before.len(), "duplicate (ns, id)");
+        w.step(&[0.1; 12]);
+        assert_eq!(ids(&markers(&w, &scene, false)), before);
+    }
+
+    #[test]
+    fn edges_are_coloured_by_kind() {
+        let s = example2();
+        let w = world(&s);
+        let mut scene = MarkerScene::new(&s, false);
+        assert_eq!(scene.initial_edges.len(), 5);
+        let a = markers(&w, &scene, false);
+        let f = find(&a, "edges", 0);
+        assert_eq!((f.action, f.points.len()), (Marker::ADD, 10));
+        assert_eq!(f.color, EdgeKind::Formation.color());
+        assert_eq!(find(&a, "edges", 1).action, Marker::DELETE);
+        assert_eq!(find(&a, "edges", 2).action, Marker::DELETE);
+        // Edge 1-2 of a world whose E^f is empty: an initial edge; not in E(t0): added.
+        let mut s2 = s.clone();
+        s2.formation_edges.clear();
+        let w2 = world(&s2);
+        let a2 = markers(&w2, &scene, false);
+        assert_eq!(find(&a2, "edges", 1).points.len(), 10);
+        assert_eq!(find(&a2, "edges", 1).color, EdgeKind::Initial.color());
+        scene.initial_edges.retain(|&e| e != (0, 1));
+        let a3 = markers(&w2, &scene, false);
+        let added = find(&a3, "edges", 2);
+        assert_eq!(
+            added.points,
+            vec![point(w.position(0)), point(w.position(1))]
+        );
+        assert_eq!(added.color, EdgeKind::Added.color());
+        let colors: Vec<ColorRGBA> = EdgeKind::ALL.iter().map(|k| k.color()).collect();
+        assert!(colors[0] != colors[1] && colors[1] != colors[2] && colors[0] != colors[2]);
+    }
+
+    /// The ghost keeps the offsets tau_i and the agents' centroid.
+    #[test]
+    fn ghost_is_the_formation_around_the_centroid() {
+        let s = example2();
+        let w = world(&s);
+        let g = ghost_positions(&w);
+        let mean = |f: &dyn Fn(usize) -> f64| (0..6).map(f).sum::<f64>() / 6.0;
+        let cx = mean(&|i| w.position(i)[0]);
+        assert!((mean(&|i| g[i].x) - cx).abs() < 1e-12);
+        let d = (g[0].x - g[1].x) - (w.offset(0)[0] - w.offset(1)[0]);
+        assert!(d.abs() < 1e-12);
+        assert!(g.iter().all(|p| p.z == 0.0));
+    }
+}
