@@ -151,6 +151,12 @@ fn assert_counts(rec: &Value, context: &str) {
         serde_json::json!([true, true]),
         "{context}"
     );
+    // The live view: never waited for (a full send window drops an array), so at least one.
+    assert!(count(rec, "/formation/markers") >= 1, "{context}");
+    assert_eq!(
+        rec["topics"]["/formation/markers"]["schema"],
+        "visualization_msgs/msg/MarkerArray"
+    );
     let clock = count(rec, "/clock");
     assert!(
         (1..=STEPS / 10 + 1).contains(&clock),

@@ -120,6 +120,7 @@ pub mod topic_names {
     pub const CERTIFICATE: &str = "certificate";
     pub const GRAPH: &str = "graph";
     pub const STATUS: &str = "status";
+    pub const MARKERS: &str = "markers";
     /// Under `/` (the ROS convention).
     pub const CLOCK: &str = "clock";
     /// Under [`RECORDER_NAMESPACE`].

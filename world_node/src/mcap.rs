@@ -1,16 +1,18 @@
 //! `world_node simulate --mcap FILE`: the in-process run recorded as the messages a
 //! distributed lockstep run carries (`formation_record`, the recorder node's format): per
-//! recorded step each agent's state, neighbour set and command, `/formation/graph` and
-//! `/clock` every [`GRAPH_EVERY`] steps (the world node's defaults), the run status at the
-//! start and the end. Log and publish times are the simulated time: the file plays back at
+//! recorded step each agent's state, neighbour set and command, `/formation/graph`,
+//! `/formation/markers` and `/clock` every [`GRAPH_EVERY`] steps (the world node's defaults),
+//! the run status at the start and the end. Log and publish times are the simulated time: the file plays back at
 //! the run's own pace. There is no certificate in it (simulate does not certify).
 
 use std::path::Path;
 
 use formation_msgs::topic_names::{self as names, agent_namespace, NAMESPACE};
+use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RunStatus};
 use formation_record::{Channel, RecordCounts, Recording};
 
+use crate::markers::{markers, MarkerScene};
 use crate::messages;
 use crate::sim::SimError;
 use crate::world::World;
@@ -27,6 +29,8 @@ pub struct McapLog {
     graph: Channel,
     status: Channel,
     clock: Channel,
+    markers: Channel,
+    scene: MarkerScene,
     prefetch_radius: f64,
     formation: Vec<(usize, usize)>,
     within: Vec<usize>,
@@ -48,10 +52,10 @@ impl McapLog {
     /// it in neighbour sets, `formation` the pairs of E^f (0-based).
     pub fn create(
         path: &Path,
-        n: usize,
+        scenario: &formation_core::Scenario,
         prefetch_radius: f64,
-        formation: &[(usize, usize)],
     ) -> Result<McapLog, SimError> {
+        let n = scenario.n_agents();
         let mut rec = Recording::create(path).map_err(record_error)?;
         let mut per_agent = |leaf: &str| -> Result<Vec<Channel>, SimError> {
             (1..=n)
@@ -78,6 +82,9 @@ impl McapLog {
         let clock = rec
             .channel::<formation_msgs::rosgraph_msgs::Clock>(&names::full("/", names::CLOCK), "")
             .map_err(record_error)?;
+        let markers = rec
+            .channel::<MarkerArray>(&names::full(NAMESPACE, names::MARKERS), "")
+            .map_err(record_error)?;
         Ok(McapLog {
             rec,
             states,
@@ -86,8 +93,10 @@ impl McapLog {
             graph,
             status,
             clock,
+            markers,
+            scene: MarkerScene::new(scenario, false),
             prefetch_radius,
-            formation: formation.to_vec(),
+            formation: scenario.formation_edges.clone(),
             within: Vec::new(),
             last_status: None,
         })
@@ -111,9 +120,12 @@ impl McapLog {
         Ok(())
     }
 
-    /// `/formation/graph` with `status`, and `/formation/status` when it changed.
+    /// `/formation/graph` with `status`, `/formation/status` when it changed, and the
+    /// markers (the first array clears the view, as the world node's does).
     pub fn graph(&mut self, world: &World, status: u8, reason: &str) -> Result<(), SimError> {
         let t = nanos(world.time());
+        let first = self.last_status.is_none();
+        self.write(self.markers, &markers(world, &self.scene, first), t)?;
         let g = messages::graph_state(world, status, reason, &self.formation);
         if self.last_status != Some(status) {
             self.write(self.status, &messages::run_status(&g, ""), t)?;

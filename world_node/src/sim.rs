@@ -559,7 +559,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
             // The world node's default prefetch radius, r_s + r_s / 2.
             let prefetch = 1.5 * s.radii.r_s;
             let path = dir.join(crate::mcap::MCAP_FILE);
-            let mut log = McapLog::create(&path, world.n_agents(), prefetch, &s.formation_edges)?;
+            let mut log = McapLog::create(&path, s, prefetch)?;
             log.graph(&world, GraphState::STATUS_RUNNING, "")?;
             Some(log)
         }

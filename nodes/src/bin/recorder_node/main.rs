@@ -3,7 +3,7 @@
 //!
 //! It subscribes like any other ROS tool to every topic of the run (from the topic table,
 //! `formation_ros::topics`: each agent's state, neighbour set and command, the certificate,
-//! the graph, the status, `/clock`), so it also records what another process (an rclpy tool)
+//! the graph, the status, the markers, `/clock`), so it also records what another process (an rclpy tool)
 //! publishes there, and writes every sample into an MCAP file as `ros2 bag record -s mcap`
 //! would (`formation_record`): receive time as log time, the writer's source timestamp as
 //! publish time. After every sample that completes a step it publishes what it holds on
@@ -195,6 +195,7 @@ fn subscribe_all(
             status: m.status,
         })
     })?);
+    tasks.push(record(ros, rec, topics::markers(), tx, |_| None)?);
     tasks.push(record(ros, rec, topics::clock(), tx, |_| None)?);
     Ok(tasks)
 }
