@@ -12,7 +12,7 @@
 #       [--markers-every K] [--markers-sensing]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
-#       [--secure [--keystore DIR]] [--record]
+#       [--secure [--keystore DIR]] [--record] [--quiet]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -29,6 +29,8 @@
 #                schemas, CDR messages, as `ros2 bag record -s mcap`); in lockstep the world
 #                waits for the recorder before each step, so the recording misses nothing.
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
+#   --quiet      no progress on stderr (default: the world's latest progress line, steps, rate
+#                and ETA, redrawn in place on a terminal, else printed every 5 s).
 #   --no-build   do not run `cargo build --release` first.
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
 #                       rclpy publisher in the interoperability test).
@@ -59,7 +61,7 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0
+RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -73,6 +75,7 @@ while [[ $# -gt 0 ]]; do
     --allow-uncertified) ALLOW=1; shift ;;
     --secure) SECURE=1; shift ;;
     --record) RECORD=1; shift ;;
+    --quiet) QUIET=1; shift ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
@@ -345,10 +348,24 @@ for ((i = 1; i <= N; i++)); do
 done
 PROCS=${#NAMES[@]}
 
+# Progress: the world logs a line "world: k/K steps (p%), rate, ETA" every 5 s; show the
+# latest one (looked up every second), in place on a terminal, else when it changes.
+SHOWN_PROGRESS=""
+show_progress() {
+  [[ $QUIET -eq 0 ]] || return 0
+  local line
+  line="$(grep -ao 'world: [0-9]*/[0-9]* steps.*' "$OUT/logs/world.log" 2>/dev/null | tail -n 1)"
+  [[ -n "$line" && "$line" != "$SHOWN_PROGRESS" ]] || return 0
+  SHOWN_PROGRESS="$line"
+  if [[ -t 2 ]]; then printf '\r\033[Klaunch.sh: %s' "$line" >&2; else echo "launch.sh: $line" >&2; fi
+}
+end_progress() { [[ -n "$SHOWN_PROGRESS" && -t 2 ]] && printf '\n' >&2; return 0; }
+
 # Wait for the world (it ends the run and names a lost agent and step itself).
 DEADLINE=$(( $(date +%s) + TIMEOUT ))
 TIMED_OUT=0
 CERT_DIED=0
+POLLS=0
 LINGER_CUT=0
 while [[ $INTERRUPTED -eq 0 ]]; do
   reap
@@ -369,6 +386,7 @@ while [[ $INTERRUPTED -eq 0 ]]; do
     stop_all 5
     break
   fi
+  (( ++POLLS % 5 == 0 )) && show_progress
   if [[ $(date +%s) -ge $DEADLINE ]]; then
     echo "launch.sh: --timeout $TIMEOUT s expired; stopping all processes" >&2
     TIMED_OUT=1
@@ -377,6 +395,7 @@ while [[ $INTERRUPTED -eq 0 ]]; do
   fi
   sleep 0.2
 done
+end_progress
 # The others leave on the world's final status; give them a moment, then stop them.
 for ((t = 0; t < 100; t++)); do
   reap

@@ -538,6 +538,16 @@ pub fn certify(
     scenario: &Scenario,
     options: &CertifyOptions,
 ) -> Result<CertificateReport, CertifyError> {
+    certify_observed(scenario, options, &|_| {})
+}
+
+/// [`certify`], telling `stage` what it starts (sampling, level 0, the hierarchy) for a
+/// progress display (`certifier_node certify` draws it; the node logs it).
+pub fn certify_observed(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    stage: &dyn Fn(&str),
+) -> Result<CertificateReport, CertifyError> {
     let InputPlan {
         formulation,
         d_p,
@@ -579,6 +589,10 @@ pub fn certify(
     let lhat_grounded =
         grounded.then(|| reduced_laplacian(scenario, BasisKind::Grounded { node: ground }));
     let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
+    stage(&format!(
+        "sampling Omega ({} points, {} refined)",
+        budget.samples, budget.starts
+    ));
     let (verdict_min, upper) = sample_omega(scenario, budget, lhat_grounded.as_ref());
     let sampling_seconds = t_sample.elapsed().as_secs_f64();
     let witness = witness_of(scenario, &verdict_min, options.witness_tol, &mut notes);
@@ -586,6 +600,7 @@ pub fn certify(
     // ---- Level 0: the SDPs as configured.
     let start = Instant::now();
     let cpu_start = sdp::thread_cpu_seconds();
+    stage(&format!("level 0: the {} SDPs", formulation.name()));
     let level0 = solve_level0(scenario, options, formulation, ground, d_p, d_r)?;
     let theorem1 =
         formulation == Formulation::Paper && accepted(&level0.main.sol, &level0.main.ver, tol);
@@ -612,6 +627,13 @@ pub fn certify(
         // Decided, or no certificate can exist (the bound is below the sampled value): only
         // the same-degree rungs, and only when the bound may be a sparsity restriction's loss.
         rungs.retain(|r| r.half_r == d_r && loose);
+    }
+    if !rungs.is_empty() {
+        stage(&format!(
+            "hierarchy: up to {} more margin programs within {} s",
+            rungs.len(),
+            options.escalation_seconds
+        ));
     }
     let program = escalation::MarginProgram {
         lhat: &level0.margin_lhat,

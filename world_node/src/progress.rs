@@ -1,5 +1,6 @@
 //! Progress of long work (`simulate`, `sweep`): a bar with rate and ETA when stderr is a
-//! terminal (indicatif), else a plain line every [`LINE_SECONDS`], nothing with `--quiet`.
+//! terminal (indicatif), else a plain line every [`LINE_SECONDS`], nothing with `--quiet`;
+//! work in stages of unknown length (`certifier_node certify`): [`Stages`].
 //! Callers report every [`TICK_EVERY`] steps or so, so the hot loop pays one comparison a
 //! step; the bar and the lines are behind a mutex (sweeps report from many threads).
 
@@ -157,6 +158,60 @@ impl Progress {
     }
 }
 
+/// The plain line of a stage: `label: what (at 1.2 s)`.
+pub fn stage_line(label: &str, what: &str, elapsed: f64) -> String {
+    format!("{label}: {what} (at {elapsed:.1} s)")
+}
+
+/// Progress of work in named stages of unknown length (`certifier_node certify`): a spinner
+/// with the stage and the elapsed time on a terminal, a line per stage otherwise.
+pub struct Stages {
+    mode: ProgressMode,
+    label: String,
+    started: Instant,
+    spinner: Option<ProgressBar>,
+}
+
+impl Stages {
+    pub fn new(mode: ProgressMode, label: &str) -> Stages {
+        let spinner = (mode == ProgressMode::Bar).then(|| {
+            let s = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            if let Ok(style) =
+                ProgressStyle::with_template(&format!("{label} {{spinner}} {{msg}} ({{elapsed}})"))
+            {
+                s.set_style(style);
+            }
+            s.enable_steady_tick(Duration::from_millis(200));
+            s
+        });
+        Stages {
+            mode,
+            label: label.into(),
+            started: Instant::now(),
+            spinner,
+        }
+    }
+
+    /// The work enters stage `what`.
+    pub fn begin(&self, what: &str) {
+        match (&self.spinner, self.mode) {
+            (Some(s), _) => s.set_message(what.to_string()),
+            (None, ProgressMode::Lines) => {
+                let elapsed = self.started.elapsed().as_secs_f64();
+                eprintln!("{}", stage_line(&self.label, what, elapsed));
+            }
+            _ => {}
+        }
+    }
+
+    /// The work is done: the spinner is cleared.
+    pub fn finish(&self) {
+        if let Some(s) = &self.spinner {
+            s.finish_and_clear();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,6 +242,14 @@ mod tests {
         assert_eq!(
             plain_line("simulate", "steps", 0, 10, 0.0),
             "simulate: 0/10 steps (0%), 0.00 steps/s, ETA -"
+        );
+    }
+
+    #[test]
+    fn a_stage_line_names_the_stage_and_when_it_began() {
+        assert_eq!(
+            stage_line("certify", "level 0: the structured SDPs", 1.25),
+            "certify: level 0: the structured SDPs (at 1.2 s)"
         );
     }
 }

@@ -9,10 +9,11 @@ use certifier_node::basis::BasisKind;
 use certifier_node::bench::{bench_one, run_bench};
 use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
-use certifier_node::{certify, CertifyOptions, Formulation, StructuredMargin};
+use certifier_node::{certify_observed, CertifyOptions, Formulation, StructuredMargin};
 use clap::{Parser, Subcommand, ValueEnum};
 use formation_core::exit::Process;
 use formation_core::Scenario;
+use world_node::progress::{ProgressMode, Stages};
 
 mod run;
 
@@ -129,6 +130,10 @@ enum Cmd {
         /// Show Clarabel's iteration log.
         #[arg(long)]
         verbose: bool,
+        /// No progress on stderr (default: a spinner with the stage on a terminal, else a
+        /// line per stage: sampling, level 0, the hierarchy).
+        #[arg(long)]
+        quiet: bool,
     },
     /// Print the synthetic ring scenario of size N (scenarios/ring50_certify.toml is N = 50).
     GenerateRing {
@@ -186,6 +191,7 @@ fn main() -> ExitCode {
             tol,
             json,
             verbose,
+            quiet,
         } => {
             let s = match Scenario::load(&scenario) {
                 Ok(s) => s,
@@ -230,7 +236,10 @@ fn main() -> ExitCode {
                 }
                 options.ground_node = Some(g - 1);
             }
-            let report = match certify(&s, &options) {
+            let stages = Stages::new(ProgressMode::for_stderr(quiet), "certify");
+            let outcome = certify_observed(&s, &options, &|what| stages.begin(what));
+            stages.finish();
+            let report = match outcome {
                 Ok(r) => r,
                 Err(certifier_node::CertifyError::BadInput { field, reason }) => {
                     return bad_input(&field, &reason)

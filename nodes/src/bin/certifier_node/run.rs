@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use certifier_node::{certify, CertificateReport, CertifyOptions, Verdict};
+use certifier_node::{certify_observed, CertificateReport, CertifyOptions, Verdict};
 use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
@@ -146,7 +146,11 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     let started = Instant::now();
     // The SDP is CPU-bound: off the event loop, so signals are still handled.
     let digest = scenario.digest.clone();
-    let solve = tokio::task::spawn_blocking(move || certify(&scenario, &CertifyOptions::default()));
+    let solve = tokio::task::spawn_blocking(move || {
+        certify_observed(&scenario, &CertifyOptions::default(), &|stage| {
+            tracing::info!("certifier: {stage}")
+        })
+    });
     tokio::pin!(solve);
     let report = loop {
         tokio::select! {

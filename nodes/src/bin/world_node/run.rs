@@ -45,6 +45,7 @@ use world_node::checkpoint::{Checkpoint, CheckpointWriter, CHECKPOINT_VERSION};
 use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
 use world_node::markers::{markers, MarkerScene};
 use world_node::metrics::RunMetrics;
+use world_node::progress::{plain_line, LINE_SECONDS};
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
 use world_node::{messages, RunSettings, World};
@@ -547,6 +548,7 @@ async fn run(
 
     let mut outcome = run.start(&scenario).await;
     let run_started = Instant::now();
+    run.started = run_started;
     let first_step = run.world.step_index();
     if outcome.is_ok() {
         outcome = match args.mode {
@@ -665,6 +667,9 @@ struct Run<'a> {
     /// The scenario file's digest, for the checkpoint.
     digest: String,
     checkpoints: CheckpointLog,
+    /// When this incarnation's run began (its first step), and the last progress line.
+    started: Instant,
+    last_progress: Instant,
     /// What the live view draws besides the world.
     scene: MarkerScene,
     marker_log: MarkerLog,
@@ -823,6 +828,8 @@ impl<'a> Run<'a> {
             certificate,
             digest: scenario.digest.clone(),
             checkpoints,
+            started: Instant::now(),
+            last_progress: Instant::now(),
             scene: MarkerScene::new(scenario, args.markers_sensing),
             marker_log: MarkerLog::default(),
         })
@@ -1041,9 +1048,23 @@ impl<'a> Run<'a> {
         }
     }
 
+    /// A progress line in the log every [`LINE_SECONDS`] (launch.sh shows the latest).
+    fn log_progress(&mut self) {
+        let k = self.world.step_index();
+        if !k.is_multiple_of(64) || self.last_progress.elapsed().as_secs_f64() < LINE_SECONDS {
+            return;
+        }
+        self.last_progress = Instant::now();
+        let done = k - self.first_step;
+        let total = self.settings.steps - self.first_step;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        tracing::info!("{}", plain_line("world", "steps", done, total, elapsed));
+    }
+
     /// One exact ZOH step with the current inputs; a non-finite input stops the run
     /// (`sender` says whose, as the mode knows it).
     fn advance(&mut self, sender: &str) -> Result<(), Stop> {
+        self.log_progress();
         let (k, t) = (self.world.step_index(), self.world.time());
         advance(
             &mut self.world,
