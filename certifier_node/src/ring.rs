@@ -7,23 +7,40 @@
 //! connected and the certifier must certify it.
 //!
 //! Geometry (checked by `Scenario::load`): Example 3's radii (r_s = 5, r_z = 2.5, r_a = 0.75,
-//! r_c = 0.9375, d_s = 1.875, epsilon = 0.1) fit unchanged. Neighbours are a chord
-//! a = 2.5001 apart, on a circle of radius a / (2 sin(pi/N)); then the distance of offset-2
-//! pairs is 2 a cos(pi/N) < r_s for N <= 350 (we allow N <= 300), offset-3 pairs are at least
-//! a (3 - 4 sin^2(pi/N)) >= 2a > r_s - epsilon apart (N >= 6), so E(t0) is exactly the
-//! listed pairs. Offsets tau_i are the positions themselves (y_ij(t0) = 0), the formation
+//! r_c = 0.9375, d_s = 1.875, epsilon = 0.1) fit unchanged. Neighbours are a chord a(N)
+//! apart ([`ring_spacing`]), on a circle of radius a / (2 sin(pi/N)). Offset-2 pairs are
+//! 2 a cos(pi/N) apart, which must stay < r_s, while Assumption 1 wants a >= r_z = r_s / 2:
+//! so a must lie in [r_z, r_s / (2 cos(pi/N))), an interval of width about 6.2 / N^2
+//! (1.2e-7 at N = 10,000). The fixed chord 2.5001 used up to issue 13 leaves it at N = 351
+//! (2 * 2.5001 * cos(pi/351) = 5.00000 > r_s, "not within r_s"); now a(N) = 2.5001 while
+//! that is below the middle of the interval (N <= 248, so `scenarios/ring50_certify.toml`
+//! is unchanged), else the middle: both ends then keep a margin of about 3 / N^2 (3e-8 at
+//! N = 10,000), far above the 1e-12 rounding of the printed coordinates. Offset-3 pairs are
+//! at least a (3 - 4 sin^2(pi/N)) >= 2a > r_s - epsilon apart (N >= 6), so E(t0) is exactly
+//! the listed pairs. Offsets tau_i are the positions themselves (y_ij(t0) = 0), the formation
 //! graph E^f is the ring (i, i+1), |tau_ij| = a in [r_z, r_s - epsilon] (Assumption 1).
 //! The paper's Example 3 wants a circle of radius 30 (chord 3.77 at N = 50), which cannot
 //! have offset-2 pairs within r_s = 5; the ring family needs them, hence the smaller circle.
 
 use std::fmt::Write;
 
-/// Chord between neighbours.
+/// Chord between neighbours for N <= 248 (see [`ring_spacing`]).
 pub const RING_SPACING: f64 = 2.5001;
+
+/// The radii the family is drawn for (Example 3's).
+const R_S: f64 = 5.0;
+const R_Z: f64 = 2.5;
 
 /// Smallest and largest supported N.
 pub const RING_MIN_N: usize = 6;
-pub const RING_MAX_N: usize = 300;
+pub const RING_MAX_N: usize = 10_000;
+
+/// The chord between neighbours for N agents: [`RING_SPACING`], or the middle of
+/// [r_z, r_s / (2 cos(pi/N))) when that is smaller (module doc).
+pub fn ring_spacing(n: usize) -> f64 {
+    let widest = R_S / (2.0 * (std::f64::consts::PI / n as f64).cos());
+    RING_SPACING.min(0.5 * (R_Z + widest))
+}
 
 /// The edges of the ring family in issue order: (e, i, j, weight text), 0-based ends.
 pub fn ring_edges(n: usize) -> Vec<(usize, usize, usize, String)> {
@@ -50,7 +67,7 @@ pub fn ring_scenario_toml(n: usize) -> Result<String, String> {
             "ring size {n} is outside {RING_MIN_N}..={RING_MAX_N}"
         ));
     }
-    let a = RING_SPACING;
+    let a = ring_spacing(n);
     let radius = a / (2.0 * (std::f64::consts::PI / n as f64).sin());
     let mut t = String::new();
     writeln!(
@@ -117,16 +134,50 @@ pub fn ring_scenario_toml(n: usize) -> Result<String, String> {
 mod tests {
     use super::*;
     use formation_core::Scenario;
+    use std::collections::BTreeSet;
 
+    /// E(t0) of the loaded scenario is exactly the generator's list (the loader adds
+    /// no pair and refuses none), at the small end, the old limit and beyond it.
     #[test]
-    fn ring_loads_and_has_exactly_the_family_edges() {
-        for n in [6, 7, 20, 50, 200] {
-            let s = Scenario::from_toml_str(&ring_scenario_toml(n).unwrap())
-                .unwrap_or_else(|e| panic!("N = {n}: {e}"));
+    fn ring_loads_with_exactly_the_listed_edges_up_to_10000() {
+        for n in [6, 7, 20, 50, 200, 300, 351, 1000, 10_000] {
+            let t0 = std::time::Instant::now();
+            let text = ring_scenario_toml(n).unwrap();
+            let generated = t0.elapsed().as_secs_f64();
+            let s = Scenario::from_toml_str(&text).unwrap_or_else(|e| panic!("N = {n}: {e}"));
+            eprintln!(
+                "ring N = {n}: generated in {generated:.3} s, loaded in {:.3} s ({} bytes)",
+                t0.elapsed().as_secs_f64() - generated,
+                text.len()
+            );
             assert_eq!(s.n_agents(), n);
-            assert_eq!(s.edges.len(), 2 * n);
             assert_eq!(s.formation_edges.len(), n);
+            let loaded: BTreeSet<(usize, usize)> = s
+                .edges
+                .iter()
+                .map(|e| (e.i.min(e.j), e.i.max(e.j)))
+                .collect();
+            let listed: BTreeSet<(usize, usize)> = ring_edges(n)
+                .into_iter()
+                .map(|(_, i, j, _)| (i.min(j), i.max(j)))
+                .collect();
+            assert_eq!(s.edges.len(), 2 * n, "N = {n}");
+            assert_eq!(loaded, listed, "N = {n}");
         }
+    }
+
+    /// The chord stays inside [r_z, r_s / (2 cos(pi/N))) with room, and is the old 2.5001
+    /// where that fits (N <= 248).
+    #[test]
+    fn ring_spacing_keeps_offset_two_pairs_within_r_s() {
+        for n in RING_MIN_N..=RING_MAX_N {
+            let a = ring_spacing(n);
+            let offset2 = 2.0 * a * (std::f64::consts::PI / n as f64).cos();
+            assert!(a > R_Z + 1e-9, "N = {n}: a = {a}");
+            assert!(offset2 < R_S - 1e-9, "N = {n}: offset-2 distance {offset2}");
+        }
+        assert_eq!(ring_spacing(248), RING_SPACING);
+        assert!(ring_spacing(249) < RING_SPACING);
     }
 
     #[test]
@@ -153,6 +204,6 @@ mod tests {
     #[test]
     fn ring_sizes_out_of_range_are_refused() {
         assert!(ring_scenario_toml(5).is_err());
-        assert!(ring_scenario_toml(301).is_err());
+        assert!(ring_scenario_toml(10_001).is_err());
     }
 }
