@@ -31,6 +31,7 @@ pub mod ring;
 pub mod sampling;
 pub mod sdp;
 pub mod sos;
+pub mod sparse_eig;
 pub mod verify;
 
 use std::time::Instant;
@@ -45,6 +46,7 @@ use monomials::{half_degree, power_vector_len};
 use problems::{build_margin, build_theorem1_in, Built, CSpace, Sparsity};
 use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
+use sparse_eig::GroundedPlan;
 use verify::{verify_margin, verify_theorem1, Verification};
 
 pub use formation_core::Verdict;
@@ -593,7 +595,7 @@ pub fn certify_observed(
         "sampling Omega ({} points, {} refined)",
         budget.samples, budget.starts
     ));
-    let (verdict_min, upper) = sample_omega(scenario, budget, lhat_grounded.as_ref());
+    let (verdict_min, upper) = sample_omega(scenario, budget, lhat_grounded.as_ref(), ground);
     let sampling_seconds = t_sample.elapsed().as_secs_f64();
     let witness = witness_of(scenario, &verdict_min, options.witness_tol, &mut notes);
 
@@ -911,17 +913,70 @@ fn sample_omega(
     scenario: &Scenario,
     budget: SearchBudget,
     grounded: Option<&SymMatPoly>,
+    ground: usize,
 ) -> (sampling::Minimum, sampling::Minimum) {
+    if scenario.n_agents() >= sampling::SPARSE_SAMPLING_MIN_N {
+        return sample_omega_sparse(scenario, budget, grounded.zip(Some(ground)));
+    }
     let f = |t: &[f64]| restricted_lambda(scenario, t);
-    let verdict_min = minimise_over_omega(scenario, &f, budget);
-    let upper = match grounded {
+    let g = grounded.map(|lg| move |t: &[f64]| grounded_lambda(lg, t));
+    search_both(scenario, budget, &f, g.as_ref().map(|g| g as Objective))
+}
+
+type Objective<'a> = &'a dyn Fn(&[f64]) -> f64;
+
+/// The verdict's search with `f`, and the margin's with `g` when it is another quantity.
+fn search_both(
+    scenario: &Scenario,
+    budget: SearchBudget,
+    f: Objective,
+    g: Option<Objective>,
+) -> (sampling::Minimum, sampling::Minimum) {
+    let verdict_min = minimise_over_omega(scenario, f, budget);
+    let upper = match g {
         None => verdict_min.clone(),
-        Some(lg) => {
-            let g = |t: &[f64]| grounded_lambda(lg, t);
-            minimise_over_omega(scenario, &g, budget)
-        }
+        Some(g) => minimise_over_omega(scenario, g, budget),
     };
     (verdict_min, upper)
+}
+
+/// [`sample_omega`] for large N (module `sparse_eig`): one Cholesky factor of L_g(theta)
+/// (ground node `ground`) and a Lanczos iteration on its inverse per point, O(N) for the
+/// ring family, where the dense eigenvalue problems were O(N^3). Each value is >= the true
+/// one at that theta (a Ritz value), so the minimum stays an upper bound. Where the factor
+/// fails (L_g not positive definite, so both quantities are <= 0 up to rounding) the value
+/// comes from the dense eigenvalue problem up to [`sampling::DENSE_FALLBACK_MAX_N`] agents;
+/// above, the verdict's quantity from the core's sparse Lanczos (a Rayleigh quotient, so a
+/// value <= 0 is still a genuine witness) and the grounded one as 0 (the bound the failed
+/// factor proves).
+/// `grounded`: L_g's polynomial matrix and its ground node (0-based).
+fn sample_omega_sparse(
+    scenario: &Scenario,
+    budget: SearchBudget,
+    grounded: Option<(&SymMatPoly, usize)>,
+) -> (sampling::Minimum, sampling::Minimum) {
+    let n = scenario.n_agents();
+    let ground = grounded.map_or_else(|| basis::default_ground_node(scenario), |(_, g)| g);
+    let pairs: Vec<(usize, usize)> = scenario.edges.iter().map(|e| (e.i, e.j)).collect();
+    let plan = GroundedPlan::new(n, &pairs, ground);
+    let dense_ok = n <= sampling::DENSE_FALLBACK_MAX_N;
+    let f = |t: &[f64]| {
+        let w = scenario.weights_at(t);
+        match plan.factor(&w) {
+            Some(c) => c.restricted_min(),
+            None if dense_ok => restricted_lambda(scenario, t),
+            None => formation_core::graph::restricted_min_eigenvalue_sparse(n, &w),
+        }
+    };
+    let g = grounded.map(|(lg, _)| {
+        let plan = &plan;
+        move |t: &[f64]| match plan.factor(&scenario.weights_at(t)) {
+            Some(c) => c.grounded_min(),
+            None if dense_ok => grounded_lambda(lg, t),
+            None => 0.0,
+        }
+    });
+    search_both(scenario, budget, &f, g.as_ref().map(|g| g as Objective))
 }
 
 /// A refutation needs a non-positive eigenvalue: a computed value in (0, witness_tol] is
@@ -933,6 +988,19 @@ fn witness_of(
     witness_tol: f64,
     notes: &mut Vec<String>,
 ) -> Option<sampling::Minimum> {
+    // The sampled value is re-evaluated with the dense eigenvalue problem (one, at the
+    // point found) whenever the sparse evaluation of large scenarios produced it.
+    let n = scenario.n_agents();
+    let recheck = (sampling::SPARSE_SAMPLING_MIN_N..=sampling::DENSE_FALLBACK_MAX_N).contains(&n)
+        && m.value <= witness_tol;
+    let m = &if recheck {
+        sampling::Minimum {
+            value: restricted_lambda(scenario, &m.theta),
+            ..m.clone()
+        }
+    } else {
+        m.clone()
+    };
     if m.value <= 0.0 {
         return Some(m.clone());
     }

@@ -32,16 +32,28 @@ pub struct SearchBudget {
     pub seed: u64,
 }
 
+/// From this many agents on, the certifier evaluates the sampled quantities with a sparse
+/// Cholesky factor and Lanczos (module `sparse_eig`), O(N) per point on the ring family,
+/// instead of dense N x N eigenvalue problems (O(N^3): 198 s of a 269 s certificate at
+/// N = 1,000, issue 13).
+pub const SPARSE_SAMPLING_MIN_N: usize = 64;
+
+/// Up to this many agents a point where the sparse factor fails is evaluated densely.
+pub const DENSE_FALLBACK_MAX_N: usize = 3000;
+
 impl SearchBudget {
-    /// The default effort for an N-agent scenario: every sample costs an N x N eigenvalue
-    /// problem, so large N gets fewer samples.
+    /// The default effort for an N-agent scenario. Below [`SPARSE_SAMPLING_MIN_N`] every
+    /// sample costs a dense N x N eigenvalue problem, so the count falls like 1/N^2 (4096
+    /// up to N = 30); from it on a point costs O(N), and the count falls like 1/N with a
+    /// floor of 512, so the sampling's total cost grows linearly (not quadratically) in N.
     pub fn for_size(n: usize) -> Self {
         let samples = if n <= 30 {
             4096
+        } else if n < SPARSE_SAMPLING_MIN_N {
+            ((4096.0 * (30.0 / n as f64).powi(2)) as usize).max(128)
         } else {
-            (4096.0 * (30.0 / n as f64).powi(2)) as usize
-        }
-        .max(128);
+            ((4096.0 * 30.0 / n as f64) as usize).max(512)
+        };
         let starts = if n <= 30 {
             4
         } else if n <= 120 {
