@@ -79,25 +79,17 @@ impl Recording {
     }
 
     /// The channel of `topic` carrying `M` (schema `pkg/msg/Name` with its complete ros2msg
-    /// definition). `qos` is rosbag2's `offered_qos_profiles` metadata (YAML), empty for none.
-    pub fn channel<M: RosMessage>(
-        &mut self,
-        topic: &str,
-        qos: &str,
-    ) -> Result<Channel, RecordError> {
+    /// definition; no `offered_qos_profiles` metadata, so `ros2 bag play` uses its defaults).
+    pub fn channel<M: RosMessage>(&mut self, topic: &str) -> Result<Channel, RecordError> {
         let schema_name = format!("{}/msg/{}", M::PACKAGE, M::NAME);
         let schema = M::ros2msg_schema();
         let schema_id = self
             .writer
             .add_schema(&schema_name, "ros2msg", schema.as_bytes())
             .map_err(|e| file_error(&self.path, e))?;
-        let mut metadata = BTreeMap::new();
-        if !qos.is_empty() {
-            metadata.insert("offered_qos_profiles".to_string(), qos.to_string());
-        }
         let id = self
             .writer
-            .add_channel(schema_id, topic, "cdr", &metadata)
+            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
             .map_err(|e| file_error(&self.path, e))?;
         let index = usize::from(id);
         if self.topics.len() <= index {
@@ -216,10 +208,10 @@ mod tests {
         let path = dir.join("run.mcap");
         let mut rec = Recording::create(&path).unwrap();
         let a = rec
-            .channel::<AgentState>("/formation/agent_1/state", "")
+            .channel::<AgentState>("/formation/agent_1/state")
             .unwrap();
         let b = rec
-            .channel::<AgentState>("/formation/agent_2/state", "")
+            .channel::<AgentState>("/formation/agent_2/state")
             .unwrap();
         for k in 0..3 {
             rec.write(a, &state(k), 10 + k, 10 + k).unwrap();

@@ -11,6 +11,10 @@
 
 use std::collections::BTreeMap;
 
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::std_msgs::Header;
+use formation_msgs::RecorderProgress;
+
 /// A received sample, as far as the bookkeeping cares (`agent` is 0-based and comes from the
 /// topic the sample arrived on, never from its content).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -34,6 +38,30 @@ pub struct Progress {
 }
 
 impl Progress {
+    /// The wire message (`-1` for none).
+    pub fn to_message(self) -> RecorderProgress {
+        let wire = |s: Option<u64>| s.map_or(-1, |v| i64::try_from(v).unwrap_or(i64::MAX));
+        RecorderProgress {
+            header: Header {
+                stamp: Time::default(),
+                frame_id: String::new(),
+            },
+            step: wire(self.step),
+            graph_step: wire(self.graph_step),
+            status_step: wire(self.status_step),
+        }
+    }
+
+    /// From the wire message (a negative step is none).
+    pub fn from_message(m: &RecorderProgress) -> Progress {
+        let step = |v: i64| u64::try_from(v).ok();
+        Progress {
+            step: step(m.step),
+            graph_step: step(m.graph_step),
+            status_step: step(m.status_step),
+        }
+    }
+
     /// Whether the recorder holds step `step` and the graph and status samples of steps up to
     /// `graph_step` and `status_step` (what the world published last).
     pub fn covers(&self, step: u64, graph_step: Option<u64>, status_step: Option<u64>) -> bool {
@@ -234,6 +262,21 @@ mod tests {
             "the graph of step 4 is not in"
         );
         assert!(!Progress::default().covers(0, None, None));
+    }
+
+    #[test]
+    fn progress_round_trips_through_its_message() {
+        for p in [
+            Progress::default(),
+            Progress {
+                step: Some(7),
+                graph_step: Some(0),
+                status_step: None,
+            },
+        ] {
+            assert_eq!(Progress::from_message(&p.to_message()), p);
+        }
+        assert_eq!(Progress::default().to_message().step, -1);
     }
 
     #[test]

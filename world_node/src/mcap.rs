@@ -7,9 +7,10 @@
 
 use std::path::Path;
 
+use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::topic_names::{self as names, agent_namespace, NAMESPACE};
 use formation_msgs::visualization_msgs::MarkerArray;
-use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RunStatus};
+use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RosMessage, RunStatus};
 use formation_record::{Channel, RecordCounts, Recording};
 
 use crate::markers::{markers, MarkerScene};
@@ -48,8 +49,8 @@ fn record_error(e: formation_record::RecordError) -> SimError {
 }
 
 impl McapLog {
-    /// A new recording at `path` for `n` agents; `prefetch_radius` as the world node reports
-    /// it in neighbour sets, `formation` the pairs of E^f (0-based).
+    /// A new recording at `path` of `scenario`'s agents; `prefetch_radius` as the world node
+    /// reports it in neighbour sets.
     pub fn create(
         path: &Path,
         scenario: &formation_core::Scenario,
@@ -57,34 +58,13 @@ impl McapLog {
     ) -> Result<McapLog, SimError> {
         let n = scenario.n_agents();
         let mut rec = Recording::create(path).map_err(record_error)?;
-        let mut per_agent = |leaf: &str| -> Result<Vec<Channel>, SimError> {
-            (1..=n)
-                .map(|id| {
-                    let topic = names::full(&agent_namespace(id), leaf);
-                    match leaf {
-                        names::STATE => rec.channel::<AgentState>(&topic, ""),
-                        names::NEIGHBORS => rec.channel::<NeighborSet>(&topic, ""),
-                        _ => rec.channel::<ControlInput>(&topic, ""),
-                    }
-                    .map_err(record_error)
-                })
-                .collect()
-        };
-        let states = per_agent(names::STATE)?;
-        let neighbors = per_agent(names::NEIGHBORS)?;
-        let commands = per_agent(names::CMD)?;
-        let graph = rec
-            .channel::<GraphState>(&names::full(NAMESPACE, names::GRAPH), "")
-            .map_err(record_error)?;
-        let status = rec
-            .channel::<RunStatus>(&names::full(NAMESPACE, names::STATUS), "")
-            .map_err(record_error)?;
-        let clock = rec
-            .channel::<formation_msgs::rosgraph_msgs::Clock>(&names::full("/", names::CLOCK), "")
-            .map_err(record_error)?;
-        let markers = rec
-            .channel::<MarkerArray>(&names::full(NAMESPACE, names::MARKERS), "")
-            .map_err(record_error)?;
+        let states = per_agent::<AgentState>(&mut rec, n, names::STATE)?;
+        let neighbors = per_agent::<NeighborSet>(&mut rec, n, names::NEIGHBORS)?;
+        let commands = per_agent::<ControlInput>(&mut rec, n, names::CMD)?;
+        let graph = channel::<GraphState>(&mut rec, NAMESPACE, names::GRAPH)?;
+        let status = channel::<RunStatus>(&mut rec, NAMESPACE, names::STATUS)?;
+        let clock = channel::<Clock>(&mut rec, "/", names::CLOCK)?;
+        let markers = channel::<MarkerArray>(&mut rec, NAMESPACE, names::MARKERS)?;
         Ok(McapLog {
             rec,
             states,
@@ -134,7 +114,7 @@ impl McapLog {
         self.write(self.graph, &g, t)
     }
 
-    fn write<M: serde::Serialize + formation_msgs::RosMessage>(
+    fn write<M: serde::Serialize + RosMessage>(
         &mut self,
         channel: Channel,
         message: &M,
@@ -147,6 +127,27 @@ impl McapLog {
     pub fn finish(self) -> Result<RecordCounts, SimError> {
         self.rec.finish().map_err(record_error)
     }
+}
+
+/// The channel of topic `namespace/name` carrying `M`.
+fn channel<M: RosMessage>(
+    rec: &mut Recording,
+    namespace: &str,
+    name: &str,
+) -> Result<Channel, SimError> {
+    rec.channel::<M>(&names::full(namespace, name))
+        .map_err(record_error)
+}
+
+/// One channel per agent (ids 1..=n) of topic `agent_I/leaf` carrying `M`.
+fn per_agent<M: RosMessage>(
+    rec: &mut Recording,
+    n: usize,
+    leaf: &str,
+) -> Result<Vec<Channel>, SimError> {
+    (1..=n)
+        .map(|id| channel::<M>(rec, &agent_namespace(id), leaf))
+        .collect()
 }
 
 /// Simulated seconds as nanoseconds (MCAP's time unit).

@@ -205,15 +205,22 @@ impl Recorder {
         self.observed = (metrics.current_connectivity(), metrics.current_lyapunov());
     }
 
+    /// Whether step `k` gets a row (every `every` steps; the last step always does, through
+    /// [`Recorder::record`]'s `force`).
+    pub fn records(&self, k: u64) -> bool {
+        k.is_multiple_of(self.every as u64)
+    }
+
     /// Records step k's state and the input applied from it (every `every` steps, and
     /// always when `force`).
     pub fn record(&mut self, world: &World, inputs: &[f64], force: bool) -> std::io::Result<()> {
+        let k = world.step_index();
+        let recorded = force || self.records(k);
         let Some(logs) = self.logs.as_mut() else {
             return Ok(());
         };
         logs.start_once(world)?;
-        let k = world.step_index();
-        if !force && !k.is_multiple_of(self.every as u64) {
+        if !recorded {
             return Ok(());
         }
         // Formatted straight into the buffer (the same digits as `to_string`, no allocation per

@@ -586,7 +586,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
         }
         if let Some(log) = mcap.as_mut() {
             let last = k == settings.steps;
-            if last || k.is_multiple_of(settings.record_every as u64) {
+            if last || recorder.records(k) {
                 log.step(&world, &inputs)?;
             }
             if k > 0 && k.is_multiple_of(crate::mcap::GRAPH_EVERY) {

@@ -24,10 +24,8 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use clap::Parser;
 use formation_core::exit::{Exit, Process};
-use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::std_msgs::Header;
 use formation_msgs::{RecorderProgress, RosMessage};
-use formation_record::{encode_cdr, Channel, Progress, Recording, Sample, StepTracker};
+use formation_record::{encode_cdr, Channel, Recording, Sample, StepTracker};
 use formation_ros::cli::{self, BadInput};
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, Topic, NAMESPACE};
@@ -128,7 +126,7 @@ where
     F: Fn(&M) -> Option<Sample> + 'static,
 {
     let channel = rec
-        .channel::<M>(&topic.to_string(), "")
+        .channel::<M>(&topic.to_string())
         .map_err(|e| e.to_string())?;
     let sub = ros
         .subscription(&topic.read_deep(READER_DEPTH))
@@ -198,19 +196,6 @@ fn subscribe_all(
     tasks.push(record(ros, rec, topics::markers(), tx, |_| None)?);
     tasks.push(record(ros, rec, topics::clock(), tx, |_| None)?);
     Ok(tasks)
-}
-
-fn progress_message(p: Progress) -> RecorderProgress {
-    let wire = |s: Option<u64>| s.map_or(-1, |v| i64::try_from(v).unwrap_or(i64::MAX));
-    RecorderProgress {
-        header: Header {
-            stamp: Time::default(),
-            frame_id: String::new(),
-        },
-        step: wire(p.step),
-        graph_step: wire(p.graph_step),
-        status_step: wire(p.status_step),
-    }
 }
 
 async fn run(args: Args, n: usize, security: Security) -> Exit {
@@ -325,7 +310,7 @@ async fn record_until_done(
         }
         let changed = received.sample.is_some_and(|s| tracker.observe(s));
         if changed {
-            if let Err(e) = ros::publish(progress, progress_message(tracker.progress())).await {
+            if let Err(e) = ros::publish(progress, tracker.progress().to_message()).await {
                 tracing::warn!("recorder: progress not published: {e}");
             }
         }

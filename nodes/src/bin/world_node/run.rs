@@ -35,6 +35,7 @@ use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{
     AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
 };
+use formation_record::Progress;
 use formation_ros::cli::{self, BadInput};
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
@@ -146,7 +147,7 @@ enum Event {
     Cmd(usize, ControlInput),
     Cert(Certificate),
     /// The recorder's progress (`--record`); [`Io::next_event`] keeps the latest.
-    Recorded(RecorderProgress),
+    Recorded(Progress),
     Signal(Exit),
 }
 
@@ -256,7 +257,7 @@ struct Io {
     prefetch_radius: f64,
     within: Vec<usize>,
     /// The recorder's latest progress (`--record`).
-    recorded: Option<RecorderProgress>,
+    recorded: Progress,
     /// The steps of the latest graph and status samples published (what the recorder must
     /// hold before the next step, `--record`).
     graph_published: Option<u64>,
@@ -285,7 +286,9 @@ impl Io {
         cmd_subs.push(ros::forward(cert, tx.clone(), Event::Cert));
         if record {
             let sub = ros.subscription(&topics::recorder_progress())?;
-            cmd_subs.push(ros::forward(sub, tx.clone(), Event::Recorded));
+            cmd_subs.push(ros::forward(sub, tx.clone(), |m: RecorderProgress| {
+                Event::Recorded(Progress::from_message(&m))
+            }));
         }
         let graph = ros.publisher(&topics::graph())?;
         let certificate = ros.publisher(&topics::certificate())?;
@@ -312,7 +315,7 @@ impl Io {
             backlog: std::collections::VecDeque::new(),
             prefetch_radius,
             within: Vec::new(),
-            recorded: None,
+            recorded: Progress::default(),
             graph_published: None,
             status_published: None,
         })
@@ -328,21 +331,15 @@ impl Io {
         }
         let e = tokio::time::timeout_at(deadline, self.rx.recv()).await;
         if let Ok(Some(Event::Recorded(p))) = &e {
-            self.recorded = Some(p.clone());
+            self.recorded = *p;
         }
         e
     }
 
     /// Whether the recorder holds step `k` and the latest graph and status samples.
     fn recorder_holds(&self, k: u64) -> bool {
-        let Some(p) = &self.recorded else {
-            return false;
-        };
-        let holds =
-            |have: i64, want: Option<u64>| want.is_none_or(|w| have >= 0 && have as u64 >= w);
-        holds(p.step, Some(k))
-            && holds(p.graph_step, self.graph_published)
-            && holds(p.status_step, self.status_published)
+        let (graph, status) = (self.graph_published, self.status_published);
+        self.recorded.covers(k, graph, status)
     }
 
     /// Publishes every agent's state and neighbour set at the world's current step.
@@ -460,7 +457,7 @@ async fn await_certificate(
             Ok(Some(Event::Signal(code))) => return Err(Stop::Signal(code)),
             // No control before the certificate; kept for step 0.
             Ok(Some(e @ Event::Cmd(..))) => io.backlog.push_back(e),
-            Ok(Some(Event::Recorded(p))) => io.recorded = Some(p),
+            Ok(Some(Event::Recorded(p))) => io.recorded = p,
             Ok(Some(Event::Cert(c))) => {
                 if let Some(why) = scenario.foreign_certificate(&c.scenario_digest) {
                     tracing::warn!("world: ignored a certificate for '{}': {why}", c.scenario);
