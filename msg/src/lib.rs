@@ -125,6 +125,10 @@ pub mod topic_names {
     pub const CLOCK: &str = "clock";
     /// Under [`RECORDER_NAMESPACE`].
     pub const PROGRESS: &str = "progress";
+    /// The transport benchmark's namespace (`pingpong`, issue 11) and its two topics.
+    pub const BENCH_NAMESPACE: &str = "/formation/bench";
+    pub const PING: &str = "ping";
+    pub const PONG: &str = "pong";
 
     /// Namespace of agent `id`'s topics (1-based).
     pub fn agent_namespace(id: usize) -> String {

@@ -492,6 +492,17 @@ pub mod topics {
     pub fn recorder_progress() -> Topic<RecorderProgress> {
         Topic::new(names::RECORDER_NAMESPACE, names::PROGRESS, qos::state())
     }
+
+    /// `/formation/bench/ping` and `/formation/bench/pong`: the transport benchmark
+    /// (`pingpong`), with the message and QoS of an agent's state and command topics.
+    pub fn bench_ping() -> Topic<AgentState> {
+        Topic::new(names::BENCH_NAMESPACE, names::PING, qos::state())
+    }
+
+    /// See [`bench_ping`].
+    pub fn bench_pong() -> Topic<AgentState> {
+        Topic::new(names::BENCH_NAMESPACE, names::PONG, qos::state())
+    }
 }
 
 /// How often [`linger`] looks whether it may leave.

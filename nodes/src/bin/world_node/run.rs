@@ -554,6 +554,11 @@ async fn run(
         };
     }
     let run_wall = run_started.elapsed().as_secs_f64();
+    let startup = startup_report(
+        started,
+        run.first_step_done,
+        run.world.step_index() - first_step,
+    );
     run.publish_final_markers().await;
     let markers = run.marker_log.report(args.markers_every);
     let checkpoints = run.checkpoints.report();
@@ -615,6 +620,7 @@ async fn run(
         "resumed_at_step": (incarnation > 0).then_some(first_step),
         "checkpoints": checkpoints,
         "markers": markers,
+        "startup": startup,
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
         tracing::warn!("world_run.json not written: {e}");
@@ -635,6 +641,33 @@ async fn run(
     }
     io.shutdown().await;
     code
+}
+
+/// Start-up and steady rate (issue 11's benchmark): when the first step's commands were all
+/// in, as seconds since the world started and as a UNIX time (launch_scripts/bench_runtime.sh
+/// subtracts its launch time), and the rate of the steps after it (discovery excluded).
+fn startup_report(
+    world_started: Instant,
+    first_step_done: Option<(Instant, std::time::SystemTime)>,
+    steps: u64,
+) -> serde_json::Value {
+    let Some((done, wall)) = first_step_done else {
+        return serde_json::Value::Null;
+    };
+    let unix = wall
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let after = done.elapsed().as_secs_f64();
+    let steady = if steps > 0 && after > 0.0 {
+        steps as f64 / after
+    } else {
+        0.0
+    };
+    serde_json::json!({
+        "first_step_seconds": done.duration_since(world_started).as_secs_f64(),
+        "first_step_unix": unix,
+        "steady_steps_per_second": steady,
+    })
 }
 
 /// A run in progress: the physics, its records and the DDS side, advanced by
@@ -667,6 +700,8 @@ struct Run<'a> {
     /// When this incarnation's run began (its first step), and the last progress line.
     started: Instant,
     last_progress: Instant,
+    /// When every agent's first command was in (start-up done, `world_run.json`).
+    first_step_done: Option<(Instant, std::time::SystemTime)>,
     /// What the live view draws besides the world.
     scene: MarkerScene,
     marker_log: MarkerLog,
@@ -827,6 +862,7 @@ impl<'a> Run<'a> {
             checkpoints,
             started: Instant::now(),
             last_progress: Instant::now(),
+            first_step_done: None,
             scene: MarkerScene::new(scenario, args.markers_sensing),
             marker_log: MarkerLog::default(),
         })
@@ -1107,10 +1143,17 @@ impl<'a> Run<'a> {
             };
             self.collect_with_grace(&mut commands, timeout, &mut grace)
                 .await?;
+            self.note_first_step_done();
             if k == self.settings.steps {
                 return self.record_last();
             }
             self.advance("computed")?;
+        }
+    }
+
+    fn note_first_step_done(&mut self) {
+        if self.first_step_done.is_none() {
+            self.first_step_done = Some((Instant::now(), std::time::SystemTime::now()));
         }
     }
 
@@ -1151,6 +1194,7 @@ impl<'a> Run<'a> {
         let args = self.args;
         let mut first = StepCommands::new(n, self.limits);
         self.collect(&mut first, args.startup_timeout).await?;
+        self.note_first_step_done();
         let period = Duration::from_secs_f64(self.settings.dt / args.realtime_factor);
         let start = tokio::time::Instant::now();
         let first_step = self.world.step_index();
