@@ -353,15 +353,21 @@ pub(crate) struct Solved {
     ver: Option<Verification>,
 }
 
+/// Refuses, before Clarabel allocates anything (module `memory`), a program whose cones do
+/// not fit in `available` bytes. Only the cones Clarabel gets count: an implied multiplier
+/// block (the ring's R, N - 1 rows, see `problems::mark_implied_multipliers`) is never sent,
+/// and counting it refused the ring at N = 1,000 (12083.9 GiB for a 999 x 999 block).
+fn memory_check(built: &Built, available: Option<u64>) -> Result<(), CertifyError> {
+    memory::check(&built.problem.solver_psd_dims(), available)
+        .map_err(|r| CertifyError::bad("scenario", r))
+}
+
 /// Solves; a solve that does not end `Solved` is retried with iterative refinement on and
 /// equilibration off (what rescued the dense N = 20 instance, which stops with
 /// NumericalError at iteration 1 under equilibration), then with both on. The first
 /// `Solved` wins, else the first point (AlmostSolved), else the last status.
 pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
-    // Refused before Clarabel allocates anything (module `memory`).
-    let dims: Vec<usize> = built.problem.blocks.iter().map(|b| b.dim).collect();
-    memory::check(&dims, memory::available_bytes())
-        .map_err(|r| CertifyError::bad("scenario", r))?;
+    memory_check(&built, memory::available_bytes())?;
     let attempts = [
         settings.clone(),
         SolveSettings {
@@ -1193,4 +1199,31 @@ fn structure_text(formulation: Formulation, options: &CertifyOptions, g: &sos::G
             "off"
         }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The structured margin program of `generate-ring --n N`, as level 0 builds it.
+    fn ring_program(n: usize) -> Built {
+        let s = Scenario::from_toml_str(&ring::ring_scenario_toml(n).unwrap()).unwrap();
+        let lg = reduced_laplacian(&s, BasisKind::Grounded { node: 0 });
+        build_margin(&lg, &s.constraints, 0, Sparsity::Cliques, true)
+    }
+
+    #[test]
+    fn ring_cones_stay_small_and_the_memory_check_counts_only_them() {
+        for n in [50, 1000] {
+            let built = ring_program(n);
+            let dims = built.problem.solver_psd_dims();
+            // Cliques of 4 nodes x 4 monomials, whatever N (the fan of `chordal_extension`).
+            assert_eq!(dims.iter().max(), Some(&16), "N = {n}");
+            // R (N - 1 rows) is in the model for the verification, but implied by S >= 0.
+            let r = &built.problem.blocks[built.r_blocks[0]];
+            assert!(r.implied && r.dim == n - 1, "N = {n}");
+            assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
+            assert!(memory_check(&built, Some(1 << 30)).is_ok(), "N = {n}");
+        }
+    }
 }

@@ -194,7 +194,7 @@ pub struct SdpProblem {
 /// Size of an assembled problem, as reported (`sdp_size`).
 #[derive(Clone, Debug, Default, serde::Serialize, PartialEq)]
 pub struct SdpSize {
-    /// Dimensions of the PSD blocks, largest first is not implied: in model order.
+    /// Dimensions of the PSD blocks sent to Clarabel, in model order.
     pub psd_dims: Vec<usize>,
     /// Dimension of the Gram matrix of the main SOS constraint.
     pub gram_dim: usize,
@@ -272,6 +272,16 @@ impl SdpProblem {
         self.nvars - 1
     }
 
+    /// Dimensions of the PSD blocks Clarabel will see, in model order: implied blocks
+    /// ([`PsdBlock::implied`]) and empty ones are never sent, so they cost no memory.
+    pub fn solver_psd_dims(&self) -> Vec<usize> {
+        self.blocks
+            .iter()
+            .filter(|b| b.dim > 0 && !b.implied)
+            .map(|b| b.dim)
+            .collect()
+    }
+
     /// Builds `(A, b, cones)` for Clarabel. Public for the packing tests.
     pub fn assemble(&self) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>, SdpSize) {
         let sqrt2 = std::f64::consts::SQRT_2;
@@ -344,12 +354,7 @@ impl SdpProblem {
         // Drop zeros created by cancellation (rebuild).
         let a = drop_zeros(CscMatrix::new(m, self.nvars, colptr, rowval, nzval));
         let size = SdpSize {
-            psd_dims: self
-                .blocks
-                .iter()
-                .filter(|b| !b.implied)
-                .map(|b| b.dim)
-                .collect(),
+            psd_dims: self.solver_psd_dims(),
             gram_dim: 0,
             variables: self.nvars,
             constraints: m,

@@ -469,6 +469,11 @@ pub fn gram_constraint(
 /// A chordal extension of the graph on `n` nodes with off-diagonal `pattern` (pairs a < b),
 /// by greedy minimum-degree elimination (ties: lowest index), and its maximal cliques.
 /// Returns (extended pattern, cliques).
+///
+/// On the grounded ring this is a fan: cliques of 4 nodes that all hold the last node (the
+/// wrap-around edge). A reverse Cuthill-McKee elimination order avoids the hub but gives
+/// cliques of 6 nodes, and was slower (ring N = 200: 4.3 s against 2.5 s, N = 500: 15.6 s
+/// against 10.5 s, one busy run), so the hub is not what limits the solve.
 pub fn chordal_extension(
     n: usize,
     pattern: &BTreeSet<(usize, usize)>,
