@@ -98,6 +98,8 @@ pub struct MarginProgram<'a> {
     pub constraints: &'a [Poly],
     pub bounds: &'a [(f64, f64)],
     pub solver: &'a SolveSettings,
+    /// The certificate tolerance (an accepted point is not solved again, see `solve_built`).
+    pub tol: f64,
     /// Largest Gram dimension allowed for a dense layout (the paper formulation's limit).
     pub max_dense_gram: usize,
 }
@@ -138,16 +140,9 @@ impl MarginProgram<'_> {
             rung.layout,
             rung.term_sparsity,
         );
-        let mut solved = solve_built(built, self.solver)?;
-        if solved.sol.has_point() {
-            solved.ver = Some(verify_margin(
-                &solved.built,
-                &solved.sol.x,
-                self.constraints,
-                self.bounds,
-            ));
-        }
-        Ok(solved)
+        solve_built(built, self.solver, self.tol, &|b, x| {
+            verify_margin(b, x, self.constraints, self.bounds)
+        })
     }
 }
 

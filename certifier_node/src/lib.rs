@@ -362,11 +362,21 @@ fn memory_check(built: &Built, available: Option<u64>) -> Result<(), CertifyErro
         .map_err(|r| CertifyError::bad("scenario", r))
 }
 
-/// Solves; a solve that does not end `Solved` is retried with iterative refinement on and
-/// equilibration off (what rescued the dense N = 20 instance, which stops with
-/// NumericalError at iteration 1 under equilibration), then with both on. The first
-/// `Solved` wins, else the first point (AlmostSolved), else the last status.
-pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solved, CertifyError> {
+/// How a returned point is verified (module `verify`), for [`solve_built`].
+pub(crate) type Verifier<'a> = &'a dyn Fn(&Built, &[f64]) -> Verification;
+
+/// Solves and verifies; a solve that does not end `Solved` is retried with iterative
+/// refinement on and equilibration off (what rescued the dense N = 20 instance, which stops
+/// with NumericalError at iteration 1 under equilibration), then with both on, unless its
+/// verified point is already [`accepted`] (retries only cost time then: the ring at
+/// N = 1,000 ends AlmostSolved three times with bounds equal to 6e-5 relative, 72 s in
+/// all). The first settled attempt wins, else the first point, else the last status.
+pub(crate) fn solve_built(
+    built: Built,
+    settings: &SolveSettings,
+    tol: f64,
+    verify: Verifier<'_>,
+) -> Result<Solved, CertifyError> {
     memory_check(&built, memory::available_bytes())?;
     let attempts = [
         settings.clone(),
@@ -382,7 +392,7 @@ pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solv
         },
     ];
     let (mut seconds, mut cpu) = (0.0, 0.0);
-    let mut best: Option<SdpSolution> = None;
+    let mut best: Option<(SdpSolution, Option<Verification>)> = None;
     for (k, attempt) in attempts.iter().enumerate() {
         if k > 0 && *attempt == attempts[0] {
             continue;
@@ -390,27 +400,29 @@ pub(crate) fn solve_built(built: Built, settings: &SolveSettings) -> Result<Solv
         let sol = built.problem.solve(attempt)?;
         seconds += sol.seconds;
         cpu += sol.cpu_seconds;
-        let done = sol.status == SolverStatus::Solved;
+        let ver = sol.has_point().then(|| verify(&built, &sol.x));
+        let done = settled(&sol, &ver, tol);
         let better = match &best {
             None => true,
-            Some(b) => done || (sol.has_point() && !b.has_point()),
+            Some((b, _)) => done || (sol.has_point() && !b.has_point()),
         };
         if better {
-            best = Some(sol);
+            best = Some((sol, ver));
         }
         if done {
             break;
         }
     }
-    let mut sol = best.expect("at least one attempt");
+    let (mut sol, ver) = best.expect("at least one attempt");
     sol.seconds = seconds;
     sol.cpu_seconds = cpu;
     sol.size.gram_dim = built.gram.dim;
-    Ok(Solved {
-        built,
-        sol,
-        ver: None,
-    })
+    Ok(Solved { built, sol, ver })
+}
+
+/// No retry can improve the verdict: Clarabel solved it, or its verified point is accepted.
+fn settled(sol: &SdpSolution, ver: &Option<Verification>, tol: f64) -> bool {
+    sol.status == SolverStatus::Solved || accepted(sol, ver, tol)
 }
 
 /// Accepts a verified solution for the verdict: Solved with verified > tol, or
@@ -649,6 +661,7 @@ pub fn certify_observed(
         constraints,
         bounds,
         solver: &options.solver,
+        tol,
         max_dense_gram: options.max_dense_gram,
     };
     let (hierarchy, climbed) = escalation::climb(
@@ -822,31 +835,23 @@ fn solve_level0(
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     if formulation == Formulation::Paper {
         let lhat_main = reduced_laplacian(scenario, options.basis);
-        let mut m = solve_built(
+        let m = solve_built(
             build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
             &options.solver,
+            options.certify_tol,
+            &|b, x| verify_theorem1(b, x, &lhat_main, constraints, bounds),
         )?;
-        if m.sol.has_point() {
-            m.ver = Some(verify_theorem1(
-                &m.built,
-                &m.sol.x,
-                &lhat_main,
-                constraints,
-                bounds,
-            ));
-        }
         let lhat_orth = if options.basis == BasisKind::Orthonormal {
             lhat_main
         } else {
             reduced_laplacian(scenario, BasisKind::Orthonormal)
         };
-        let mut g = solve_built(
+        let g = solve_built(
             build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
             &options.solver,
+            options.certify_tol,
+            &|b, x| verify_margin(b, x, constraints, bounds),
         )?;
-        if g.sol.has_point() {
-            g.ver = Some(verify_margin(&g.built, &g.sol.x, constraints, bounds));
-        }
         let c_text = match options.c_space {
             CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
             CSpace::Polynomial => "c I subtracted in polynomial space: H(theta) - c I is SOS, trace(P_bar) = 1 (not eq. 12 as printed)",
@@ -868,7 +873,7 @@ fn solve_level0(
     };
     let lhat_main = reduced_laplacian(scenario, kind);
     let metric = (kind == BasisKind::PathIncidence).then(|| basis::basis_gram(kind, n, r));
-    let mut m = solve_built(
+    let m = solve_built(
         problems::build_margin_metric(
             &lhat_main,
             metric.as_ref(),
@@ -878,10 +883,9 @@ fn solve_level0(
             options.term_sparsity,
         ),
         &options.solver,
+        options.certify_tol,
+        &|b, x| verify_margin(b, x, constraints, bounds),
     )?;
-    if m.sol.has_point() {
-        m.ver = Some(verify_margin(&m.built, &m.sol.x, constraints, bounds));
-    }
     let (c_text, margin_quantity, margin_symbol) = if metric.is_some() {
         (
             "gamma M^T M subtracted in polynomial space: M^T L M - gamma M^T M - sum R_i s_i is SOS (P = I)".to_string(),
@@ -1225,5 +1229,37 @@ mod tests {
             assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
             assert!(memory_check(&built, Some(1 << 30)).is_ok(), "N = {n}");
         }
+    }
+
+    fn outcome(status: SolverStatus, verified: f64, gram_min: f64) -> bool {
+        let sol = SdpSolution {
+            status,
+            x: vec![verified],
+            objective: -verified,
+            iterations: 20,
+            seconds: 1.0,
+            cpu_seconds: 1.0,
+            size: SdpSize::default(),
+        };
+        let ver = sol.has_point().then(|| Verification {
+            raw: verified,
+            verified,
+            gram_min_eigenvalue: gram_min,
+            p_min_eigenvalue: None,
+            r_min_eigenvalues: Vec::new(),
+        });
+        settled(&sol, &ver, 1e-6)
+    }
+
+    #[test]
+    fn an_accepted_almost_solved_point_is_not_solved_again() {
+        // The ring at N = 1,000: AlmostSolved, verified 7.0e-5, Gram matrix PSD to 1e-11.
+        assert!(outcome(SolverStatus::AlmostSolved, 7.0e-5, -1e-11));
+        // Not accepted (below 10 tol, or a Gram matrix too far from PSD): retried.
+        assert!(!outcome(SolverStatus::AlmostSolved, 5e-6, 0.0));
+        assert!(!outcome(SolverStatus::AlmostSolved, 7.0e-5, -1e-3));
+        assert!(!outcome(SolverStatus::NumericalError, 1.0, 0.0));
+        // Solved settles whatever the value (a negative c* is an answer, not a failure).
+        assert!(outcome(SolverStatus::Solved, -0.5, 0.0));
     }
 }
