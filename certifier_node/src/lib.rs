@@ -1189,7 +1189,7 @@ fn structure_text(formulation: Formulation, options: &CertifyOptions, g: &sos::G
             g.clique_dims.len(),
             g.clique_dims.iter().copied().max().unwrap_or(0),
             if options.sparsity == Sparsity::Cliques {
-                " over a minimum-degree chordal extension of L_g's node graph"
+                " over a minimum-degree chordal extension of L_g's node graph, each node clique's block split by the Gram entries it uses"
             } else {
                 " over a chordal extension of the Gram rows' graph"
             }
@@ -1221,14 +1221,33 @@ mod tests {
         for n in [50, 1000] {
             let built = ring_program(n);
             let dims = built.problem.solver_psd_dims();
-            // Cliques of 4 nodes x 4 monomials, whatever N (the fan of `chordal_extension`).
-            assert_eq!(dims.iter().max(), Some(&16), "N = {n}");
+            // Cliques of 4 nodes x 4 monomials (the fan of `chordal_extension`), split by
+            // term sparsity into blocks of at most 7 rows, whatever N.
+            assert_eq!(dims.iter().max(), Some(&7), "N = {n}");
             // R (N - 1 rows) is in the model for the verification, but implied by S >= 0.
             let r = &built.problem.blocks[built.r_blocks[0]];
             assert!(r.implied && r.dim == n - 1, "N = {n}");
             assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
             assert!(memory_check(&built, Some(1 << 30)).is_ok(), "N = {n}");
         }
+    }
+
+    #[test]
+    fn ring_blocks_are_presplit_with_no_dense_rows() {
+        let built = ring_program(200);
+        // Every block Clarabel gets is a clique of the split (no decomposition by Clarabel,
+        // whose set-up is O(cones x variables)) of at most 8 rows.
+        assert!(!built.problem.needs_solver_decomposition());
+        let sent: Vec<_> = built.problem.blocks.iter().filter(|b| !b.implied).collect();
+        assert!(sent.iter().all(|b| b.presplit && b.dim <= 8));
+        // No entry depends on more than a few variables (the hub node's equations, in every
+        // clique, used to put N deltas into one entry): gamma, two deltas, the multiplier.
+        let widest = sent
+            .iter()
+            .flat_map(|b| b.entries.values())
+            .map(|e| e.terms.len())
+            .max();
+        assert!(widest <= Some(4), "{widest:?}");
     }
 
     fn outcome(status: SolverStatus, verified: f64, gram_min: f64) -> bool {

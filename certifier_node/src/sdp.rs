@@ -94,6 +94,9 @@ pub struct PsdBlock {
     /// False when the block's PSD-ness is implied by another block (it is then not sent
     /// to the solver, but still checked by the verification).
     pub implied: bool,
+    /// True for a clique block of a decomposition made here (`sos::gram_constraint`): its
+    /// structural zeros need no further decomposition by Clarabel.
+    pub presplit: bool,
 }
 
 impl PsdBlock {
@@ -103,6 +106,7 @@ impl PsdBlock {
             dim,
             entries: BTreeMap::new(),
             implied: false,
+            presplit: false,
         }
     }
     /// The block's value at `x`, as a dense symmetric matrix.
@@ -282,6 +286,15 @@ impl SdpProblem {
             .collect()
     }
 
+    /// Whether Clarabel's chordal decomposition has work to do: a block it gets has
+    /// structural zeros and is not [`PsdBlock::presplit`]. Its set-up loops over every
+    /// variable for every clique it finds, so it is off when nothing needs it.
+    pub fn needs_solver_decomposition(&self) -> bool {
+        self.blocks.iter().any(|b| {
+            b.dim > 0 && !b.implied && !b.presplit && b.entries.len() < b.dim * (b.dim + 1) / 2
+        })
+    }
+
     /// Builds `(A, b, cones)` for Clarabel. Public for the packing tests.
     pub fn assemble(&self) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>, SdpSize) {
         let sqrt2 = std::f64::consts::SQRT_2;
@@ -380,7 +393,7 @@ impl SdpProblem {
         let s = DefaultSettingsBuilder::default()
             .verbose(settings.verbose)
             .equilibrate_enable(settings.equilibrate)
-            .chordal_decomposition_enable(settings.chordal)
+            .chordal_decomposition_enable(settings.chordal && self.needs_solver_decomposition())
             .max_iter(settings.max_iter)
             .tol_gap_abs(settings.tol)
             .tol_gap_rel(settings.tol)

@@ -255,8 +255,6 @@ pub fn gram_constraint(
         "Gram-space identity needs a single block"
     );
     type Key = (usize, usize, Monomial);
-    // ((row, col) of S, multiplicity).
-    type GramEntry = ((usize, usize), f64);
     // Group the Gram entries by the coefficient equation they enter.
     let mut groups: BTreeMap<Key, Vec<GramEntry>> = BTreeMap::new();
     for (a, i, b, j, mult) in gram_entries(s, l, pattern) {
@@ -313,18 +311,24 @@ pub fn gram_constraint(
     let full_dim = s * l;
     let mut fill: Vec<(usize, usize)> = Vec::new();
     let row_sets: Vec<Vec<usize>> = match &layout {
-        GramLayout::Cliques { cliques, .. } => cliques
-            .iter()
-            .map(|c| {
-                let mut rows: Vec<usize> = c
-                    .iter()
-                    .flat_map(|&a| (0..l).map(move |i| g(a, i)))
-                    .collect();
-                rows.retain(|r| !removed.contains(r));
-                rows.sort_unstable();
-                rows
-            })
-            .collect(),
+        GramLayout::Cliques { cliques, .. } => {
+            let node_rows: Vec<Vec<usize>> = cliques
+                .iter()
+                .map(|c| {
+                    let mut rows: Vec<usize> = c
+                        .iter()
+                        .flat_map(|&a| (0..l).map(move |i| g(a, i)))
+                        .collect();
+                    rows.retain(|r| !removed.contains(r));
+                    rows.sort_unstable();
+                    rows
+                })
+                .collect();
+            let live = live_entries(&groups, &removed);
+            let (sub, sub_fill) = split_clique_blocks(&node_rows, &live);
+            fill = sub_fill;
+            sub
+        }
         GramLayout::Chordal(_) => {
             let mut edges: BTreeSet<(usize, usize)> = BTreeSet::new();
             for entries in groups.values() {
@@ -362,7 +366,9 @@ pub fn gram_constraint(
         } else {
             format!("{name}.C{k}")
         };
-        blocks.push(PsdBlock::new(block_name, rows.len()));
+        let mut block = PsdBlock::new(block_name, rows.len());
+        block.presplit = matches!(layout, GramLayout::Cliques { .. });
+        blocks.push(block);
         local.push(idx);
     }
     // Agler: fill entries of a chordal extension are 0 in S, split freely across cliques.
@@ -373,17 +379,12 @@ pub fn gram_constraint(
             .filter(|k| holders[c].contains(k))
             .collect();
         if ks.len() > 1 {
-            let mut e0 = LinExpr::zero();
-            for &k in &ks[1..] {
-                let d = problem.new_var(format!("{name}.fill[{k}:{r},{c}]"));
-                e0.add_var(d, -1.0);
+            let ones = vec![1.0; ks.len()];
+            let parts = chained_split(problem, &format!("{name}.fill[{r},{c}]"), &zero, &ones);
+            for (&k, e) in ks.iter().zip(parts) {
                 let (lr, lc) = (local[k][r], local[k][c]);
-                blocks[k]
-                    .entries
-                    .insert((lr.min(lc), lr.max(lc)), LinExpr::var(d, 1.0));
+                blocks[k].entries.insert((lr.min(lc), lr.max(lc)), e);
             }
-            let (lr, lc) = (local[ks[0]][r], local[ks[0]][c]);
-            blocks[ks[0]].entries.insert((lr.min(lc), lr.max(lc)), e0);
         }
     }
     let mut info = GramInfo {
@@ -420,17 +421,17 @@ pub fn gram_constraint(
             }
             continue;
         }
-        // Entry 0 absorbs rhs - sum of the free ones (the deltas).
-        let (k0, r0, c0, m0) = live[0];
-        let mut e0 = rhs.scaled(1.0 / m0);
-        for &(k, r, c, m) in &live[1..] {
-            let d = problem.new_var(format!("{name}.delta[{k}:{r},{c}]"));
-            info.deltas += 1;
-            e0.add_var(d, -m / m0);
-            blocks[k].entries.insert((r, c), LinExpr::var(d, 1.0));
-        }
-        if !e0.is_zero() {
-            blocks[k0].entries.insert((r0, c0), e0);
+        let (k0, r0, c0, _) = live[0];
+        let mults: Vec<f64> = live.iter().map(|t| t.3).collect();
+        let label = format!("{name}.delta[{k0}:{r0},{c0}]");
+        info.deltas += live.len() - 1;
+        for (&(k, r, c, _), e) in live
+            .iter()
+            .zip(chained_split(problem, &label, &rhs, &mults))
+        {
+            if !e.is_zero() {
+                blocks[k].entries.insert((r, c), e);
+            }
         }
     }
     // Target coefficients no Gram entry can produce must vanish.
@@ -464,6 +465,86 @@ pub fn gram_constraint(
         info.blocks.push(problem.blocks.len() - 1);
     }
     info
+}
+
+/// The entries e_0 .. e_(k-1) of one equation sum_i m_i e_i = rhs (a coefficient equation
+/// of eq. 11 over the blocks that hold its Gram entries, or a fill entry's 0 split across
+/// cliques) as affine functions of k - 1 new free variables, the deltas of D(delta), in a
+/// chain: e_0 = (rhs - d_1) / m_0, e_i = (d_i - d_(i+1)) / m_i, e_(k-1) = d_(k-1) / m_(k-1).
+/// Any solution of the equation is reached (the same null space as "e_0 = rhs - the sum of
+/// the others", in another basis), and every e_i has at most two deltas: an equation shared
+/// by thousands of clique blocks (the ring's hub node, in every clique) then puts no dense
+/// row into Clarabel's KKT system, whose AMD ordering took 19% of the ring's N = 1,000 solve.
+fn chained_split(
+    problem: &mut SdpProblem,
+    name: &str,
+    rhs: &LinExpr,
+    mults: &[f64],
+) -> Vec<LinExpr> {
+    let k = mults.len();
+    let d: Vec<usize> = (1..k)
+        .map(|i| problem.new_var(format!("{name}[{i}]")))
+        .collect();
+    (0..k)
+        .map(|i| {
+            let mut e = if i == 0 {
+                rhs.clone()
+            } else {
+                LinExpr::var(d[i - 1], 1.0)
+            };
+            if i + 1 < k {
+                e.add_var(d[i], -1.0);
+            }
+            e.scaled(1.0 / mults[i])
+        })
+        .collect()
+}
+
+/// A Gram entry of a coefficient equation: ((row, col) of S, multiplicity).
+type GramEntry = ((usize, usize), f64);
+
+/// The off-diagonal Gram entries (r, c), r < c, that some coefficient equation of `groups`
+/// uses (the others are 0: term sparsity, or outside the pattern).
+fn live_entries<K>(
+    groups: &BTreeMap<K, Vec<GramEntry>>,
+    removed: &BTreeSet<usize>,
+) -> BTreeSet<(usize, usize)> {
+    groups
+        .values()
+        .flatten()
+        .map(|&(rc, _)| rc)
+        .filter(|&(r, c)| r != c && !removed.contains(&r) && !removed.contains(&c))
+        .map(|(r, c)| (r.min(c), r.max(c)))
+        .collect()
+}
+
+/// Splits each node clique's Gram block (its sorted rows in `node_rows`) by the entries it
+/// really uses (`live`): the maximal cliques of a chordal extension of that pattern inside
+/// the block (Agler's theorem again, so exact), and the extension's fill pairs, which
+/// [`gram_constraint`] keeps at 0 in S. With term sparsity the ring's 16-row blocks have no
+/// (theta_k, theta_l) entries and no (1, theta_k) entries on fill pairs of L_g's extension:
+/// Clarabel's own decomposition of them, which costs O(cones x variables) to set up (10.7 s
+/// of a 22 s solve at N = 1,000), is then not needed ([`PsdBlock::presplit`]).
+fn split_clique_blocks(
+    node_rows: &[Vec<usize>],
+    live: &BTreeSet<(usize, usize)>,
+) -> (Vec<Vec<usize>>, Vec<(usize, usize)>) {
+    let mut sets: BTreeSet<Vec<usize>> = BTreeSet::new();
+    let mut fill: BTreeSet<(usize, usize)> = BTreeSet::new();
+    for rows in node_rows {
+        let local: BTreeSet<(usize, usize)> = (0..rows.len())
+            .flat_map(|x| (x + 1..rows.len()).map(move |y| (x, y)))
+            .filter(|&(x, y)| live.contains(&(rows[x], rows[y])))
+            .collect();
+        let (ext, cliques) = chordal_extension(rows.len(), &local);
+        fill.extend(ext.difference(&local).map(|&(x, y)| (rows[x], rows[y])));
+        sets.extend(
+            cliques
+                .into_iter()
+                .map(|c| c.into_iter().map(|x| rows[x]).collect::<Vec<_>>()),
+        );
+    }
+    (sets.into_iter().collect(), fill.into_iter().collect())
 }
 
 /// A chordal extension of the graph on `n` nodes with off-diagonal `pattern` (pairs a < b),
@@ -562,6 +643,28 @@ mod tests {
     use super::*;
     use crate::monomials::power_vector;
     use crate::sdp::SolveSettings;
+
+    #[test]
+    fn a_chained_split_solves_its_equation_with_two_deltas_per_entry() {
+        let mut problem = SdpProblem::default();
+        let g = problem.new_var("gamma");
+        let mut rhs = LinExpr::constant(0.7);
+        rhs.add_var(g, -1.0);
+        let mults = [1.0, 2.0, 2.0, 1.0, 2.0];
+        let parts = chained_split(&mut problem, "t", &rhs, &mults);
+        assert_eq!(problem.nvars, 1 + mults.len() - 1, "k - 1 deltas");
+        for e in &parts[1..] {
+            assert!(e.terms.len() <= 2 && e.constant == 0.0, "{e:?}");
+        }
+        // The equation holds whatever the deltas and gamma are.
+        for x in [[0.0, 0.0, 0.0, 0.0, 0.0], [0.3, -1.0, 2.0, 0.5, -4.0]] {
+            let sum: f64 = parts.iter().zip(mults).map(|(e, m)| m * e.eval(&x)).sum();
+            assert!((sum - rhs.eval(&x)).abs() < 1e-14, "{sum}");
+        }
+        // And every solution is reached: e_1..e_(k-1) can take any values.
+        let one = chained_split(&mut SdpProblem::default(), "t", &rhs, &[1.0]);
+        assert_eq!(one[0], rhs);
+    }
 
     fn data(dim: usize, nvars: usize, entries: &[((usize, usize), &str)]) -> SymMatPoly {
         let names: Vec<String> = (0..nvars).map(|k| format!("t{k}")).collect();
