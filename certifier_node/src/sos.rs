@@ -9,10 +9,11 @@
 //!
 //! Coefficient matching: for every entry (a, b), a <= b, and monomial alpha,
 //!   sum over Gram entries S[(a,i),(b,j)] with phi_i * phi_j = theta^alpha of m * S = F_ab[alpha]
-//! (m = 2 for the two mirror entries of a diagonal block, else 1). We solve each of these
-//! equations for one of its Gram entries and keep the others free: the free ones are exactly
-//! the paper's delta, the parameterisation D(delta) of the SMR null space (eq. 10-11: Example
-//! 1's C(delta) is the 2 delta / -delta split of t^2 between (t, t) and (1, t^2)). S is then an
+//! (m = 2 for the two mirror entries of a diagonal block, else 1). Each of these equations
+//! with k entries gets k - 1 free variables, the paper's delta, the parameterisation D(delta)
+//! of the SMR null space (eq. 10-11: Example 1's C(delta) is the 2 delta / -delta split of
+//! t^2 between (t, t) and (1, t^2)), chained so that no entry has more than two of them
+//! ([`chained_split`]). S is then an
 //! affine function of the decision variables, every identity F = Phi(S) holds exactly for any
 //! value of them, and no equality rows are needed; the solver only sees S >= 0.
 //!
