@@ -553,9 +553,9 @@ fn split_clique_blocks(
 /// Returns (extended pattern, cliques).
 ///
 /// On the grounded ring this is a fan: cliques of 4 nodes that all hold the last node (the
-/// wrap-around edge). A reverse Cuthill-McKee elimination order avoids the hub but gives
-/// cliques of 6 nodes, and was slower (ring N = 200: 4.3 s against 2.5 s, N = 500: 15.6 s
-/// against 10.5 s, one busy run), so the hub is not what limits the solve.
+/// wrap-around edge). A Cuthill-McKee elimination order avoids the hub but gives larger
+/// cliques and was slower (ring N = 1,000: 94 s of CPU against 11 s); what the hub did cost,
+/// dense delta rows, [`chained_split`] removes.
 pub fn chordal_extension(
     n: usize,
     pattern: &BTreeSet<(usize, usize)>,
