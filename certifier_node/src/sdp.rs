@@ -94,6 +94,9 @@ pub struct PsdBlock {
     /// False when the block's PSD-ness is implied by another block (it is then not sent
     /// to the solver, but still checked by the verification).
     pub implied: bool,
+    /// True for a clique block of a decomposition made here (`sos::gram_constraint`): its
+    /// structural zeros need no further decomposition by Clarabel.
+    pub presplit: bool,
 }
 
 impl PsdBlock {
@@ -103,6 +106,7 @@ impl PsdBlock {
             dim,
             entries: BTreeMap::new(),
             implied: false,
+            presplit: false,
         }
     }
     /// The block's value at `x`, as a dense symmetric matrix.
@@ -194,7 +198,7 @@ pub struct SdpProblem {
 /// Size of an assembled problem, as reported (`sdp_size`).
 #[derive(Clone, Debug, Default, serde::Serialize, PartialEq)]
 pub struct SdpSize {
-    /// Dimensions of the PSD blocks, largest first is not implied: in model order.
+    /// Dimensions of the PSD blocks sent to Clarabel, in model order.
     pub psd_dims: Vec<usize>,
     /// Dimension of the Gram matrix of the main SOS constraint.
     pub gram_dim: usize,
@@ -272,6 +276,25 @@ impl SdpProblem {
         self.nvars - 1
     }
 
+    /// Dimensions of the PSD blocks Clarabel will see, in model order: implied blocks
+    /// ([`PsdBlock::implied`]) and empty ones are never sent, so they cost no memory.
+    pub fn solver_psd_dims(&self) -> Vec<usize> {
+        self.blocks
+            .iter()
+            .filter(|b| b.dim > 0 && !b.implied)
+            .map(|b| b.dim)
+            .collect()
+    }
+
+    /// Whether Clarabel's chordal decomposition has work to do: a block it gets has
+    /// structural zeros and is not [`PsdBlock::presplit`]. Its set-up loops over every
+    /// variable for every clique it finds, so it is off when nothing needs it.
+    pub fn needs_solver_decomposition(&self) -> bool {
+        self.blocks.iter().any(|b| {
+            b.dim > 0 && !b.implied && !b.presplit && b.entries.len() < b.dim * (b.dim + 1) / 2
+        })
+    }
+
     /// Builds `(A, b, cones)` for Clarabel. Public for the packing tests.
     pub fn assemble(&self) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>, SdpSize) {
         let sqrt2 = std::f64::consts::SQRT_2;
@@ -344,12 +367,7 @@ impl SdpProblem {
         // Drop zeros created by cancellation (rebuild).
         let a = drop_zeros(CscMatrix::new(m, self.nvars, colptr, rowval, nzval));
         let size = SdpSize {
-            psd_dims: self
-                .blocks
-                .iter()
-                .filter(|b| !b.implied)
-                .map(|b| b.dim)
-                .collect(),
+            psd_dims: self.solver_psd_dims(),
             gram_dim: 0,
             variables: self.nvars,
             constraints: m,
@@ -375,7 +393,7 @@ impl SdpProblem {
         let s = DefaultSettingsBuilder::default()
             .verbose(settings.verbose)
             .equilibrate_enable(settings.equilibrate)
-            .chordal_decomposition_enable(settings.chordal)
+            .chordal_decomposition_enable(settings.chordal && self.needs_solver_decomposition())
             .max_iter(settings.max_iter)
             .tol_gap_abs(settings.tol)
             .tol_gap_rel(settings.tol)
