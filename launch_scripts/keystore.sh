@@ -173,8 +173,9 @@ pub_of() {
   case "$1" in
     certifier) echo "rt/formation/certificate" ;;
     # The world relays the certificate it accepted, latched (world_node run.rs), so it
-    # publishes the certificate topic too.
-    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock" ;;
+    # publishes the certificate topic too; and the live markers (every run creates that
+    # writer, whether or not anyone views them).
+    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers" ;;
     agent_*) echo "rt/formation/$1/cmd" ;;
   esac
 }
