@@ -12,12 +12,12 @@ use common::*;
 
 const T_FINAL: &str = "1.0";
 
-/// Ignored in CI for now (run it with `--ignored`): under `--secure` RustDDS's start-up
-/// sometimes never delivers the certificate to anyone (2 of 7 launches on the loaded 2-core
-/// machine, December 2026; the README's Security section), and the run then ends at
-/// launch.sh's --timeout with 0 steps. When it starts, it passed every time (5 of 5).
+/// Example 2 lockstep under `--secure` equals `simulate`, and every node leaves on the
+/// world's final `/formation/status` (exit 0, not launch.sh's SIGTERM). It used to stall at
+/// start-up with no certificate delivered in about half the launches, and the status never
+/// arrived: one RustDDS bug, an encrypted payload whose length is not a multiple of 4 never
+/// decrypted (third_party/rustdds/PATCHES.md section 5).
 #[test]
-#[ignore = "secure start-up stalls in 2 of 7 launches (README, Security: open defects)"]
 fn secure_lockstep_equals_simulate() {
     let out = out_dir("secure_lockstep");
     let l = launch(
@@ -29,7 +29,19 @@ fn secure_lockstep_equals_simulate() {
     assert_eq!(l.code, 0, "{}", l.describe());
     let procs = l.json("processes.json");
     assert_eq!(procs["secure"], true, "{}", l.describe());
-    assert_eq!(procs["exit_codes"]["world"], 0, "{}", l.describe());
+    // The final status reached everyone: each node ended on it, none was stopped by launch.sh.
+    for name in [
+        "world",
+        "certifier",
+        "agent_1",
+        "agent_2",
+        "agent_3",
+        "agent_4",
+        "agent_5",
+        "agent_6",
+    ] {
+        assert_eq!(procs["exit_codes"][name], 0, "{name}: {}", l.describe());
+    }
     // The keystore was created beside the run, one enclave per node.
     for name in ["certifier", "world", "agent_1", "agent_6"] {
         let e = out.join("keystore/enclaves/formation").join(name);
