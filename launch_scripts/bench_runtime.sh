@@ -90,19 +90,20 @@ idle_dir="$OUT/idle"
 "$ROOT/launch_scripts/launch.sh" --no-build --isolated --quiet --no-certifier --out "$idle_dir" \
   --scenario "$ROOT/scenarios/example2.toml" --timeout 12 >"$idle_dir.log" 2>&1 &
 launcher=$!
-ticks() { # user + system clock ticks of the node processes in the launch's namespace now
-  local t=0 p ns
+ticks() { # "T P": user + system clock ticks and count of the node processes in the launch's namespace
+  local t=0 n=0 p ns
   ns="$(readlink "/proc/$(cat "$idle_dir/netns.pid")/ns/net")"
   for p in $(pgrep -x 'world_node|agent_node' || true); do
     [[ "$(readlink "/proc/$p/ns/net" 2>/dev/null)" == "$ns" ]] || continue
     t=$((t + $(awk '{ print $14 + $15 }' "/proc/$p/stat" 2>/dev/null || echo 0)))
+    n=$((n + 1))
   done
-  echo "$t"
+  echo "$t $n"
 }
 sleep 3
-a="$(ticks)"
+read -r a _ <<<"$(ticks)"
 sleep 5
-b="$(ticks)"
+read -r b IDLE_PROCS <<<"$(ticks)"
 wait "$launcher" || true
 IDLE="$(awk -v a="$a" -v b="$b" -v hz="$(getconf CLK_TCK)" 'BEGIN { printf "%.1f", 100 * (b - a) / hz / 5 }')"
 
@@ -117,4 +118,4 @@ echo "| start-up to the first step, 8 / 52 processes | $EX2_START s / $EX3_START
 echo "| Example 2 real time 4x, stale agent-steps | $(stale "$OUT/rt2_4") |"
 echo "| Example 2 real time 10x, stale agent-steps | $(stale "$OUT/rt2_10") |"
 echo "| Example 3 real time 1x to t = $EX3_RT, stale agent-steps | $(stale "$OUT/rt3_1") |"
-echo "| idle CPU of a waiting Example 2 (world + 6 agents) | $IDLE% of a core |"
+echo "| idle CPU of a waiting Example 2 ($IDLE_PROCS node processes) | $IDLE% of a core |"
