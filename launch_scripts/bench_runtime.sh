@@ -59,7 +59,7 @@ stale() { # dir: the stale agent-steps of a real-time run, "P% (S of N)"
 }
 
 # 1. The transport: pingpong round trip.
-"$ROOT/launch_scripts/netns.sh" bash -c "'$BIN/pingpong' pong & '$BIN/pingpong' ping --rounds 5000; wait" \
+"$ROOT/launch_scripts/netns.sh" bash -c "'$BIN/pingpong' pong & pong=\$!; '$BIN/pingpong' ping --rounds 5000 || exit; wait \$pong" \
   >"$OUT/pingpong.json" 2>"$OUT/pingpong.log"
 RTT="$(json "$OUT/pingpong.json" median_us)" RTT99="$(json "$OUT/pingpong.json" p99_us)"
 

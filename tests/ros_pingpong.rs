@@ -11,7 +11,7 @@ use common::*;
 fn pingpong_times_every_round() {
     let p = bin("pingpong");
     let script = format!(
-        "'{p}' pong & '{p}' ping --rounds 50 --warmup 5; wait",
+        "'{p}' pong & pong=$!; '{p}' ping --rounds 50 --warmup 5 || exit; wait $pong",
         p = p.display()
     );
     let o = in_netns(&script, Duration::from_secs(120));

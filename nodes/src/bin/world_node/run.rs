@@ -648,16 +648,16 @@ async fn run(
 /// subtracts its launch time), and the rate of the steps after it (discovery excluded).
 fn startup_report(
     world_started: Instant,
-    first_step_done: Option<(Instant, std::time::SystemTime)>,
+    first_step_done: Option<Instant>,
     steps: u64,
 ) -> serde_json::Value {
-    let Some((done, wall)) = first_step_done else {
+    let Some(done) = first_step_done else {
         return serde_json::Value::Null;
     };
-    let unix = wall
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64());
     let after = done.elapsed().as_secs_f64();
+    let unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64() - after);
     let steady = if steps > 0 && after > 0.0 {
         steps as f64 / after
     } else {
@@ -701,7 +701,7 @@ struct Run<'a> {
     started: Instant,
     last_progress: Instant,
     /// When every agent's first command was in (start-up done, `world_run.json`).
-    first_step_done: Option<(Instant, std::time::SystemTime)>,
+    first_step_done: Option<Instant>,
     /// What the live view draws besides the world.
     scene: MarkerScene,
     marker_log: MarkerLog,
@@ -1153,7 +1153,7 @@ impl<'a> Run<'a> {
 
     fn note_first_step_done(&mut self) {
         if self.first_step_done.is_none() {
-            self.first_step_done = Some((Instant::now(), std::time::SystemTime::now()));
+            self.first_step_done = Some(Instant::now());
         }
     }
 
