@@ -3,6 +3,8 @@
 # invocation on this machine, each run in a network namespace of its own (launch.sh --isolated):
 #   - the transport's own limit: pingpong (two processes, the state/command QoS), round trip;
 #   - Example 2 lockstep: steps/s after start-up and time per step / round trip;
+#   - the same with six plain rclpy agents (launch.sh --rclpy-agents: rclpy_agent.py, the peer a
+#     Python ROS user would write), and how many times faster the Rust agents are;
 #   - Example 3 lockstep (52 processes): steps/s to t = 5 s and CPU per agent-step (user +
 #     system of every process, t = 5 s run minus t = 1 s run, over the 400 steps between);
 #   - start-up: launch to the first step's last command, 8 and 52 processes;
@@ -70,6 +72,15 @@ EX2="$(json "$OUT/ex2/world_run.json" startup steady_steps_per_second)"
 EX2_START="$(awk -v a="$(json "$OUT/ex2/world_run.json" startup first_step_unix)" -v b="$t0" 'BEGIN { printf "%.2f", a - b }')"
 EX2_RATIO="$(awk -v r="$EX2" -v p="$RTT" 'BEGIN { printf "%.1f", 1e6 / r / p }')"
 
+# 2b. The Python peer: the same run with rclpy agents (when the venv is there).
+EX2_PY="-" EX2_PY_RATIO="-"
+if [[ -x "$ROOT/.venv/bin/python" ]]; then
+  launch "$OUT/ex2_rclpy" --scenario "$ROOT/scenarios/example2.toml" --t-final 5 --rclpy-agents >/dev/null
+  EX2_PY="$(json "$OUT/ex2_rclpy/world_run.json" startup steady_steps_per_second)"
+  EX2_PY_RATIO="$(awk -v r="$EX2" -v p="$EX2_PY" 'BEGIN { printf "%.1fx", r / p }')"
+  EX2_PY="$(printf '%.0f' "$EX2_PY")"
+fi
+
 # 3. Example 3 lockstep, 52 processes: t = 1 and t = 5, CPU of the difference.
 cpu1="$(launch "$OUT/ex3_1" --scenario "$ROOT/scenarios/example3.toml" --t-final 1 --startup-timeout 300)"
 t0="$(date +%s.%N)"
@@ -112,6 +123,7 @@ echo "|---|---|"
 echo "| pingpong round trip, median / p99 | $(printf '%.0f' "$RTT") us / $(printf '%.0f' "$RTT99") us |"
 echo "| Example 2 lockstep, steps/s after start-up | $(printf '%.0f' "$EX2") |"
 echo "| Example 2 lockstep, time per step / round trip | $EX2_RATIO |"
+echo "| Example 2 lockstep, 6 rclpy agents (rclpy_agent.py), steps/s; Rust agents faster by | $EX2_PY; $EX2_PY_RATIO |"
 echo "| Example 3 lockstep (52 processes), steps/s after start-up | $(printf '%.0f' "$EX3") |"
 echo "| Example 3 lockstep, CPU per agent-step (user + system) | $EX3_CPU us |"
 echo "| start-up to the first step, 8 / 52 processes | $EX2_START s / $EX3_START s |"

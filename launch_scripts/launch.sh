@@ -12,7 +12,7 @@
 #       [--markers-every K] [--markers-sensing]
 #       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
-#       [--secure [--keystore DIR]] [--record] [--quiet]
+#       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -28,6 +28,8 @@
 #   --record     record every topic of the run into DIR/run.mcap (recorder_node: ros2msg
 #                schemas, CDR messages, as `ros2 bag record -s mcap`); in lockstep the world
 #                waits for the recorder before each step, so the recording misses nothing.
+#   --rclpy-agents  run launch_scripts/rclpy_agent.py (a plain rclpy node, the venv's Python)
+#                for every agent instead of agent_node: the Python peer of the benchmark.
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --quiet      no progress on stderr (default: the world's latest progress line, steps, rate
 #                and ETA, redrawn in place on a terminal, else printed every 5 s).
@@ -61,7 +63,7 @@ usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' 
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0
+RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -76,6 +78,7 @@ while [[ $# -gt 0 ]]; do
     --secure) SECURE=1; shift ;;
     --record) RECORD=1; shift ;;
     --quiet) QUIET=1; shift ;;
+    --rclpy-agents) RCLPY_AGENTS=1; shift ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
@@ -105,6 +108,10 @@ done
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
 [[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
+# The Jazzy wheels' Fast DDS has no DDS Security plugins (README, Security).
+[[ $RCLPY_AGENTS -eq 0 || $SECURE -eq 0 ]] || die "--rclpy-agents: not available with --secure (rclpy's Fast DDS has no security plugins)"
+PYTHON="${FORMATION_VENV:-$ROOT/.venv}/bin/python"
+[[ $RCLPY_AGENTS -eq 0 || -x "$PYTHON" ]] || die "--rclpy-agents: no venv Python at $PYTHON (launch_scripts/setup_venv.sh)"
 
 if [[ $ISOLATED -eq 1 && -z "${FORMATION_NETNS:-}" ]]; then
   [[ $(id -u) -eq 0 ]] || die "--isolated needs root (unshare -n)"
@@ -117,7 +124,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,metrics.csv,edges.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,report.html,stalled.json,run.mcap} \
+rm -f "$OUT"/{summary.json,trajectory.csv,metrics.csv,edges.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,report.html,stalled.json,run.mcap,design.json} \
   "$OUT"/*.svg "$OUT"/*.png "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
@@ -168,6 +175,13 @@ enclave() { # name: ENCLAVE=(--enclave DIR) of that node under --secure, else em
   return 0
 }
 
+AGENT=("$BIN/agent_node" --scenario "$SCENARIO")
+if [[ $RCLPY_AGENTS -eq 1 ]]; then
+  # The controller's design data, from the binary (Remark 2 resolved), for the Python agents.
+  "$BIN/world_node" info --scenario "$SCENARIO" --design >"$OUT/design.json" \
+    || die "--rclpy-agents: world_node info --design failed"
+  AGENT=("$PYTHON" "$ROOT/launch_scripts/rclpy_agent.py" --design "$OUT/design.json")
+fi
 COMMON=(--mode "$MODE")
 ALLOW_FLAG=()
 [[ $ALLOW -eq 1 ]] && ALLOW_FLAG=(--allow-uncertified)
@@ -343,8 +357,7 @@ start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
   enclave "agent_$i"
-  start "agent_$i" "$BIN/agent_node" --scenario "$SCENARIO" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
-    "${ENCLAVE[@]}"
+  start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${ENCLAVE[@]}"
 done
 PROCS=${#NAMES[@]}
 

@@ -118,6 +118,11 @@ struct InfoArgs {
     /// One JSON object instead of `key value` lines.
     #[arg(long)]
     json: bool,
+    /// One JSON object with the design data every agent's controller (16) uses: the radii,
+    /// mu_1 and mu_2 (Remark 2 resolved), tau, E^f, the scenario digest and the exit codes
+    /// (what `launch_scripts/rclpy_agent.py` reads instead of re-implementing Remark 2).
+    #[arg(long, conflicts_with = "json")]
+    design: bool,
 }
 
 #[derive(clap::Args)]
@@ -196,13 +201,38 @@ fn run_info(args: InfoArgs) -> ExitCode {
         }
     };
     let (name, n, dim) = (&scenario.name, scenario.n_agents(), scenario.dimension);
-    if args.json {
+    if args.design {
+        println!("{}", design_json(&scenario));
+    } else if args.json {
         let info = serde_json::json!({"name": name, "n_agents": n, "dimension": dim});
         println!("{info}");
     } else {
         println!("name {name}\nn_agents {n}\ndimension {dim}");
     }
     ExitCode::SUCCESS
+}
+
+/// `info --design`: agent ids 1-based as on the topics, f64 values exact (serde_json's
+/// float round trip), so a peer agent computes bit-identical inputs.
+fn design_json(s: &Scenario) -> serde_json::Value {
+    let p = agent_node::ControllerParams::from_scenario(s);
+    let formation: Vec<[usize; 2]> = s
+        .formation_edges
+        .iter()
+        .map(|&(i, j)| [i + 1, j + 1])
+        .collect();
+    let exit_codes: serde_json::Map<String, serde_json::Value> = Exit::ALL
+        .iter()
+        .map(|e| (e.shell_name().to_string(), e.code().into()))
+        .collect();
+    serde_json::json!({
+        "name": s.name, "n_agents": s.n_agents(), "dimension": s.dimension,
+        "digest": s.digest, "dt": s.dt,
+        "r_s": p.r_s, "r_z": p.r_z, "d_s": p.d_s, "mu1": p.mu1, "mu2": p.mu2,
+        "offsets": s.agents.iter().map(|a| a.offset.clone()).collect::<Vec<_>>(),
+        "formation_edges": formation,
+        "exit_codes": exit_codes,
+    })
 }
 
 /// The certifier's sampled minimiser of the restricted eigenvalue of G(t0, theta) over
