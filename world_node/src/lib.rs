@@ -19,6 +19,7 @@ pub mod recorder;
 pub mod report;
 pub mod sim;
 pub mod sweep;
+pub mod verlet;
 pub mod world;
 
 pub use edges::{EdgeChanges, EdgeSet, Link};

@@ -6,7 +6,8 @@ use formation_core::Scenario;
 
 use crate::dynamics::zoh_step;
 use crate::edges::{EdgeChanges, EdgeSet, Link};
-use crate::grid::{self, PairGrid};
+use crate::grid;
+use crate::verlet::NearPairs;
 
 /// A theta given on the command line that cannot be used.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -53,7 +54,7 @@ pub struct World {
     /// The pairs closer than r_s now, (i, j, |x_ij|) with i < j, in no particular order:
     /// the candidates of the hysteresis and of the minimum distance.
     near: Vec<(usize, usize, f64)>,
-    grid: PairGrid,
+    near_search: NearPairs,
 }
 
 impl World {
@@ -89,15 +90,15 @@ impl World {
             edges: EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &s.weights_at(theta)),
             params: ControllerParams::from_scenario(s),
             near: Vec::new(),
-            grid: PairGrid::default(),
+            near_search: NearPairs::default(),
         };
         world.find_near_pairs();
         world
     }
 
-    /// Refreshes [`World::near_pairs`] from the positions (cells of side r_s).
+    /// Refreshes [`World::near_pairs`] from the positions (a Verlet list over the grid).
     fn find_near_pairs(&mut self) {
-        self.grid
+        self.near_search
             .pairs_within(&self.positions, self.dim, self.params.r_s, &mut self.near);
     }
 
