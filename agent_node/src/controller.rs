@@ -69,7 +69,31 @@ where
     I: IntoIterator,
     I::Item: Borrow<Neighbor<'a>>,
 {
-    let n = out.len();
+    // The same sum, compiled with n known for the planar and spatial teams (the loops over
+    // coordinates unrolled, no bounds checks): every operation and its order as for any n,
+    // so the bits are those of the general case.
+    match out.len() {
+        2 => sum_over_neighbors::<2, _>(p, own, neighbors, out),
+        3 => sum_over_neighbors::<3, _>(p, own, neighbors, out),
+        _ => sum_over_neighbors::<0, _>(p, own, neighbors, out),
+    }
+}
+
+/// (16) summed neighbour by neighbour in the given order; `N` the dimension, or 0 for
+/// "the length of `out`".
+#[inline(always)]
+fn sum_over_neighbors<'a, const N: usize, I>(
+    p: &ControllerParams,
+    own: &OwnState,
+    neighbors: I,
+    out: &mut [f64],
+) where
+    I: IntoIterator,
+    I::Item: Borrow<Neighbor<'a>>,
+{
+    let n = if N == 0 { out.len() } else { N };
+    let (xi, vi, ti) = (&own.position[..n], &own.velocity[..n], &own.offset[..n]);
+    let out = &mut out[..n];
     out.fill(0.0);
     let mut previous_id = None;
     for nb in neighbors {
@@ -79,12 +103,13 @@ where
             "neighbours not in ascending id order"
         );
         previous_id = Some(nb.id);
+        let (xj, vj, tj) = (&nb.position[..n], &nb.velocity[..n], &nb.offset[..n]);
         let mut x2 = 0.0; // |x_ij|^2
         let mut y2 = 0.0; // |y_ij|^2
         let mut t2 = 0.0; // |tau_ij|^2
         for k in 0..n {
-            let x = own.position[k] - nb.position[k];
-            let tau = own.offset[k] - nb.offset[k];
+            let x = xi[k] - xj[k];
+            let tau = ti[k] - tj[k];
             let y = x - tau;
             x2 += x * x;
             y2 += y * y;
@@ -103,9 +128,9 @@ where
             0.0
         };
         for (k, u) in out.iter_mut().enumerate() {
-            let x = own.position[k] - nb.position[k];
-            let y = x - (own.offset[k] - nb.offset[k]);
-            let rho = own.velocity[k] - nb.velocity[k];
+            let x = xi[k] - xj[k];
+            let y = x - (ti[k] - tj[k]);
+            let rho = vi[k] - vj[k];
             *u -= ky * y + kx * x + nb.weight * rho;
         }
     }
@@ -262,6 +287,44 @@ mod tests {
         let mut far = [0.0; 2];
         control_input(&p, &own_far, &[nb(0, &xj, &v, &tau0, 0.0, false)], &mut far);
         assert_eq!(far, [0.0, 0.0]);
+    }
+
+    /// The planar and spatial specialisations give the general sum's bits: random states
+    /// with formation neighbours and neighbours inside r_z, in 1 to 4 dimensions.
+    #[test]
+    fn specialised_dimensions_give_the_general_bits() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for dim in 1..=4 {
+            for _ in 0..500 {
+                let mut draw = |lo, hi| (0..dim).map(|_| uniform(lo, hi)).collect::<Vec<_>>();
+                let (xi, vi, ti) = (draw(-3.0, 3.0), draw(-2.0, 2.0), draw(-4.0, 4.0));
+                let states: Vec<_> = (0..5)
+                    .map(|_| (draw(-3.0, 3.0), draw(-2.0, 2.0), draw(-4.0, 4.0)))
+                    .collect();
+                let weights = draw(0.5, 3.0);
+                let nbs: Vec<_> = states
+                    .iter()
+                    .enumerate()
+                    .map(|(j, (x, v, t))| nb(j, x, v, t, weights[j % dim], j % 2 == 0))
+                    .collect();
+                let own = OwnState {
+                    position: &xi,
+                    velocity: &vi,
+                    offset: &ti,
+                };
+                let (mut fast, mut general) = (vec![0.0; dim], vec![0.0; dim]);
+                control_input(&params(), &own, &nbs, &mut fast);
+                sum_over_neighbors::<0, _>(&params(), &own, &nbs, &mut general);
+                let bits = |u: &[f64]| u.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&general), "dim {dim}");
+            }
+        }
     }
 
     #[test]
