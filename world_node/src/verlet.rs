@@ -37,9 +37,8 @@ pub struct NearPairs {
 }
 
 impl NearPairs {
-    /// Every pair (i, j, |x_i - x_j|) with i < j and |x_i - x_j| < `radius` into `out`
-    /// (cleared first), in no particular order; `positions` agent-major with `dim`
-    /// coordinates per agent, as [`PairGrid::pairs_within`].
+    /// What [`PairGrid::pairs_within`] gives for these arguments (the same pairs with the
+    /// same bits, perhaps in another order), from the candidates.
     pub fn pairs_within(
         &mut self,
         positions: &[f64],
