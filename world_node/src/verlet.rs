@@ -2,8 +2,9 @@
 //! and of the minimum distance) from a Verlet list: the grid ([`PairGrid`]) finds the pairs
 //! closer than r_s + skin at some positions, the anchor, and while every agent stays within
 //! [`MOVE_LIMIT`] skin of its anchor position only those candidates are measured. A step
-//! then costs O(N + candidates), not a pass of the grid: agents move a few hundredths of
-//! r_s per step, so the grid runs every ten steps or so (Example 3), not every step.
+//! then costs O(N + candidates), not a pass of the grid: agents move a few thousandths of
+//! r_s per step, so the grid runs rarely (in Example 3's first 5,000 steps 82 times, 50
+//! candidates a step for 50 near pairs; a 10,000-agent lattice, 200 steps: 3 times).
 //!
 //! Why no pair is missed: a pair left out had |X_ij| >= r_s + skin at the anchor, and each
 //! agent moved at most 0.45 skin since, so |x_ij| >= r_s + 0.1 skin now; that margin is
