@@ -76,6 +76,8 @@ EX2_RATIO="$(awk -v r="$EX2" -v p="$RTT" 'BEGIN { printf "%.1f", 1e6 / r / p }')
 EX2_PY="-" EX2_PY_RATIO="-"
 if [[ -x "$ROOT/.venv/bin/python" ]]; then
   launch "$OUT/ex2_rclpy" --scenario "$ROOT/scenarios/example2.toml" --t-final 5 --rclpy-agents >/dev/null
+fi
+if [[ -f "$OUT/ex2_rclpy/world_run.json" ]]; then  # (binaries older than --rclpy-agents: none)
   EX2_PY="$(json "$OUT/ex2_rclpy/world_run.json" startup steady_steps_per_second)"
   EX2_PY_RATIO="$(awk -v r="$EX2" -v p="$EX2_PY" 'BEGIN { printf "%.1fx", r / p }')"
   EX2_PY="$(printf '%.0f' "$EX2_PY")"

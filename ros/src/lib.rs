@@ -137,6 +137,17 @@ impl RosNode {
         RosNode::start_secured(namespace, name, &security::Security::Off)
     }
 
+    /// Every node logs to `/rosout` and offers no parameter services: the nodes declare no
+    /// parameters (the scenario file is their configuration), and the six `rcl_interfaces`
+    /// services of each node are twelve DDS endpoints that every other participant of the
+    /// domain discovers. Without them Example 3's 52 participants announce about half the
+    /// endpoints at start-up (issue 11; the README's speed section has the figures).
+    fn node_options() -> NodeOptions {
+        NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(false)
+    }
+
     /// [`RosNode::start`] with DDS Security: with an enclave, the participant authenticates
     /// with its certificate and obeys its governance and permissions (the enclave was
     /// checked by [`security::resolve`] before this, so a refusal here is RustDDS's own).
@@ -150,7 +161,7 @@ impl RosNode {
             .map_err(|e| ros_err("ROS 2 context", e))?;
         let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
         let mut node = context
-            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+            .new_node(node_name, Self::node_options())
             .map_err(|e| ros_err("ROS 2 node", e))?;
         let spinner = node.spinner().map_err(|e| ros_err("node spinner", e))?;
         log::attach(&node);
