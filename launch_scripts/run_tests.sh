@@ -14,7 +14,7 @@ cargo test --release --workspace "$@" 2>&1 | tee "$log" || status=$?
 # The vendored RustDDS's own unit tests (the tests of its patches among them): the crate is
 # outside the workspace (third_party/rustdds/PATCHES.md), so it builds here on its own, with
 # its own lock file and target directory.
-(cd third_party/rustdds && CARGO_TARGET_DIR="$ROOT/target/rustdds" cargo test --release --lib) 2>&1 |
+(cd third_party/rustdds && CARGO_TARGET_DIR="$ROOT/target/rustdds" cargo test --release --lib --features security) 2>&1 |
   tee -a "$log" || status=$?
 awk '/^test result:/ {
        for (i = 2; i <= NF; i++) {
