@@ -21,10 +21,17 @@
 # - Documents signed as S/MIME multipart/signed, clear text (`openssl smime -sign -text`, the
 #   default SMIME output): RustDDS parses exactly that 2-part MIME layout (what SROS2 writes);
 #   an `-outform PEM` PKCS#7 blob is refused ("Expected 2-part S/MIME document").
-# - Governance: authentication required, unauthenticated participants refused, join access
-#   control on; RTPS, discovery and liveliness protection and every topic's data and
-#   metadata ENCRYPT (AES-GCM with origin authentication is not used: ENCRYPT is what SROS2's
-#   default governance asks for and it was measured to work between RustDDS participants).
+# - Governance: join access control on; RTPS, discovery and liveliness protection ENCRYPT;
+#   unauthenticated participants (tools without DDS Security: rclpy's Jazzy wheels have none)
+#   allowed, but only as readers of the observation topics (OPEN_TOPICS below: the agents'
+#   states and neighbour sets, the graph, the status, the markers, /clock, the ROS graph and
+#   /rosout), which have no read access control and no data protection but write access
+#   control; every other topic (the commands, the certificate, the parameter services) has
+#   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 9
+#   and 10 (third_party/rustdds/PATCHES.md); the README's Security section says what this
+#   protects and what not. (AES-GCM with origin authentication is not used.)
+#   An existing governance.xml is reused as it is; one that differs from this script's is
+#   named on stderr (remove the keystore to recreate it).
 # - Permissions follow the data flow of the nodes (nodes/src/bin/*) exactly, plus what
 #   ros2-client creates for every node (see permissions_xml below).
 set -euo pipefail
@@ -89,6 +96,33 @@ ensure_signed() { # XML P7S
   if [[ -f "$2" ]]; then verify_signed "$2"; else sign "$1" "$2"; fi
 }
 
+# A topic rule: EXPR OPEN. OPEN=1, an observation topic: readable by anyone, tools without DDS
+# Security included (discovery, liveliness and data unprotected, read access control off),
+# but write access control on, so only a writer with a grant matches. OPEN=0, protected:
+# discovery and liveliness on the secure endpoints, read and write access control, metadata
+# and data ENCRYPT.
+topic_rule() {
+  local expr="$1" open="$2" p=true ac_read=true kind=ENCRYPT
+  if [[ "$open" -eq 1 ]]; then p=false ac_read=false kind=NONE; fi
+  cat <<EOF
+        <topic_rule>
+          <topic_expression>$expr</topic_expression>
+          <enable_discovery_protection>$p</enable_discovery_protection>
+          <enable_liveliness_protection>$p</enable_liveliness_protection>
+          <enable_read_access_control>$ac_read</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>$kind</metadata_protection_kind>
+          <data_protection_kind>$kind</data_protection_kind>
+        </topic_rule>
+EOF
+}
+
+# The observation topics (README, Security): what the world publishes for its agents and for
+# tools, the ROS graph and the logs. Everything else, the commands and the certificate among
+# it, is protected (the last rule, `*`; rules match in order, the first match counts).
+OPEN_TOPICS=('rt/formation/agent_*/state' 'rt/formation/agent_*/neighbors' rt/formation/graph
+  rt/formation/status rt/formation/markers rt/clock ros_discovery_info rt/rosout)
+
 governance_xml() {
   cat <<'EOF'
 <?xml version="1.0" encoding="UTF-8"?>
@@ -98,21 +132,17 @@ governance_xml() {
       <domains>
         <id_range><min>0</min><max>232</max></id_range>
       </domains>
-      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
+      <allow_unauthenticated_participants>true</allow_unauthenticated_participants>
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
       <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
       <topic_access_rules>
-        <topic_rule>
-          <topic_expression>*</topic_expression>
-          <enable_discovery_protection>true</enable_discovery_protection>
-          <enable_liveliness_protection>true</enable_liveliness_protection>
-          <enable_read_access_control>true</enable_read_access_control>
-          <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
-        </topic_rule>
+EOF
+  local t
+  for t in "${OPEN_TOPICS[@]}"; do topic_rule "$t" 1; done
+  topic_rule '*' 0
+  cat <<'EOF'
       </topic_access_rules>
     </domain_rule>
   </domain_access_rules>
@@ -224,7 +254,12 @@ cp_same() {
 
 ensure_ca identity_ca "formation identity CA"
 ensure_ca permissions_ca "formation permissions CA"
-[[ -f "$DIR/enclaves/governance.xml" ]] || governance_xml >"$DIR/enclaves/governance.xml"
+if [[ -f "$DIR/enclaves/governance.xml" ]]; then
+  governance_xml | cmp -s - "$DIR/enclaves/governance.xml" \
+    || echo "keystore.sh: warning: $DIR/enclaves/governance.xml differs from this version's governance (reused as it is; remove $DIR to recreate the keystore)" >&2
+else
+  governance_xml >"$DIR/enclaves/governance.xml"
+fi
 ensure_signed "$DIR/enclaves/governance.xml" "$DIR/enclaves/governance.p7s"
 ensure_enclave certifier
 ensure_enclave world
