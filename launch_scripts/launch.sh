@@ -258,15 +258,20 @@ respawn() {
 
 alive() { kill -0 "$1" 2>/dev/null; }
 
-# After its final status the world waits (up to 3 s) until no agent subscribes any more; an
-# agent that crashed and was restarted leaves its old subscriptions matched until their lease
-# runs out, so once every agent has finished (exit 0: they leave on that status), SIGTERM ends
-# the wait (the world keeps the run's exit status).
+# After its final status the world waits until it has met every agent (at most 30 s) and then
+# (up to 3 s) until no agent subscribes any more; an agent that crashed and was restarted
+# leaves its old subscriptions matched until their lease runs out, and an agent that is not
+# there (--without-agent, or gone before the world met it) is never met, so once the world has
+# written its files (world_run.json) and every agent started has exited (they leave on the
+# final status), SIGTERM ends the wait (the world keeps the run's exit status).
 end_linger() {
-  [[ $LINGER_CUT -eq 0 && ${#RESTARTS[@]} -gt 0 ]] || return 0
+  [[ $LINGER_CUT -eq 0 && -e "$OUT/world_run.json" ]] || return 0
+  # With --record the recorder may still be taking the world's last samples: cut the wait
+  # only for the leases of restarted agents.
+  [[ $RECORD -eq 0 || ${#RESTARTS[@]} -gt 0 ]] || return 0
   local name
   for name in "${NAMES[@]}"; do
-    [[ "$name" == agent_* && "${CODE_OF[$name]:-}" != "$EXIT_OK" ]] && return 0
+    [[ "$name" == agent_* && -z "${CODE_OF[$name]:-}" ]] && return 0
   done
   LINGER_CUT=1
   kill -TERM "${PID_OF[world]}" 2>/dev/null

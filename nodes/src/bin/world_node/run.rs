@@ -134,6 +134,9 @@ const DEFAULT_MARKERS_EVERY: u64 = 10;
 /// samples still in flight reach them) before its participant goes away.
 const FINAL_STATUS_LINGER: Duration = Duration::from_secs(3);
 
+/// Before that, how long it waits for agents it has not met yet (see [`Io::linger`]).
+const FINAL_STATUS_ARRIVAL: Duration = Duration::from_secs(30);
+
 /// Why a run ended early.
 enum Stop {
     NonFinite(String),
@@ -413,14 +416,28 @@ impl Io {
         ros.shutdown().await;
     }
 
-    /// After the final status: wait (up to `limit`) until the agents have left, so that
-    /// reliable samples still in flight reach them. A SIGINT/SIGTERM ends the wait: the run is
-    /// over and its files are written, so the exit status stays the run's. (An agent that
-    /// crashed and was restarted leaves its old subscriptions matched until its lease runs out,
-    /// so the world would wait the whole limit; launch.sh sends SIGTERM once every agent has
-    /// exited.)
+    /// After the final status: wait until every agent has been there (a subscriber of its
+    /// state topic, at most [`FINAL_STATUS_ARRIVAL`]), then (up to `limit`) until the agents
+    /// have left, so that the final status and reliable samples still in flight reach them.
+    /// The first wait is for a run refused at once: under DDS Security the refutation comes
+    /// about a second after the start, while agents are still authenticating (seen: 3 of 5
+    /// secured launches of the printed Example 2 left agents that never learnt the verdict,
+    /// stopped by launch.sh after the world had gone). A SIGINT/SIGTERM ends the wait: the run
+    /// is over and its files are written, so the exit status stays the run's. (An agent that
+    /// crashed, or that left before the world met it, makes the world wait a whole limit;
+    /// launch.sh sends SIGTERM once every agent it started has exited.)
     async fn linger(&self, limit: Duration) {
         let node = &self.ros.node;
+        let seen = std::cell::RefCell::new(vec![false; self.states.len()]);
+        ros::linger(FINAL_STATUS_ARRIVAL, || {
+            let mut seen = seen.borrow_mut();
+            for (s, p) in seen.iter_mut().zip(&self.states) {
+                *s |= p.get_subscription_count(node) > 0;
+            }
+            ros::stop_requested().is_none() && !seen.iter().all(|&s| s)
+        })
+        .await;
+
         ros::linger(limit, || {
             ros::stop_requested().is_none()
                 && self
