@@ -8,6 +8,7 @@ and the built formation_msgs), in the same network namespace as the system:
     .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
     .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
     .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
+    .venv/bin/python launch_scripts/inspect.py steer --agent I --u X,Y
     .venv/bin/python launch_scripts/inspect.py markers --agents N [--certify --scenario-file F]
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
@@ -18,6 +19,10 @@ a final status:
 a certificate from outside the Rust code, for interoperability tests. `inject-commands`
 publishes N forged commands of each kind the world must reject (NaN, 1e300, wrong length,
 wrong id, a step 10^9 ahead) on agent I's cmd topic and waits until they are acknowledged.
+`steer` answers agent I's every new state with a plausible command u (its step, incarnation
+and id, finite, in bounds) until the world's final status, and prints how many it published
+and how many readers its writer matched (0 against a `--secure` run: the tests of issue 10).
+`publish-certificate` prints the matched readers too.
 `markers` records /formation/markers (visualization_msgs/MarkerArray), every agent's state and
 /formation/graph until the world's final status and its final markers, and prints them as
 JSON (stamps in nanoseconds); with --certify it first waits until the world publishes them
@@ -209,10 +214,51 @@ def cmd_publish_certificate(node, args):
     pub.publish(msg)
     print("published formation_msgs/Certificate on /formation/certificate", file=sys.stderr)
     deadline = time.monotonic() + args.timeout
+    matched = 0
     while not done and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
-    print(json.dumps({"published": 1, "world_final_status": done[0] if done else None}))
+        matched = max(matched, pub.get_subscription_count())
+    print(json.dumps({"published": 1, "matched_readers": matched,
+                      "world_final_status": done[0] if done else None}))
     return 0 if done else 1
+
+
+def cmd_steer(node, args):
+    """Answers agent I's every new state with a plausible command u (finite, the state's step,
+    incarnation and id): what only agent I should publish. Until the world's final status."""
+    from formation_msgs.msg import AgentState, ControlInput, RunStatus
+
+    topic = f"/formation/agent_{args.agent}/cmd"
+    pub = node.create_publisher(ControlInput, topic, latched_qos())
+    seen, latest, published, final = [0], [None], [0], []
+
+    def on_state(s):
+        seen[0] += 1
+        key = (s.incarnation, s.step)
+        if latest[0] is not None and key <= latest[0]:
+            return
+        latest[0] = key
+        msg = ControlInput()
+        msg.header = s.header
+        msg.step, msg.incarnation, msg.id, msg.u = s.step, s.incarnation, s.id, list(args.u)
+        pub.publish(msg)
+        published[0] += 1
+
+    node.create_subscription(AgentState, f"/formation/agent_{args.agent}/state", on_state, latched_qos())
+    node.create_subscription(
+        RunStatus,
+        "/formation/status",
+        lambda m: final.append(m.status) if m.status >= RunStatus.STATUS_FINISHED else None,
+        latched_qos(),
+    )
+    deadline = time.monotonic() + args.timeout
+    matched = 0
+    while not final and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        matched = max(matched, pub.get_subscription_count())
+    print(json.dumps({"topic": topic, "states_seen": seen[0], "published": published[0],
+                      "matched_readers": matched, "final_status": final[0] if final else None}))
+    return 0 if final else 1
 
 
 # Commands no valid agent sends, one kind each (issue 9): each must be rejected and counted by
@@ -308,6 +354,14 @@ def cmd_markers(node, args):
     return 0 if final_seen() else 1
 
 
+def numbers(text):
+    """'200,0' -> [200.0, 0.0] (argparse names the flag when this raises)."""
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'") from None
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait (default 30)")
@@ -334,6 +388,9 @@ def main():
     pm.add_argument("--scenario-file", help="the scenario file certified (with --certify)")
     pm.add_argument("--marker", default="", help="free text copied into report_json")
     pm.add_argument("--refused", action="store_true", help=argparse.SUPPRESS)
+    ps = sub.add_parser("steer", help="answer an agent's states with plausible forged commands")
+    ps.add_argument("--agent", type=int, default=1)
+    ps.add_argument("--u", required=True, type=numbers, help="the command, comma-separated, e.g. 200,0")
     pi = sub.add_parser("inject-commands", help="publish forged commands on an agent's cmd topic")
     pi.add_argument("--agent", type=int, default=1)
     pi.add_argument("--count", type=int, default=10, help="samples of each kind (default 10)")
@@ -342,6 +399,8 @@ def main():
         p.error("--timeout: must be a positive number")
     if args.command == "echo" and args.count < 1:
         p.error("-n/--count: must be at least 1")
+    if args.command == "steer" and not all(math.isfinite(x) for x in args.u):
+        p.error("--u: expected finite numbers")
 
     rclpy.init()
     node = Node("inspect", namespace="/formation_tools")
@@ -351,6 +410,7 @@ def main():
             "echo": cmd_echo,
             "publish-certificate": cmd_publish_certificate,
             "inject-commands": cmd_inject_commands,
+            "steer": cmd_steer,
             "markers": cmd_markers,
         }[args.command](node, args)
     except KeyboardInterrupt:

@@ -30,22 +30,16 @@ fn read_code(path: &std::path::Path) -> i32 {
 fn rclpy_sees_nodes_topics_and_decodes_messages() {
     let Some(py) = venv_python() else { return };
     let out = out_dir("rclpy_interop_inspect");
-    let mut waits = String::new();
-    for n in ["/formation/world", "/formation/certifier"] {
-        waits.push_str(&format!(" --wait-for {n}"));
-    }
-    for i in 1..=6 {
-        waits.push_str(&format!(" --wait-for /formation/agent_{i}"));
-    }
-    for t in [
-        "/formation/certificate",
-        "/formation/graph",
-        "/formation/status",
-        "/clock",
-        "/formation/agent_6/cmd",
-    ] {
-        waits.push_str(&format!(" --wait-for-topic {t}"));
-    }
+    let waits = list_waits(
+        &example2_nodes(),
+        &[
+            "/formation/certificate",
+            "/formation/graph",
+            "/formation/status",
+            "/clock",
+            "/formation/agent_6/cmd",
+        ],
+    );
     // A real-time run long enough to be inspected; stopped with SIGTERM afterwards.
     let script = format!(
         r#"

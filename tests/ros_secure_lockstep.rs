@@ -1,7 +1,8 @@
 //! DDS Security (issue 10): Example 2 in lockstep with `launch.sh --secure` (every node
 //! authenticated with its own enclave, access control per topic, ENCRYPT governance) equals
-//! `world_node simulate` bit for bit; a tampered enclave is refused at start, exit 2, naming
-//! the file, by the node itself and by launch.sh, with nothing started.
+//! `world_node simulate` bit for bit; a tampered enclave (a flipped byte in permissions.p7s,
+//! an identity or permissions signed by another CA) is refused at start, exit 2, naming the
+//! file, by the node itself and by launch.sh, with nothing started.
 
 mod common;
 
@@ -63,21 +64,6 @@ fn secure_lockstep_equals_simulate() {
     }
 }
 
-/// A keystore of Example 2 made by keystore.sh in `dir`.
-fn keystore(dir: &Path) {
-    ensure_built();
-    let out = std::process::Command::new(root().join("launch_scripts/keystore.sh"))
-        .arg(dir)
-        .arg(root().join("scenarios/example2.toml"))
-        .output()
-        .expect("keystore.sh");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 fn flip_byte_in(file: &Path, near: &str) {
     let mut bytes = std::fs::read(file).expect("read");
     let at = String::from_utf8_lossy(&bytes).find(near).expect("marker");
@@ -89,9 +75,9 @@ fn flip_byte_in(file: &Path, near: &str) {
 fn tampered_enclaves_refuse_to_start() {
     let out = out_dir("secure_tampered");
     let ks = out.join("keystore");
-    keystore(&ks);
+    keystore(&ks, "scenarios/example2.toml");
     let other = out.join("other_keystore");
-    keystore(&other);
+    keystore(&other, "scenarios/example2.toml");
     let agent1 = ks.join("enclaves/formation/agent_1");
     flip_byte_in(&agent1.join("permissions.p7s"), "rt/formation/agent_1/cmd");
     // The world's identity from another keystore: signed by a different identity CA.
@@ -100,6 +86,11 @@ fn tampered_enclaves_refuse_to_start() {
         let from = other.join("enclaves/formation/world").join(f);
         std::fs::copy(from, world.join(f)).expect("copy");
     }
+    // The certifier's permissions from another keystore: signed by a different permissions
+    // CA (the same grant, validly signed there).
+    let certifier = ks.join("enclaves/formation/certifier");
+    let from = other.join("enclaves/formation/certifier/permissions.p7s");
+    std::fs::copy(from, certifier.join("permissions.p7s")).expect("copy");
 
     // Each node refuses its enclave before it joins the domain (in a namespace all the same,
     // should it not). The world's --out is not even created.
@@ -107,9 +98,12 @@ fn tampered_enclaves_refuse_to_start() {
         "target/release/agent_node --scenario scenarios/example2.toml --id 1 --enclave {a}; \
          echo \"agent rc=$?\"; \
          target/release/world_node run --scenario scenarios/example2.toml --out {o} \
-           --enclave {w}; echo \"world rc=$?\"",
+           --enclave {w}; echo \"world rc=$?\"; \
+         target/release/certifier_node run --scenario scenarios/example2.toml --enclave {c}; \
+         echo \"certifier rc=$?\"",
         a = agent1.display(),
         w = world.display(),
+        c = certifier.display(),
         o = out.join("world_out").display()
     );
     let r = in_netns(&script, Duration::from_secs(60));
@@ -117,6 +111,15 @@ fn tampered_enclaves_refuse_to_start() {
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(stdout.contains("agent rc=2"), "{stdout}\n{stderr}");
     assert!(stdout.contains("world rc=2"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("certifier rc=2"), "{stdout}\n{stderr}");
+    let foreign = certifier.join("permissions.p7s").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {foreign}: its signature does not verify against \
+             permissions_ca.cert.pem"
+        )),
+        "{stderr}"
+    );
     let p7s = agent1.join("permissions.p7s").display().to_string();
     assert!(
         stderr.contains(&format!(

@@ -21,30 +21,77 @@ pub fn bin(name: &str) -> PathBuf {
     root().join("target").join("release").join(name)
 }
 
+/// `cargo build --release -q ARGS` in the repository root; panics naming `what` when it fails.
+fn cargo_build(args: &[&str], what: &str) {
+    let out = Command::new(env!("CARGO"))
+        .args(["build", "--release", "-q"])
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run cargo build");
+    assert!(
+        out.status.success(),
+        "cargo build --release of {what} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Builds the three node binaries and link_impair once per test binary (a no-op when up to
 /// date).
 pub fn ensure_built() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
-        let out = Command::new(env!("CARGO"))
-            .args([
-                "build",
-                "--release",
-                "-q",
-                "-p",
-                "formation_nodes",
-                "-p",
-                "formation_netem",
-            ])
-            .current_dir(root())
-            .output()
-            .expect("run cargo build");
-        assert!(
-            out.status.success(),
-            "cargo build --release of the node binaries failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        cargo_build(
+            &["-p", "formation_nodes", "-p", "formation_netem"],
+            "the node binaries",
+        )
     });
+}
+
+/// `target/release/examples/outsider` (`nodes/examples/outsider.rs`: a participant that
+/// forges a certificate or commands, for the security tests), built once per test binary.
+pub fn outsider_bin() -> PathBuf {
+    static BUILD: Once = Once::new();
+    ensure_built();
+    BUILD.call_once(|| {
+        cargo_build(
+            &["-p", "formation_nodes", "--example", "outsider"],
+            "the outsider example",
+        )
+    });
+    root().join("target/release/examples/outsider")
+}
+
+/// The fully qualified names of the nodes of a launch of Example 2: the world, the certifier
+/// and the six agents.
+pub fn example2_nodes() -> Vec<String> {
+    ["/formation/world", "/formation/certifier"]
+        .into_iter()
+        .map(String::from)
+        .chain((1..=6).map(|i| format!("/formation/agent_{i}")))
+        .collect()
+}
+
+/// `inspect.py list`'s flags to wait for `nodes` and `topics`.
+pub fn list_waits(nodes: &[String], topics: &[&str]) -> String {
+    let nodes = nodes.iter().map(|n| format!(" --wait-for {n}"));
+    let topics = topics.iter().map(|t| format!(" --wait-for-topic {t}"));
+    nodes.chain(topics).collect()
+}
+
+/// A DDS Security keystore for `scenario` made by `launch_scripts/keystore.sh` in `dir`.
+pub fn keystore(dir: &Path, scenario: &str) {
+    ensure_built();
+    let out = Command::new(root().join("launch_scripts/keystore.sh"))
+        .arg(dir)
+        .arg(root().join(scenario))
+        .output()
+        .expect("keystore.sh");
+    assert!(
+        out.status.success(),
+        "keystore.sh: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// The tests isolate every run in a network namespace, which needs root.
