@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# What DDS Security costs (issue 10): Example 2 in lockstep, plain and `--secure` in turn,
+# ROUNDS times in one invocation (so that the machine's load falls on both alike), each run in
+# a network namespace of its own (launch.sh --isolated). One markdown table: steps/s after
+# start-up and start-up to the first step (world_run.json "startup"), whether trajectory.csv
+# is `world_node simulate`'s byte for byte, then the medians and their ratio. The secured runs
+# share one keystore (launch_scripts/keystore.sh), made before the first round. Needs root.
+#
+# Usage: launch_scripts/bench_secure.sh [--rounds N] [--t-final T] [--no-build]
+#   --rounds N    plain/secure pairs (default 3)
+#   --t-final T   simulated seconds per run (default 10: 1,000 steps)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+ROUNDS=3 T_FINAL=10 BUILD=1
+die() { echo "bench_secure.sh: error: $*" >&2; exit 2; }
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --rounds) [[ "${2:-}" =~ ^[1-9][0-9]*$ ]] || die "--rounds: expected a positive integer, got '${2:-}'"; ROUNDS="$2"; shift 2 ;;
+    --t-final) [[ "${2:-}" =~ ^[0-9]+(\.[0-9]+)?$ ]] || die "--t-final: expected seconds, got '${2:-}'"; T_FINAL="$2"; shift 2 ;;
+    --no-build) BUILD=0; shift ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+[[ $(id -u) -eq 0 ]] || die "needs root (launch.sh --isolated)"
+BIN="$ROOT/target/release"
+[[ $BUILD -eq 0 ]] || cargo build --release -q -p formation_nodes --manifest-path "$ROOT/Cargo.toml"
+SCENARIO="$ROOT/scenarios/example2.toml"
+OUT="$ROOT/target/bench_secure"
+rm -rf "$OUT" && mkdir -p "$OUT"
+WORLD_NODE="$BIN/world_node" "$ROOT/launch_scripts/keystore.sh" "$OUT/keystore" "$SCENARIO" >/dev/null
+"$BIN/world_node" simulate --scenario "$SCENARIO" --out "$OUT/simulate" --t-final "$T_FINAL" >/dev/null 2>&1 \
+  || die "world_node simulate failed"
+
+startup() { # world_run.json key: a number of its "startup" record
+  python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["startup"][sys.argv[2]])' "$1" "$2"
+}
+
+echo "| round | Example 2 lockstep, $T_FINAL s | steps/s after start-up | start-up to the first step (s) | trajectory.csv = simulate |"
+echo "|---|---|---|---|---|"
+: >"$OUT/rates"
+for ((r = 1; r <= ROUNDS; r++)); do
+  for mode in plain secure; do
+    o="$OUT/${mode}_$r"
+    args=()
+    [[ $mode == secure ]] && args=(--secure --keystore "$OUT/keystore")
+    if ! "$ROOT/launch_scripts/launch.sh" --isolated --no-build --quiet --scenario "$SCENARIO" \
+        --out "$o" --t-final "$T_FINAL" "${args[@]}" >"$o.log" 2>&1; then
+      echo "| $r | $mode | failed, see $o.log | | |"
+      continue
+    fi
+    rate="$(startup "$o/world_run.json" steady_steps_per_second)"
+    first="$(startup "$o/world_run.json" first_step_seconds)"
+    same=no
+    cmp -s "$o/trajectory.csv" "$OUT/simulate/trajectory.csv" && same=yes
+    echo "$mode $rate" >>"$OUT/rates"
+    printf '| %d | %s | %.0f | %.2f | %s |\n' "$r" "$mode" "$rate" "$first" "$same"
+  done
+done
+python3 - "$OUT/rates" <<'EOF'
+import statistics, sys
+rates = {"plain": [], "secure": []}
+for line in open(sys.argv[1]):
+    mode, rate = line.split()
+    rates[mode].append(float(rate))
+if not rates["plain"] or not rates["secure"]:
+    sys.exit("no complete pair of runs")
+p, s = statistics.median(rates["plain"]), statistics.median(rates["secure"])
+print(f"\nmedian steps/s: plain {p:.0f}, secure {s:.0f}: secure runs at {s / p:.2f} of plain "
+      f"({100 * (p / s - 1):.0f}% more time per step)")
+EOF
