@@ -11,9 +11,11 @@ log="$(mktemp)"
 trap 'rm -f "$log"' EXIT
 status=0
 cargo test --release --workspace "$@" 2>&1 | tee "$log" || status=$?
-# The vendored RustDDS's own unit tests (the tests of its patches among them): the crate is
-# outside the workspace (third_party/rustdds/PATCHES.md), so it builds here on its own, with
-# its own lock file and target directory.
+# The vendored RustDDS's own unit tests (the tests of its patches among them), with the
+# `security` feature the nodes use (ros2-client's), so that the DDS Security code and its
+# patches (7, 9, 10) are tested too: the crate is outside the workspace
+# (third_party/rustdds/PATCHES.md), so it builds here on its own, with its own lock file and
+# target directory.
 (cd third_party/rustdds && CARGO_TARGET_DIR="$ROOT/target/rustdds" cargo test --release --lib --features security) 2>&1 |
   tee -a "$log" || status=$?
 awk '/^test result:/ {

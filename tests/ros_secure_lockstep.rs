@@ -139,7 +139,8 @@ fn tampered_enclaves_refuse_to_start() {
         "the refused world created --out"
     );
 
-    // launch.sh --secure on that keystore: refused before any node starts.
+    // launch.sh --secure on that keystore: refused before any node starts (keystore.sh checks
+    // the certifier's enclave first).
     let run = out.join("run");
     let l = launch(
         "scenarios/example2.toml",
@@ -148,7 +149,12 @@ fn tampered_enclaves_refuse_to_start() {
         Duration::from_secs(60),
     );
     assert_eq!(l.code, 2, "{}", l.describe());
-    assert!(l.stderr.contains(&cert), "{}", l.describe());
+    assert!(
+        l.stderr
+            .contains(&format!("{foreign}: its signature does not verify")),
+        "{}",
+        l.describe()
+    );
     assert!(
         !run.join("processes.json").exists(),
         "launch.sh started nodes"
