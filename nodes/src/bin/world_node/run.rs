@@ -417,7 +417,8 @@ impl Io {
     }
 
     /// After the final status: wait until every agent has been there (a subscriber of its
-    /// state topic, at most [`FINAL_STATUS_ARRIVAL`]), then (up to `limit`) until the agents
+    /// neighbour-set topic, which no other agent reads, unlike its state, which the agents
+    /// near it read; at most [`FINAL_STATUS_ARRIVAL`]), then (up to `limit`) until the agents
     /// have left, so that the final status and reliable samples still in flight reach them.
     /// The first wait is for a run refused at once: under DDS Security the refutation comes
     /// about a second after the start, while agents are still authenticating (seen: 3 of 5
@@ -428,10 +429,10 @@ impl Io {
     /// launch.sh sends SIGTERM once every agent it started has exited.)
     async fn linger(&self, limit: Duration) {
         let node = &self.ros.node;
-        let seen = std::cell::RefCell::new(vec![false; self.states.len()]);
+        let seen = std::cell::RefCell::new(vec![false; self.neighbors.len()]);
         ros::linger(FINAL_STATUS_ARRIVAL, || {
             let mut seen = seen.borrow_mut();
-            for (s, p) in seen.iter_mut().zip(&self.states) {
+            for (s, p) in seen.iter_mut().zip(&self.neighbors) {
                 *s |= p.get_subscription_count(node) > 0;
             }
             ros::stop_requested().is_none() && !seen.iter().all(|&s| s)
