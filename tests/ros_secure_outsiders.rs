@@ -202,8 +202,16 @@ wait $L; echo $? >"$O/launch.rc"
     assert!(!ids(&n["neighbors"]).is_empty(), "{n}");
     let g = &read_json(&out.join("graph.json"))["messages"][0];
     assert_eq!(g["n_agents"], 6, "{g}");
+    // The run's status while it runs: waiting or running (transient-local hands a late
+    // reader every sample a matched reader has not acknowledged yet, so it may get the first
+    // one, of step 0), and running means certified.
     let s = &read_json(&out.join("status.json"))["messages"][0];
-    assert_eq!(s["verdict"], "certified", "{s}");
+    assert_eq!(s["header"]["frame_id"], "world", "{s}");
+    match s["status"].as_u64() {
+        Some(0) => assert_eq!(s["step"], 0, "{s}"),
+        Some(1) => assert_eq!(s["verdict"], "certified", "{s}"),
+        _ => panic!("not the status of a running run: {s}\n{ctx}"),
+    }
 
     // Nothing of the protected topics, in the whole wait.
     for n in ["cert", "cmd"] {
@@ -326,10 +334,11 @@ wait $P; echo $? >"$O/rclpy.rc"
 
 /// A secured real-time run (1x, to t = 5) while both outsiders answer every state of agent 1
 /// with a plausible command of their own on `/formation/agent_1/cmd`: not one is applied. The
-/// run meets its objectives as `world_node simulate` does, no applied input reaches the forged
-/// one's norm, the world counted no rejected command (none even reached its reader), the
-/// outsiders' writers matched no reader although they saw every state, and the world's log
-/// names the Rust outsider's participant among the refused.
+/// run meets its objectives as `world_node simulate` does (final formation error within 0.1
+/// of its), no applied input reaches the forged one's norm, the world counted no rejected
+/// command (none even reached its reader), the outsiders' writers matched no reader although
+/// they saw every state, and the world's log names the Rust outsider's participant among the
+/// refused.
 #[test]
 fn outsiders_cannot_steer_a_secure_realtime_run() {
     let _serial = one_at_a_time();
@@ -355,8 +364,10 @@ fn outsiders_cannot_steer_a_secure_realtime_run() {
     );
     let err = s["final_formation_error"].as_f64().expect("error");
     let sim_err = sim["final_formation_error"].as_f64().expect("error");
+    // Real time holds a late agent's older command (39% of agent-steps on a loaded machine
+    // gave 0.012 against 0.0056); agent 1 pushed at |u| = 200 is hundreds of units off.
     assert!(
-        err < 2.0 * sim_err,
+        err < sim_err + 0.1,
         "final formation error {err} against {sim_err} undisturbed\n{ctx}"
     );
 
