@@ -27,8 +27,8 @@
 #   states and neighbour sets, the graph, the status, the markers, /clock, the ROS graph and
 #   /rosout), which have no read access control and no data protection but write access
 #   control; every other topic (the commands, the certificate, the parameter services) has
-#   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 9
-#   and 10 (third_party/rustdds/PATCHES.md); the README's Security section says what this
+#   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 10
+#   and 11 (third_party/rustdds/PATCHES.md); the README's Security section says what this
 #   protects and what not. (AES-GCM with origin authentication is not used.)
 #   An existing governance.xml is reused as it is; one that differs from this script's is
 #   named on stderr (remove the keystore to recreate it).

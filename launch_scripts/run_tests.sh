@@ -13,7 +13,7 @@ status=0
 cargo test --release --workspace "$@" 2>&1 | tee "$log" || status=$?
 # The vendored RustDDS's own unit tests (the tests of its patches among them), with the
 # `security` feature the nodes use (ros2-client's), so that the DDS Security code and its
-# patches (7, 9, 10) are tested too: the crate is outside the workspace
+# patches (7, 10, 11) are tested too: the crate is outside the workspace
 # (third_party/rustdds/PATCHES.md), so it builds here on its own, with its own lock file and
 # target directory.
 (cd third_party/rustdds && CARGO_TARGET_DIR="$ROOT/target/rustdds" cargo test --release --lib --features security) 2>&1 |
