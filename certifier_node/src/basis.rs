@@ -27,13 +27,7 @@ use nalgebra::DMatrix;
 pub enum BasisKind {
     Orthonormal,
     Incidence,
-    Grounded {
-        node: usize,
-    },
-    /// Path incidence: column k = e_k - e_(k+1). img = ker(1^T) and M^T L M keeps the
-    /// graph's locality (band plus the couplings of long edges); M^T M is the tridiagonal
-    /// (-1, 2, -1), not I, so the lambda_2 program must use it (see `problems`).
-    PathIncidence,
+    Grounded { node: usize },
 }
 
 impl BasisKind {
@@ -43,9 +37,6 @@ impl BasisKind {
                 "orthonormal Helmert basis of ker(1^T) (M^T M = I)".to_string()
             }
             BasisKind::Incidence => format!("M = [I_{}; -1^T] (node {n} eliminated)", n - 1),
-            BasisKind::PathIncidence => {
-                "path incidence basis, column k = e_k - e_(k+1) (M^T M tridiagonal)".to_string()
-            }
             BasisKind::Grounded { node } => {
                 format!(
                     "grounded Laplacian: node {} removed (E = [I; 0], not orthonormal to 1)",
@@ -104,12 +95,6 @@ pub fn basis_rows(kind: BasisKind, n: usize) -> Vec<Vec<(usize, f64)>> {
             }
             rows[n - 1] = (0..n - 1).map(|k| (k, -1.0)).collect();
         }
-        BasisKind::PathIncidence => {
-            for k in 0..n - 1 {
-                rows[k].push((k, 1.0));
-                rows[k + 1].push((k, -1.0));
-            }
-        }
         BasisKind::Grounded { node } => {
             for (v, row) in rows.iter_mut().enumerate() {
                 if v < node {
@@ -139,9 +124,18 @@ pub fn basis_matrix(kind: BasisKind, n: usize) -> DMatrix<f64> {
 
 /// L_hat(theta) = M^T L(theta) M (eq. 5) for the scenario's initial uncertain graph.
 pub fn reduced_laplacian(s: &Scenario, kind: BasisKind) -> SymMatPoly {
-    let n = s.n_agents();
+    laplacian_through(s, &basis_rows(kind, s.n_agents()), s.n_agents() - 1)
+}
+
+/// L(theta) itself, N x N (the lifted lambda_2 program, module `lifted`).
+pub fn laplacian_poly(s: &Scenario) -> SymMatPoly {
+    let rows: Vec<Vec<(usize, f64)>> = (0..s.n_agents()).map(|v| vec![(v, 1.0)]).collect();
+    laplacian_through(s, &rows, s.n_agents())
+}
+
+/// sum_e G_e(theta) m_e m_e^T with m_e = rows[i] - rows[j], a `dim`-square matrix.
+fn laplacian_through(s: &Scenario, rows: &[Vec<(usize, f64)>], dim: usize) -> SymMatPoly {
     let r = s.n_params();
-    let rows = basis_rows(kind, n);
     let mut entries: BTreeMap<(usize, usize), Poly> = BTreeMap::new();
     for e in &s.edges {
         // m_e = row_i - row_j.
@@ -163,27 +157,8 @@ pub fn reduced_laplacian(s: &Scenario, kind: BasisKind) -> SymMatPoly {
     }
     entries.retain(|_, p| !p.is_zero());
     SymMatPoly {
-        dim: n - 1,
+        dim,
         nvars: r,
-        entries,
-    }
-}
-
-/// M^T M as a constant matrix polynomial in `nvars` variables.
-pub fn basis_gram(kind: BasisKind, n: usize, nvars: usize) -> SymMatPoly {
-    let m = basis_matrix(kind, n);
-    let g = m.transpose() * &m;
-    let mut entries = BTreeMap::new();
-    for a in 0..n - 1 {
-        for b in a..n - 1 {
-            if g[(a, b)].abs() > 1e-14 {
-                entries.insert((a, b), Poly::constant(nvars, g[(a, b)]));
-            }
-        }
-    }
-    SymMatPoly {
-        dim: n - 1,
-        nvars,
         entries,
     }
 }
@@ -217,7 +192,6 @@ mod tests {
         for n in [2, 3, 6, 11] {
             check_kernel(BasisKind::Orthonormal, n);
             check_kernel(BasisKind::Incidence, n);
-            check_kernel(BasisKind::PathIncidence, n);
             let m = basis_matrix(BasisKind::Orthonormal, n);
             let gram = m.transpose() * &m;
             assert!((gram - DMatrix::identity(n - 1, n - 1)).abs().max() < 1e-12);

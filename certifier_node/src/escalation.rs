@@ -19,8 +19,9 @@ use std::time::Instant;
 use formation_core::Poly;
 
 use crate::basis::SymMatPoly;
+use crate::lifted::{build_lifted_margin, MeanLift};
 use crate::monomials::{half_degree, power_vector_len};
-use crate::problems::{build_margin_metric, Sparsity};
+use crate::problems::{build_margin, Sparsity};
 use crate::sdp::SolveSettings;
 use crate::verify::verify_margin;
 use crate::{solve_built, CertifyError, Solved, MAX_BASIS_LEN};
@@ -93,8 +94,9 @@ pub fn rungs(level0: Rung, dense_ok: bool) -> Vec<Rung> {
 
 /// Everything needed to build the margin program at any rung.
 pub struct MarginProgram<'a> {
+    /// L_hat, or L itself with `tree` (the lifted lambda_2 program).
     pub lhat: &'a SymMatPoly,
-    pub metric: Option<&'a SymMatPoly>,
+    pub tree: Option<&'a MeanLift>,
     pub constraints: &'a [Poly],
     pub bounds: &'a [(f64, f64)],
     pub solver: &'a SolveSettings,
@@ -132,14 +134,22 @@ impl MarginProgram<'_> {
     }
 
     pub(crate) fn solve(&self, rung: &Rung) -> Result<Solved, CertifyError> {
-        let built = build_margin_metric(
-            self.lhat,
-            self.metric,
-            self.constraints,
-            rung.half_r,
-            rung.layout,
-            rung.term_sparsity,
-        );
+        let built = match self.tree {
+            Some(tree) => build_lifted_margin(
+                self.lhat,
+                tree,
+                self.constraints,
+                rung.half_r,
+                rung.term_sparsity,
+            ),
+            None => build_margin(
+                self.lhat,
+                self.constraints,
+                rung.half_r,
+                rung.layout,
+                rung.term_sparsity,
+            ),
+        };
         solve_built(built, self.solver, self.tol, &|b, x| {
             verify_margin(b, x, self.constraints, self.bounds)
         })

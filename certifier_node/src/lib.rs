@@ -24,6 +24,7 @@ use openblas_src as _;
 pub mod basis;
 pub mod bench;
 pub mod escalation;
+pub mod lifted;
 pub mod memory;
 pub mod monomials;
 pub mod problems;
@@ -80,7 +81,8 @@ impl Formulation {
 pub enum StructuredMargin {
     /// lambda_min(L_g), the grounded Laplacian (default; robust, a weak lambda_2 bound).
     Grounded,
-    /// lambda_2 itself through the path-incidence M: L_hat - gamma M^T M - sum R_i s_i SOS.
+    /// lambda_2 itself, through the lifted program of module [`lifted`] (the mean of x as
+    /// tree variables of its own, so that the certificate stays sparse and well-conditioned).
     Lambda2,
 }
 
@@ -639,7 +641,8 @@ pub fn certify_observed(
             _ => options.sparsity,
         },
     };
-    let dense_ok = dense_gram <= options.auto_dense_limit;
+    // The lifted program has one layout (cliques).
+    let dense_ok = dense_gram <= options.auto_dense_limit && level0.tree.is_none();
     let mut rungs = escalation::rungs(rung0, dense_ok);
     if witness.is_some() || options.escalation_seconds <= 0.0 {
         rungs.clear();
@@ -657,7 +660,7 @@ pub fn certify_observed(
     }
     let program = escalation::MarginProgram {
         lhat: &level0.margin_lhat,
-        metric: level0.metric.as_ref(),
+        tree: level0.tree.as_ref(),
         constraints,
         bounds,
         solver: &options.solver,
@@ -812,9 +815,10 @@ struct Level0 {
     main: Solved,
     /// The paper formulation's separate margin SDP (orthonormal M).
     margin: Option<Solved>,
-    /// The matrix the margin program bounds, and its metric (path-incidence M only).
+    /// The matrix the margin program bounds (L itself for the lifted program), and the
+    /// lifted program's mean tree.
     margin_lhat: SymMatPoly,
-    metric: Option<SymMatPoly>,
+    tree: Option<lifted::MeanLift>,
     basis_text: String,
     c_text: String,
     margin_quantity: String,
@@ -831,7 +835,6 @@ fn solve_level0(
     d_r: u32,
 ) -> Result<Level0, CertifyError> {
     let n = scenario.n_agents();
-    let r = scenario.n_params();
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     if formulation == Formulation::Paper {
         let lhat_main = reduced_laplacian(scenario, options.basis);
@@ -860,57 +863,81 @@ fn solve_level0(
             main: m,
             margin: Some(g),
             margin_lhat: lhat_orth,
-            metric: None,
+            tree: None,
             basis_text: options.basis.describe(n),
             c_text: c_text.to_string(),
             margin_quantity: "min over Omega of lambda_min(M^T L M), M orthonormal = smallest eigenvalue of L on the complement of 1".to_string(),
             margin_symbol: "lambda_min(M^T L M)",
         });
     }
-    let kind = match options.structured_margin {
-        StructuredMargin::Grounded => BasisKind::Grounded { node: ground },
-        StructuredMargin::Lambda2 => BasisKind::PathIncidence,
-    };
+    if options.structured_margin == StructuredMargin::Lambda2 {
+        return solve_lifted_level0(scenario, options, d_r);
+    }
+    let kind = BasisKind::Grounded { node: ground };
     let lhat_main = reduced_laplacian(scenario, kind);
-    let metric = (kind == BasisKind::PathIncidence).then(|| basis::basis_gram(kind, n, r));
-    let m = solve_built(
-        problems::build_margin_metric(
-            &lhat_main,
-            metric.as_ref(),
-            constraints,
-            d_r,
-            options.sparsity,
-            options.term_sparsity,
-        ),
-        &options.solver,
-        options.certify_tol,
-        &|b, x| verify_margin(b, x, constraints, bounds),
-    )?;
-    let (c_text, margin_quantity, margin_symbol) = if metric.is_some() {
-        (
-            "gamma M^T M subtracted in polynomial space: M^T L M - gamma M^T M - sum R_i s_i is SOS (P = I)".to_string(),
-            "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), via the path-incidence M".to_string(),
-            "lambda_2",
-        )
-    } else {
-        (
-            "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string(),
-            format!(
-                "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
-                ground + 1
-            ),
-            "lambda_min(L_g)",
-        )
-    };
+    let built = problems::build_margin(
+        &lhat_main,
+        constraints,
+        d_r,
+        options.sparsity,
+        options.term_sparsity,
+    );
+    let m = solve_margin(built, scenario, options)?;
     Ok(Level0 {
         main: m,
         margin: None,
         margin_lhat: lhat_main,
-        metric,
+        tree: None,
         basis_text: kind.describe(n),
-        c_text,
-        margin_quantity,
-        margin_symbol,
+        c_text: "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string(),
+        margin_quantity: format!(
+            "min over Omega of lambda_min(L_g), L_g = L without row/column {} (grounded Laplacian)",
+            ground + 1
+        ),
+        margin_symbol: "lambda_min(L_g)",
+    })
+}
+
+/// [`solve_built`] for a margin program, verified with [`verify_margin`].
+fn solve_margin(
+    built: Built,
+    scenario: &Scenario,
+    options: &CertifyOptions,
+) -> Result<Solved, CertifyError> {
+    let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
+    solve_built(built, &options.solver, options.certify_tol, &|b, x| {
+        verify_margin(b, x, constraints, bounds)
+    })
+}
+
+/// Level 0 of `--margin lambda2`: the lifted program (module [`lifted`]) over a balanced
+/// mean tree whose leaves are the agents in id order.
+fn solve_lifted_level0(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    d_r: u32,
+) -> Result<Level0, CertifyError> {
+    let n = scenario.n_agents();
+    let constraints = &scenario.constraints;
+    let laplacian = basis::laplacian_poly(scenario);
+    let order: Vec<usize> = (0..n).collect();
+    let tree = lifted::MeanLift::balanced(&order);
+    let built =
+        lifted::build_lifted_margin(&laplacian, &tree, constraints, d_r, options.term_sparsity);
+    let m = solve_margin(built, scenario, options)?;
+    Ok(Level0 {
+        main: m,
+        margin: None,
+        margin_lhat: laplacian,
+        basis_text: format!(
+            "none: x in R^{n} lifted by a balanced tree of partial sums ({} nodes, |y|^2 <= {} |x|^2 on ker B), B v = 0 by a Finsler multiplier",
+            tree.nodes.len(),
+            tree.kappa
+        ),
+        tree: Some(tree),
+        c_text: "gamma I subtracted from the agents' block in polynomial space: x^T (L - gamma I) x + beta y_root^2 + 2 (B v)^T Lambda v - sum R_i s_i is SOS".to_string(),
+        margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), via the lifted program".to_string(),
+        margin_symbol: "lambda_2",
     })
 }
 

@@ -46,9 +46,38 @@ pub struct Built {
     pub d_h: u32,
     /// The objective variable is subtracted from the Gram matrix (Theorem 1 as printed).
     pub c_in_gram: bool,
-    /// lambda_min of the margin's metric G (1 for G = I): verification penalties on |y|^2
-    /// become penalties on |x|^2 = y^T G y after division by it.
+    /// A lower bound on |x|^2 / |v|^2 over the vectors the bound is about (1 when v = x; the
+    /// lifted lambda_2 program's v = (x, y) has 1 / (1 + depth)): verification penalties on
+    /// |v|^2 become penalties on |x|^2 after division by it.
     pub metric_min_eigenvalue: f64,
+}
+
+impl Built {
+    /// A margin program (no P, gamma subtracted in polynomial space); `multipliers` are the
+    /// R_i blocks and their basis, `metric_min_eigenvalue` as the field says.
+    pub fn margin(
+        problem: SdpProblem,
+        gamma: usize,
+        gram: GramInfo,
+        gram_monos: Vec<Monomial>,
+        multipliers: (Vec<usize>, Vec<Monomial>),
+        d_h: u32,
+        metric_min_eigenvalue: f64,
+    ) -> Self {
+        Built {
+            c_in_gram: false,
+            metric_min_eigenvalue,
+            problem,
+            objective_var: gamma,
+            gram,
+            gram_monos,
+            p_block: None,
+            p_monos: Vec::new(),
+            r_blocks: multipliers.0,
+            r_monos: multipliers.1,
+            d_h,
+        }
+    }
 }
 
 fn deg_h(lhat_deg: u32, extra: u32, constraints: &[Poly], d_r: u32) -> u32 {
@@ -155,7 +184,7 @@ pub enum Sparsity {
     Cliques,
 }
 
-/// The margin program.
+/// The margin program: maximise gamma s.t. L_hat - gamma I - sum R_i s_i = Phi(S).
 pub fn build_margin(
     lhat: &SymMatPoly,
     constraints: &[Poly],
@@ -163,27 +192,9 @@ pub fn build_margin(
     sparsity: Sparsity,
     term_sparse: bool,
 ) -> Built {
-    build_margin_metric(lhat, None, constraints, d_r, sparsity, term_sparse)
-}
-
-/// The margin program with a metric: maximise gamma s.t. L_hat - gamma G - sum R_i s_i =
-/// Phi(S) (G = I when `metric` is None). With img M = ker(1^T) and G = M^T M, gamma is a lower
-/// bound on lambda_2 for any such M, orthonormal or not: x = M y gives
-/// x^T L x = y^T L_hat y >= gamma y^T G y = gamma |x|^2.
-pub fn build_margin_metric(
-    lhat: &SymMatPoly,
-    metric: Option<&SymMatPoly>,
-    constraints: &[Poly],
-    d_r: u32,
-    sparsity: Sparsity,
-    term_sparse: bool,
-) -> Built {
     let n1 = lhat.dim;
     let r = lhat.nvars;
-    let mut base = pattern_of(lhat);
-    if let Some(g) = metric {
-        base.extend(pattern_of(g));
-    }
+    let base = pattern_of(lhat);
     let (pattern, cliques) = match sparsity {
         Sparsity::Dense => (None, Vec::new()),
         Sparsity::Pattern => (Some(base), Vec::new()),
@@ -199,29 +210,14 @@ pub fn build_margin_metric(
     problem.objective = vec![(gamma, -1.0)];
     let mut target = AffMat::new(n1);
     target.add_data(lhat, 1.0);
-    let metric_min_eigenvalue = match metric {
-        None => {
-            target.add_identity_var(gamma, &vec![0; r], -1.0);
-            1.0
-        }
-        Some(g) => {
-            target.add_matrix_var(gamma, g, -1.0);
-            crate::sdp::min_symmetric_eigenvalue(g.eval(&vec![0.0; r]))
-        }
-    };
-    let r_monos = power_vector(r, d_r);
-    let mut r_blocks = Vec::new();
-    for (k, s) in constraints.iter().enumerate() {
-        let (rm, blk) = gram_variable(
-            &mut problem,
-            &format!("R{k}"),
-            n1,
-            &r_monos,
-            pattern.as_ref(),
-        );
-        target.add_times_poly(&rm, s, -1.0);
-        r_blocks.push(blk);
-    }
+    target.add_identity_var(gamma, &vec![0; r], -1.0);
+    let (r_blocks, r_monos) = add_multipliers(
+        &mut problem,
+        &mut target,
+        r,
+        (constraints, d_r),
+        pattern.as_ref(),
+    );
     target.normalize();
     let d_h = half_degree(deg_h(lhat.degree(), 0, constraints, d_r));
     let gram_monos = power_vector(r, d_h);
@@ -244,19 +240,34 @@ pub fn build_margin_metric(
         None,
         term_sparse,
     );
-    Built {
-        c_in_gram: false,
-        metric_min_eigenvalue,
+    Built::margin(
         problem,
-        objective_var: gamma,
+        gamma,
         gram,
         gram_monos,
-        p_block: None,
-        p_monos: Vec::new(),
-        r_blocks,
-        r_monos,
+        (r_blocks, r_monos),
         d_h,
+        1.0,
+    )
+}
+
+/// `target -= sum_i R_i s_i` with new multipliers R_i = Phi(R_bar_i) >= 0 of degree 2 d_r on
+/// `pattern` (dense without); returns their blocks and basis.
+pub fn add_multipliers(
+    problem: &mut SdpProblem,
+    target: &mut AffMat,
+    nvars: usize,
+    (constraints, d_r): (&[Poly], u32),
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+) -> (Vec<usize>, Vec<Monomial>) {
+    let r_monos = power_vector(nvars, d_r);
+    let mut r_blocks = Vec::new();
+    for (k, s) in constraints.iter().enumerate() {
+        let (rm, blk) = gram_variable(problem, &format!("R{k}"), target.dim, &r_monos, pattern);
+        target.add_times_poly(&rm, s, -1.0);
+        r_blocks.push(blk);
     }
+    (r_blocks, r_monos)
 }
 
 /// Marks the multipliers' PSD blocks that S >= 0 implies: if for some basis monomial beta

@@ -84,15 +84,6 @@ impl AffMat {
             add_to(slot, m.clone(), &LinExpr::var(var, 1.0), k);
         }
     }
-    /// `self += k * var * G` for a constant symmetric matrix G (e.g. M^T M).
-    pub fn add_matrix_var(&mut self, var: usize, g: &SymMatPoly, k: f64) {
-        for (&key, p) in &g.entries {
-            let slot = self.entries.entry(key).or_default();
-            for (m, c) in p.terms() {
-                add_to(slot, m.clone(), &LinExpr::var(var, 1.0), k * c);
-            }
-        }
-    }
     pub fn normalize(&mut self) {
         for p in self.entries.values_mut() {
             for e in p.values_mut() {
@@ -203,6 +194,9 @@ pub struct GramInfo {
     pub unmatched: usize,
     /// Dimensions of the clique blocks (empty without a decomposition).
     pub clique_dims: Vec<usize>,
+    /// The Gram rows (of the full s * l numbering) each block of `blocks` holds, in the
+    /// block's order.
+    pub block_rows: Vec<Vec<usize>>,
 }
 
 /// How the Gram matrix is laid out.
@@ -396,6 +390,7 @@ pub fn gram_constraint(
         deltas: 0,
         unmatched: 0,
         clique_dims: Vec::new(),
+        block_rows: row_sets.clone(),
     };
     let mut seen_keys: BTreeSet<(usize, usize, Monomial)> = BTreeSet::new();
     for (key, entries) in &groups {

@@ -71,11 +71,13 @@ pub fn matrix_norm_max(m: &SymMatPoly, bounds: &[(f64, f64)]) -> f64 {
 }
 
 /// lambda_min of the Gram matrix; for a clique decomposition S = sum_C E_C^T X_C E_C, the
-/// bound S >= -(sum_C max(0, -lambda_min(X_C))) I (each E_C^T E_C <= I), reported as a
-/// (conservative) smallest eigenvalue.
+/// bound v^T S v >= -sum_C eps_C |v_C|^2 >= -(max over rows r of sum_(C holds r) eps_C) |v|^2
+/// with eps_C = max(0, -lambda_min(X_C)), reported as a (conservative) smallest eigenvalue.
+/// (Summing eps_C over all cliques instead cost the lifted lambda_2 program at N = 50 a
+/// hundred times its rows' own share.)
 pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
-    let eigs: Vec<f64> = built
-        .gram
+    let gram = &built.gram;
+    let eigs: Vec<f64> = gram
         .blocks
         .iter()
         .map(|&b| built.problem.blocks[b].min_eigenvalue(x))
@@ -83,7 +85,13 @@ pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
     if eigs.len() == 1 {
         return eigs[0];
     }
-    let negative: f64 = eigs.iter().map(|e| (-e).max(0.0)).sum();
+    let mut per_row = vec![0.0; gram.full_dim];
+    for (eps, rows) in eigs.iter().zip(&gram.block_rows) {
+        for &r in rows {
+            per_row[r] += (-eps).max(0.0);
+        }
+    }
+    let negative = per_row.into_iter().fold(0.0, f64::max);
     if negative > 0.0 {
         -negative
     } else {

@@ -431,8 +431,8 @@ fn structured_layouts_agree_on_ring6() {
     }
 }
 
-/// The structured lambda_2 program (path-incidence M, metric M^T M) reproduces the
-/// orthonormal-M margin on Example 2 both ways (experimental option: fragile for large N).
+/// The lifted lambda_2 program (module `lifted`) reproduces the orthonormal-M margin on
+/// Example 2 both ways.
 #[test]
 fn structured_lambda2_margin_on_example2() {
     use certifier_node::StructuredMargin;
@@ -452,6 +452,41 @@ fn structured_lambda2_margin_on_example2() {
         lb <= r.lambda_upper_bound + 1e-9 && (lb + 2.5711).abs() < 1e-3,
         "{lb}"
     );
+}
+
+/// The lifted lambda_2 program on the ring of 12 (issue 13): its bound is below lambda_2 at
+/// every theta sampled here independently (dense eigenvalues on the unit sphere, where the
+/// minimum of lambda_2 of an affine L lies: lambda_2 is concave), within 1e-5 relative of the
+/// smallest of them, and well above the grounded margin.
+#[test]
+fn lifted_lambda2_margin_is_tight_on_ring12() {
+    use certifier_node::StructuredMargin;
+    let s = Scenario::from_toml_str(&ring_scenario_toml(12).unwrap()).unwrap();
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        structured_margin: StructuredMargin::Lambda2,
+        ..CertifyOptions::default()
+    };
+    let r = certify(&s, &options).unwrap();
+    assert_eq!(r.verdict, Verdict::Certified, "{:?}", r.notes);
+    let lb = r.lambda_lower_bound.unwrap();
+    let mut truth = f64::INFINITY;
+    // A Fibonacci lattice of 20,000 points on the sphere.
+    let k = 20_000;
+    for i in 0..k {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / k as f64;
+        let phi = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let rho = (1.0 - z * z).sqrt();
+        let theta = [rho * phi.cos(), rho * phi.sin(), z];
+        let l = formation_core::graph::laplacian(12, s.weights_at(&theta));
+        let mut eig = l.symmetric_eigenvalues().as_slice().to_vec();
+        eig.sort_by(f64::total_cmp);
+        truth = truth.min(eig[1]);
+    }
+    assert!(lb <= truth, "{lb} > {truth}");
+    assert!(lb >= truth * (1.0 - 1e-5), "{lb} vs {truth}");
+    let grounded = structured(&s).lambda_lower_bound.unwrap();
+    assert!(lb > 3.0 * grounded, "{lb} vs grounded {grounded}");
 }
 
 #[test]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use certifier_node::basis::BasisKind;
-use certifier_node::bench::{bench_one, run_bench};
+use certifier_node::bench::{baseline_table, bench_one, has_cvxpy, run_bench};
 use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify_observed, CertifyOptions, Formulation, StructuredMargin};
@@ -72,7 +72,7 @@ enum CSpaceArg {
 enum MarginArg {
     /// lambda_min of the grounded Laplacian (robust; a weak lambda_2 bound)
     Grounded,
-    /// lambda_2 through the path-incidence basis (metric M^T M)
+    /// lambda_2 itself through the lifted program (the mean as tree variables; slower)
     Lambda2,
 }
 
@@ -148,6 +148,17 @@ enum Cmd {
         /// Also run the paper formulation for sizes up to this.
         #[arg(long, default_value_t = 20)]
         paper_up_to: usize,
+        /// Also run the lifted lambda_2 margin (`--margin lambda2`) for sizes up to this.
+        #[arg(long, default_value_t = 200)]
+        lambda2_up_to: usize,
+        /// Run the cvxpy + SCS baseline (certifier_node/bench/cvxpy_baseline.py) for sizes up
+        /// to this (0: none).
+        #[arg(long, default_value_t = 100)]
+        baseline_up_to: usize,
+        /// The Python with cvxpy for the baseline; default: $VIRTUAL_ENV/bin/python, else
+        /// .venv-bench/bin/python (launch_scripts/setup_bench_venv.sh), else python3.
+        #[arg(long)]
+        python: Option<PathBuf>,
     },
     /// One benchmark measurement as a JSON line (used by `bench`).
     #[command(hide = true)]
@@ -156,7 +167,25 @@ enum Cmd {
         n: usize,
         #[arg(long, value_enum)]
         formulation: FormulationArg,
+        #[arg(long, value_enum, default_value = "grounded")]
+        margin: MarginArg,
     },
+}
+
+/// The baseline's Python when `--python` is not given.
+fn default_python() -> PathBuf {
+    let venv = std::env::var_os("VIRTUAL_ENV").map(|v| PathBuf::from(v).join("bin/python"));
+    venv.into_iter()
+        .chain([PathBuf::from(".venv-bench/bin/python")])
+        .find(|p| p.exists())
+        .unwrap_or_else(|| PathBuf::from("python3"))
+}
+
+fn structured_margin(m: MarginArg) -> StructuredMargin {
+    match m {
+        MarginArg::Grounded => StructuredMargin::Grounded,
+        MarginArg::Lambda2 => StructuredMargin::Lambda2,
+    }
 }
 
 fn formulation(f: FormulationArg) -> Formulation {
@@ -207,10 +236,7 @@ fn main() -> ExitCode {
                 r_degree,
                 certify_tol: tol,
                 escalation_seconds,
-                structured_margin: match margin {
-                    MarginArg::Grounded => StructuredMargin::Grounded,
-                    MarginArg::Lambda2 => StructuredMargin::Lambda2,
-                },
+                structured_margin: structured_margin(margin),
                 c_space: match c_space {
                     CSpaceArg::Gram => CSpace::Gram,
                     CSpaceArg::Polynomial => CSpace::Polynomial,
@@ -266,7 +292,13 @@ fn main() -> ExitCode {
             }
             Err(e) => bad_input("--n", &e),
         },
-        Cmd::Bench { sizes, paper_up_to } => {
+        Cmd::Bench {
+            sizes,
+            paper_up_to,
+            lambda2_up_to,
+            baseline_up_to,
+            python,
+        } => {
             let exe = match std::env::current_exe() {
                 Ok(p) => p,
                 Err(e) => return bad_input("bench", &format!("cannot find own executable: {e}")),
@@ -274,14 +306,33 @@ fn main() -> ExitCode {
             let mut cases = Vec::new();
             for &n in &sizes {
                 if n <= paper_up_to {
-                    cases.push((n, Formulation::Paper));
+                    cases.push((n, Formulation::Paper, StructuredMargin::Grounded));
                 }
-                cases.push((n, Formulation::Structured));
+                cases.push((n, Formulation::Structured, StructuredMargin::Grounded));
+                if n <= lambda2_up_to {
+                    cases.push((n, Formulation::Structured, StructuredMargin::Lambda2));
+                }
             }
-            print!("{}", run_bench(&exe, &cases));
+            let (table, rows) = run_bench(&exe, &cases);
+            print!("{table}");
+            if baseline_up_to > 0 {
+                let python = python.unwrap_or_else(default_python);
+                if has_cvxpy(&python) {
+                    print!("{}", baseline_table(&python, &rows, baseline_up_to));
+                } else {
+                    println!(
+                        "baseline: {} cannot import cvxpy, skipped (launch_scripts/setup_bench_venv.sh makes one)",
+                        python.display()
+                    );
+                }
+            }
             ExitCode::SUCCESS
         }
-        Cmd::BenchOne { n, formulation: f } => match bench_one(n, formulation(f)) {
+        Cmd::BenchOne {
+            n,
+            formulation: f,
+            margin,
+        } => match bench_one(n, formulation(f), structured_margin(margin)) {
             Ok(line) => {
                 println!("{line}");
                 ExitCode::SUCCESS
