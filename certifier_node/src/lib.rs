@@ -32,6 +32,7 @@ pub mod ring;
 pub mod sampling;
 pub mod sdp;
 pub mod sos;
+pub mod sparse_chol;
 pub mod sparse_eig;
 pub mod verify;
 

@@ -21,6 +21,7 @@ use formation_core::{Monomial, Poly};
 
 use crate::basis::SymMatPoly;
 use crate::problems::Built;
+use crate::sparse_chol::{psd_lower_bound_sparse, SparseSym};
 
 /// Smallest eigenvalues found and the verified objective.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -70,11 +71,12 @@ pub fn matrix_norm_max(m: &SymMatPoly, bounds: &[(f64, f64)]) -> f64 {
     rows.into_iter().fold(0.0, f64::max)
 }
 
-/// lambda_min of the Gram matrix; for a clique decomposition S = sum_C E_C^T X_C E_C, the
-/// bound v^T S v >= -sum_C eps_C |v_C|^2 >= -(max over rows r of sum_(C holds r) eps_C) |v|^2
-/// with eps_C = max(0, -lambda_min(X_C)), reported as a (conservative) smallest eigenvalue.
-/// (Summing eps_C over all cliques instead cost the lifted lambda_2 program at N = 50 a
-/// hundred times its rows' own share.)
+/// lambda_min of the Gram matrix. For a clique decomposition S = sum_C E_C^T X_C E_C the
+/// better of two lower bounds: v^T S v >= -sum_C eps_C |v_C|^2 >= -(max over rows r of
+/// sum_(C holds r) eps_C) |v|^2 with eps_C = max(0, -lambda_min(X_C)) (summing eps_C over all
+/// cliques instead cost the lifted lambda_2 program at N = 50 a hundred times its rows' own
+/// share), and, when that is negative, the assembled S's own bound by sparse Cholesky
+/// ([`psd_lower_bound_sparse`]: only S must be PSD, not each X_C).
 pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
     let gram = &built.gram;
     let eigs: Vec<f64> = gram
@@ -92,11 +94,36 @@ pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
         }
     }
     let negative = per_row.into_iter().fold(0.0, f64::max);
-    if negative > 0.0 {
-        -negative
-    } else {
-        eigs.iter().copied().fold(f64::INFINITY, f64::min)
+    if negative == 0.0 {
+        return eigs.iter().copied().fold(f64::INFINITY, f64::min);
     }
+    let assembled = psd_lower_bound_sparse(&assembled_gram(built, x)).unwrap_or(f64::NEG_INFINITY);
+    assembled.max(-negative)
+}
+
+/// S = sum_C E_C^T X_C E_C at x, over the rows some block holds (the others are 0).
+fn assembled_gram(built: &Built, x: &[f64]) -> SparseSym {
+    let gram = &built.gram;
+    let mut index = vec![usize::MAX; gram.full_dim];
+    let mut used = 0;
+    for rows in &gram.block_rows {
+        for &r in rows {
+            if index[r] == usize::MAX {
+                index[r] = used;
+                used += 1;
+            }
+        }
+    }
+    let mut s = SparseSym::new(used);
+    for (&b, rows) in gram.blocks.iter().zip(&gram.block_rows) {
+        for (&(i, j), e) in &built.problem.blocks[b].entries {
+            let v = e.eval(x);
+            if v != 0.0 {
+                s.add(index[rows[i]], index[rows[j]], v);
+            }
+        }
+    }
+    s
 }
 
 fn r_correction(

@@ -484,6 +484,7 @@ fn lifted_lambda2_margin_is_tight_on_ring12() {
         truth = truth.min(eig[1]);
     }
     assert!(lb <= truth, "{lb} > {truth}");
+    // The lattice itself is about 1.4e-6 above the refined minimum (1.8038476).
     assert!(lb >= truth * (1.0 - 1e-5), "{lb} vs {truth}");
     let grounded = structured(&s).lambda_lower_bound.unwrap();
     assert!(lb > 3.0 * grounded, "{lb} vs grounded {grounded}");
