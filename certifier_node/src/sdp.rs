@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use crate::sparse_chol::{psd_lower_bound_sparse, SparseSym};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus, SupportedConeT,
@@ -120,18 +121,25 @@ impl PsdBlock {
         m
     }
     /// Smallest eigenvalue of the block at `x` (+inf for an empty block); above
-    /// `EXACT_EIGEN_LIMIT` rows a certified lower bound from Cholesky instead (see
-    /// [`psd_lower_bound`]), which is all the verification needs and 10x cheaper.
+    /// `EXACT_EIGEN_LIMIT` rows a certified lower bound from a sparse Cholesky instead
+    /// ([`psd_lower_bound_sparse`]: its backward-error slack grows with the factor's row
+    /// lengths, the dense [`psd_lower_bound`]'s with n^2, 5e-9 for the lifted program's
+    /// 1,999-row multiplier at N = 1,000), which is all the verification needs.
     pub fn min_eigenvalue(&self, x: &[f64]) -> f64 {
         if self.dim == 0 {
             return f64::INFINITY;
         }
-        let m = self.eval(x);
         if self.dim > EXACT_EIGEN_LIMIT {
-            psd_lower_bound(m)
-        } else {
-            min_symmetric_eigenvalue(m)
+            let mut sparse = SparseSym::new(self.dim);
+            for (&(i, j), e) in &self.entries {
+                sparse.add(i, j, e.eval(x));
+            }
+            if let Some(bound) = psd_lower_bound_sparse(&sparse) {
+                return bound;
+            }
+            return psd_lower_bound(self.eval(x));
         }
+        min_symmetric_eigenvalue(self.eval(x))
     }
 }
 
