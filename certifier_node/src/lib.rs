@@ -1209,6 +1209,11 @@ fn structure_text(formulation: Formulation, options: &CertifyOptions, g: &sos::G
         );
     }
     let layout = match options.sparsity {
+        _ if options.structured_margin == StructuredMargin::Lambda2 => format!(
+            "R_i restricted to the lifted pattern (L's and one triangle per mean-tree node); S = sum of {} clique blocks (largest {} rows) over a minimum-degree chordal extension of the lifted node graph, each node clique's block split by the Gram entries it uses (--sparsity does not apply)",
+            g.clique_dims.len(),
+            g.clique_dims.iter().copied().max().unwrap_or(0),
+        ),
         Sparsity::Dense => "dense R_i and S".to_string(),
         Sparsity::Pattern => "R_i and S restricted to L_g's pattern, one sparse cone each (Clarabel's chordal decomposition)".to_string(),
         Sparsity::ChordalPattern => "R_i and S on a node-aligned chordal extension of L_g's pattern, one sparse cone each".to_string(),
