@@ -27,11 +27,6 @@ fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
         .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// `inspect.py` of the venv (these tests need rclpy: CI sets FORMATION_REQUIRE_RCLPY).
-fn python() -> Option<PathBuf> {
-    venv_python()
-}
-
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_default()
 }
@@ -96,7 +91,7 @@ fn assert_refused_outsider(r: &Value, final_status: u64, ctx: &str) {
 #[test]
 fn rclpy_reads_a_secure_run_but_not_its_protected_topics() {
     let _serial = one_at_a_time();
-    let Some(py) = python() else { return };
+    let Some(py) = venv_python() else { return };
     let out = out_dir("secure_rclpy_inspect");
     let waits = list_waits(
         &example2_nodes(),
@@ -235,7 +230,7 @@ wait $L; echo $? >"$O/launch.rc"
 #[test]
 fn outsiders_cannot_certify_a_refused_run() {
     let _serial = one_at_a_time();
-    let Some(py) = python() else { return };
+    let Some(py) = venv_python() else { return };
     let outsider = outsider_bin();
     let out = out_dir("secure_forged_certificate");
     let script = format!(
@@ -342,7 +337,7 @@ wait $P; echo $? >"$O/rclpy.rc"
 #[test]
 fn outsiders_cannot_steer_a_secure_realtime_run() {
     let _serial = one_at_a_time();
-    let Some(py) = python() else { return };
+    let Some(py) = venv_python() else { return };
     let outsider = outsider_bin();
     let args = "--secure --mode realtime --realtime-factor 1 --t-final 5";
     let (out, ctx) = steered("secure_forged_commands_realtime", &py, &outsider, args);
@@ -399,7 +394,7 @@ fn outsiders_cannot_steer_a_secure_realtime_run() {
 #[test]
 fn outsiders_cannot_stand_in_for_an_agent() {
     let _serial = one_at_a_time();
-    let Some(py) = python() else { return };
+    let Some(py) = venv_python() else { return };
     let outsider = outsider_bin();
     let common = "--without-agent 1 --no-respawn --startup-timeout 10 --t-final 1";
     let secure = format!("--secure {common}");

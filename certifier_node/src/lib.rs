@@ -933,7 +933,7 @@ fn solve_lifted_level0(
         basis_text: format!(
             "none: x in R^{n} lifted by a balanced tree of partial sums ({} nodes, |y|^2 <= {} |x|^2 on ker B), B v = 0 by a Finsler multiplier",
             tree.nodes.len(),
-            tree.kappa
+            tree.kappa()
         ),
         tree: Some(tree),
         c_text: "gamma I subtracted from the agents' block in polynomial space: x^T (L - gamma I) x + beta y_root^2 + 2 (B v)^T Lambda v - sum R_i s_i is SOS".to_string(),

@@ -31,9 +31,9 @@
 //! eigenvalue of -eps costs eps w (1 + depth) in the bound
 //! ([`Built::metric_min_eigenvalue`] = 1 / (1 + kappa), kappa = depth): log N, not N^2.
 //!
-//! Measured (README "lambda_2 at scale"): exact on the ring in a dense cvxpy prototype
-//! (N = 8, 12, 16, the orthonormal SOS bound to 1e-7); here N = 20 within 3e-7 and N = 50
-//! within 2e-5 of the sampled value, `Solved`. Tried and not kept: a chain of partial means
+//! Measured (certifier_node/README.md, "lambda_2 itself: the lifted program", for the
+//! figures): exact on the ring in a dense cvxpy prototype (N = 8, 12, 16, the orthonormal SOS
+//! bound to 1e-7) and here. Tried and not kept: a chain of partial means
 //! y_k = y_(k-1) + x_k / N (treewidth 5 against 7-8, kappa 1/2, but beta ~ gamma N and
 //! multipliers in the hundreds: Gram eigenvalues of -1e-5, bound 4e-4 low, 4x slower);
 //! unnormalised sums S_c / N in the tree (the same trouble); Lambda on the node's own
@@ -58,11 +58,8 @@ pub struct MeanLift {
     pub agents: usize,
     /// Node c: [(child variable, coefficient); 2].
     pub nodes: Vec<[(usize, f64); 2]>,
-    /// Variable of the root, and its weight: y_root = root_weight * 1^T x on ker B.
+    /// Variable of the root (1^T x / sqrt(N) on ker B).
     pub root: usize,
-    pub root_weight: f64,
-    /// kappa: |y|^2 <= kappa |x|^2 on ker B ([`MeanLift::kappa`]).
-    pub kappa: f64,
 }
 
 impl MeanLift {
@@ -88,27 +85,20 @@ impl MeanLift {
             (n + nodes.len() - 1, sa + sb)
         }
         let mut nodes = Vec::with_capacity(n - 1);
-        build(n, order, &mut nodes);
-        Self::finish(n, nodes, 1.0 / (n as f64).sqrt())
-    }
-
-    fn finish(agents: usize, nodes: Vec<[(usize, f64); 2]>, root_weight: f64) -> Self {
-        let mut lift = MeanLift {
-            agents,
-            root: agents + nodes.len() - 1,
-            root_weight,
+        let (root, _) = build(n, order, &mut nodes);
+        MeanLift {
+            agents: n,
             nodes,
-            kappa: 0.0,
-        };
-        lift.kappa = lift.kappa();
-        lift
+            root,
+        }
     }
 
     /// A kappa with |y|^2 <= kappa |x|^2 for v = (x, y) in ker B: y_c = sum over the agents
     /// i under c of w_ci x_i, so y_c^2 <= W_c sum_(i under c) x_i^2 (Cauchy-Schwarz) with
     /// W_c = sum_i w_ci^2 = sum over children of k^2 W_child (W = 1 for an agent), and
     /// |y|^2 <= max_i (sum over the nodes above i of W_c) |x|^2.
-    fn kappa(&self) -> f64 {
+    /// (For this tree every W_c is 1, so kappa is its depth.)
+    pub fn kappa(&self) -> f64 {
         let n = self.agents;
         let mut w = vec![1.0; self.vars()];
         for (c, children) in self.nodes.iter().enumerate() {
@@ -133,16 +123,6 @@ impl MeanLift {
     pub fn row(&self, c: usize) -> [(usize, f64); 3] {
         let [(a, ka), (b, kb)] = self.nodes[c];
         [(self.agents + c, 1.0), (a, -ka), (b, -kb)]
-    }
-
-    /// v = (x, y) on ker B for the agents' x (tests and the verification's examples).
-    pub fn lift(&self, x: &[f64]) -> Vec<f64> {
-        let mut v = x.to_vec();
-        for children in &self.nodes {
-            let y = children.iter().map(|&(u, k)| k * v[u]).sum();
-            v.push(y);
-        }
-        v
     }
 }
 
@@ -209,7 +189,7 @@ pub fn build_lifted_margin(
         None,
         term_sparse,
     );
-    let metric = 1.0 / (1.0 + tree.kappa);
+    let metric = 1.0 / (1.0 + tree.kappa());
     Built::margin(
         problem,
         gamma,
@@ -285,6 +265,16 @@ pub fn lifted_pattern(laplacian: &SymMatPoly, tree: &MeanLift) -> BTreeSet<(usiz
 mod tests {
     use super::*;
 
+    /// v = (x, y) on ker B for the agents' x.
+    fn lifted(lift: &MeanLift, x: &[f64]) -> Vec<f64> {
+        let mut v = x.to_vec();
+        for children in &lift.nodes {
+            let y = children.iter().map(|&(u, k)| k * v[u]).sum();
+            v.push(y);
+        }
+        v
+    }
+
     fn check_lift(lift: &MeanLift) {
         let n = lift.agents;
         assert_eq!(lift.nodes.len(), n - 1);
@@ -295,9 +285,9 @@ mod tests {
             (0..n).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect(),
             vec![1.0; n],
         ] {
-            let v = lift.lift(&x);
+            let v = lifted(lift, &x);
             let sum: f64 = x.iter().sum();
-            let root = lift.root_weight * sum;
+            let root = sum / (n as f64).sqrt();
             assert!((v[lift.root] - root).abs() < 1e-12);
             for c in 0..lift.nodes.len() {
                 let r: f64 = lift.row(c).iter().map(|&(u, k)| k * v[u]).sum();
@@ -305,11 +295,8 @@ mod tests {
             }
             let x2: f64 = x.iter().map(|t| t * t).sum();
             let y2: f64 = v[n..].iter().map(|t| t * t).sum();
-            assert!(
-                y2 <= lift.kappa * x2 * (1.0 + 1e-12),
-                "{y2} > {} {x2}",
-                lift.kappa
-            );
+            let kappa = lift.kappa();
+            assert!(y2 <= kappa * x2 * (1.0 + 1e-12), "{y2} > {kappa} {x2}");
         }
     }
 
@@ -320,9 +307,9 @@ mod tests {
             let tree = MeanLift::balanced(&order);
             check_lift(&tree);
             assert!(
-                tree.kappa <= (n as f64).log2().ceil() + 1e-12,
+                tree.kappa() <= (n as f64).log2().ceil() + 1e-12,
                 "{}",
-                tree.kappa
+                tree.kappa()
             );
         }
     }
