@@ -514,6 +514,20 @@ pub mod topics {
     pub fn bench_pong() -> Topic<AgentState> {
         Topic::new(names::BENCH_NAMESPACE, names::PONG, qos::state())
     }
+
+    /// `/formation/bench/agent_I/state`: Example 3's traffic without the nodes (`swarmbench`),
+    /// the message and QoS of [`agent_state`].
+    pub fn bench_state(id: usize) -> Topic<AgentState> {
+        let ns = format!("{}/agent_{id}", names::BENCH_NAMESPACE);
+        Topic::new(ns, names::STATE, qos::state())
+    }
+
+    /// `/formation/bench/agent_I/cmd`: see [`bench_state`]; the QoS of [`control_input`].
+    pub fn bench_cmd(id: usize) -> Topic<ControlInput> {
+        let ns = format!("{}/agent_{id}", names::BENCH_NAMESPACE);
+        Topic::new(ns, names::CMD, qos::state())
+            .with_reader_qos(qos::latched(qos::COMMAND_READER_DEPTH))
+    }
 }
 
 /// How often [`linger`] looks whether it may leave.
