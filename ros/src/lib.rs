@@ -105,6 +105,35 @@ pub fn init_node_process() {
     log::init();
 }
 
+/// Which remote participants a node's participant discovers. Each node's participant
+/// announces the node's name (`/formation/agent_3`, RustDDS patch 12); SPDP data of an
+/// ignored participant is dropped on arrival, so no endpoints are matched and no SEDP (nor
+/// DDS Security handshake) passes between the two.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Peers {
+    /// Every participant of the domain.
+    All,
+    /// All but the agents of a namespace (`/formation/agent_J` for `NAMESPACE`): an agent
+    /// reads only what the world, the certifier and the recorder write (the world publishes
+    /// every agent's state), so matching the agents with each other is N (N - 1) / 2 pairs of
+    /// discovery for nothing (issue 11: Example 3's start-up).
+    NotAgentsIn(&'static str),
+}
+
+impl Peers {
+    /// Whether a remote participant announcing `name` is ignored. (Ignoring only ever stops
+    /// a match: a participant that claims an agent's name to be ignored harms itself.)
+    pub fn ignores(self, name: &str) -> bool {
+        match self {
+            Peers::All => false,
+            Peers::NotAgentsIn(namespace) => name
+                .strip_prefix(namespace)
+                .and_then(|rest| rest.strip_prefix("/agent_"))
+                .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit())),
+        }
+    }
+}
+
 /// A started ROS 2 node: the context and the node, with its spinner running on tokio.
 pub struct RosNode {
     pub node: Node,
@@ -156,10 +185,26 @@ impl RosNode {
         name: &str,
         security: &security::Security,
     ) -> Result<RosNode, RosError> {
+        RosNode::start_with(namespace, name, security, Peers::All)
+    }
+
+    /// [`RosNode::start_secured`], discovering the remote participants `peers` lets through.
+    /// The participant announces the node's fully qualified name (RustDDS patch 12).
+    pub fn start_with(
+        namespace: &str,
+        name: &str,
+        security: &security::Security,
+        peers: Peers,
+    ) -> Result<RosNode, RosError> {
         let domain = domain_id()?;
-        let context = Context::with_options(security::context_options(domain, security))
-            .map_err(|e| ros_err("ROS 2 context", e))?;
         let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
+        let participant = security::participant_builder(domain, security)
+            .name(node_name.fully_qualified_name())
+            .ignore_participants_named(move |remote| peers.ignores(remote))
+            .build()
+            .map_err(|e| ros_err("DDS participant", e))?;
+        let context = Context::from_domain_participant(participant)
+            .map_err(|e| ros_err("ROS 2 context", e))?;
         let mut node = context
             .new_node(node_name, Self::node_options())
             .map_err(|e| ros_err("ROS 2 node", e))?;
@@ -601,6 +646,27 @@ mod tests {
             schema.contains("\nMSG: std_msgs/Header\n")
                 && schema.contains("\nMSG: builtin_interfaces/Time\n")
         );
+    }
+
+    #[test]
+    fn agents_ignore_the_other_agents_only() {
+        let agents = Peers::NotAgentsIn(NAMESPACE);
+        for name in ["/formation/agent_1", "/formation/agent_50"] {
+            assert!(agents.ignores(name), "{name}");
+            assert!(!Peers::All.ignores(name), "{name}");
+        }
+        for name in [
+            "/formation/world",
+            "/formation/certifier",
+            "/formation/recorder",
+            "/formation/agent_",
+            "/formation/agent_1x",
+            "/other/agent_1",
+            "/formation/bench/agent_1",
+            "",
+        ] {
+            assert!(!agents.ignores(name), "{name}");
+        }
     }
 
     #[test]

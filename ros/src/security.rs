@@ -32,6 +32,8 @@ use openssl::stack::Stack;
 use openssl::x509::store::X509StoreBuilder;
 use openssl::x509::X509;
 
+use ros2_client::dds::rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
+
 use crate::cli::BadInput;
 
 /// The six files of an enclave (SROS2 / rmw_dds_common names, as RustDDS loads them).
@@ -295,13 +297,15 @@ fn civil_from_days(z: i64) -> (i64, i64, i64) {
     (y, m, d)
 }
 
-/// The RustDDS context options of `security` on `domain` (SROS2 keys are unencrypted: no
-/// password).
-pub fn context_options(domain: u16, security: &Security) -> ros2_client::ContextOptions {
-    let options = ros2_client::ContextOptions::new().domain_id(domain);
+/// A RustDDS participant on `domain` with `security` (SROS2 keys are unencrypted: no
+/// password), what ros2-client's `Context::with_options` would build.
+pub fn participant_builder(domain: u16, security: &Security) -> DomainParticipantBuilder {
+    let builder = DomainParticipantBuilder::new(domain);
     match security {
-        Security::Off => options,
-        Security::Enclave(dir) => options.enable_security(dir, String::new()),
+        Security::Off => builder,
+        Security::Enclave(dir) => builder.builtin_security(
+            DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new()),
+        ),
     }
 }
 

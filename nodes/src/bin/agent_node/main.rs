@@ -32,7 +32,7 @@ use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
 use formation_ros::cli::{self, BadInput};
 use formation_ros::security::Security;
-use formation_ros::{self as ros, topics, RosError, RosNode, NAMESPACE};
+use formation_ros::{self as ros, topics, Peers, RosError, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
@@ -134,7 +134,10 @@ impl Shell {
         id: usize,
         security: &Security,
     ) -> Result<(Shell, mpsc::UnboundedReceiver<Input>), RosError> {
-        let mut ros = RosNode::start_secured(NAMESPACE, &ros::agent_node_name(id), security)?;
+        // The other agents are never read: not discovered (formation_ros::Peers).
+        let name = ros::agent_node_name(id);
+        let mut ros =
+            RosNode::start_with(NAMESPACE, &name, security, Peers::NotAgentsIn(NAMESPACE))?;
         let (tx, rx) = mpsc::unbounded_channel();
         let own = ros.subscription(&topics::agent_state(id))?;
         let nbrs = ros.subscription(&topics::neighbor_set(id))?;

@@ -11,7 +11,8 @@
 //! and the step times' median and p99 over the timed steps.
 //!
 //! - DDS: the topics of `formation_ros::topics::bench_state` / `bench_cmd`, with the QoS of the
-//!   agents' state and command topics (reliable, transient-local, keep-last 1).
+//!   agents' state and command topics (reliable, transient-local, keep-last 1); like the
+//!   agents, the spokes do not discover each other (`formation_ros::Peers`).
 //! - Zenoh (the `zenoh` feature; `zenoh_net.rs`): the hub is a router listening on `--endpoint`, the spokes are clients connected to
 //!   it (a star, as the data flow of the nodes is); multicast scouting off; every publisher
 //!   reliable (TCP) with `CongestionControl::Block` (a full queue waits, never drops) and
@@ -26,8 +27,10 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
+use formation_msgs::topic_names::BENCH_NAMESPACE;
 use formation_msgs::{AgentState, ControlInput};
-use formation_ros::{self as ros, topics, RosError, RosNode};
+use formation_ros::security::Security;
+use formation_ros::{self as ros, topics, Peers, RosError, RosNode};
 use tokio::sync::mpsc;
 
 #[cfg(feature = "zenoh")]
@@ -300,7 +303,7 @@ impl Net {
         let (tx, rx) = mpsc::unbounded_channel();
         let net = match transport {
             Transport::Dds => {
-                let mut node = RosNode::start(topics::bench_ping().namespace.as_str(), "hub")?;
+                let mut node = RosNode::start(BENCH_NAMESPACE, "hub")?;
                 let mut states = Vec::with_capacity(n);
                 let mut tasks = Vec::with_capacity(n);
                 for i in 0..n {
@@ -334,8 +337,10 @@ impl Net {
         let (tx, rx) = mpsc::unbounded_channel();
         let net = match transport {
             Transport::Dds => {
-                let ns = topics::bench_ping().namespace;
-                let mut node = RosNode::start(ns.as_str(), &format!("spoke_{}", id + 1))?;
+                // Like the agents, a spoke does not discover the other spokes.
+                let (ns, name) = (BENCH_NAMESPACE, format!("agent_{}", id + 1));
+                let peers = Peers::NotAgentsIn(BENCH_NAMESPACE);
+                let mut node = RosNode::start_with(ns, &name, &Security::Off, peers)?;
                 let mut tasks = Vec::with_capacity(reads.len());
                 for &j in reads {
                     let sub = node.subscription(&topics::bench_state(j + 1))?;
