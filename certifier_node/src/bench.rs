@@ -1,6 +1,7 @@
 //! The benchmark of the certifier issue (not a test): the ring family for N in 6, 20, 50,
-//! 100, 200, each certification (paper, structured, and the lifted lambda_2 margin) in a
-//! fresh child process so that its peak memory (VmHWM from /proc/self/status) is its own.
+//! 100, 200, each certification (paper, structured, the lambda_2 margin by the concavity
+//! cells and by the lifted program) in a fresh child process so that its peak memory (VmHWM
+//! from /proc/self/status) is its own.
 
 use std::io::Write;
 use std::path::Path;
@@ -21,15 +22,12 @@ pub fn peak_memory_mib() -> Option<f64> {
 }
 
 /// One measurement (run in the child): certify the ring of size n, print one JSON line.
-pub fn bench_one(
-    n: usize,
-    formulation: Formulation,
-    margin: StructuredMargin,
-) -> Result<String, String> {
-    let s = Scenario::from_toml_str(&ring_scenario_toml(n)?).map_err(|e| e.to_string())?;
+pub fn bench_one(case: Case) -> Result<String, String> {
+    let s = Scenario::from_toml_str(&ring_scenario_toml(case.n)?).map_err(|e| e.to_string())?;
     let options = CertifyOptions {
-        formulation,
-        structured_margin: margin,
+        formulation: case.formulation,
+        structured_margin: case.margin,
+        lambda2_cells: case.cells,
         max_dense_gram: 400,
         ..CertifyOptions::default()
     };
@@ -39,11 +37,24 @@ pub fn bench_one(
     Ok(v.to_string())
 }
 
-/// The table's name of a case.
-fn case_name(formulation: Formulation, margin: StructuredMargin) -> &'static str {
-    match (formulation, margin) {
-        (Formulation::Structured, StructuredMargin::Lambda2) => "lambda2",
-        _ => formulation.name(),
+/// One benchmark measurement: the ring of size `n` certified as configured.
+#[derive(Clone, Copy, Debug)]
+pub struct Case {
+    pub n: usize,
+    pub formulation: Formulation,
+    pub margin: StructuredMargin,
+    /// `--margin lambda2`: the concavity cells first (false: the lifted program only).
+    pub cells: bool,
+}
+
+impl Case {
+    /// The table's name of the case.
+    fn name(&self) -> &'static str {
+        match (self.formulation, self.margin, self.cells) {
+            (Formulation::Structured, StructuredMargin::Lambda2, true) => "lambda2",
+            (Formulation::Structured, StructuredMargin::Lambda2, false) => "lifted",
+            _ => self.formulation.name(),
+        }
     }
 }
 
@@ -60,33 +71,33 @@ pub struct BenchRow {
 
 /// Runs `exe bench-one` for each (n, formulation, margin) and formats the table; also returns
 /// the structured rows for [`baseline_table`].
-pub fn run_bench(
-    exe: &Path,
-    cases: &[(usize, Formulation, StructuredMargin)],
-) -> (String, Vec<BenchRow>) {
+pub fn run_bench(exe: &Path, cases: &[Case]) -> (String, Vec<BenchRow>) {
     let mut rows = Vec::new();
     let mut out = String::new();
     out.push_str(&format!(
         "{:>4}  {:<10}  {:>5}  {:>6}  {:>5}  {:>8}  {:>8}  {:>8}  {:>9}  {:>10}  {:>11}  {:>11}  {:<10}\n",
         "N", "form.", "Gram", "vars", "cones", "solve s", "cpu s", "total s", "peak MiB", "c*", "lower bound", "upper bound", "verdict"
     ));
-    for &(n, f, margin) in cases {
-        let name = case_name(f, margin);
+    for case in cases {
+        let (n, f, margin) = (case.n, case.formulation, case.margin);
+        let name = case.name();
         let margin_arg = match margin {
             StructuredMargin::Grounded => "grounded",
             StructuredMargin::Lambda2 => "lambda2",
         };
-        let result = Command::new(exe)
-            .args([
-                "bench-one",
-                "--n",
-                &n.to_string(),
-                "--formulation",
-                f.name(),
-                "--margin",
-                margin_arg,
-            ])
-            .output();
+        let mut args = vec![
+            "bench-one".to_string(),
+            "--n".to_string(),
+            n.to_string(),
+            "--formulation".to_string(),
+            f.name().to_string(),
+            "--margin".to_string(),
+            margin_arg.to_string(),
+        ];
+        if !case.cells {
+            args.push("--no-cells".to_string());
+        }
+        let result = Command::new(exe).args(&args).output();
         let line = match result {
             Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).to_string(),
             Ok(o) => {

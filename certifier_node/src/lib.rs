@@ -23,6 +23,7 @@ use openblas_src as _;
 
 pub mod basis;
 pub mod bench;
+pub mod cells;
 pub mod escalation;
 pub mod lifted;
 pub mod memory;
@@ -82,8 +83,10 @@ impl Formulation {
 pub enum StructuredMargin {
     /// lambda_min(L_g), the grounded Laplacian (default; robust, a weak lambda_2 bound).
     Grounded,
-    /// lambda_2 itself, through the lifted program of module [`lifted`] (the mean of x as
-    /// tree variables of its own, so that the certificate stays sparse and well-conditioned).
+    /// lambda_2 itself: by concavity over Omega's boundary cells (module [`cells`], no SDP)
+    /// when every weight is affine and Omega a ball or a box, else through the lifted
+    /// program of module [`lifted`] (the mean of x as tree variables of its own, so that the
+    /// certificate stays sparse and well-conditioned).
     Lambda2,
 }
 
@@ -124,6 +127,9 @@ pub struct CertifyOptions {
     /// the multiplier degree and drops term sparsity before answering `inconclusive`
     /// ([`escalation`]); 0 turns it off.
     pub escalation_seconds: f64,
+    /// `--margin lambda2`: try the concavity cells (module [`cells`]) before the lifted
+    /// program (false: the lifted program only, `--no-cells`).
+    pub lambda2_cells: bool,
 }
 
 /// The most monomials per Gram row (the SOS basis of half the certificate's degree) the
@@ -164,6 +170,7 @@ impl Default for CertifyOptions {
             c_space: CSpace::Gram,
             structured_margin: StructuredMargin::Grounded,
             escalation_seconds: DEFAULT_ESCALATION_SECONDS,
+            lambda2_cells: true,
         }
     }
 }
@@ -211,7 +218,8 @@ pub struct CertificateReport {
     /// Which verified SDP certified (Theorem 1's c* or a margin program, with its degree and
     /// term sparsity); empty when not certified.
     pub certified_by: String,
-    /// "paper" or "structured" (what actually ran).
+    /// "paper" or "structured" (what actually ran), or "cells" (`--margin lambda2` answered
+    /// by the concavity bound of module [`cells`], no SDP).
     pub formulation: String,
     /// The M of the deciding SDP.
     pub basis: String,
@@ -601,6 +609,15 @@ pub fn certify_observed(
         ));
     }
     let tol = options.certify_tol;
+    if formulation == Formulation::Structured
+        && options.structured_margin == StructuredMargin::Lambda2
+        && options.lambda2_cells
+    {
+        match cells_first(scenario, options, stage) {
+            Ok(report) => return Ok(report),
+            Err(why) => notes.push(why),
+        }
+    }
     let ground = options
         .ground_node
         .unwrap_or_else(|| default_ground_node(scenario));
@@ -808,6 +825,96 @@ pub fn certify_observed(
         },
         notes,
     })
+}
+
+/// `--margin lambda2` by the concavity cells (module [`cells`]): the whole answer when the
+/// scenario fits (affine weights, Omega a ball or a box) and the verified bound certifies;
+/// else why not, for the notes of the lifted program that runs instead.
+fn cells_first(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    stage: &dyn Fn(&str),
+) -> Result<CertificateReport, String> {
+    let case = cells::AffineCase::of(scenario).map_err(|why| {
+        format!("lambda_2 by concavity does not apply ({why}): the lifted program")
+    })?;
+    stage("lambda_2 by concavity over Omega's boundary cells");
+    let start = Instant::now();
+    let cpu_start = sdp::thread_cpu_seconds();
+    let b = cells::lambda2_by_cells(&case, cells::DEFAULT_REL_GAP).ok_or_else(|| {
+        "lambda_2 by concavity: a vertex value is <= 0 (no positive margin): the lifted program and the witness search".to_string()
+    })?;
+    let tol = options.certify_tol;
+    if !(b.converged && b.lower > tol) {
+        return Err(format!(
+            "lambda_2 by concavity gave {:.6e} (upper {:.6e}, {} vertices{}): not a certificate, the lifted program",
+            b.lower,
+            b.upper,
+            b.vertices,
+            if b.converged { "" } else { ", stopped at the vertex limit" }
+        ));
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let cpu = sdp::thread_cpu_seconds() - cpu_start;
+    Ok(cells_report(scenario, options, b, seconds, cpu))
+}
+
+fn cells_report(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    b: cells::CellsBound,
+    seconds: f64,
+    cpu: f64,
+) -> CertificateReport {
+    let notes = vec![format!(
+        "no SDP and no sampling: concavity of lambda_2 in theta (affine weights) puts its minimum on Omega's vertices or sphere; {} vertices checked (largest payment {:.1e}), {} cells (largest loss delta {:.1e})",
+        b.vertices, b.max_check_slack, b.cells, b.max_delta
+    )];
+    CertificateReport {
+        scenario: scenario.name.clone(),
+        n_agents: scenario.n_agents(),
+        n_params: scenario.n_params(),
+        certified: true,
+        verdict: Verdict::Certified,
+        certified_by: "lambda_2 by concavity (module cells): verified lower bound on lambda_2 > tol".to_string(),
+        formulation: "cells".to_string(),
+        basis: "none: L(theta) at the cells' vertices".to_string(),
+        c_subtracted: "none (no SDP)".to_string(),
+        structure: b.description,
+        ground_node: None,
+        c_star: None,
+        c_star_verified: Some(b.lower),
+        lambda_lower_bound: Some(b.lower),
+        lambda_upper_bound: b.upper,
+        gap: Some(b.upper - b.lower),
+        lambda_upper_theta: b.upper_theta,
+        margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), by concavity".to_string(),
+        lambda2_lower_bound: Some(b.lower),
+        witness_theta: None,
+        witness_lambda: None,
+        solver_status: "none (no SDP)".to_string(),
+        margin_solver_status: "none (no SDP)".to_string(),
+        sdp_size: SdpSize::default(),
+        margin_sdp_size: None,
+        solve_seconds: seconds,
+        solve_cpu_seconds: cpu,
+        sampling_seconds: 0.0,
+        iterations: 0,
+        p_degree: 0,
+        r_degree: 0,
+        margin_r_degree: 0,
+        gram_half_degree: 0,
+        verification: None,
+        margin_verification: None,
+        hierarchy: Vec::new(),
+        tolerances: Tolerances {
+            certify_tol: options.certify_tol,
+            witness_tol: options.witness_tol,
+            solver_tol: options.solver.tol,
+            almost_solved_tol: 10.0 * options.certify_tol,
+        },
+        notes,
+    }
 }
 
 /// The level-0 SDPs and what they are about.

@@ -46,18 +46,24 @@ fn assert_bound_meets(r: &CertificateReport, truth: f64, close: f64) {
     assert!((gap - (r.lambda_upper_bound - lb)).abs() < 1e-12);
 }
 
+/// The path of 3 with weights 2 + t1 and 2 + t2 on [-1, 1]^2 written as four affine
+/// constraints.
+fn box_path3() -> Scenario {
+    path3(
+        "2 + t1",
+        "2 + t2",
+        &["t1", "t2"],
+        &["1 - t1", "1 + t1", "1 - t2", "1 + t2"],
+    )
+}
+
 /// Omega = [-1, 1]^2 as four affine constraints: the Gram-space c I of eq. (12) makes
 /// Theorem 1's c* <= 0 for affine weights (the top-degree Gram diagonal has nothing to pay for
 /// c |theta|^2), but the margin program certifies lambda_2 >= 1 (path with weights a, b:
 /// lambda_2 = a + b - sqrt(a^2 - a b + b^2), 1 at a = b = 1). That margin is the certificate.
 #[test]
 fn verified_margin_certifies_when_theorem1_cannot() {
-    let s = path3(
-        "2 + t1",
-        "2 + t2",
-        &["t1", "t2"],
-        &["1 - t1", "1 + t1", "1 - t2", "1 + t2"],
-    );
+    let s = box_path3();
     let (truth, _) = dense_min(&s, 101, &|t| lambda_on_ones_perp(&s, t));
     assert!((truth - 1.0).abs() < 1e-9, "{truth}");
     let r = default_certify(&s);
@@ -231,4 +237,77 @@ fn a_loose_bound_from_the_sparsity_pattern_is_tightened() {
     assert!(r.certified_by.contains("r_degree 0"), "{}", r.certified_by);
     assert_bound_meets(&r, truth, 1e-5);
     assert!(r.hierarchy.iter().any(|h| h.outcome == "Solved"));
+}
+
+fn lambda2_options(cells: bool) -> CertifyOptions {
+    CertifyOptions {
+        formulation: Formulation::Structured,
+        structured_margin: certifier_node::StructuredMargin::Lambda2,
+        lambda2_cells: cells,
+        ..CertifyOptions::default()
+    }
+}
+
+/// `--margin lambda2` on a box (module `cells`): lambda_2 of an affine L is concave, so its
+/// minimum over the box is at a corner and the bound is the truth up to the level the corners
+/// are checked at (1e-9 below their values) and the checks' rounding (path of 3, weights 2 + t1 and 2 + t2 on [-1, 1]^2 as four affine constraints:
+/// 1.0 at (-1, -1)), with no SDP.
+#[test]
+fn cells_on_a_box_give_the_corner_minimum() {
+    let s = box_path3();
+    let (truth, _) = dense_min(&s, 101, &|t| lambda_on_ones_perp(&s, t));
+    let r = certify(&s, &lambda2_options(true)).unwrap();
+    assert_eq!(r.formulation, "cells", "{:?}", r.notes);
+    assert_eq!(r.verdict, Verdict::Certified);
+    assert_eq!(r.lambda2_lower_bound, r.lambda_lower_bound);
+    assert_bound_meets(&r, truth, 2e-9);
+}
+
+/// `--margin lambda2` on a disc off the origin (centre (0.3, -0.2), radius 0.7; the cells
+/// are arcs of its circle): the bound is below the densely sampled minimum and within 1e-4
+/// of it, and agrees with the lifted SOS program (`--no-cells`) to 1e-4.
+#[test]
+fn cells_on_an_offset_disc_meet_the_sampled_minimum_and_the_lifted_program() {
+    let w: Vec<String> = (0..10)
+        .map(|k| match k % 3 {
+            0 => "2 + t1".to_string(),
+            1 => "1.5 - 0.5*t2".to_string(),
+            _ => "1 + 0.3*t1 + 0.4*t2".to_string(),
+        })
+        .collect();
+    let s = cycle(&w, &["t1", "t2"], &["0.49 - (t1 - 0.3)^2 - (t2 + 0.2)^2"]);
+    let (truth, _) = dense_min(&s, 401, &|t| lambda_on_ones_perp(&s, t));
+    let cells = certify(&s, &lambda2_options(true)).unwrap();
+    assert_eq!(cells.formulation, "cells", "{:?}", cells.notes);
+    assert_eq!(cells.verdict, Verdict::Certified);
+    assert_bound_meets(&cells, truth, 1e-4 * truth);
+    let lifted = certify(&s, &lambda2_options(false)).unwrap();
+    assert_eq!(lifted.formulation, "structured");
+    assert_bound_meets(&lifted, truth, 1e-4 * truth);
+    let (a, b) = (
+        cells.lambda_lower_bound.unwrap(),
+        lifted.lambda_lower_bound.unwrap(),
+    );
+    assert!((a - b).abs() <= 1e-4 * truth, "cells {a}, lifted {b}");
+}
+
+/// Where the cells do not apply (a weight of degree 2), `--margin lambda2` is the lifted
+/// program and says why.
+#[test]
+fn cells_fall_back_to_the_lifted_program_for_non_affine_weights() {
+    let s = path3(
+        "1.05 + t1*t2 - 0.4*t1 - 0.4*t2",
+        "1",
+        &["t1", "t2"],
+        &["1 - t1^2", "1 - t2^2"],
+    );
+    let r = certify(&s, &lambda2_options(true)).unwrap();
+    assert_eq!(r.formulation, "structured");
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("does not apply (weight of edge (1, 2) is not affine)")),
+        "{:?}",
+        r.notes
+    );
 }

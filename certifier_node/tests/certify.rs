@@ -431,18 +431,27 @@ fn structured_layouts_agree_on_ring6() {
     }
 }
 
-/// The lifted lambda_2 program (module `lifted`) reproduces the orthonormal-M margin on
-/// Example 2 both ways.
+/// `--margin lambda2` reproduces the orthonormal-M margin on Example 2 both ways: by the
+/// concavity cells (module `cells`; the printed Example 2's G35 is negative on Omega, so
+/// there the lifted program runs and refutes) and by the lifted program (module `lifted`).
 #[test]
 fn structured_lambda2_margin_on_example2() {
+    for cells in [true, false] {
+        structured_lambda2_on_example2(cells);
+    }
+}
+
+fn structured_lambda2_on_example2(cells: bool) {
     use certifier_node::StructuredMargin;
     let options = CertifyOptions {
         formulation: Formulation::Structured,
         structured_margin: StructuredMargin::Lambda2,
+        lambda2_cells: cells,
         ..CertifyOptions::default()
     };
     let r = certify(&load("example2.toml"), &options).unwrap();
     assert_eq!(r.verdict, Verdict::Certified);
+    assert_eq!(r.formulation, if cells { "cells" } else { "structured" });
     assert!((r.lambda_lower_bound.unwrap() - 0.45309).abs() < 1e-4);
     assert_eq!(r.lambda2_lower_bound, r.lambda_lower_bound);
     let r = certify(&load("example2_printed.toml"), &options).unwrap();
@@ -458,17 +467,27 @@ fn structured_lambda2_margin_on_example2() {
 /// every theta sampled here independently (dense eigenvalues on the unit sphere, where the
 /// minimum of lambda_2 of an affine L lies: lambda_2 is concave), within 1e-5 relative of the
 /// smallest of them, and well above the grounded margin.
+/// The concavity cells (module `cells`, the default of `--margin lambda2` here) meet the
+/// same lattice.
 #[test]
 fn lifted_lambda2_margin_is_tight_on_ring12() {
+    for cells in [false, true] {
+        lambda2_margin_on_ring12(cells);
+    }
+}
+
+fn lambda2_margin_on_ring12(cells: bool) {
     use certifier_node::StructuredMargin;
     let s = Scenario::from_toml_str(&ring_scenario_toml(12).unwrap()).unwrap();
     let options = CertifyOptions {
         formulation: Formulation::Structured,
         structured_margin: StructuredMargin::Lambda2,
+        lambda2_cells: cells,
         ..CertifyOptions::default()
     };
     let r = certify(&s, &options).unwrap();
     assert_eq!(r.verdict, Verdict::Certified, "{:?}", r.notes);
+    assert_eq!(r.formulation, if cells { "cells" } else { "structured" });
     let lb = r.lambda_lower_bound.unwrap();
     let mut truth = f64::INFINITY;
     // A Fibonacci lattice of 20,000 points on the sphere.

@@ -139,3 +139,44 @@ fn help_documents_exit_codes() {
     assert!(text.contains("0 = certified") && text.contains("4 = refuted"));
     assert!(text.contains("6 = inconclusive") && text.contains("2 = bad input"));
 }
+
+/// `--margin lambda2` on the shipped ring of 50: the concavity cells (no SDP) certify a
+/// lambda_2 bound within 1e-4 of their own upper bound and well above the grounded margin;
+/// `--no-cells` asks for the lifted SDP (here on Example 2, structured, to stay quick).
+#[test]
+fn cli_lambda2_margin_by_cells_and_by_the_lifted_program() {
+    let json = |args: &[&str], scenario: &str| -> serde_json::Value {
+        let out = bin()
+            .args(["certify", "--json", "--quiet", "--margin", "lambda2"])
+            .args(args)
+            .arg("--scenario")
+            .arg(scenario_path(scenario))
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let v = json(&[], "ring50_certify.toml");
+    assert_eq!(v["formulation"], "cells");
+    assert_eq!(v["solver_status"], "none (no SDP)");
+    let (lb, ub) = (
+        v["lambda_lower_bound"].as_f64().unwrap(),
+        v["lambda_upper_bound"].as_f64().unwrap(),
+    );
+    assert!(lb > 0.0 && lb <= ub && ub - lb <= 1e-4 * ub, "{lb} {ub}");
+    assert_eq!(v["lambda2_lower_bound"].as_f64(), Some(lb));
+    // The grounded margin of the same ring is 0.026144 (README).
+    assert!(lb > 4.0 * 0.026144, "{lb}");
+    let v = json(
+        &["--no-cells", "--formulation", "structured"],
+        "example2.toml",
+    );
+    assert_eq!(v["formulation"], "structured");
+    assert!(v["structure"].as_str().unwrap().contains("mean-tree"));
+    assert!((v["lambda_lower_bound"].as_f64().unwrap() - 0.45309).abs() < 1e-4);
+}

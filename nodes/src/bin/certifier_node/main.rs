@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use certifier_node::basis::BasisKind;
-use certifier_node::bench::{baseline_table, bench_one, has_cvxpy, run_bench};
+use certifier_node::bench::{baseline_table, bench_one, has_cvxpy, run_bench, Case};
 use certifier_node::problems::{CSpace, Sparsity};
 use certifier_node::ring::ring_scenario_toml;
 use certifier_node::{certify_observed, CertifyOptions, Formulation, StructuredMargin};
@@ -123,6 +123,10 @@ enum Cmd {
         /// term sparsity: they get none, a restriction that shrinks the cliques).
         #[arg(long)]
         no_term_sparsity: bool,
+        /// `--margin lambda2` with the lifted SDP only: skip the concavity cells (no SDP;
+        /// tried first when every weight is affine and Omega a ball or a box).
+        #[arg(long)]
+        no_cells: bool,
         /// Seconds (from the start of the SDPs) the hierarchy may spend raising the multiplier
         /// degree and dropping term sparsity before answering inconclusive; 0 turns it off.
         #[arg(long, default_value_t = certifier_node::DEFAULT_ESCALATION_SECONDS)]
@@ -148,9 +152,14 @@ enum Cmd {
         /// Also run the paper formulation for sizes up to this.
         #[arg(long, default_value_t = 20)]
         paper_up_to: usize,
-        /// Also run the lifted lambda_2 margin (`--margin lambda2`) for sizes up to this.
-        #[arg(long, default_value_t = 200)]
+        /// Also run the lambda_2 margin (`--margin lambda2`: the concavity cells) for sizes up
+        /// to this.
+        #[arg(long, default_value_t = 10_000)]
         lambda2_up_to: usize,
+        /// Also run the lifted lambda_2 program (`--margin lambda2 --no-cells`) for sizes up
+        /// to this.
+        #[arg(long, default_value_t = 50)]
+        lifted_up_to: usize,
         /// Run the cvxpy + SCS baseline (certifier_node/bench/cvxpy_baseline.py) for sizes up
         /// to this (0: none).
         #[arg(long, default_value_t = 100)]
@@ -169,6 +178,8 @@ enum Cmd {
         formulation: FormulationArg,
         #[arg(long, value_enum, default_value = "grounded")]
         margin: MarginArg,
+        #[arg(long)]
+        no_cells: bool,
     },
 }
 
@@ -216,6 +227,7 @@ fn main() -> ExitCode {
             sparsity,
             no_equilibrate,
             no_term_sparsity,
+            no_cells,
             escalation_seconds,
             tol,
             json,
@@ -253,6 +265,7 @@ fn main() -> ExitCode {
             options.solver.verbose = verbose;
             options.solver.equilibrate = !no_equilibrate;
             options.term_sparsity = !no_term_sparsity;
+            options.lambda2_cells = !no_cells;
             if let Some(g) = ground {
                 if g == 0 || g > s.n_agents() {
                     return bad_input(
@@ -296,6 +309,7 @@ fn main() -> ExitCode {
             sizes,
             paper_up_to,
             lambda2_up_to,
+            lifted_up_to,
             baseline_up_to,
             python,
         } => {
@@ -304,13 +318,28 @@ fn main() -> ExitCode {
                 Err(e) => return bad_input("bench", &format!("cannot find own executable: {e}")),
             };
             let mut cases = Vec::new();
+            let case = |n, formulation, margin, cells| Case {
+                n,
+                formulation,
+                margin,
+                cells,
+            };
+            let (structured, lambda2) = (Formulation::Structured, StructuredMargin::Lambda2);
             for &n in &sizes {
                 if n <= paper_up_to {
-                    cases.push((n, Formulation::Paper, StructuredMargin::Grounded));
+                    cases.push(case(
+                        n,
+                        Formulation::Paper,
+                        StructuredMargin::Grounded,
+                        true,
+                    ));
                 }
-                cases.push((n, Formulation::Structured, StructuredMargin::Grounded));
+                cases.push(case(n, structured, StructuredMargin::Grounded, true));
                 if n <= lambda2_up_to {
-                    cases.push((n, Formulation::Structured, StructuredMargin::Lambda2));
+                    cases.push(case(n, structured, lambda2, true));
+                }
+                if n <= lifted_up_to {
+                    cases.push(case(n, structured, lambda2, false));
                 }
             }
             let (table, rows) = run_bench(&exe, &cases);
@@ -332,7 +361,13 @@ fn main() -> ExitCode {
             n,
             formulation: f,
             margin,
-        } => match bench_one(n, formulation(f), structured_margin(margin)) {
+            no_cells,
+        } => match bench_one(Case {
+            n,
+            formulation: formulation(f),
+            margin: structured_margin(margin),
+            cells: !no_cells,
+        }) {
             Ok(line) => {
                 println!("{line}");
                 ExitCode::SUCCESS

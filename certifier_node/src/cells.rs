@@ -1,0 +1,713 @@
+//! lambda_2's robust margin by concavity (issue 13): no SDP, for affine weights on a ball or
+//! a box, verified vertex by vertex.
+//!
+//! **Why it is exact.** With weights affine in theta, L(theta) is affine and
+//! f(theta) = lambda_min(L(theta) on the complement of 1) = min over unit x orthogonal to 1
+//! of x^T L(theta) x is a minimum of affine functions: concave. On any polytope its minimum
+//! is at a vertex, so on the box Omega = [lo, hi]^r the minimum over the 2^r corners *is*
+//! min over Omega (no gap beyond the rounding of the corner checks).
+//!
+//! **The ball** (s(theta) = rho^2 - |theta - c|^2, the ring family and Example 2) has no
+//! vertices; its minimum is on the sphere (concavity again). The sphere is cut into cells,
+//! geodesic simplices with vertices theta_i on it (r = 2: arcs of the circle from 8; r = 3:
+//! triangles from the icosahedron, each split in 4 at its normalised edge midpoints). A point
+//! theta of a cell is t^-1 times (relative to c) a point p of the flat simplex conv(theta_i),
+//! t in [t_min, 1], t_min the distance of that simplex's affine hull to c over rho. Then
+//! - f(p) >= min_i f(theta_i) (concavity on the flat simplex), and
+//! - L(theta) >= (1 - delta) L(p) with delta = (1 - t_min) max_e rho |a_e| / w_e_min, since
+//!   every weight w_e = w0_e + a_e . theta is positive on Omega (w_e_min = w0_e(c) - rho
+//!   |a_e| > 0, the case's condition) and w_e(theta) - w_e(p) >= -rho (1 - t) |a_e|: each
+//!   weight loses at most that fraction, so the Laplacian (a positive sum of edge terms) does.
+//!
+//! So f >= (1 - delta_T) min_i f(theta_i) on cell T: a multiplicative loss of order
+//! rho^2 h^2 / 8 for cells of angular size h, independent of N. The cells are refined where
+//! that bound is lowest until it is within `rel_gap` of the smallest vertex value (the upper
+//! bound), which concentrates them at the minimiser: 150-300 vertices for the ring at any N.
+//!
+//! **Verification.** A vertex value counts only as checked: lambda_2(L(theta_i)) >= mu iff
+//! L - mu I + (2 mu / N) 1 1^T >= 0 (1 gets eigenvalue mu, the rest lambda_k - mu), and
+//! [`psd_lower_bound`] bounds that matrix's smallest eigenvalue from below by a Cholesky
+//! factorisation with Higham's backward-error slack; the rounding of the matrix's own entries
+//! is paid for too. The approximate values that steer the refinement (sparse Lanczos from
+//! N = 64 on, as the sampling) never enter the bound.
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap};
+
+use formation_core::graph::{laplacian, restricted_min_eigenvalue};
+use formation_core::{Poly, Scenario};
+use nalgebra::DMatrix;
+
+use crate::sdp::psd_lower_bound;
+use crate::sparse_eig::GroundedPlan;
+
+/// Refinement stops when the bound is within this fraction of the smallest vertex value.
+pub const DEFAULT_REL_GAP: f64 = 1e-5;
+
+/// Most vertices evaluated on a ball (the bound is valid whenever it stops).
+pub const MAX_VERTICES: usize = 20_000;
+
+/// Most parameters of a box (its 2^r corners are all checked).
+pub const MAX_BOX_PARAMS: usize = 12;
+
+/// Most agents: each vertex check is a dense Cholesky factorisation, N^3 / 3 flops (68 ms at
+/// N = 1,000 for the ring's 135 vertices; about 2 s each at 3,000).
+pub const MAX_AGENTS: usize = 3_000;
+
+/// Agents from which the approximate values come from the sparse Lanczos of `sparse_eig`.
+const SPARSE_MIN_N: usize = 64;
+
+/// The shape of Omega the method handles.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// {theta : |theta - center| <= radius}, 2 or 3 parameters.
+    Ball { center: Vec<f64>, radius: f64 },
+    /// [lo_k, hi_k] per parameter.
+    Box { lo: Vec<f64>, hi: Vec<f64> },
+}
+
+/// A scenario the method applies to: every weight affine, Omega a ball or a box.
+#[derive(Clone, Debug)]
+pub struct AffineCase {
+    pub n: usize,
+    /// (i, j, w0, a): w_ij(theta) = w0 + a . theta.
+    pub edges: Vec<(usize, usize, f64, Vec<f64>)>,
+    pub shape: Shape,
+}
+
+/// What the cells give.
+#[derive(Clone, Debug)]
+pub struct CellsBound {
+    /// Verified: min over Omega of the smallest eigenvalue of L on the complement of 1 is >=.
+    pub lower: f64,
+    /// The smallest (approximate) vertex value and its theta.
+    pub upper: f64,
+    pub upper_theta: Vec<f64>,
+    pub vertices: usize,
+    pub cells: usize,
+    /// Largest loss delta of a final cell (0 for a box).
+    pub max_delta: f64,
+    /// Largest payment of a vertex check (Cholesky slack and shift, entry rounding).
+    pub max_check_slack: f64,
+    /// Whether the refinement reached `rel_gap` (false: stopped at [`MAX_VERTICES`]).
+    pub converged: bool,
+    pub description: String,
+}
+
+impl AffineCase {
+    /// The case of `s`, or why the method does not apply.
+    pub fn of(s: &Scenario) -> Result<Self, String> {
+        let r = s.n_params();
+        if s.n_agents() > MAX_AGENTS {
+            return Err(format!(
+                "{} agents: more than {MAX_AGENTS}, the dense vertex checks would take too long",
+                s.n_agents()
+            ));
+        }
+        let mut edges = Vec::with_capacity(s.edges.len());
+        for e in &s.edges {
+            let (w0, a) = affine_parts(&e.weight, r).ok_or_else(|| {
+                format!("weight of edge ({}, {}) is not affine", e.i + 1, e.j + 1)
+            })?;
+            edges.push((e.i, e.j, w0, a));
+        }
+        let shape = shape_of(&s.constraints, r)?;
+        if let Shape::Ball { center, radius } = &shape {
+            for (i, j, w0, a) in &edges {
+                if weight_min_on_ball(*w0, a, center, *radius) <= 0.0 {
+                    return Err(format!(
+                        "weight of edge ({}, {}) is not positive on the ball",
+                        i + 1,
+                        j + 1
+                    ));
+                }
+            }
+        }
+        Ok(AffineCase {
+            n: s.n_agents(),
+            edges,
+            shape,
+        })
+    }
+
+    fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
+        self.edges
+            .iter()
+            .map(|(i, j, w0, a)| (*i, *j, w0 + dot(a, theta)))
+            .collect()
+    }
+
+    /// kappa = max_e rho |a_e| / w_e_min on the ball (delta = (1 - t_min) kappa).
+    fn kappa(&self, center: &[f64], radius: f64) -> f64 {
+        self.edges
+            .iter()
+            .map(|(_, _, w0, a)| radius * norm(a) / weight_min_on_ball(*w0, a, center, radius))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn weight_min_on_ball(w0: f64, a: &[f64], center: &[f64], radius: f64) -> f64 {
+    w0 + dot(a, center) - radius * norm(a)
+}
+
+/// (w0, a) of a polynomial of degree <= 1.
+fn affine_parts(p: &Poly, r: usize) -> Option<(f64, Vec<f64>)> {
+    let mut w0 = 0.0;
+    let mut a = vec![0.0; r];
+    for (m, c) in p.terms() {
+        match m.iter().sum::<u32>() {
+            0 => w0 += c,
+            1 => a[m.iter().position(|&d| d == 1)?] += c,
+            _ => return None,
+        }
+    }
+    Some((w0, a))
+}
+
+/// A ball from one constraint alpha + b . theta - beta |theta|^2 (beta > 0), or a box from
+/// constraints that each bound one parameter to an interval (degree 1, or degree 2 with a
+/// negative leading coefficient), every parameter bounded.
+fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
+    if r == 0 {
+        return Err("no parameters".into());
+    }
+    if let [s] = constraints {
+        if let Some(ball) = ball_of(s, r) {
+            return Ok(ball);
+        }
+    }
+    let mut lo = vec![f64::NEG_INFINITY; r];
+    let mut hi = vec![f64::INFINITY; r];
+    for s in constraints {
+        let (k, l, h) = interval_of(s, r).ok_or("Omega is neither a ball nor a box")?;
+        lo[k] = lo[k].max(l);
+        hi[k] = hi[k].min(h);
+    }
+    if lo.iter().chain(&hi).any(|v| !v.is_finite()) || lo.iter().zip(&hi).any(|(l, h)| l > h) {
+        return Err("Omega is a box that is unbounded or empty".into());
+    }
+    if r > MAX_BOX_PARAMS {
+        return Err(format!("a box of {r} parameters has too many corners"));
+    }
+    Ok(Shape::Box { lo, hi })
+}
+
+fn ball_of(s: &Poly, r: usize) -> Option<Shape> {
+    if !(2..=3).contains(&r) || s.degree() != 2 {
+        return None;
+    }
+    let mut alpha = 0.0;
+    let mut b = vec![0.0; r];
+    let mut quad = DMatrix::<f64>::zeros(r, r);
+    for (m, c) in s.terms() {
+        let vars: Vec<usize> = (0..r)
+            .flat_map(|k| std::iter::repeat_n(k, m[k] as usize))
+            .collect();
+        match vars[..] {
+            [] => alpha += c,
+            [k] => b[k] += c,
+            [k, l] => {
+                quad[(k, l)] += c;
+            }
+            _ => return None,
+        }
+    }
+    let beta = -quad[(0, 0)];
+    let is_ball = beta > 0.0
+        && (0..r).all(|k| (0..r).all(|l| quad[(k, l)] == if k == l { -beta } else { 0.0 }));
+    if !is_ball {
+        return None;
+    }
+    let center: Vec<f64> = b.iter().map(|bk| bk / (2.0 * beta)).collect();
+    let radius2 = alpha / beta + dot(&center, &center);
+    (radius2 > 0.0).then(|| Shape::Ball {
+        center,
+        radius: radius2.sqrt(),
+    })
+}
+
+/// (parameter, lo, hi) of a univariate constraint whose set is an interval (or half-line).
+fn interval_of(s: &Poly, r: usize) -> Option<(usize, f64, f64)> {
+    let mut var = None;
+    let mut c = [0.0; 3];
+    for (m, coef) in s.terms() {
+        let d = m.iter().sum::<u32>() as usize;
+        if d > 2 {
+            return None;
+        }
+        if d > 0 {
+            let k = (0..r).find(|&k| m[k] > 0)?;
+            if m[k] as usize != d || var.is_some_and(|v| v != k) {
+                return None;
+            }
+            var = Some(k);
+        }
+        c[d] += coef;
+    }
+    let k = var?;
+    let [c0, c1, c2] = c;
+    if c2 == 0.0 {
+        // c0 + c1 t >= 0.
+        return match c1 {
+            x if x > 0.0 => Some((k, -c0 / c1, f64::INFINITY)),
+            x if x < 0.0 => Some((k, f64::NEG_INFINITY, -c0 / c1)),
+            _ => None,
+        };
+    }
+    if c2 > 0.0 {
+        return None;
+    }
+    let disc = c1 * c1 - 4.0 * c2 * c0;
+    if disc < 0.0 {
+        return None;
+    }
+    let (a, b) = (
+        (-c1 + disc.sqrt()) / (2.0 * c2),
+        (-c1 - disc.sqrt()) / (2.0 * c2),
+    );
+    Some((k, a.min(b), a.max(b)))
+}
+
+/// Approximate values (for steering) and verified ones (for the bound).
+struct Evaluator<'a> {
+    case: &'a AffineCase,
+    plan: Option<GroundedPlan>,
+}
+
+impl<'a> Evaluator<'a> {
+    fn new(case: &'a AffineCase) -> Self {
+        let plan = (case.n >= SPARSE_MIN_N).then(|| {
+            let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
+            let degree = |v: usize| pairs.iter().filter(|p| p.0 == v || p.1 == v).count();
+            let ground = (0..case.n).max_by_key(|&v| degree(v)).unwrap_or(0);
+            GroundedPlan::new(case.n, &pairs, ground)
+        });
+        Evaluator { case, plan }
+    }
+
+    /// f(theta) up to rounding (never below it in exact arithmetic: a Ritz value).
+    fn approx(&self, theta: &[f64]) -> f64 {
+        let w = self.case.weights_at(theta);
+        if let Some(f) = self.plan.as_ref().and_then(|p| p.factor(&w)) {
+            return f.restricted_min();
+        }
+        restricted_min_eigenvalue(&laplacian(self.case.n, w))
+    }
+
+    /// A verified lower bound on f(theta) near `guess` (mu = guess (1 - 1e-9)): the Cholesky
+    /// bound of L - mu I + (2 mu / N) 1 1^T, minus the rounding of that matrix's entries.
+    /// Returns (bound, payment = mu - bound).
+    fn verified(&self, theta: &[f64], guess: f64) -> (f64, f64) {
+        let n = self.case.n;
+        let mu = guess * (1.0 - 1e-9);
+        let w = self.case.weights_at(theta);
+        let rank_one = 2.0 * mu / n as f64;
+        let mut m = DMatrix::from_element(n, n, rank_one);
+        let mut row_abs = vec![0.0; n];
+        for (k, &(i, j, wij)) in w.iter().enumerate() {
+            m[(i, i)] += wij;
+            m[(j, j)] += wij;
+            m[(i, j)] -= wij;
+            m[(j, i)] -= wij;
+            // |w0| + sum |a_k theta_k| bounds the weight's evaluation error / u.
+            let (_, _, w0, a) = &self.case.edges[k];
+            let size = w0.abs() + a.iter().zip(theta).map(|(x, t)| (x * t).abs()).sum::<f64>();
+            row_abs[i] += size;
+            row_abs[j] += size;
+        }
+        for i in 0..n {
+            m[(i, i)] -= mu;
+        }
+        // Each entry is a sum of at most deg + 2 rounded terms, each of at most r + 1
+        // operations: |error| <= 2 (r + deg + 4) u (sizes); a row's sum of those bounds the
+        // 2-norm of the error matrix (Gershgorin). Doubled for safety.
+        let r = self.case.shape.params() as f64;
+        let deg_max = w.len() as f64;
+        let u = f64::EPSILON / 2.0;
+        let rounding = row_abs
+            .iter()
+            .map(|s| 8.0 * (r + deg_max.min(n as f64) + 4.0) * u * (2.0 * s + 3.0 * mu.abs()))
+            .fold(0.0, f64::max);
+        let bound = mu + psd_lower_bound(m) - rounding;
+        (bound, mu - bound)
+    }
+}
+
+impl Shape {
+    fn params(&self) -> usize {
+        match self {
+            Shape::Ball { center, .. } => center.len(),
+            Shape::Box { lo, .. } => lo.len(),
+        }
+    }
+}
+
+/// The verified bound for `case`; `None` when some vertex value is <= 0 (then there is no
+/// positive margin to certify and the caller's witness search takes over).
+pub fn lambda2_by_cells(case: &AffineCase, rel_gap: f64) -> Option<CellsBound> {
+    let eval = Evaluator::new(case);
+    match &case.shape {
+        Shape::Box { lo, hi } => box_bound(&eval, lo, hi),
+        Shape::Ball { center, radius } => ball_bound(&eval, center, *radius, rel_gap),
+    }
+}
+
+fn box_bound(eval: &Evaluator, lo: &[f64], hi: &[f64]) -> Option<CellsBound> {
+    let r = lo.len();
+    let corners: Vec<Vec<f64>> = (0..1usize << r)
+        .map(|bits| {
+            (0..r)
+                .map(|k| if bits >> k & 1 == 1 { hi[k] } else { lo[k] })
+                .collect()
+        })
+        .collect();
+    let values: Vec<f64> = corners.iter().map(|t| eval.approx(t)).collect();
+    finish(
+        eval,
+        &corners,
+        &values,
+        &[],
+        format!(
+            "lambda_2 by concavity: the minimum over the box is at one of its {} corners, each checked by a Cholesky factorisation",
+            corners.len()
+        ),
+        true,
+    )
+}
+
+/// One cell: vertex indices (r of them) and its loss delta.
+#[derive(Clone, Debug)]
+struct Cell {
+    vertices: Vec<usize>,
+    delta: f64,
+}
+
+fn ball_bound(eval: &Evaluator, center: &[f64], radius: f64, rel_gap: f64) -> Option<CellsBound> {
+    let r = center.len();
+    let kappa = eval.case.kappa(center, radius);
+    let (mut dirs, faces) = initial_mesh(r);
+    let point =
+        |u: &[f64]| -> Vec<f64> { center.iter().zip(u).map(|(c, x)| c + radius * x).collect() };
+    let mut values: Vec<f64> = dirs.iter().map(|u| eval.approx(&point(u))).collect();
+    let mut midpoints = HashMap::new();
+    // Leaves by their bound (1 - delta) min_i f(theta_i), lowest first; a cell's vertices
+    // exist when it is made, so its bound never changes.
+    let mut leaves: BinaryHeap<Leaf> = BinaryHeap::new();
+    let push =
+        |vertices: Vec<usize>, dirs: &[Vec<f64>], values: &[f64], leaves: &mut BinaryHeap<Leaf>| {
+            let delta = (1.0 - flat_distance(&vertices, dirs)) * kappa;
+            let low = vertices
+                .iter()
+                .map(|&v| values[v])
+                .fold(f64::INFINITY, f64::min);
+            leaves.push(Leaf {
+                bound: (1.0 - delta) * low,
+                cell: Cell { vertices, delta },
+            });
+        };
+    for f in faces {
+        push(f, &dirs, &values, &mut leaves);
+    }
+    let mut upper = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut converged = true;
+    while let Some(worst) = leaves.peek() {
+        if upper <= 0.0 {
+            return None;
+        }
+        if worst.bound >= (1.0 - rel_gap) * upper {
+            break;
+        }
+        if dirs.len() >= MAX_VERTICES {
+            converged = false;
+            break;
+        }
+        let worst = leaves.pop()?;
+        let children = split(&worst.cell.vertices, &mut dirs, &mut midpoints);
+        for u in &dirs[values.len()..] {
+            let v = eval.approx(&point(u));
+            upper = upper.min(v);
+            values.push(v);
+        }
+        for child in children {
+            push(child, &dirs, &values, &mut leaves);
+        }
+    }
+    let cells: Vec<Cell> = leaves.into_iter().map(|l| l.cell).collect();
+    let thetas: Vec<Vec<f64>> = dirs.iter().map(|u| point(u)).collect();
+    finish(
+        eval,
+        &thetas,
+        &values,
+        &cells,
+        format!(
+            "lambda_2 by concavity on the ball (center {center:?}, radius {radius}): {} geodesic cells of its sphere, each bounded by (1 - delta) times its smallest vertex value (delta = (1 - t_min) max_e rho |a_e| / w_e_min, {} vertices each checked by a Cholesky factorisation)",
+            cells.len(),
+            thetas.len()
+        ),
+        converged,
+    )
+}
+
+/// A cell of the refinement with its bound, ordered so that the lowest bound is on top of a
+/// max-heap.
+struct Leaf {
+    bound: f64,
+    cell: Cell,
+}
+
+impl PartialEq for Leaf {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Leaf {}
+
+impl PartialOrd for Leaf {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Leaf {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.bound.total_cmp(&self.bound)
+    }
+}
+
+/// The verified bound from the vertex values: every vertex checked, each cell's loss paid.
+fn finish(
+    eval: &Evaluator,
+    thetas: &[Vec<f64>],
+    values: &[f64],
+    cells: &[Cell],
+    description: String,
+    converged: bool,
+) -> Option<CellsBound> {
+    let (iu, &upper) = values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    if upper <= 0.0 {
+        return None;
+    }
+    let checked: Vec<(f64, f64)> = thetas
+        .iter()
+        .zip(values)
+        .map(|(t, &v)| eval.verified(t, v))
+        .collect();
+    let max_check_slack = checked.iter().map(|c| c.1).fold(0.0, f64::max);
+    let lower = if cells.is_empty() {
+        checked.iter().map(|c| c.0).fold(f64::INFINITY, f64::min)
+    } else {
+        cells
+            .iter()
+            .map(|c| {
+                let m = c
+                    .vertices
+                    .iter()
+                    .map(|&v| checked[v].0)
+                    .fold(f64::INFINITY, f64::min);
+                // (1 - delta) m needs m >= 0; a negative checked value bounds nothing better.
+                if m >= 0.0 {
+                    (1.0 - c.delta) * m
+                } else {
+                    f64::NEG_INFINITY
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    Some(CellsBound {
+        lower,
+        upper,
+        upper_theta: thetas[iu].clone(),
+        vertices: thetas.len(),
+        cells: cells.len(),
+        max_delta: cells.iter().map(|c| c.delta).fold(0.0, f64::max),
+        max_check_slack,
+        converged,
+        description,
+    })
+}
+
+/// Unit directions and cells covering the sphere S^(r-1): r = 2, 8 arcs; r = 3, the
+/// icosahedron's 20 triangles.
+fn initial_mesh(r: usize) -> (Vec<Vec<f64>>, Vec<Vec<usize>>) {
+    if r == 2 {
+        let dirs = (0..8)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                vec![a.cos(), a.sin()]
+            })
+            .collect();
+        let arcs = (0..8).map(|k| vec![k, (k + 1) % 8]).collect();
+        return (dirs, arcs);
+    }
+    let p = (1.0 + 5f64.sqrt()) / 2.0;
+    let raw = [
+        [-1.0, p, 0.0],
+        [1.0, p, 0.0],
+        [-1.0, -p, 0.0],
+        [1.0, -p, 0.0],
+        [0.0, -1.0, p],
+        [0.0, 1.0, p],
+        [0.0, -1.0, -p],
+        [0.0, 1.0, -p],
+        [p, 0.0, -1.0],
+        [p, 0.0, 1.0],
+        [-p, 0.0, -1.0],
+        [-p, 0.0, 1.0],
+    ];
+    let dirs = raw.iter().map(|v| unit(v)).collect();
+    let faces = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    (dirs, faces.iter().map(|f| f.to_vec()).collect())
+}
+
+fn unit(v: &[f64]) -> Vec<f64> {
+    let l = norm(v);
+    v.iter().map(|x| x / l).collect()
+}
+
+/// The children of a cell at its normalised edge midpoints (2 for an arc, 4 for a triangle).
+fn split(
+    cell: &[usize],
+    dirs: &mut Vec<Vec<f64>>,
+    midpoints: &mut HashMap<(usize, usize), usize>,
+) -> Vec<Vec<usize>> {
+    let mut mid = |a: usize, b: usize| -> usize {
+        *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            let m: Vec<f64> = dirs[a].iter().zip(&dirs[b]).map(|(x, y)| x + y).collect();
+            dirs.push(unit(&m));
+            dirs.len() - 1
+        })
+    };
+    match *cell {
+        [a, b] => {
+            let ab = mid(a, b);
+            vec![vec![a, ab], vec![ab, b]]
+        }
+        [a, b, c] => {
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            vec![
+                vec![a, ab, ca],
+                vec![ab, b, bc],
+                vec![ca, bc, c],
+                vec![ab, bc, ca],
+            ]
+        }
+        _ => unreachable!("cells are arcs or triangles"),
+    }
+}
+
+/// A lower bound on the distance from the origin to the flat simplex of the unit directions
+/// `vs` (the distance to its affine hull, less a rounding margin).
+fn flat_distance(vs: &[usize], dirs: &[Vec<f64>]) -> f64 {
+    let d = match *vs {
+        [a, b] => {
+            let m: Vec<f64> = dirs[a]
+                .iter()
+                .zip(&dirs[b])
+                .map(|(x, y)| (x + y) / 2.0)
+                .collect();
+            norm(&m)
+        }
+        [a, b, c] => {
+            let (u, v, w) = (&dirs[a], &dirs[b], &dirs[c]);
+            let e1: Vec<f64> = (0..3).map(|k| v[k] - u[k]).collect();
+            let e2: Vec<f64> = (0..3).map(|k| w[k] - u[k]).collect();
+            let n = [
+                e1[1] * e2[2] - e1[2] * e2[1],
+                e1[2] * e2[0] - e1[0] * e2[2],
+                e1[0] * e2[1] - e1[1] * e2[0],
+            ];
+            dot(&n, u).abs() / norm(&n)
+        }
+        _ => unreachable!("cells are arcs or triangles"),
+    };
+    d - 1e-14
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dense_min(case: &AffineCase, theta: &[f64]) -> f64 {
+        restricted_min_eigenvalue(&laplacian(case.n, case.weights_at(theta)))
+    }
+
+    /// Two agents joined by one edge: lambda_2 = 2 w, so min over the unit ball is
+    /// 2 (w0 - |a|), attained on the sphere, for r = 2 (arcs) and r = 3 (triangles).
+    #[test]
+    fn a_single_edge_meets_its_exact_minimum_on_the_disc_and_the_ball() {
+        for a in [vec![0.5, -0.8], vec![0.5, 0.3, 0.2]] {
+            let w0 = 2.0;
+            let case = AffineCase {
+                n: 2,
+                edges: vec![(0, 1, w0, a.clone())],
+                shape: Shape::Ball {
+                    center: vec![0.0; a.len()],
+                    radius: 1.0,
+                },
+            };
+            let exact = 2.0 * (w0 - norm(&a));
+            let b = lambda2_by_cells(&case, DEFAULT_REL_GAP).expect("positive");
+            assert!(b.lower <= exact, "{} > {exact}", b.lower);
+            assert!(b.lower >= exact * (1.0 - 2e-5), "{} vs {exact}", b.lower);
+            assert!(b.converged && b.upper >= exact - 1e-12 && b.upper <= exact * (1.0 + 1e-4));
+            let at = b.upper_theta.clone();
+            assert!((dense_min(&case, &at) - b.upper).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn shapes_are_recognised() {
+        let names: Vec<String> = vec!["t1".into(), "t2".into()];
+        let p = |t: &str| Poly::parse(t, &names).unwrap();
+        assert_eq!(
+            shape_of(&[p("4 - (t1 - 1)^2 - t2^2")], 2),
+            Ok(Shape::Ball {
+                center: vec![1.0, 0.0],
+                radius: 2.0
+            })
+        );
+        assert_eq!(
+            shape_of(&[p("1 - t1"), p("1 + t1"), p("(1 - t2) * (t2 + 3)")], 2),
+            Ok(Shape::Box {
+                lo: vec![-1.0, -3.0],
+                hi: vec![1.0, 1.0]
+            })
+        );
+        assert!(shape_of(&[p("1 - t1^2 - 2 * t2^2")], 2).is_err());
+        assert!(shape_of(&[p("1 - t1")], 2).is_err());
+        assert!(affine_parts(&p("1 + t1 * t2"), 2).is_none());
+    }
+}
