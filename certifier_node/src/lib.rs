@@ -127,8 +127,9 @@ pub struct CertifyOptions {
     /// the multiplier degree and drops term sparsity before answering `inconclusive`
     /// ([`escalation`]); 0 turns it off.
     pub escalation_seconds: f64,
-    /// `--margin lambda2`: try the concavity cells (module [`cells`]) before the lifted
-    /// program (false: the lifted program only, `--no-cells`).
+    /// The concavity cells (module [`cells`]) where they apply: `--margin lambda2` tries
+    /// them before the lifted program, and beside a grounded margin they give
+    /// `lambda2_lower_bound` (false: `--no-cells`).
     pub lambda2_cells: bool,
 }
 
@@ -245,8 +246,14 @@ pub struct CertificateReport {
     /// What lambda_lower_bound / lambda_upper_bound bound.
     pub margin_quantity: String,
     /// Lower bound on min over Omega of lambda_2 (smallest eigenvalue of L on the complement
-    /// of 1); in the structured formulation it follows from interlacing when positive.
+    /// of 1); `lambda2_source` says where it comes from (in the structured formulation the
+    /// concavity cells when they apply, else interlacing with a positive grounded margin).
     pub lambda2_lower_bound: Option<f64>,
+    /// An upper bound on the same minimum when it is known apart from `lambda_upper_bound`
+    /// (the cells' smallest vertex value beside a grounded margin), else null.
+    pub lambda2_upper_bound: Option<f64>,
+    /// What `lambda2_lower_bound` is: the margin itself, interlacing, or the cells.
+    pub lambda2_source: String,
     pub witness_theta: Option<Vec<f64>>,
     /// Smallest eigenvalue of L(witness) on the complement of 1.
     pub witness_lambda: Option<f64>,
@@ -702,6 +709,10 @@ pub fn certify_observed(
     if !hierarchy.is_empty() {
         notes.push(hierarchy_note(rung0, &rungs, &hierarchy));
     }
+    // ---- lambda_2 itself beside a grounded margin, where the concavity cells apply.
+    let beside = (grounded && options.lambda2_cells && witness.is_none())
+        .then(|| lambda2_beside(scenario, &mut notes))
+        .flatten();
     let solve_seconds = start.elapsed().as_secs_f64();
     let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
 
@@ -725,7 +736,12 @@ pub fn certify_observed(
             if *rung == rung0 { "" } else { " (raised by the hierarchy)" }
         )
             }
-            (false, None) => String::new(),
+            (false, None) => match &beside {
+                Some(b) if b.lower > tol => {
+                    "lambda_2 by concavity (module cells): verified lower bound on lambda_2 > tol, beside a grounded margin that did not certify".to_string()
+                }
+                _ => String::new(),
+            },
         };
     let certified_sdp = !certified_by.is_empty();
     if formulation == Formulation::Paper && !theorem1 && certified_sdp {
@@ -736,11 +752,15 @@ pub fn certify_observed(
     }
     let (certified, verdict) = decide(certified_sdp, &witness, &mut notes);
     let lambda_lower_bound = margin_bound(best, &mut notes);
-    let lambda2_lower_bound = if grounded {
-        // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
-        lambda_lower_bound.filter(|v| *v > 0.0)
-    } else {
-        lambda_lower_bound
+    // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
+    let interlaced = lambda_lower_bound.filter(|v| grounded && *v > 0.0);
+    let (lambda2_lower_bound, lambda2_source) = match (&beside, interlaced) {
+        (Some(b), i) if i.is_none_or(|i| b.lower >= i) => {
+            (Some(b.lower), "concavity cells (module cells)")
+        }
+        (_, Some(i)) => (Some(i), "interlacing: lambda_min(L_g) <= lambda_2"),
+        _ if grounded => (None, "none (the grounded margin is not positive)"),
+        _ => (lambda_lower_bound, "the margin itself"),
     };
     if let Some(lb) = lambda_lower_bound {
         if lb > upper.value + BOUND_CONSISTENCY_RTOL * (1.0 + upper.value.abs()) {
@@ -800,6 +820,8 @@ pub fn certify_observed(
         lambda_upper_theta: upper.theta.clone(),
         margin_quantity: level0.margin_quantity,
         lambda2_lower_bound,
+        lambda2_upper_bound: beside.as_ref().map(|b| b.upper),
+        lambda2_source: lambda2_source.to_string(),
         witness_theta: witness.as_ref().map(|w| w.theta.clone()),
         witness_lambda: witness.as_ref().map(|w| w.value),
         solver_status: main.sol.status_text(),
@@ -859,6 +881,31 @@ fn cells_first(
     Ok(cells_report(scenario, options, b, seconds, cpu))
 }
 
+/// The concavity cells beside a grounded margin (`lambda2_lower_bound`), when they apply;
+/// a note either way.
+fn lambda2_beside(scenario: &Scenario, notes: &mut Vec<String>) -> Option<cells::CellsBound> {
+    let case = match cells::AffineCase::of(scenario) {
+        Ok(case) => case,
+        Err(why) => {
+            notes.push(format!(
+                "lambda_2 by concavity does not apply ({why}): lambda2_lower_bound from interlacing"
+            ));
+            return None;
+        }
+    };
+    let t = Instant::now();
+    let b = cells::lambda2_by_cells(&case, cells::DEFAULT_REL_GAP)?;
+    notes.push(format!(
+        "lambda_2 beside the grounded margin, by concavity: >= {:.6e} (vertices up to {:.6e}; {} vertices, {} cells, {:.3} s)",
+        b.lower,
+        b.upper,
+        b.vertices,
+        b.cells,
+        t.elapsed().as_secs_f64()
+    ));
+    Some(b)
+}
+
 fn cells_report(
     scenario: &Scenario,
     options: &CertifyOptions,
@@ -890,6 +937,8 @@ fn cells_report(
         lambda_upper_theta: b.upper_theta,
         margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), by concavity".to_string(),
         lambda2_lower_bound: Some(b.lower),
+        lambda2_upper_bound: None,
+        lambda2_source: "the margin itself (concavity cells)".to_string(),
         witness_theta: None,
         witness_lambda: None,
         solver_status: "none (no SDP)".to_string(),

@@ -282,8 +282,25 @@ fn ring_family_structured_bounds_meet() {
             lb > 0.0 && lb <= ub + 1e-9 && ub - lb < 1e-5 * (1.0 + ub),
             "N = {n}: {lb} {ub}"
         );
-        // Interlacing: the grounded margin bounds lambda_2 from below.
-        assert_eq!(r.lambda2_lower_bound, Some(lb));
+        // lambda_2 beside the grounded margin: the concavity cells, tighter than interlacing,
+        // within 1e-4 of their own upper bound; without them, interlacing (the grounded
+        // margin bounds lambda_2 from below).
+        let l2 = r.lambda2_lower_bound.unwrap();
+        let l2_upper = r.lambda2_upper_bound.unwrap();
+        assert_eq!(r.lambda2_source, "concavity cells (module cells)");
+        assert!(
+            l2 > lb && l2 <= l2_upper && l2_upper - l2 <= 1e-4 * l2_upper,
+            "{l2} {l2_upper}"
+        );
+        let options = CertifyOptions {
+            formulation: Formulation::Structured,
+            lambda2_cells: false,
+            ..CertifyOptions::default()
+        };
+        let without = certify(&s, &options).unwrap();
+        assert_eq!(without.lambda2_lower_bound, Some(lb));
+        assert!(without.lambda2_source.starts_with("interlacing"));
+        assert_eq!(without.lambda2_upper_bound, None);
         assert_eq!(r.sdp_size.gram_dim, 4 * (n - 1));
         // R's cone is implied by S >= 0 (S's (theta_k, theta_k) block is R) and not sent to
         // Clarabel; the verification still finds it PSD.
@@ -534,4 +551,31 @@ fn a_weight_of_huge_degree_is_refused_before_anything_is_built() {
         certifier_node::monomials::power_vector_len(40, 200),
         usize::MAX
     );
+}
+
+/// A lambda_2 bound from the concavity cells (module `cells`) certifies beside a grounded
+/// margin that cannot: a tolerance between the two (ring of 20: grounded 0.1468, lambda_2
+/// 0.6826, tol 0.3). Without the cells the same run is inconclusive.
+#[test]
+fn cells_beside_the_grounded_margin_certify_above_it() {
+    let s = Scenario::from_toml_str(&ring_scenario_toml(20).unwrap()).unwrap();
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        certify_tol: 0.3,
+        ..CertifyOptions::default()
+    };
+    let r = certify(&s, &options).unwrap();
+    assert_eq!(r.verdict, Verdict::Certified, "{:?}", r.notes);
+    assert!(
+        r.certified_by.starts_with("lambda_2 by concavity"),
+        "{}",
+        r.certified_by
+    );
+    assert!(r.lambda_lower_bound.unwrap() < 0.3);
+    assert!(r.lambda2_lower_bound.unwrap() > 0.68);
+    let off = CertifyOptions {
+        lambda2_cells: false,
+        ..options
+    };
+    assert_eq!(certify(&s, &off).unwrap().verdict, Verdict::Inconclusive);
 }

@@ -123,8 +123,9 @@ enum Cmd {
         /// term sparsity: they get none, a restriction that shrinks the cliques).
         #[arg(long)]
         no_term_sparsity: bool,
-        /// `--margin lambda2` with the lifted SDP only: skip the concavity cells (no SDP;
-        /// tried first when every weight is affine and Omega a ball or a box).
+        /// No concavity cells (module cells, used when every weight is affine and Omega a
+        /// ball or a box): `--margin lambda2` is then the lifted SDP only, and beside a
+        /// grounded margin lambda2_lower_bound comes from interlacing.
         #[arg(long)]
         no_cells: bool,
         /// Seconds (from the start of the SDPs) the hierarchy may spend raising the multiplier
