@@ -24,12 +24,15 @@
 //! that bound is lowest until it is within `rel_gap` of the smallest vertex value (the upper
 //! bound), which concentrates them at the minimiser: 150-300 vertices for the ring at any N.
 //!
-//! **Verification.** A vertex value counts only as checked: lambda_2(L(theta_i)) >= mu iff
-//! L - mu I + (2 mu / N) 1 1^T >= 0 (1 gets eigenvalue mu, the rest lambda_k - mu), and
-//! [`psd_lower_bound`] bounds that matrix's smallest eigenvalue from below by a Cholesky
-//! factorisation with Higham's backward-error slack; the rounding of the matrix's own entries
-//! is paid for too. The approximate values that steer the refinement (sparse Lanczos from
-//! N = 64 on, as the sampling) never enter the bound.
+//! **Verification.** A vertex value counts only as checked, at mu = 1e-9 below it. Below
+//! [`HAAR_MIN_N`] agents: lambda_2(L(theta_i)) >= mu iff L - mu I + (2 mu / N) 1 1^T >= 0 (1
+//! gets eigenvalue mu, the rest lambda_k - mu), and [`psd_lower_bound`] bounds that matrix's
+//! smallest eigenvalue from below by a dense Cholesky factorisation with Higham's
+//! backward-error slack; the rounding of the matrix's own entries is paid for too. From
+//! there on, the same question for Q^T L Q - mu I in the Haar basis Q (module [`crate::haar`],
+//! sparse: 2.0 s instead of 9.1 s for the ring at N = 1,000, a payment of 2e-11 instead of
+//! 4.5e-9). The approximate values that steer the refinement (sparse Lanczos from N = 64 on,
+//! as the sampling) never enter the bound.
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
@@ -38,6 +41,7 @@ use formation_core::graph::{laplacian, restricted_min_eigenvalue};
 use formation_core::{Poly, Scenario};
 use nalgebra::DMatrix;
 
+use crate::haar::Haar;
 use crate::sdp::psd_lower_bound;
 use crate::sparse_eig::GroundedPlan;
 
@@ -50,9 +54,13 @@ pub const MAX_VERTICES: usize = 20_000;
 /// Most parameters of a box (its 2^r corners are all checked).
 pub const MAX_BOX_PARAMS: usize = 12;
 
-/// Most agents: each vertex check is a dense Cholesky factorisation, N^3 / 3 flops (68 ms at
-/// N = 1,000 for the ring's 135 vertices; about 2 s each at 3,000).
-pub const MAX_AGENTS: usize = 3_000;
+/// Most agents (the ring generator's limit).
+pub const MAX_AGENTS: usize = 10_000;
+
+/// Agents from which the vertex checks use the Haar basis and a sparse Cholesky
+/// ([`crate::haar`]) instead of a dense factorisation (N^3 / 3 flops each: 68 ms at 1,000;
+/// its slack grows like N^2, 5.8e-10 at N = 400 against 9e-12 for the Haar check).
+pub const HAAR_MIN_N: usize = 64;
 
 /// Agents from which the approximate values come from the sparse Lanczos of `sparse_eig`.
 const SPARSE_MIN_N: usize = 64;
@@ -99,10 +107,7 @@ impl AffineCase {
     pub fn of(s: &Scenario) -> Result<Self, String> {
         let r = s.n_params();
         if s.n_agents() > MAX_AGENTS {
-            return Err(format!(
-                "{} agents: more than {MAX_AGENTS}, the dense vertex checks would take too long",
-                s.n_agents()
-            ));
+            return Err(format!("{} agents: more than {MAX_AGENTS}", s.n_agents()));
         }
         let mut edges = Vec::with_capacity(s.edges.len());
         for e in &s.edges {
@@ -280,6 +285,7 @@ fn interval_of(s: &Poly, r: usize) -> Option<(usize, f64, f64)> {
 struct Evaluator<'a> {
     case: &'a AffineCase,
     plan: Option<GroundedPlan>,
+    haar: Option<Haar>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -290,7 +296,11 @@ impl<'a> Evaluator<'a> {
             let ground = (0..case.n).max_by_key(|&v| degree(v)).unwrap_or(0);
             GroundedPlan::new(case.n, &pairs, ground)
         });
-        Evaluator { case, plan }
+        let haar = plan
+            .as_ref()
+            .filter(|_| case.n >= HAAR_MIN_N.max(SPARSE_MIN_N))
+            .map(|p| Haar::new(&p.order()));
+        Evaluator { case, plan, haar }
     }
 
     /// f(theta) up to rounding (never below it in exact arithmetic: a Ritz value).
@@ -302,13 +312,31 @@ impl<'a> Evaluator<'a> {
         restricted_min_eigenvalue(&laplacian(self.case.n, w))
     }
 
-    /// A verified lower bound on f(theta) near `guess` (mu = guess (1 - 1e-9)): the Cholesky
-    /// bound of L - mu I + (2 mu / N) 1 1^T, minus the rounding of that matrix's entries.
+    /// A verified lower bound on f(theta) near `guess` (mu = guess (1 - 1e-9)): the Haar
+    /// check of [`crate::haar`] where there is one, else [`Self::verified_dense`].
     /// Returns (bound, payment = mu - bound).
     fn verified(&self, theta: &[f64], guess: f64) -> (f64, f64) {
-        let n = self.case.n;
         let mu = guess * (1.0 - 1e-9);
         let w = self.case.weights_at(theta);
+        if let Some(haar) = &self.haar {
+            let sizes: Vec<f64> = self
+                .case
+                .edges
+                .iter()
+                .map(|e| weight_size(e, theta))
+                .collect();
+            let r = self.case.shape.params();
+            if let Some(bound) = haar.lambda2_at_least(&w, &sizes, 2 * r + 1, mu) {
+                return (bound, mu - bound);
+            }
+        }
+        self.verified_dense(theta, &w, mu)
+    }
+
+    /// [`Self::verified`] by the dense Cholesky bound of L - mu I + (2 mu / N) 1 1^T, minus
+    /// the rounding of that matrix's entries.
+    fn verified_dense(&self, theta: &[f64], w: &[(usize, usize, f64)], mu: f64) -> (f64, f64) {
+        let n = self.case.n;
         let rank_one = 2.0 * mu / n as f64;
         let mut m = DMatrix::from_element(n, n, rank_one);
         let mut row_abs = vec![0.0; n];
@@ -317,9 +345,7 @@ impl<'a> Evaluator<'a> {
             m[(j, j)] += wij;
             m[(i, j)] -= wij;
             m[(j, i)] -= wij;
-            // |w0| + sum |a_k theta_k| bounds the weight's evaluation error / u.
-            let (_, _, w0, a) = &self.case.edges[k];
-            let size = w0.abs() + a.iter().zip(theta).map(|(x, t)| (x * t).abs()).sum::<f64>();
+            let size = weight_size(&self.case.edges[k], theta);
             row_abs[i] += size;
             row_abs[j] += size;
         }
@@ -339,6 +365,12 @@ impl<'a> Evaluator<'a> {
         let bound = mu + psd_lower_bound(m) - rounding;
         (bound, mu - bound)
     }
+}
+
+/// |w0| + sum |a_k theta_k|: a weight's evaluation error is at most a few u times this.
+fn weight_size(edge: &(usize, usize, f64, Vec<f64>), theta: &[f64]) -> f64 {
+    let (_, _, w0, a) = edge;
+    w0.abs() + a.iter().zip(theta).map(|(x, t)| (x * t).abs()).sum::<f64>()
 }
 
 impl Shape {
@@ -685,6 +717,26 @@ mod tests {
             assert!(b.converged && b.upper >= exact - 1e-12 && b.upper <= exact * (1.0 + 1e-4));
             let at = b.upper_theta.clone();
             assert!((dense_min(&case, &at) - b.upper).abs() < 1e-12);
+        }
+    }
+
+    /// The Haar check (from [`HAAR_MIN_N`] agents) and the dense one agree on the ring of
+    /// 400 at a few thetas, both below the dense eigenvalue, within 1e-8 and 1e-6 of it.
+    #[test]
+    fn the_haar_and_the_dense_vertex_checks_agree() {
+        let text = crate::ring::ring_scenario_toml(400).unwrap();
+        let case = AffineCase::of(&Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let eval = Evaluator::new(&case);
+        assert!(eval.haar.is_some());
+        for theta in [[0.0, 0.0, 0.0], [0.6, -0.8, 0.0], [-0.3, -0.4, -0.866]] {
+            let exact = dense_min(&case, &theta);
+            let (haar, _) = eval.verified(&theta, eval.approx(&theta));
+            let w = case.weights_at(&theta);
+            let (dense, _) = eval.verified_dense(&theta, &w, exact * (1.0 - 1e-9));
+            // The dense slack grows like N^2 (5.8e-10 here), the Haar one much slower.
+            for (b, close) in [(haar, 1e-8), (dense, 1e-6)] {
+                assert!(b <= exact && b >= exact * (1.0 - close), "{b} vs {exact}");
+            }
         }
     }
 

@@ -25,6 +25,7 @@ pub mod basis;
 pub mod bench;
 pub mod cells;
 pub mod escalation;
+pub mod haar;
 pub mod lifted;
 pub mod memory;
 pub mod monomials;

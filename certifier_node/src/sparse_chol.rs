@@ -13,7 +13,8 @@
 //! sum_k |L_ik| sum_j |L_jk|, and A >= -(tau + ||dA||_2 + u (max |A_ii| + tau)) I (the last
 //! term for rounding the shift into the diagonal).
 
-use std::collections::BTreeMap;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
 
 /// A symmetric matrix by rows: `rows[i]` holds the entries (j, A_ij) of row i, j != i, and
 /// `diag[i]` = A_ii.
@@ -86,10 +87,17 @@ fn factor_slack(a: &SparseSym, tau: f64) -> Option<f64> {
     // |L| by rows (k, |L_ik|) and the column sums of |L|.
     let mut l_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut col_sum = vec![0.0; n];
+    // The node of smallest (degree, index) next: a heap with stale entries skipped (an entry
+    // is current when the node is not eliminated and its degree is what was pushed).
+    let mut queue: BinaryHeap<Reverse<(usize, usize)>> =
+        (0..n).map(|v| Reverse((rows[v].len(), v))).collect();
     for _ in 0..n {
-        let v = (0..n)
-            .filter(|&v| !eliminated[v])
-            .min_by_key(|&v| (rows[v].len(), v))?;
+        let v = loop {
+            let Reverse((degree, v)) = queue.pop()?;
+            if !eliminated[v] && rows[v].len() == degree {
+                break v;
+            }
+        };
         let pivot = diag[v];
         // A NaN pivot fails too.
         if pivot.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
@@ -111,6 +119,9 @@ fn factor_slack(a: &SparseSym, tau: f64) -> Option<f64> {
                 *rows[i].entry(j).or_default() -= li * lj;
                 *rows[j].entry(i).or_default() -= li * lj;
             }
+        }
+        for &(i, _) in &column {
+            queue.push(Reverse((rows[i].len(), i)));
         }
     }
     let c = l_rows.iter().map(Vec::len).max().unwrap_or(1);

@@ -129,6 +129,14 @@ impl GroundedPlan {
         }
     }
 
+    /// Every agent in a locality order: the reverse Cuthill-McKee order of the others, then
+    /// the ground node.
+    pub fn order(&self) -> Vec<usize> {
+        let mut order = self.node.clone();
+        order.push(self.ground);
+        order
+    }
+
     /// Envelope entries (the factor's storage).
     pub fn envelope_len(&self) -> usize {
         *self.start.last().unwrap_or(&0)
