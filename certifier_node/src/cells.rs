@@ -186,7 +186,13 @@ fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
     }
     if let [s] = constraints {
         if let Some(ball) = ball_of(s, r) {
-            return Ok(ball);
+            return if (2..=3).contains(&r) {
+                Ok(ball)
+            } else {
+                Err(format!(
+                    "a ball of {r} parameters (cells are arcs or triangles: 2 or 3)"
+                ))
+            };
         }
     }
     let mut lo = vec![f64::NEG_INFINITY; r];
@@ -206,7 +212,7 @@ fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
 }
 
 fn ball_of(s: &Poly, r: usize) -> Option<Shape> {
-    if !(2..=3).contains(&r) || s.degree() != 2 {
+    if r < 2 || s.degree() != 2 {
         return None;
     }
     let mut alpha = 0.0;
@@ -309,7 +315,13 @@ impl<'a> Evaluator<'a> {
         if let Some(f) = self.plan.as_ref().and_then(|p| p.factor(&w)) {
             return f.restricted_min();
         }
-        restricted_min_eigenvalue(&laplacian(self.case.n, w))
+        // L_g is not positive definite here (the value is <= 0 up to rounding): dense where
+        // that is affordable, as the sampling does.
+        if self.case.n <= crate::sampling::DENSE_FALLBACK_MAX_N {
+            restricted_min_eigenvalue(&laplacian(self.case.n, w))
+        } else {
+            formation_core::graph::restricted_min_eigenvalue_sparse(self.case.n, &w)
+        }
     }
 
     /// A verified lower bound on f(theta) near `guess` (mu = guess (1 - 1e-9)): the Haar
@@ -761,5 +773,11 @@ mod tests {
         assert!(shape_of(&[p("1 - t1^2 - 2 * t2^2")], 2).is_err());
         assert!(shape_of(&[p("1 - t1")], 2).is_err());
         assert!(affine_parts(&p("1 + t1 * t2"), 2).is_none());
+        let four: Vec<String> = (1..=4).map(|k| format!("t{k}")).collect();
+        let ball4 = Poly::parse("1 - t1^2 - t2^2 - t3^2 - t4^2", &four).unwrap();
+        assert_eq!(
+            shape_of(&[ball4], 4),
+            Err("a ball of 4 parameters (cells are arcs or triangles: 2 or 3)".to_string())
+        );
     }
 }
