@@ -30,9 +30,11 @@
 //! smallest eigenvalue from below by a dense Cholesky factorisation with Higham's
 //! backward-error slack; the rounding of the matrix's own entries is paid for too. From
 //! there on, the same question for Q^T L Q - mu I in the Haar basis Q (module [`crate::haar`],
-//! sparse: 2.0 s instead of 9.1 s for the ring at N = 1,000, a payment of 2e-11 instead of
-//! 4.5e-9). The approximate values that steer the refinement (sparse Lanczos from N = 64 on,
-//! as the sampling) never enter the bound.
+//! sparse: 1.4-2.5 s instead of 9.1 s for the ring at N = 1,000, a payment of 1e-12 instead of
+//! 4.5e-9). The approximate values that steer the refinement (from N = 64 on a block
+//! subspace iteration on L^+, [`GroundedFactor::restricted_min_block`], which resolves the
+//! ring's near-degenerate lambda_2, lambda_3 pair where single-vector Lanczos returned
+//! lambda_3) never enter the bound.
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
@@ -43,6 +45,8 @@ use nalgebra::DMatrix;
 
 use crate::haar::Haar;
 use crate::sdp::psd_lower_bound;
+#[cfg(doc)]
+use crate::sparse_eig::GroundedFactor;
 use crate::sparse_eig::GroundedPlan;
 
 /// Refinement stops when the bound is within this fraction of the smallest vertex value.
@@ -59,11 +63,18 @@ pub const MAX_AGENTS: usize = 10_000;
 
 /// Agents from which the vertex checks use the Haar basis and a sparse Cholesky
 /// ([`crate::haar`]) instead of a dense factorisation (N^3 / 3 flops each: 68 ms at 1,000;
-/// its slack grows like N^2, 5.8e-10 at N = 400 against 9e-12 for the Haar check).
-pub const HAAR_MIN_N: usize = 64;
+/// its slack grows like N^2, 5.8e-10 at N = 400 against 9e-12 for the Haar check). Below, the
+/// dense check is the faster one (ring N = 200: 0.07-0.12 s for the whole bound against 0.25
+/// s) and its slack negligible (2e-8 of lambda_2 at N = 200).
+pub const HAAR_MIN_N: usize = 400;
 
 /// Agents from which the approximate values come from the sparse Lanczos of `sparse_eig`.
 const SPARSE_MIN_N: usize = 64;
+
+/// Vectors and most rounds of the block iteration for the approximate values (lambda_2 and
+/// lambda_3 of the ring are a near-degenerate pair, lambda_4 and lambda_5 the next one).
+const BLOCK: usize = 4;
+const MAX_ROUNDS: usize = 200;
 
 /// The shape of Omega the method handles.
 #[derive(Clone, Debug, PartialEq)]
@@ -313,7 +324,7 @@ impl<'a> Evaluator<'a> {
     fn approx(&self, theta: &[f64]) -> f64 {
         let w = self.case.weights_at(theta);
         if let Some(f) = self.plan.as_ref().and_then(|p| p.factor(&w)) {
-            return f.restricted_min();
+            return f.restricted_min_block(BLOCK, MAX_ROUNDS);
         }
         // L_g is not positive definite here (the value is <= 0 up to rounding): dense where
         // that is affordable, as the sampling does.

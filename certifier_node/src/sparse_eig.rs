@@ -280,6 +280,90 @@ impl GroundedFactor<'_> {
     }
 }
 
+impl GroundedFactor<'_> {
+    /// The smallest eigenvalue of L on the complement of 1 by subspace iteration on L^+ with
+    /// `p` vectors and a Rayleigh-Ritz step each round (>= the true one in exact arithmetic,
+    /// as [`Self::restricted_min`]). Single-vector Lanczos cannot tell a near-degenerate pair
+    /// apart: its Ritz value is a mixture of the two, weighted by the start vector (the ring
+    /// of 400 at its minimiser has lambda_2 and lambda_3 7.6e-5 apart, and Lanczos returned
+    /// lambda_3). A block holding the pair converges at the rate lambda_2 / lambda_(p+2).
+    pub fn restricted_min_block(&self, p: usize, max_rounds: usize) -> f64 {
+        let plan = self.plan;
+        let n = plan.n;
+        let p = p.min(n - 1).max(1);
+        let apply = |v: &[f64]| -> Vec<f64> {
+            let mut b: Vec<f64> = plan.node.iter().map(|&node| v[node]).collect();
+            self.solve_in_place(&mut b);
+            let mut out = vec![0.0; n];
+            for (q, &node) in plan.node.iter().enumerate() {
+                out[node] = b[q];
+            }
+            project(&mut out);
+            out
+        };
+        // Start: a splitmix64 sequence (no structure a ring's eigenvectors could be
+        // orthogonal to), projected on the complement of 1.
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut basis: Vec<Vec<f64>> = (0..p)
+            .map(|_| {
+                let mut v: Vec<f64> = (0..n).map(|_| splitmix(&mut state)).collect();
+                project(&mut v);
+                v
+            })
+            .collect();
+        orthonormalise(&mut basis);
+        let mut best = f64::NEG_INFINITY;
+        for _ in 0..max_rounds {
+            let images: Vec<Vec<f64>> = basis.iter().map(|v| apply(v)).collect();
+            let h = DMatrix::from_fn(basis.len(), basis.len(), |a, b| {
+                0.5 * (dot(&basis[a], &images[b]) + dot(&basis[b], &images[a]))
+            });
+            let top = SymmetricEigen::new(h)
+                .eigenvalues
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max);
+            let done = (top - best).abs() <= RITZ_TOL * top.abs();
+            best = best.max(top);
+            if done {
+                break;
+            }
+            basis = images;
+            orthonormalise(&mut basis);
+        }
+        1.0 / best
+    }
+}
+
+/// A uniform value in [-0.5, 0.5) from a splitmix64 state.
+fn splitmix(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+}
+
+/// Modified Gram-Schmidt, twice; vectors that vanish are dropped.
+fn orthonormalise(basis: &mut Vec<Vec<f64>>) {
+    for _ in 0..2 {
+        let mut out: Vec<Vec<f64>> = Vec::with_capacity(basis.len());
+        for mut v in basis.drain(..) {
+            for q in &out {
+                let c = dot(q, &v);
+                v.iter_mut().zip(q).for_each(|(x, y)| *x -= c * y);
+            }
+            let norm = dot(&v, &v).sqrt();
+            if norm > 1e-300 {
+                v.iter_mut().for_each(|x| *x /= norm);
+                out.push(v);
+            }
+        }
+        *basis = out;
+    }
+}
+
 fn project(v: &mut [f64]) {
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     for x in v.iter_mut() {
@@ -412,6 +496,25 @@ mod tests {
                     "N {n} g {g}: {gr} vs {dense_g}"
                 );
             }
+        }
+    }
+
+    /// The block iteration finds lambda_2 of a near-degenerate pair, to 1e-10, where the
+    /// single-vector Lanczos may return lambda_3 (a ring with a small perturbation).
+    #[test]
+    fn the_block_iteration_resolves_a_near_degenerate_pair() {
+        for (n, eps) in [(400, 1e-4), (120, 1e-6), (50, 0.0)] {
+            let mut w = ring(n, 0.0);
+            for (k, e) in w.iter_mut().enumerate() {
+                e.2 = 2.0 + eps * (k as f64 * 0.37).sin();
+            }
+            let pairs: Vec<(usize, usize)> = w.iter().map(|&(i, j, _)| (i, j)).collect();
+            let plan = GroundedPlan::new(n, &pairs, 0);
+            let f = plan.factor(&w).expect("positive definite");
+            let dense = restricted_min_eigenvalue(&laplacian(n, w.clone()));
+            let block = f.restricted_min_block(4, 200);
+            assert!(block >= dense * (1.0 - 1e-12), "{block} < {dense}");
+            assert!(block <= dense * (1.0 + 1e-10), "N {n}: {block} vs {dense}");
         }
     }
 
