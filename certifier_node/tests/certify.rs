@@ -579,3 +579,30 @@ fn cells_beside_the_grounded_margin_certify_above_it() {
     };
     assert_eq!(certify(&s, &off).unwrap().verdict, Verdict::Inconclusive);
 }
+
+/// `--margin lambda2` on the ring of 400, where the vertex checks are sparse (Haar basis) and
+/// the approximate values come from the block iteration: the bound is below the dense
+/// lambda_2 at the reported minimiser and within 1e-4 of it, and it is lambda2_lower_bound.
+#[test]
+fn cells_on_the_ring_of_400_meet_the_dense_value_at_their_minimiser() {
+    use certifier_node::StructuredMargin;
+    let s = Scenario::from_toml_str(&ring_scenario_toml(400).unwrap()).unwrap();
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        structured_margin: StructuredMargin::Lambda2,
+        ..CertifyOptions::default()
+    };
+    let r = certify(&s, &options).unwrap();
+    assert_eq!(r.formulation, "cells", "{:?}", r.notes);
+    let lb = r.lambda_lower_bound.unwrap();
+    let at = formation_core::graph::laplacian(400, s.weights_at(&r.lambda_upper_theta));
+    let mut eig = at.symmetric_eigenvalues().as_slice().to_vec();
+    eig.sort_by(f64::total_cmp);
+    assert!(
+        lb <= eig[1] && eig[1] - lb <= 1e-4 * eig[1],
+        "{lb} vs {}",
+        eig[1]
+    );
+    assert!((r.lambda_upper_bound - eig[1]).abs() <= 1e-9 * eig[1]);
+    assert_eq!(r.lambda2_lower_bound, Some(lb));
+}
