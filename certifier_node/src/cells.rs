@@ -7,8 +7,11 @@
 //! is at a vertex, so on the box Omega = [lo, hi]^r the minimum over the 2^r corners *is*
 //! min over Omega (no gap beyond the rounding of the corner checks).
 //!
-//! **The ball** (s(theta) = rho^2 - |theta - c|^2, the ring family and Example 2) has no
-//! vertices; its minimum is on the sphere (concavity again). The sphere is cut into cells,
+//! **The ball** (s(theta) = rho^2 - |theta - c|^2, the ring family and Examples 2 and 3) has
+//! no vertices; its minimum is on the sphere (concavity again). An ellipsoid (alpha + b .
+//! theta - theta^T A theta, A positive definite) is the unit ball of phi under
+//! theta = c + R phi, R = (alpha + c^T A c)^(1/2) A^(-1/2), with the weights still affine
+//! (gradient R^T a_e, written rho a_e below for a ball); the cells live on phi's sphere. The sphere is cut into cells,
 //! geodesic simplices with vertices theta_i on it (r = 2: arcs of the circle from 8; r = 3:
 //! triangles from the icosahedron, each split in 4 at its normalised edge midpoints). A point
 //! theta of a cell is t^-1 times (relative to c) a point p of the flat simplex conv(theta_i),
@@ -79,8 +82,12 @@ const MAX_ROUNDS: usize = 200;
 /// The shape of Omega the method handles.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
-    /// {theta : |theta - center| <= radius}, 2 or 3 parameters.
-    Ball { center: Vec<f64>, radius: f64 },
+    /// An ellipsoid {center + map phi : |phi| <= 1} (a ball when `map` is radius I), 2 or 3
+    /// parameters; `map` by rows.
+    Ball {
+        center: Vec<f64>,
+        map: Vec<Vec<f64>>,
+    },
     /// [lo_k, hi_k] per parameter.
     Box { lo: Vec<f64>, hi: Vec<f64> },
 }
@@ -128,9 +135,9 @@ impl AffineCase {
             edges.push((e.i, e.j, w0, a));
         }
         let shape = shape_of(&s.constraints, r)?;
-        if let Shape::Ball { center, radius } = &shape {
+        if let Shape::Ball { center, map } = &shape {
             for (i, j, w0, a) in &edges {
-                if weight_min_on_ball(*w0, a, center, *radius) <= 0.0 {
+                if weight_min_on_ball(*w0, a, center, map) <= 0.0 {
                     return Err(format!(
                         "weight of edge ({}, {}) is not positive on the ball",
                         i + 1,
@@ -154,10 +161,10 @@ impl AffineCase {
     }
 
     /// kappa = max_e rho |a_e| / w_e_min on the ball (delta = (1 - t_min) kappa).
-    fn kappa(&self, center: &[f64], radius: f64) -> f64 {
+    fn kappa(&self, center: &[f64], map: &[Vec<f64>]) -> f64 {
         self.edges
             .iter()
-            .map(|(_, _, w0, a)| radius * norm(a) / weight_min_on_ball(*w0, a, center, radius))
+            .map(|(_, _, w0, a)| norm(&map_t(map, a)) / weight_min_on_ball(*w0, a, center, map))
             .fold(0.0, f64::max)
     }
 }
@@ -170,8 +177,16 @@ fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
 }
 
-fn weight_min_on_ball(w0: f64, a: &[f64], center: &[f64], radius: f64) -> f64 {
-    w0 + dot(a, center) - radius * norm(a)
+/// min over the ellipsoid of w0 + a . theta = w0 + a . c - |R^T a|.
+fn weight_min_on_ball(w0: f64, a: &[f64], center: &[f64], map: &[Vec<f64>]) -> f64 {
+    w0 + dot(a, center) - norm(&map_t(map, a))
+}
+
+/// R^T a for R by rows.
+fn map_t(map: &[Vec<f64>], a: &[f64]) -> Vec<f64> {
+    (0..a.len())
+        .map(|l| map.iter().zip(a).map(|(row, ak)| row[l] * ak).sum())
+        .collect()
 }
 
 /// (w0, a) of a polynomial of degree <= 1.
@@ -188,9 +203,9 @@ fn affine_parts(p: &Poly, r: usize) -> Option<(f64, Vec<f64>)> {
     Some((w0, a))
 }
 
-/// A ball from one constraint alpha + b . theta - beta |theta|^2 (beta > 0), or a box from
-/// constraints that each bound one parameter to an interval (degree 1, or degree 2 with a
-/// negative leading coefficient), every parameter bounded.
+/// An ellipsoid (a ball) from one constraint alpha + b . theta - theta^T A theta (A positive
+/// definite), or a box from constraints that each bound one parameter to an interval
+/// (degree 1, or degree 2 with a negative leading coefficient), every parameter bounded.
 fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
     if r == 0 {
         return Err("no parameters".into());
@@ -242,17 +257,41 @@ fn ball_of(s: &Poly, r: usize) -> Option<Shape> {
             _ => return None,
         }
     }
-    let beta = -quad[(0, 0)];
-    let is_ball = beta > 0.0
-        && (0..r).all(|k| (0..r).all(|l| quad[(k, l)] == if k == l { -beta } else { 0.0 }));
-    if !is_ball {
+    // s = alpha + b . theta - theta^T A theta with A = -(symmetric part of quad).
+    let a = DMatrix::from_fn(r, r, |k, l| -0.5 * (quad[(k, l)] + quad[(l, k)]));
+    let eig = nalgebra::SymmetricEigen::new(a.clone());
+    if eig.eigenvalues.iter().any(|&e| e <= 0.0) {
         return None;
     }
-    let center: Vec<f64> = b.iter().map(|bk| bk / (2.0 * beta)).collect();
-    let radius2 = alpha / beta + dot(&center, &center);
-    (radius2 > 0.0).then(|| Shape::Ball {
-        center,
-        radius: radius2.sqrt(),
+    // Centre c = A^-1 b / 2; s = alpha + c^T A c - (theta - c)^T A (theta - c).
+    let bv = nalgebra::DVector::from_column_slice(&b);
+    let c = a.clone().cholesky()?.solve(&bv) * 0.5;
+    let level = alpha + c.dot(&(&a * &c));
+    if level <= 0.0 {
+        return None;
+    }
+    // theta = c + R phi, R = sqrt(level) A^(-1/2): |phi| <= 1 is exactly s >= 0.
+    let inv_sqrt =
+        nalgebra::DVector::from_iterator(r, eig.eigenvalues.iter().map(|&e| (level / e).sqrt()));
+    let m = &eig.eigenvectors
+        * nalgebra::DMatrix::from_diagonal(&inv_sqrt)
+        * eig.eigenvectors.transpose();
+    // A ball stays exactly radius I (no rounding from the eigenvectors).
+    let is_ball = (0..r).all(|k| (0..r).all(|l| a[(k, l)] == if k == l { a[(0, 0)] } else { 0.0 }));
+    let map = (0..r)
+        .map(|k| {
+            (0..r)
+                .map(|l| match (is_ball, k == l) {
+                    (true, true) => (level / a[(0, 0)]).sqrt(),
+                    (true, false) => 0.0,
+                    _ => m[(k, l)],
+                })
+                .collect()
+        })
+        .collect();
+    Some(Shape::Ball {
+        center: c.iter().copied().collect(),
+        map,
     })
 }
 
@@ -411,7 +450,7 @@ pub fn lambda2_by_cells(case: &AffineCase, rel_gap: f64) -> Option<CellsBound> {
     let eval = Evaluator::new(case);
     match &case.shape {
         Shape::Box { lo, hi } => box_bound(&eval, lo, hi),
-        Shape::Ball { center, radius } => ball_bound(&eval, center, *radius, rel_gap),
+        Shape::Ball { center, map } => ball_bound(&eval, center, map, rel_gap),
     }
 }
 
@@ -445,12 +484,22 @@ struct Cell {
     delta: f64,
 }
 
-fn ball_bound(eval: &Evaluator, center: &[f64], radius: f64, rel_gap: f64) -> Option<CellsBound> {
+fn ball_bound(
+    eval: &Evaluator,
+    center: &[f64],
+    map: &[Vec<f64>],
+    rel_gap: f64,
+) -> Option<CellsBound> {
     let r = center.len();
-    let kappa = eval.case.kappa(center, radius);
+    let kappa = eval.case.kappa(center, map);
     let (mut dirs, faces) = initial_mesh(r);
-    let point =
-        |u: &[f64]| -> Vec<f64> { center.iter().zip(u).map(|(c, x)| c + radius * x).collect() };
+    let point = |u: &[f64]| -> Vec<f64> {
+        center
+            .iter()
+            .zip(map)
+            .map(|(c, row)| c + dot(row, u))
+            .collect()
+    };
     let mut values: Vec<f64> = dirs.iter().map(|u| eval.approx(&point(u))).collect();
     let mut midpoints = HashMap::new();
     // Leaves by their bound (1 - delta) min_i f(theta_i), lowest first; a cell's vertices
@@ -503,7 +552,7 @@ fn ball_bound(eval: &Evaluator, center: &[f64], radius: f64, rel_gap: f64) -> Op
         &values,
         &cells,
         format!(
-            "lambda_2 by concavity on the ball (center {center:?}, radius {radius}): {} geodesic cells of its sphere, each bounded by (1 - delta) times its smallest vertex value (delta = (1 - t_min) max_e rho |a_e| / w_e_min, {} vertices each checked by a Cholesky factorisation)",
+            "lambda_2 by concavity on the ellipsoid theta = c + R phi, |phi| <= 1 (c = {center:?}, R = {map:?}): {} geodesic cells of its sphere, each bounded by (1 - delta) times its smallest vertex value (delta = (1 - t_min) max_e |R^T a_e| / w_e_min, {} vertices each checked by a Cholesky factorisation)",
             cells.len(),
             thetas.len()
         ),
@@ -730,7 +779,9 @@ mod tests {
                 edges: vec![(0, 1, w0, a.clone())],
                 shape: Shape::Ball {
                     center: vec![0.0; a.len()],
-                    radius: 1.0,
+                    map: (0..a.len())
+                        .map(|k| (0..a.len()).map(|l| f64::from(k == l)).collect())
+                        .collect(),
                 },
             };
             let exact = 2.0 * (w0 - norm(&a));
@@ -741,6 +792,31 @@ mod tests {
             let at = b.upper_theta.clone();
             assert!((dense_min(&case, &at) - b.upper).abs() < 1e-12);
         }
+    }
+
+    /// One edge 3 + t1 + t2 on the ellipse t1^2 / 4 + t2^2 <= 1: lambda_2 = 2 w, whose
+    /// minimum is 2 (3 - |(2, 1)|) = 2 (3 - sqrt 5).
+    #[test]
+    fn a_single_edge_meets_its_exact_minimum_on_an_ellipse() {
+        let names: Vec<String> = vec!["t1".into(), "t2".into()];
+        let s = Poly::parse("1 - 0.25 * t1^2 - t2^2", &names).unwrap();
+        let case = AffineCase {
+            n: 2,
+            edges: vec![(0, 1, 3.0, vec![1.0, 1.0])],
+            shape: shape_of(&[s], 2).unwrap(),
+        };
+        let exact = 2.0 * (3.0 - 5f64.sqrt());
+        let b = lambda2_by_cells(&case, DEFAULT_REL_GAP).expect("positive");
+        assert!(
+            b.lower <= exact && b.lower >= exact * (1.0 - 2e-5),
+            "{} vs {exact}",
+            b.lower
+        );
+        assert!(
+            b.upper >= exact - 1e-12 && b.upper <= exact * (1.0 + 1e-4),
+            "{}",
+            b.upper
+        );
     }
 
     /// The Haar check (from [`HAAR_MIN_N`] agents) and the dense one agree on the ring of
@@ -771,7 +847,7 @@ mod tests {
             shape_of(&[p("4 - (t1 - 1)^2 - t2^2")], 2),
             Ok(Shape::Ball {
                 center: vec![1.0, 0.0],
-                radius: 2.0
+                map: vec![vec![2.0, 0.0], vec![0.0, 2.0]]
             })
         );
         assert_eq!(
@@ -781,7 +857,20 @@ mod tests {
                 hi: vec![1.0, 1.0]
             })
         );
-        assert!(shape_of(&[p("1 - t1^2 - 2 * t2^2")], 2).is_err());
+        // An ellipse: theta = c + R phi with R = A^(-1/2) for A = diag(1, 2).
+        match shape_of(&[p("1 - t1^2 - 2 * t2^2")], 2) {
+            Ok(Shape::Ball { center, map }) => {
+                assert!(center.iter().all(|c| c.abs() < 1e-15));
+                let want = [[1.0, 0.0], [0.0, 0.5f64.sqrt()]];
+                for k in 0..2 {
+                    for l in 0..2 {
+                        assert!((map[k][l] - want[k][l]).abs() < 1e-15, "{map:?}");
+                    }
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(shape_of(&[p("1 - t1^2 + t2^2")], 2).is_err());
         assert!(shape_of(&[p("1 - t1")], 2).is_err());
         assert!(affine_parts(&p("1 + t1 * t2"), 2).is_none());
         let four: Vec<String> = (1..=4).map(|k| format!("t{k}")).collect();
