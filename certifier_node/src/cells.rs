@@ -71,6 +71,10 @@ pub const MAX_AGENTS: usize = 10_000;
 /// s) and its slack negligible (2e-8 of lambda_2 at N = 200).
 pub const HAAR_MIN_N: usize = 400;
 
+/// Most agents for the dense check when the Haar one fails (an N x N matrix and N^3 / 3
+/// flops).
+const DENSE_CHECK_MAX_N: usize = 3_000;
+
 /// Agents from which the approximate values come from the sparse Lanczos of `sparse_eig`.
 const SPARSE_MIN_N: usize = 64;
 
@@ -348,8 +352,12 @@ impl<'a> Evaluator<'a> {
     fn new(case: &'a AffineCase) -> Self {
         let plan = (case.n >= SPARSE_MIN_N).then(|| {
             let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
-            let degree = |v: usize| pairs.iter().filter(|p| p.0 == v || p.1 == v).count();
-            let ground = (0..case.n).max_by_key(|&v| degree(v)).unwrap_or(0);
+            let mut degree = vec![0usize; case.n];
+            for &(i, j) in &pairs {
+                degree[i] += 1;
+                degree[j] += 1;
+            }
+            let ground = (0..case.n).max_by_key(|&v| degree[v]).unwrap_or(0);
             GroundedPlan::new(case.n, &pairs, ground)
         });
         let haar = plan
@@ -390,6 +398,10 @@ impl<'a> Evaluator<'a> {
             let r = self.case.shape.params();
             if let Some(bound) = haar.lambda2_at_least(&w, &sizes, 2 * r + 1, mu) {
                 return (bound, mu - bound);
+            }
+            if self.case.n > DENSE_CHECK_MAX_N {
+                // Nothing verified at this vertex: its cells bound nothing.
+                return (f64::NEG_INFINITY, f64::INFINITY);
             }
         }
         self.verified_dense(theta, &w, mu)
