@@ -504,6 +504,10 @@ fn ball_bound(
 ) -> Option<CellsBound> {
     let r = center.len();
     let kappa = eval.case.kappa(center, map);
+    // The weight ratio needs every weight positive on Omega (`AffineCase::of` checks it).
+    if !(kappa >= 0.0 && kappa.is_finite()) {
+        return None;
+    }
     let (mut dirs, faces) = initial_mesh(r);
     let point = |u: &[f64]| -> Vec<f64> {
         center
@@ -848,6 +852,115 @@ mod tests {
             for (b, close) in [(haar, 1e-8), (dense, 1e-6)] {
                 assert!(b <= exact && b >= exact * (1.0 - close), "{b} vs {exact}");
             }
+        }
+    }
+
+    /// Soundness on 60 random small cases (deterministic): random graphs (a spanning path plus
+    /// chords), affine weights, Omega a ball, an ellipse or a box (a case with a weight not
+    /// positive on the ellipsoid must give no bound, and is not counted). The bound
+    /// is never above the minimum over a dense sample of Omega's boundary (every corner of a
+    /// box) and within 1e-3 of it.
+    #[test]
+    fn random_cases_are_sound_against_dense_sampling() {
+        let mut state: u64 = 7;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for case_no in 0..60 {
+            let n = 3 + (next() * 9.0) as usize;
+            let r = 2 + (case_no % 2);
+            let mut pairs: Vec<(usize, usize)> = (1..n).map(|i| (i - 1, i)).collect();
+            for _ in 0..n / 2 {
+                let (i, j) = ((next() * n as f64) as usize, (next() * n as f64) as usize);
+                if i != j && !pairs.contains(&(i.min(j), i.max(j))) {
+                    pairs.push((i.min(j), i.max(j)));
+                }
+            }
+            let shape = match case_no % 3 {
+                0 => Shape::Ball {
+                    center: (0..r).map(|_| next() - 0.5).collect(),
+                    map: (0..r)
+                        .map(|k| {
+                            (0..r)
+                                .map(|l| if k == l { 0.5 + next() } else { 0.0 })
+                                .collect()
+                        })
+                        .collect(),
+                },
+                1 => {
+                    // A rotated ellipse in the (t1, t2) plane.
+                    let (a, b, phi) = (0.3 + next(), 0.3 + next(), 3.0 * next());
+                    let mut map: Vec<Vec<f64>> = (0..r)
+                        .map(|k| (0..r).map(|l| f64::from(k == l) * 0.7).collect())
+                        .collect();
+                    map[0][0] = a * phi.cos();
+                    map[0][1] = -b * phi.sin();
+                    map[1][0] = a * phi.sin();
+                    map[1][1] = b * phi.cos();
+                    Shape::Ball {
+                        center: vec![0.1; r],
+                        map,
+                    }
+                }
+                _ => Shape::Box {
+                    lo: (0..r).map(|_| -0.5 - next()).collect(),
+                    hi: (0..r).map(|_| 0.5 * next()).collect(),
+                },
+            };
+            let edges: Vec<(usize, usize, f64, Vec<f64>)> = pairs
+                .iter()
+                .map(|&(i, j)| (i, j, 2.0 + next(), (0..r).map(|_| next() - 0.5).collect()))
+                .collect();
+            let case = AffineCase { n, edges, shape };
+            if let Shape::Ball { center, map } = &case.shape {
+                let positive = |e: &(usize, usize, f64, Vec<f64>)| {
+                    weight_min_on_ball(e.2, &e.3, center, map) > 0.0
+                };
+                if !case.edges.iter().all(positive) {
+                    assert!(lambda2_by_cells(&case, DEFAULT_REL_GAP).is_none());
+                    continue;
+                }
+            }
+            checked += 1;
+            let truth = boundary_minimum(&case, &mut next);
+            let b = lambda2_by_cells(&case, DEFAULT_REL_GAP).expect("positive");
+            assert!(b.lower <= truth, "case {case_no}: {} > {truth}", b.lower);
+            assert!(
+                truth - b.lower <= 1e-3 * truth,
+                "case {case_no}: {} vs {truth}",
+                b.lower
+            );
+        }
+        assert!(checked >= 40, "{checked} cases");
+    }
+
+    /// min of lambda_2 over Omega's corners (box) or 4,000 points of its boundary (ellipsoid).
+    fn boundary_minimum(case: &AffineCase, next: &mut impl FnMut() -> f64) -> f64 {
+        match &case.shape {
+            Shape::Box { lo, hi } => (0..1usize << lo.len())
+                .map(|bits| {
+                    let t: Vec<f64> = (0..lo.len())
+                        .map(|k| if bits >> k & 1 == 1 { hi[k] } else { lo[k] })
+                        .collect();
+                    dense_min(case, &t)
+                })
+                .fold(f64::INFINITY, f64::min),
+            Shape::Ball { center, map } => (0..4000)
+                .map(|_| {
+                    let g: Vec<f64> = (0..center.len()).map(|_| next() - 0.5).collect();
+                    let u = unit(&g);
+                    let t: Vec<f64> = center
+                        .iter()
+                        .zip(map)
+                        .map(|(c, row)| c + dot(row, &u))
+                        .collect();
+                    dense_min(case, &t)
+                })
+                .fold(f64::INFINITY, f64::min),
         }
     }
 
