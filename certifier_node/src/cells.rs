@@ -35,7 +35,7 @@
 //! there on, the same question for Q^T L Q - mu I in the Haar basis Q (module [`crate::haar`],
 //! sparse: 1.4-2.5 s instead of 9.1 s for the ring at N = 1,000, a payment of 1e-12 instead of
 //! 4.5e-9). The approximate values that steer the refinement (from N = 64 on a block
-//! subspace iteration on L^+, [`GroundedFactor::restricted_min_block`], which resolves the
+//! subspace iteration on L^+, [`crate::sparse_eig::GroundedFactor::restricted_min_block`], which resolves the
 //! ring's near-degenerate lambda_2, lambda_3 pair where single-vector Lanczos returned
 //! lambda_3) never enter the bound.
 
@@ -74,9 +74,6 @@ pub const HAAR_MIN_N: usize = 400;
 /// Most agents for the dense check when the Haar one fails (an N x N matrix and N^3 / 3
 /// flops).
 const DENSE_CHECK_MAX_N: usize = 3_000;
-
-/// Agents from which the approximate values come from the sparse Lanczos of `sparse_eig`.
-const SPARSE_MIN_N: usize = 64;
 
 /// Vectors and most rounds of the block iteration for the approximate values (lambda_2 and
 /// lambda_3 of the ring are a near-degenerate pair, lambda_4 and lambda_5 the next one).
@@ -350,7 +347,7 @@ struct Evaluator<'a> {
 
 impl<'a> Evaluator<'a> {
     fn new(case: &'a AffineCase) -> Self {
-        let plan = (case.n >= SPARSE_MIN_N).then(|| {
+        let plan = (case.n >= crate::sampling::SPARSE_SAMPLING_MIN_N).then(|| {
             let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
             let mut degree = vec![0usize; case.n];
             for &(i, j) in &pairs {
@@ -362,7 +359,7 @@ impl<'a> Evaluator<'a> {
         });
         let haar = plan
             .as_ref()
-            .filter(|_| case.n >= HAAR_MIN_N.max(SPARSE_MIN_N))
+            .filter(|_| case.n >= HAAR_MIN_N)
             .map(|p| Haar::new(&p.order()));
         Evaluator { case, plan, haar }
     }

@@ -208,6 +208,17 @@ pub struct Tolerances {
     pub almost_solved_tol: f64,
 }
 
+impl Tolerances {
+    fn of(options: &CertifyOptions) -> Self {
+        Tolerances {
+            certify_tol: options.certify_tol,
+            witness_tol: options.witness_tol,
+            solver_tol: options.solver.tol,
+            almost_solved_tol: 10.0 * options.certify_tol,
+        }
+    }
+}
+
 /// The answer of [`certify`]; `serde_json` of this is the `--json` output.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct CertificateReport {
@@ -840,12 +851,7 @@ pub fn certify_observed(
         verification: main.ver.clone(),
         margin_verification: margin_report.and_then(|g| g.ver.clone()),
         hierarchy,
-        tolerances: Tolerances {
-            certify_tol: tol,
-            witness_tol: options.witness_tol,
-            solver_tol: options.solver.tol,
-            almost_solved_tol: 10.0 * tol,
-        },
+        tolerances: Tolerances::of(options),
         notes,
     })
 }
@@ -957,12 +963,7 @@ fn cells_report(
         verification: None,
         margin_verification: None,
         hierarchy: Vec::new(),
-        tolerances: Tolerances {
-            certify_tol: options.certify_tol,
-            witness_tol: options.witness_tol,
-            solver_tol: options.solver.tol,
-            almost_solved_tol: 10.0 * options.certify_tol,
-        },
+        tolerances: Tolerances::of(options),
         notes,
     }
 }

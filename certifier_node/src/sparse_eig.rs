@@ -261,26 +261,25 @@ impl GroundedFactor<'_> {
 
     /// Smallest eigenvalue of L on the complement of 1 (>= the true one, module doc).
     pub fn restricted_min(&self) -> f64 {
-        let p = self.plan;
-        let n = p.n;
-        let apply = |v: &[f64], out: &mut [f64]| {
-            // v in 1-perp (node indexed) -> L^+ v.
-            let mut b = vec![0.0; n - 1];
-            for (q, &node) in p.node.iter().enumerate() {
-                b[q] = v[node];
-            }
-            self.solve_in_place(&mut b);
-            out[p.ground] = 0.0;
-            for (q, &node) in p.node.iter().enumerate() {
-                out[node] = b[q];
-            }
-            project(out);
-        };
-        1.0 / lanczos_max(n, &apply, true)
+        let apply = |v: &[f64], out: &mut [f64]| self.pseudo_inverse(v, out);
+        1.0 / lanczos_max(self.plan.n, &apply, true)
     }
-}
 
-impl GroundedFactor<'_> {
+    /// out = L^+ v for v in 1-perp (node indexed), module docs.
+    fn pseudo_inverse(&self, v: &[f64], out: &mut [f64]) {
+        let p = self.plan;
+        let mut b = vec![0.0; p.n - 1];
+        for (q, &node) in p.node.iter().enumerate() {
+            b[q] = v[node];
+        }
+        self.solve_in_place(&mut b);
+        out[p.ground] = 0.0;
+        for (q, &node) in p.node.iter().enumerate() {
+            out[node] = b[q];
+        }
+        project(out);
+    }
+
     /// The smallest eigenvalue of L on the complement of 1 by subspace iteration on L^+ with
     /// `p` vectors and a Rayleigh-Ritz step each round (>= the true one in exact arithmetic,
     /// as [`Self::restricted_min`]). Single-vector Lanczos cannot tell a near-degenerate pair
@@ -288,17 +287,11 @@ impl GroundedFactor<'_> {
     /// of 400 at its minimiser has lambda_2 and lambda_3 7.6e-5 apart, and Lanczos returned
     /// lambda_3). A block holding the pair converges at the rate lambda_2 / lambda_(p+2).
     pub fn restricted_min_block(&self, p: usize, max_rounds: usize) -> f64 {
-        let plan = self.plan;
-        let n = plan.n;
+        let n = self.plan.n;
         let p = p.min(n - 1).max(1);
         let apply = |v: &[f64]| -> Vec<f64> {
-            let mut b: Vec<f64> = plan.node.iter().map(|&node| v[node]).collect();
-            self.solve_in_place(&mut b);
             let mut out = vec![0.0; n];
-            for (q, &node) in plan.node.iter().enumerate() {
-                out[node] = b[q];
-            }
-            project(&mut out);
+            self.pseudo_inverse(v, &mut out);
             out
         };
         // Start: a splitmix64 sequence (no structure a ring's eigenvectors could be
