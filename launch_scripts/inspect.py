@@ -6,6 +6,7 @@ and the built formation_msgs), in the same network namespace as the system:
 
     .venv/bin/python launch_scripts/inspect.py list [--wait-for NODE ...] [--json]
     .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
+    .venv/bin/python launch_scripts/inspect.py first-samples TOPIC [--seconds S]
     .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
     .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
     .venv/bin/python launch_scripts/inspect.py steer --agent I --u X,Y
@@ -13,7 +14,9 @@ and the built formation_msgs), in the same network namespace as the system:
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
-the graph). `publish-certificate` publishes a formation_msgs/Certificate from rclpy
+the graph). `first-samples` joins a topic late (reliable, transient-local, keep-last 1) and
+prints, as JSON, each sample's arrival (seconds after the first) and stamp for S seconds: a
+late joiner's first sample must be the newest. `publish-certificate` publishes a formation_msgs/Certificate from rclpy
 (reliable, transient-local, published once) and keeps it available until the world reports
 a final status:
 a certificate from outside the Rust code, for interoperability tests. `inject-commands`
@@ -141,18 +144,23 @@ def cmd_list(node, args):
     return 1 if missing else 0
 
 
+def topic_type(node, topic, deadline):
+    """The (first) type of `topic` in the graph, waiting for it until `deadline`; None then."""
+    while True:
+        types = dict(node.get_topic_names_and_types()).get(topic)
+        if types:
+            return types[0]
+        if time.monotonic() > deadline:
+            return None
+        spin_for(node, 0.1)
+
+
 def cmd_echo(node, args):
     deadline = time.monotonic() + args.timeout
-    type_name = args.type
-    while type_name is None:
-        types = dict(node.get_topic_names_and_types()).get(args.topic)
-        if types:
-            type_name = types[0]
-            break
-        if time.monotonic() > deadline:
-            print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
-            return 1
-        spin_for(node, 0.2)
+    type_name = args.type or topic_type(node, args.topic, deadline)
+    if type_name is None:
+        print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
+        return 1
     cls = message_class(type_name)
     qos = clock_qos() if args.topic == "/clock" else latched_qos(depth=max(1, args.count))
     received = []
@@ -169,6 +177,46 @@ def cmd_echo(node, args):
     if len(plain) < args.count:
         print(f"only {len(plain)} of {args.count} messages within {args.timeout} s", file=sys.stderr)
         return 1
+    return 0
+
+
+def sample_stamp(msg):
+    """Simulation time of a sample in seconds: its header stamp, or its first marker's."""
+    header = getattr(msg, "header", None)
+    if header is None and getattr(msg, "markers", None):
+        header = msg.markers[0].header
+    if header is None:
+        return None
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+def cmd_first_samples(node, args):
+    """Joins late, as any ROS tool does (reliable, transient-local, keep-last 1), and records
+    each sample's arrival (seconds after the first) with its stamp, for `--seconds` after the
+    first arrival: a keep-last-1 writer must hand a late joiner its newest sample first."""
+    deadline = time.monotonic() + args.timeout
+    type_name = topic_type(node, args.topic, deadline)
+    if type_name is None:
+        print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
+        return 1
+    samples = []
+    node.create_subscription(
+        message_class(type_name),
+        args.topic,
+        lambda m: samples.append((time.monotonic(), sample_stamp(m))),
+        latched_qos(depth=1),
+    )
+    while not samples and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if not samples:
+        print(f"no sample of {args.topic} within {args.timeout} s", file=sys.stderr)
+        return 1
+    end = samples[0][0] + args.seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+    first = samples[0][0]
+    rows = [[t - first, stamp] for t, stamp in samples if t <= end]
+    print(json.dumps({"topic": args.topic, "type": type_name, "samples": rows}))
     return 0
 
 
@@ -376,6 +424,9 @@ def main():
     pe.add_argument("-n", "--count", type=int, default=1)
     pe.add_argument("--type", help="message type, e.g. formation_msgs/msg/AgentState (default: from the graph)")
     pe.add_argument("--json", action="store_true")
+    pf = sub.add_parser("first-samples", help="join late and record what arrives first (arrival, stamp)")
+    pf.add_argument("topic")
+    pf.add_argument("--seconds", type=float, default=0.5, help="how long to record after the first sample")
     pc = sub.add_parser("publish-certificate", help="publish a Certificate from rclpy")
     pc.add_argument("--refused", action="store_true")
     pc.add_argument("--scenario", default="external")
@@ -408,6 +459,7 @@ def main():
         code = {
             "list": cmd_list,
             "echo": cmd_echo,
+            "first-samples": cmd_first_samples,
             "publish-certificate": cmd_publish_certificate,
             "inject-commands": cmd_inject_commands,
             "steer": cmd_steer,

@@ -40,3 +40,46 @@ pkill -KILL -P $L -f -- "agent_node --scenario .* --id {agent}( |$)" && echo kil
         assert_equals_simulate(&r.out, &sim_name, &["--t-final", HORIZON]);
     }
 }
+
+/// A crash must not stop the team thousands of steps later. A dead agent's readers stay
+/// matched until its participant's lease ends; a reliable writer that kept every sample they
+/// never acknowledged stopped the world 8,192 steps (RustDDS's writer limit) after the kill.
+/// Here agent 3 is killed early in a 15,000-step run and the world goes on more than 10,000
+/// steps past the kill, with its restarted process and its dead one's readers both matched
+/// for a while, and the run still equals simulate.
+#[test]
+fn a_crashed_agent_never_stops_the_world_thousands_of_steps_later() {
+    const LONG_HORIZON: &str = "150";
+    // About 740 bytes of trajectory.csv a step (one row): the kill falls near step 1,500;
+    // the marker holds the rows written by then, a bound above the step of the kill.
+    let fault = r#"
+grown_past 1100000
+pkill -KILL -P $L -f -- "agent_node --scenario .* --id 3( |$)" && wc -l <"$O/trajectory.csv" >"$O.killed"
+"#;
+    let args = format!("--t-final {LONG_HORIZON}");
+    let r = launch_with_fault(
+        "crashed_agent_long_run",
+        &args,
+        fault,
+        Duration::from_secs(400),
+    );
+    r.assert_one_restart_after_sigkill("agent_3");
+    let procs = read_json(&r.out.join("processes.json"));
+    let report = std::fs::read_to_string(r.out.join("report.txt")).unwrap();
+    let summary = read_json(&r.out.join("summary.json"));
+    let steps = summary["steps"].as_u64().expect("steps in summary.json");
+    let rows_at_kill: u64 = r
+        .marker("killed")
+        .and_then(|m| m.trim().parse().ok())
+        .expect("the row count at the kill");
+    assert_eq!(steps, 15_000, "{report}\n{procs}");
+    assert!(
+        steps > rows_at_kill + 10_000,
+        "killed at row {rows_at_kill}, only {steps} steps\n{report}"
+    );
+    assert_equals_simulate(
+        &r.out,
+        "crashed_agent_long_run_simulate",
+        &["--t-final", LONG_HORIZON],
+    );
+}

@@ -340,3 +340,74 @@ wait $F
     assert_eq!(read_code(&out.join("pub.rc")), 0, "{ctx}");
     assert_eq!(read_json(&out.join("pub.json"))["world_final_status"], 2);
 }
+
+/// How far behind the newest sample a late joiner's first sample was: the stamps of what
+/// arrived (`inspect.py first-samples`: `[arrival, stamp]`, seconds) advance like wall time
+/// in a 1x run, so `newest stamp - first stamp - (arrival of the newest)` is the age of the
+/// first sample when it arrived, about 0 when it was the writer's newest.
+fn first_sample_age(samples: &Value) -> f64 {
+    let rows = matrix(&samples["samples"]);
+    let first = rows.first().expect("at least one sample")[1];
+    let newest = rows
+        .iter()
+        .max_by(|a, b| a[1].total_cmp(&b[1]))
+        .expect("samples");
+    newest[1] - first - newest[0]
+}
+
+/// A late rclpy reader (reliable, transient-local, keep-last 1, what a ROS tool uses) of a
+/// state topic and of the markers, joining a real-time run 8 s in, gets the newest sample
+/// first: not the samples a keep-last-1 writer kept for readers that had not acknowledged
+/// them (2.5 s of old states; the markers from t = 0, DELETEALL first).
+#[test]
+fn late_rclpy_reader_gets_the_newest_sample_first() {
+    let Some(py) = venv_python() else { return };
+    let out = out_dir("rclpy_late_reader");
+    // Example 2 at 1x: about 740 bytes of trajectory.csv a step, 100 steps a second, so 8 s
+    // in is about 600 kB.
+    let script = format!(
+        r#"
+O={out}
+"$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" --out "$O/run" \
+    --mode realtime --t-final 40 >"$O/launch.log" 2>&1 &
+L=$!
+for i in $(seq 1 600); do
+  [[ $(stat -c %s "$O/run/trajectory.csv" 2>/dev/null || echo 0) -gt 600000 ]] && break
+  sleep 0.05
+done
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 20 first-samples /formation/agent_1/state >"$O/state.json" 2>"$O/state.err" &
+S=$!
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 20 first-samples /formation/markers >"$O/markers.json" 2>"$O/markers.err"; echo $? >"$O/markers.rc"
+wait $S; echo $? >"$O/state.rc"
+kill -TERM $L
+wait $L
+"#,
+        out = out.display(),
+        py = py.display(),
+    );
+    let o = in_netns(&script, Duration::from_secs(120));
+    let ctx = format!(
+        "script stderr:\n{}\nlaunch.log:\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        std::fs::read_to_string(out.join("launch.log")).unwrap_or_default()
+    );
+    for topic in ["state", "markers"] {
+        assert_eq!(
+            read_code(&out.join(format!("{topic}.rc"))),
+            0,
+            "first-samples {topic}: {}\n{ctx}",
+            std::fs::read_to_string(out.join(format!("{topic}.err"))).unwrap_or_default()
+        );
+        let samples = read_json(&out.join(format!("{topic}.json")));
+        let first_stamp = matrix(&samples["samples"])[0][1];
+        assert!(
+            first_stamp > 7.0,
+            "{topic}: the first sample is from t = {first_stamp}: {samples}"
+        );
+        let age = first_sample_age(&samples);
+        assert!(
+            age < 0.5,
+            "{topic}: the first sample was {age} s old: {samples}\n{ctx}"
+        );
+    }
+}

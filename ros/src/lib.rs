@@ -200,6 +200,7 @@ impl RosNode {
         let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
         let participant = security::participant_builder(domain, security)
             .name(node_name.fully_qualified_name())
+            .participant_lease(PARTICIPANT_LEASE, PARTICIPANT_ANNOUNCEMENT)
             .ignore_participants_named(move |remote| peers.ignores(remote))
             .build()
             .map_err(|e| ros_err("DDS participant", e))?;
@@ -418,6 +419,17 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
         }
     }
 }
+
+/// The lease every node's participant announces (RustDDS patch 16): a participant that
+/// crashed is dropped by the others, with its readers and writers, this long after its last
+/// announcement (plus at most one announcement period), instead of RustDDS's 50 s. Until
+/// then its readers are still matched, which costs a reliable writer nothing (keep-last
+/// writers never wait for them, patch 15) but repair traffic.
+pub const PARTICIPANT_LEASE: Duration = Duration::from_secs(3);
+
+/// How often every node's participant announces itself (SPDP): three announcements per
+/// lease, so that two lost ones do not end it.
+pub const PARTICIPANT_ANNOUNCEMENT: Duration = Duration::from_secs(1);
 
 /// How long [`publish`] keeps trying.
 pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
