@@ -178,12 +178,26 @@ fn example3_fifty_agents_reach_the_circle() {
 #[test]
 fn printed_example2_at_the_witness_starts_disconnected() {
     let out = out_dir("example2_printed_witness");
-    let (_, s) = simulate_ok(
+    let run = simulate(
         "scenarios/example2_printed.toml",
         &out,
         &["--theta=-0.894,-0.447"],
     );
+    // Completed, but an objective failed: exit 7, and the report says what and when.
+    assert_eq!(
+        run.status.code(),
+        Some(i32::from(formation_core::Exit::Violated.code())),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let printed = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        printed.contains("VIOLATED: connectivity lost at t = 0.000"),
+        "{printed}"
+    );
+    let s = summary(&out);
     assert!(!b(&s, "connected_throughout"));
+    assert_eq!(s["first_disconnection_time"], 0.0);
     let lambda = f(&s, "min_algebraic_connectivity");
     assert!(
         (-2.6..-2.5).contains(&lambda),

@@ -24,6 +24,10 @@ pub enum Exit {
     Lost,
     /// The certificate is inconclusive: neither certified nor refuted. No control was applied.
     Inconclusive,
+    /// The run completed but an objective of Problem 1 failed: two agents collided, the
+    /// graph lost connectivity, or a formation edge broke (the report says VIOLATED, with the
+    /// first time and pair).
+    Violated,
     /// `launch.sh --timeout` expired.
     Timeout,
     /// Stopped by SIGINT (128 + 2).
@@ -34,7 +38,7 @@ pub enum Exit {
 
 impl Exit {
     /// Every status, in code order.
-    pub const ALL: [Exit; 10] = [
+    pub const ALL: [Exit; 11] = [
         Exit::Ok,
         Exit::Failure,
         Exit::BadInput,
@@ -42,6 +46,7 @@ impl Exit {
         Exit::Refuted,
         Exit::Lost,
         Exit::Inconclusive,
+        Exit::Violated,
         Exit::Timeout,
         Exit::Sigint,
         Exit::Sigterm,
@@ -57,6 +62,7 @@ impl Exit {
             Exit::Refuted => 4,
             Exit::Lost => 5,
             Exit::Inconclusive => 6,
+            Exit::Violated => 7,
             Exit::Timeout => 124,
             Exit::Sigint => 130,
             Exit::Sigterm => 143,
@@ -85,6 +91,10 @@ impl Exit {
             Exit::Inconclusive => {
                 "the certificate is inconclusive (neither certified nor refuted); no control applied"
             }
+            Exit::Violated => {
+                "the run completed but an objective failed: a collision, lost connectivity or a \
+                 broken formation edge (report: VIOLATED, first time and pair)"
+            }
             Exit::Timeout => "launch.sh --timeout expired",
             Exit::Sigint => "stopped by SIGINT",
             Exit::Sigterm => "stopped by SIGTERM",
@@ -101,6 +111,7 @@ impl Exit {
             Exit::Refuted => "EXIT_REFUTED",
             Exit::Lost => "EXIT_LOST",
             Exit::Inconclusive => "EXIT_INCONCLUSIVE",
+            Exit::Violated => "EXIT_VIOLATED",
             Exit::Timeout => "EXIT_TIMEOUT",
             Exit::Sigint => "EXIT_SIGINT",
             Exit::Sigterm => "EXIT_SIGTERM",
@@ -162,6 +173,8 @@ impl Process {
     /// The statuses this process ends with, each with what it means for this process.
     pub fn codes(self) -> Vec<(Exit, &'static str)> {
         const BAD: &str = "bad flag or scenario (the message names it)";
+        const VIOLATED: &str =
+            "the run completed with a collision, lost connectivity or a broken formation edge";
         const SIGNALS: [(Exit, &str); 2] = [(Exit::Sigint, "SIGINT"), (Exit::Sigterm, "SIGTERM")];
         let mut codes = match self {
             Process::WorldRun => vec![
@@ -174,11 +187,13 @@ impl Process {
                     "a missing command past the step timeout (agent and step named), or no certificate in time",
                 ),
                 (Exit::Inconclusive, "the certificate is inconclusive"),
+                (Exit::Violated, VIOLATED),
             ],
             Process::WorldSimulate => vec![
                 (Exit::Ok, "the run completed"),
                 (Exit::BadInput, BAD),
                 (Exit::Stopped, "stopped on a non-finite state"),
+                (Exit::Violated, VIOLATED),
             ],
             Process::Agent => vec![
                 (Exit::Ok, "the world finished"),
@@ -269,7 +284,7 @@ mod tests {
             let same: Vec<_> = Exit::ALL.iter().filter(|x| x.code() == e.code()).collect();
             assert_eq!(same.len(), 1, "{e:?}");
         }
-        assert_eq!(Exit::from_code(7), None);
+        assert_eq!(Exit::from_code(8), None);
         assert_eq!(Exit::from_code(-1), None);
     }
 

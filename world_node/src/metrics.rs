@@ -47,6 +47,16 @@ pub struct RunMetrics {
     pub formation_edges_kept: bool,
     /// First formation edge found missing: (time, i, j), 0-based.
     pub first_formation_break: Option<(f64, usize, usize)>,
+    /// First pair found at distance <= d_s: (time, i, j), 0-based, i < j.
+    #[serde(default)]
+    pub first_collision: Option<(f64, usize, usize)>,
+    /// The distance of that pair.
+    #[serde(default, with = "crate::checkpoint::float")]
+    first_collision_distance: f64,
+    /// First time the graph was found disconnected (the restricted eigenvalue at or below
+    /// the tolerance, or the edge set in pieces).
+    #[serde(default)]
+    pub first_disconnection: Option<f64>,
     #[serde(with = "crate::checkpoint::float")]
     pub formation_error: f64,
     #[serde(with = "crate::checkpoint::float")]
@@ -96,6 +106,9 @@ impl RunMetrics {
             connected_throughout: true,
             formation_edges_kept: true,
             first_formation_break: None,
+            first_collision: None,
+            first_collision_distance: f64::INFINITY,
+            first_disconnection: None,
             formation_error: 0.0,
             max_input_norm: 0.0,
             edges_added: 0,
@@ -144,7 +157,7 @@ impl RunMetrics {
         if !changes.is_empty() {
             self.connectivity_stale = true;
             if !edges_connected(world, &mut self.scratch_parent) {
-                self.connected_throughout = false;
+                self.note_disconnection(world.time());
             }
             self.scratch_parent.clear();
         }
@@ -182,7 +195,7 @@ impl RunMetrics {
             self.min_connectivity_time = t;
         }
         if self.current_connectivity <= CONNECTIVITY_TOLERANCE {
-            self.connected_throughout = false;
+            self.note_disconnection(t);
         }
         self.observe_distances(world, t);
         self.observe_barriers(world);
@@ -191,26 +204,45 @@ impl RunMetrics {
         self.lyapunov_max = self.lyapunov_max.max(self.current_lyapunov);
     }
 
+    fn note_disconnection(&mut self, t: f64) {
+        self.connected_throughout = false;
+        self.first_disconnection.get_or_insert(t);
+    }
+
+    /// The first collision: of the pairs at distance <= d_s at the first step that has one,
+    /// the closest (then the lowest ids), whatever order the pairs come in.
+    fn note_distance(&mut self, i: usize, j: usize, d: f64, t: f64) {
+        if d < self.min_distance {
+            self.min_distance = d;
+            self.min_distance_time = t;
+        }
+        if d > self.d_s {
+            return;
+        }
+        let pair = (i.min(j), i.max(j));
+        let closer = match self.first_collision {
+            None => true,
+            Some((t0, a, b)) => t0 == t && (d, pair) < (self.first_collision_distance, (a, b)),
+        };
+        if closer {
+            self.first_collision = Some((t, pair.0, pair.1));
+            self.first_collision_distance = d;
+        }
+    }
+
     /// The minimum pairwise distance: a pair can lower it below r_s only if it is closer
     /// than r_s, and those pairs are the world's near pairs; only while the minimum so far
     /// is above r_s (no pair was ever that close) must every pair be looked at. The same
     /// distances and the same strict comparison as over all pairs: the same bits.
     fn observe_distances(&mut self, world: &World, t: f64) {
-        for &(_, _, d) in world.near_pairs() {
-            if d < self.min_distance {
-                self.min_distance = d;
-                self.min_distance_time = t;
-            }
+        for &(i, j, d) in world.near_pairs() {
+            self.note_distance(i, j, d, t);
         }
         if self.min_distance > world.params().r_s {
             let n = world.n_agents();
             for i in 0..n {
                 for j in i + 1..n {
-                    let d = world.distance(i, j);
-                    if d < self.min_distance {
-                        self.min_distance = d;
-                        self.min_distance_time = t;
-                    }
+                    self.note_distance(i, j, world.distance(i, j), t);
                 }
             }
         }
@@ -345,4 +377,43 @@ pub fn lyapunov(world: &World) -> f64 {
     }
     let kinetic: f64 = world.velocities().iter().map(|v| v * v).sum();
     w + 0.5 * kinetic
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formation_core::Scenario;
+
+    fn example2_metrics() -> RunMetrics {
+        let s = Scenario::from_toml_str(include_str!("../../scenarios/example2.toml")).unwrap();
+        let world = World::new(&s, &[0.5, 0.3]);
+        RunMetrics::new(&world, s.radii.d_s, s.radii.r_z)
+    }
+
+    #[test]
+    fn the_first_collision_is_the_closest_pair_of_its_step_in_any_order() {
+        for order in [[(4, 1, 1.5), (2, 3, 1.2)], [(3, 2, 1.2), (1, 4, 1.5)]] {
+            let mut m = example2_metrics();
+            assert_eq!(m.first_collision, None, "example 2 starts apart");
+            m.note_distance(0, 5, 3.0, 1.0); // apart: no collision
+            for (i, j, d) in order {
+                m.note_distance(i, j, d, 2.0);
+            }
+            // A closer pair later does not replace the first.
+            m.note_distance(0, 1, 0.5, 2.5);
+            assert_eq!(m.first_collision, Some((2.0, 2, 3)));
+            assert!(m.collision());
+            assert_eq!(m.min_distance, 0.5);
+        }
+    }
+
+    #[test]
+    fn the_first_disconnection_keeps_its_time() {
+        let mut m = example2_metrics();
+        assert!(m.connected_throughout);
+        m.note_disconnection(1.5);
+        m.note_disconnection(2.5);
+        assert!(!m.connected_throughout);
+        assert_eq!(m.first_disconnection, Some(1.5));
+    }
 }

@@ -128,6 +128,12 @@ fn summary_lines(out: &mut String, s: &Value) {
     if let Some(reason) = s["stop_reason"].as_str().filter(|r| !r.is_empty()) {
         line(out, format!("  STOPPED         {reason}"));
     }
+    if let Some(violation) = serde_json::from_value::<crate::Summary>(s.clone())
+        .ok()
+        .and_then(|summary| summary.violation())
+    {
+        line(out, format!("  VIOLATED        {violation}"));
+    }
     if let Some(rejected) = s["rejected_commands"].as_object().filter(|m| !m.is_empty()) {
         let items: Vec<String> = rejected
             .iter()

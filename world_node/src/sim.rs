@@ -258,6 +258,12 @@ pub struct Summary {
     pub formation_edges_kept: bool,
     /// First formation edge seen broken: time and 1-based agent ids.
     pub first_formation_break: Option<(f64, usize, usize)>,
+    /// First collision (distance <= d_s): time and 1-based agent ids of the closest pair.
+    #[serde(default)]
+    pub first_collision: Option<(f64, usize, usize)>,
+    /// First time the graph was found disconnected.
+    #[serde(default)]
+    pub first_disconnection_time: Option<f64>,
     pub final_formation_error: f64,
     pub final_velocity_disagreement: f64,
     pub max_input_norm: f64,
@@ -333,6 +339,9 @@ impl Summary {
         if let Some(reason) = &self.stop_reason {
             line(format!("STOPPED EARLY: {reason}"));
         }
+        if let Some(v) = self.violation() {
+            line(format!("VIOLATED: {v}"));
+        }
         line(format!(
             "no collision           {}  (min distance {:.4} at t = {:.3}, d_s = {})",
             yes_no(!self.collision),
@@ -372,6 +381,46 @@ impl Summary {
             self.collision_barrier_activations
         ));
         r
+    }
+
+    /// What violated the safety objectives of Problem 1 (no collision, connectivity kept,
+    /// formation edges kept), each with its first time and pair: `None` when all held.
+    /// A completed run with a violation exits [`formation_core::Exit::Violated`].
+    pub fn violation(&self) -> Option<String> {
+        let mut what = Vec::new();
+        if self.collision {
+            what.push(match self.first_collision {
+                Some((t, i, j)) => format!(
+                    "collision of agents {i} and {j} at t = {t:.3} (min distance {:.4} <= d_s = {})",
+                    self.min_distance, self.d_s
+                ),
+                None => format!("collision (min distance {:.4} <= d_s = {})", self.min_distance, self.d_s),
+            });
+        }
+        if !self.connected_throughout {
+            what.push(match self.first_disconnection_time {
+                Some(t) => format!("connectivity lost at t = {t:.3}"),
+                None => "connectivity lost".to_string(),
+            });
+        }
+        if !self.formation_edges_kept {
+            what.push(match self.first_formation_break {
+                Some((t, i, j)) => format!("formation edge {i}-{j} broke at t = {t:.3}"),
+                None => "a formation edge broke".to_string(),
+            });
+        }
+        (!what.is_empty()).then(|| what.join("; "))
+    }
+
+    /// The exit status of a run with this summary: stopped early, violated, or ok.
+    pub fn exit(&self) -> formation_core::Exit {
+        if !self.completed {
+            formation_core::Exit::Stopped
+        } else if self.violation().is_some() {
+            formation_core::Exit::Violated
+        } else {
+            formation_core::Exit::Ok
+        }
     }
 
     /// True when every objective of Problem 1 held, the final formation error and velocity
@@ -432,6 +481,8 @@ pub fn summarize(
         connectivity_every: connectivity_every(world.n_agents()),
         formation_edges_kept: m.formation_edges_kept,
         first_formation_break: m.first_formation_break.map(|(t, i, j)| (t, i + 1, j + 1)),
+        first_collision: m.first_collision.map(|(t, i, j)| (t, i + 1, j + 1)),
+        first_disconnection_time: m.first_disconnection,
         final_formation_error: m.formation_error,
         final_velocity_disagreement: crate::metrics::velocity_disagreement(world),
         max_input_norm: m.max_input_norm,
@@ -641,6 +692,44 @@ mod tests {
 
     fn example2() -> Scenario {
         Scenario::from_toml_str(include_str!("../../scenarios/example2.toml")).unwrap()
+    }
+
+    #[test]
+    fn a_completed_run_that_broke_an_objective_is_violated_and_says_what_and_when() {
+        let mut summary = simulate(&example2(), &short(0.5)).unwrap();
+        assert_eq!(summary.violation(), None);
+        assert_eq!(summary.exit(), formation_core::Exit::Ok);
+        summary.collision = true;
+        summary.min_distance = 0.953;
+        summary.first_collision = Some((3.21, 2, 5));
+        summary.formation_edges_kept = false;
+        summary.first_formation_break = Some((4.0, 3, 4));
+        assert_eq!(
+            summary.violation().as_deref(),
+            Some(
+                "collision of agents 2 and 5 at t = 3.210 (min distance 0.9530 <= d_s = 1.875); \
+                 formation edge 3-4 broke at t = 4.000"
+            )
+        );
+        assert_eq!(summary.exit(), formation_core::Exit::Violated);
+        assert!(summary
+            .report()
+            .contains("VIOLATED: collision of agents 2 and 5"));
+        summary.completed = false;
+        assert_eq!(summary.exit(), formation_core::Exit::Stopped);
+    }
+
+    #[test]
+    fn the_printed_example2_at_its_witness_is_violated_from_t0() {
+        let printed =
+            Scenario::from_toml_str(include_str!("../../scenarios/example2_printed.toml")).unwrap();
+        let options = SimOptions {
+            theta: Some(vec![-0.894, -0.447]),
+            ..short(0.5)
+        };
+        let summary = simulate(&printed, &options).unwrap();
+        assert_eq!(summary.first_disconnection_time, Some(0.0));
+        assert_eq!(summary.exit(), formation_core::Exit::Violated);
     }
 
     fn short(t_final: f64) -> SimOptions {

@@ -398,11 +398,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
                 "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}",
                 args.out.display()
             );
-            if summary.completed {
-                ExitCode::SUCCESS
-            } else {
-                Exit::Stopped.into()
-            }
+            summary.exit().into()
         }
         Err(world_node::SimError::Output { path, source }) => {
             eprintln!("error: {path}: {source}");

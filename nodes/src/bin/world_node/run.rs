@@ -610,6 +610,14 @@ async fn run(
     let elapsed = started.elapsed().as_secs_f64();
     let mut summary = summarize(&scenario, &settings, &world, &metrics, stop, elapsed);
     summary.rejected_commands = rejections.by_agent();
+    // A completed run whose safety objectives failed has an exit status of its own.
+    let code = match (code, summary.violation()) {
+        (Exit::Ok, Some(violation)) => {
+            tracing::warn!("world: VIOLATED: {violation}");
+            Exit::Violated
+        }
+        (code, _) => code,
+    };
     if rejections.total() > 0 {
         tracing::warn!(
             "world: {} commands rejected: {:?}",
