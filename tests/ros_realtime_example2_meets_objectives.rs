@@ -39,3 +39,36 @@ fn realtime_example2_meets_objectives() {
     let wall = w["run_wall_seconds"].as_f64().unwrap();
     assert!(wall >= 14.5, "60 s at 4x real time took only {wall} s");
 }
+
+/// A world stopped for 3 s in real time (SIGSTOP, as an overloaded or paused host) does not
+/// run the lost 300 steps back to back on commands computed before the stall (it did, and
+/// the formation broke, with collisions): it skips the lost time and goes on at the
+/// real-time pace, and its peers, whose leases of it ended meanwhile, are matched again
+/// (RustDDS patch 17). The objectives hold and every process exits 0.
+#[test]
+fn a_world_stalled_for_3_s_in_real_time_goes_on_safely() {
+    let fault = r#"
+grown_past 150000
+W=$(pgrep -P $L -x world_node)
+kill -STOP $W && echo stopped >"$O.killed"
+sleep 3
+kill -CONT $W
+"#;
+    let r = launch_with_fault(
+        "realtime_world_stalled",
+        "--mode realtime --t-final 20",
+        fault,
+        Duration::from_secs(240),
+    );
+    assert!(r.marker("killed").is_some(), "not stopped\n{}", r.ctx);
+    assert_eq!(r.rc, "0", "{}", r.ctx);
+    r.assert_nothing_left();
+    let s = read_json(&r.out.join("summary.json"));
+    assert_safe_and_connected(&s, &r.ctx);
+    let err = s["final_formation_error"].as_f64().unwrap();
+    assert!(err < 1e-2, "formation error {err}\n{}", r.ctx);
+    let realtime = &read_json(&r.out.join("world_run.json"))["realtime"];
+    assert!(realtime["stalls"].as_u64() >= Some(1), "{realtime}");
+    let skipped = realtime["skipped_seconds"].as_f64().unwrap();
+    assert!((2.5..4.0).contains(&skipped), "{realtime}");
+}

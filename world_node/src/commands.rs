@@ -299,11 +299,12 @@ pub struct HeldCommands {
 }
 
 impl HeldCommands {
-    /// All agents heard at `now` (the first commands were collected in lockstep fashion).
-    pub fn new(n: usize, limits: Limits, now: Instant) -> HeldCommands {
+    /// All agents heard at `now`, each holding its command for `step` (the first commands
+    /// were collected in lockstep fashion, for the incarnation's first step).
+    pub fn new(n: usize, limits: Limits, now: Instant, step: u64) -> HeldCommands {
         HeldCommands {
             limits,
-            last_step: vec![0; n],
+            last_step: vec![step; n],
             last_heard: vec![now; n],
         }
     }
@@ -440,7 +441,7 @@ mod tests {
         );
         assert!(!c.complete());
         assert_eq!(c.offer(0, &of(2, 40)), Ok(true));
-        let mut h = HeldCommands::new(1, restarted, Instant::now());
+        let mut h = HeldCommands::new(1, restarted, Instant::now(), 0);
         assert_eq!(h.offer(0, &of(1, 47), 40, Instant::now()), Ok(false));
         assert_eq!(h.step_of(0), 0);
     }
@@ -494,7 +495,7 @@ mod tests {
     fn real_time_holds_the_latest_command_and_names_a_silent_agent() {
         let t0 = Instant::now();
         let limits = Limits { dim: 1, ..LIMITS };
-        let mut h = HeldCommands::new(2, limits, t0);
+        let mut h = HeldCommands::new(2, limits, t0, 0);
         let t1 = t0 + Duration::from_millis(100);
         assert_eq!(h.offer(0, &cmd(1, 3, &[1.0]), 3, t1), Ok(true));
         // An older command does not replace the held one, nor count as heard.

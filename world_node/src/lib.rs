@@ -15,6 +15,7 @@ pub mod messages;
 pub mod metrics;
 pub mod plot;
 pub mod progress;
+pub mod realtime;
 pub mod recorder;
 pub mod report;
 pub mod sim;

@@ -287,6 +287,10 @@ pub struct Summary {
     /// empty for `simulate`, and when nothing was rejected.
     #[serde(default)]
     pub rejected_commands: BTreeMap<String, BTreeMap<String, u64>>,
+    /// Real time: steps each agent was braked because its command was overdue
+    /// (`world_node::realtime`); absent when none was (always in lockstep and `simulate`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub braked_steps: BTreeMap<String, u64>,
     pub wall_seconds: f64,
 }
 
@@ -501,6 +505,7 @@ pub fn summarize(
         final_positions: per_agent(world.positions()),
         final_velocities: per_agent(world.velocities()),
         rejected_commands: BTreeMap::new(),
+        braked_steps: BTreeMap::new(),
         wall_seconds: wall,
     }
 }

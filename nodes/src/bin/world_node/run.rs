@@ -47,6 +47,7 @@ use world_node::commands::{HeldCommands, Limits, Rejection, Rejections, StepComm
 use world_node::markers::{markers, MarkerScene};
 use world_node::metrics::RunMetrics;
 use world_node::progress::{plain_line, LINE_SECONDS};
+use world_node::realtime::{self, brake, overdue, Lateness, Pace};
 use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
 use world_node::{messages, RunSettings, World};
@@ -95,6 +96,14 @@ pub struct RunArgs {
     /// Real-time factor of the realtime mode (simulated seconds per wall second).
     #[arg(long, default_value_t = 1.0)]
     realtime_factor: f64,
+    /// Real time: a held command for a step more than this many steps behind the world's is
+    /// overdue, and the agent is braked instead (`world_node::realtime`); a world itself
+    /// this many periods late does not catch up (it skips the lost time).
+    #[arg(long, default_value_t = realtime::DEFAULT_COMMAND_DEADLINE)]
+    command_deadline: u64,
+    /// Real time: time constant tau of the braking fallback u_i = -v_i / tau, seconds.
+    #[arg(long, default_value_t = realtime::DEFAULT_BRAKE_TIME)]
+    brake_time: f64,
     /// Agents within r_s + this distance are reported in each neighbour set's prefetch list,
     /// so agents subscribe to them before a link appears (default: r_s / 2).
     #[arg(long)]
@@ -195,6 +204,7 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>, Secur
     cli::positive("--startup-timeout", args.startup_timeout)?;
     cli::positive("--certificate-timeout", args.certificate_timeout)?;
     cli::positive("--realtime-factor", args.realtime_factor)?;
+    cli::positive("--brake-time", args.brake_time)?;
     if let Some(m) = args.prefetch_margin {
         cli::non_negative("--prefetch-margin", m)?;
     }
@@ -579,6 +589,8 @@ async fn run(
     );
     run.publish_final_markers().await;
     let markers = run.marker_log.report(args.markers_every);
+    let realtime = (args.mode == Mode::Realtime).then(|| run.realtime_log.report());
+    let braked_steps = run.realtime_log.braked_steps();
     let checkpoints = run.checkpoints.report();
     let incarnation = run.limits.incarnation;
     let Run {
@@ -610,6 +622,7 @@ async fn run(
     let elapsed = started.elapsed().as_secs_f64();
     let mut summary = summarize(&scenario, &settings, &world, &metrics, stop, elapsed);
     summary.rejected_commands = rejections.by_agent();
+    summary.braked_steps = braked_steps;
     // A completed run whose safety objectives failed has an exit status of its own.
     let code = match (code, summary.violation()) {
         (Exit::Ok, Some(violation)) => {
@@ -646,6 +659,7 @@ async fn run(
         "resumed_at_step": (incarnation > 0).then_some(first_step),
         "checkpoints": checkpoints,
         "markers": markers,
+        "realtime": realtime,
         "startup": startup,
     });
     if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
@@ -731,6 +745,65 @@ struct Run<'a> {
     /// What the live view draws besides the world.
     scene: MarkerScene,
     marker_log: MarkerLog,
+    realtime_log: RealtimeLog,
+}
+
+/// What the real-time mode did besides stepping (`world_run.json`'s `realtime`, and
+/// `summary.json`'s `braked_steps`).
+#[derive(Default)]
+struct RealtimeLog {
+    late_steps: u64,
+    /// Agent-steps that held a command older than the current step.
+    stale: u64,
+    /// Steps each agent was braked (an overdue command), by 0-based agent.
+    braked: std::collections::BTreeMap<usize, u64>,
+    stalls: u64,
+    skipped_seconds: f64,
+}
+
+impl RealtimeLog {
+    fn note_braked(&mut self, i: usize, k: u64) {
+        let count = self.braked.entry(i).or_insert(0);
+        if *count == 0 {
+            tracing::warn!(
+                "world: agent {} braked at step {k}: its command is overdue",
+                i + 1
+            );
+        }
+        *count += 1;
+    }
+
+    fn log(&self, steps: u64, n: usize) {
+        let braked: u64 = self.braked.values().sum();
+        tracing::info!(
+            "world: realtime: {} of {steps} steps behind real time; {} of {} agent-steps held a \
+             command older than the current step, {braked} braked (overdue); {} stalls, {:.3} s \
+             skipped",
+            self.late_steps,
+            self.stale,
+            steps * n as u64,
+            self.stalls,
+            self.skipped_seconds
+        );
+    }
+
+    /// `summary.json`'s `braked_steps`: agent name -> steps braked.
+    fn braked_steps(&self) -> std::collections::BTreeMap<String, u64> {
+        self.braked
+            .iter()
+            .map(|(i, c)| (format!("agent_{}", i + 1), *c))
+            .collect()
+    }
+
+    fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "late_steps": self.late_steps,
+            "stale_agent_steps": self.stale,
+            "braked_agent_steps": self.braked.values().sum::<u64>(),
+            "stalls": self.stalls,
+            "skipped_seconds": self.skipped_seconds,
+        })
+    }
 }
 
 /// The marker arrays of this incarnation: how many, their cost, the last one's size.
@@ -891,6 +964,7 @@ impl<'a> Run<'a> {
             first_step_done: None,
             scene: MarkerScene::new(scenario, args.markers_sensing),
             marker_log: MarkerLog::default(),
+            realtime_log: RealtimeLog::default(),
         })
     }
 
@@ -1214,7 +1288,8 @@ impl<'a> Run<'a> {
     }
 
     /// After every agent's first command, integrate at `--realtime-factor` with the latest
-    /// commands held (zero-order hold).
+    /// commands held (zero-order hold); an overdue command is replaced by braking, and a
+    /// world that fell behind by a stall does not catch up (`world_node::realtime`).
     async fn realtime(&mut self) -> Result<(), Stop> {
         let n = self.world.n_agents();
         let args = self.args;
@@ -1222,12 +1297,15 @@ impl<'a> Run<'a> {
         self.collect(&mut first, args.startup_timeout).await?;
         self.note_first_step_done();
         let period = Duration::from_secs_f64(self.settings.dt / args.realtime_factor);
-        let start = tokio::time::Instant::now();
         let first_step = self.world.step_index();
-        let mut held = HeldCommands::new(n, self.limits, Instant::now());
+        let mut pace = Pace::new(
+            Instant::now(),
+            first_step,
+            period,
+            period.mul_f64(args.command_deadline.max(1) as f64),
+        );
+        let mut held = HeldCommands::new(n, self.limits, Instant::now(), first_step);
         let silence = Duration::from_secs_f64(args.step_timeout);
-        let mut late_steps = 0u64;
-        let mut stale = 0u64;
         loop {
             self.checkpoint_if_due();
             self.take_latest_commands(&mut held)?;
@@ -1243,26 +1321,45 @@ impl<'a> Run<'a> {
             }
             if k == self.settings.steps {
                 self.record_last()?;
-                let steps = k - first_step;
-                tracing::info!(
-                    "world: realtime: {late_steps} of {steps} steps behind real time; {stale} of {} \
-                     agent-steps held a command older than the current step",
-                    steps * n as u64
-                );
+                self.realtime_log.log(k - first_step, n);
                 return Ok(());
             }
-            stale += held.older_than(k) as u64;
+            self.realtime_log.stale += held.older_than(k) as u64;
+            self.brake_overdue(&held, k);
             self.advance("sent")?;
             // Publish the new state at once: the agents have the whole period to answer it
             // before the next step takes the latest commands.
             self.publish_step().await?;
             self.publish_markers_if_due().await;
             self.publish_graph_if_due().await?;
-            let due = start + period.mul_f64((self.world.step_index() - first_step) as f64);
-            if tokio::time::Instant::now() > due {
-                late_steps += 1;
+            let next = self.world.step_index();
+            let now = Instant::now();
+            if now > pace.due(next) {
+                self.realtime_log.late_steps += 1;
             }
-            tokio::time::sleep_until(due).await;
+            if let Lateness::Stalled { skipped } = pace.after_step(now, next) {
+                self.realtime_log.stalls = pace.stalls();
+                self.realtime_log.skipped_seconds = pace.skipped().as_secs_f64();
+                tracing::warn!(
+                    "world: real time: {:.3} s behind at step {next} (t = {:.3}); not caught up, \
+                     the run goes on at the real-time pace from here",
+                    skipped.as_secs_f64(),
+                    self.world.time()
+                );
+            }
+            tokio::time::sleep_until(pace.due(next).into()).await;
+        }
+    }
+
+    /// Brakes every agent whose held command is overdue at step `k` (`--command-deadline`).
+    fn brake_overdue(&mut self, held: &HeldCommands, k: u64) {
+        let dim = self.limits.dim;
+        for i in 0..self.world.n_agents() {
+            if overdue(held.step_of(i), k, self.args.command_deadline) {
+                let u = &mut self.inputs[i * dim..(i + 1) * dim];
+                brake(self.world.velocity(i), self.args.brake_time, u);
+                self.realtime_log.note_braked(i, k);
+            }
         }
     }
 
