@@ -5,6 +5,7 @@
 //! each other's I/O, so the math can be tested without ROS.
 
 pub mod design;
+pub mod exact;
 pub mod exit;
 pub mod graph;
 pub mod poly;
@@ -13,6 +14,6 @@ pub mod vector;
 pub mod verdict;
 
 pub use exit::Exit;
-pub use poly::{Monomial, Poly, PolyParseError};
+pub use poly::{ExactPoly, Monomial, Poly, PolyParseError};
 pub use scenario::{AgentInit, MuSource, Radii, Scenario, ScenarioError, UncertainEdge};
 pub use verdict::Verdict;

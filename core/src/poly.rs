@@ -4,6 +4,10 @@
 //! polynomials written as text in scenario files (`"3 + 2*t1"`, `"1 - t1^2 - t2^2"`).
 //! A [`Poly`] is a sparse map from exponent vectors (monomials) to coefficients over a
 //! fixed number of variables; exact zeros are never stored.
+//!
+//! The coefficients are a [`Coefficient`] field: `f64` for computing ([`Poly`]), exact
+//! rationals for proofs ([`ExactPoly`], module [`crate::exact`]): the same text parses into
+//! either, so a claim checked on an `ExactPoly` is about the decimal numbers as written.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -12,12 +16,59 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// Exponents of one monomial, one entry per variable: `[2, 0, 1]` is t0^2 * t2.
 pub type Monomial = Vec<u32>;
 
-/// A real polynomial in `nvars` variables.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Poly {
-    nvars: usize,
-    terms: BTreeMap<Monomial, f64>,
+/// The numbers a polynomial's coefficients are: a field with a parser for decimal texts.
+pub trait Coefficient: Clone + PartialEq + fmt::Debug {
+    fn zero() -> Self;
+    fn one() -> Self;
+    fn is_zero(&self) -> bool;
+    fn plus(&self, other: &Self) -> Self;
+    fn times(&self, other: &Self) -> Self;
+    fn negated(&self) -> Self;
+    /// `1 / self`; `None` for zero.
+    fn recip(&self) -> Option<Self>;
+    /// The value of a number text (`3`, `0.5`, `1e-3`); `None` when this field cannot hold it.
+    fn from_decimal(text: &str) -> Option<Self>;
 }
+
+impl Coefficient for f64 {
+    fn zero() -> Self {
+        0.0
+    }
+    fn one() -> Self {
+        1.0
+    }
+    fn is_zero(&self) -> bool {
+        *self == 0.0
+    }
+    fn plus(&self, other: &Self) -> Self {
+        self + other
+    }
+    fn times(&self, other: &Self) -> Self {
+        self * other
+    }
+    fn negated(&self) -> Self {
+        -self
+    }
+    fn recip(&self) -> Option<Self> {
+        (*self != 0.0).then(|| 1.0 / self)
+    }
+    fn from_decimal(text: &str) -> Option<Self> {
+        text.parse::<f64>().ok().filter(|v| v.is_finite())
+    }
+}
+
+/// A polynomial in `nvars` variables with coefficients in `C`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polynomial<C> {
+    nvars: usize,
+    terms: BTreeMap<Monomial, C>,
+}
+
+/// A real polynomial in floating point: what every computation uses.
+pub type Poly = Polynomial<f64>;
+
+/// The same polynomial with exact rational coefficients (the decimal texts as written).
+pub type ExactPoly = Polynomial<num_rational::BigRational>;
 
 /// Deepest nesting of parentheses and signs the parser accepts: it recurses on them, and a
 /// deeper text (10^5 parentheses) would overflow the stack.
@@ -49,18 +100,18 @@ pub struct PolyParseError {
     pub message: String,
 }
 
-impl Poly {
+impl<C: Coefficient> Polynomial<C> {
     /// The zero polynomial.
     pub fn zero(nvars: usize) -> Self {
-        Poly {
+        Polynomial {
             nvars,
             terms: BTreeMap::new(),
         }
     }
 
     /// The constant polynomial `c`.
-    pub fn constant(nvars: usize, c: f64) -> Self {
-        let mut p = Poly::zero(nvars);
+    pub fn constant(nvars: usize, c: C) -> Self {
+        let mut p = Polynomial::zero(nvars);
         p.add_term(vec![0; nvars], c);
         p
     }
@@ -76,8 +127,8 @@ impl Poly {
         );
         let mut exponents = vec![0; nvars];
         exponents[index] = 1;
-        let mut p = Poly::zero(nvars);
-        p.add_term(exponents, 1.0);
+        let mut p = Polynomial::zero(nvars);
+        p.add_term(exponents, C::one());
         p
     }
 
@@ -97,15 +148,90 @@ impl Poly {
     }
 
     /// The coefficient of a monomial (0 when absent).
-    pub fn coeff(&self, monomial: &[u32]) -> f64 {
-        self.terms.get(monomial).copied().unwrap_or(0.0)
+    pub fn coeff(&self, monomial: &[u32]) -> C {
+        self.terms.get(monomial).cloned().unwrap_or_else(C::zero)
     }
 
     /// The stored terms, in lexicographic order of the exponent vectors.
-    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, f64)> {
-        self.terms.iter().map(|(m, c)| (m, *c))
+    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, C)> {
+        self.terms.iter().map(|(m, c)| (m, c.clone()))
     }
 
+    /// `self * c`.
+    pub fn scale(&self, c: C) -> Self {
+        let mut p = Polynomial::zero(self.nvars);
+        for (m, v) in &self.terms {
+            p.add_term(m.clone(), v.times(&c));
+        }
+        p
+    }
+
+    /// `self^k`.
+    pub fn pow(&self, k: u32) -> Self {
+        let mut acc = Polynomial::constant(self.nvars, C::one());
+        for _ in 0..k {
+            acc = &acc * self;
+        }
+        acc
+    }
+
+    /// `self += k * other`, in place.
+    fn add_scaled(&mut self, other: &Self, k: &C) {
+        for (m, c) in &other.terms {
+            self.add_term(m.clone(), k.times(c));
+        }
+    }
+
+    fn add_term(&mut self, monomial: Monomial, c: C) {
+        use std::collections::btree_map::Entry;
+        if c.is_zero() {
+            return;
+        }
+        match self.terms.entry(monomial) {
+            Entry::Occupied(mut e) => {
+                let sum = e.get().plus(&c);
+                if sum.is_zero() {
+                    e.remove();
+                } else {
+                    *e.get_mut() = sum;
+                }
+            }
+            Entry::Vacant(e) => {
+                e.insert(c);
+            }
+        }
+    }
+
+    /// Parses `text` with the variable names `names` (index = position in `names`).
+    ///
+    /// Grammar: sums and differences of products of powers; numbers like `3`, `0.5`,
+    /// `1e-3`; `^` takes a non-negative integer exponent; `/` divides by a non-zero
+    /// constant; parentheses group. Multiplication is explicit (`2*t1`, not `2t1`).
+    pub fn parse(text: &str, names: &[String]) -> Result<Self, PolyParseError> {
+        Self::parse_within(text, names, &mut MAX_EXPANSION.clone())
+    }
+
+    /// [`Polynomial::parse`] spending at most `*budget` term multiplications on products
+    /// and powers, and taking what it spent off `*budget`: the polynomials of one scenario
+    /// share one budget of [`MAX_EXPANSION`].
+    pub fn parse_within(
+        text: &str,
+        names: &[String],
+        budget: &mut u64,
+    ) -> Result<Self, PolyParseError> {
+        run_parser(text, names, None, budget)
+    }
+
+    /// The value of the polynomial `text` at `point` (one value per name), computed on the
+    /// text itself without expanding it: each name stands for its value, so only constants
+    /// are ever multiplied.
+    pub fn value_of_text(text: &str, names: &[String], point: &[C]) -> Result<C, PolyParseError> {
+        let zero = vec![0; names.len()];
+        run_parser(text, names, Some(point), &mut MAX_EXPANSION.clone()).map(|p| p.coeff(&zero))
+    }
+}
+
+impl Poly {
     /// Value at `theta` (length `nvars`).
     pub fn eval(&self, theta: &[f64]) -> f64 {
         debug_assert_eq!(theta.len(), self.nvars);
@@ -138,128 +264,76 @@ impl Poly {
             })
             .sum()
     }
+}
 
-    /// `self * c`.
-    pub fn scale(&self, c: f64) -> Self {
-        let mut p = Poly::zero(self.nvars);
-        for (m, v) in &self.terms {
-            p.add_term(m.clone(), v * c);
-        }
-        p
+/// Runs the parser on `text`; with a `point`, each name stands for its value there.
+fn run_parser<C: Coefficient>(
+    text: &str,
+    names: &[String],
+    point: Option<&[C]>,
+    budget: &mut u64,
+) -> Result<Polynomial<C>, PolyParseError> {
+    let mut parser = Parser {
+        chars: text.chars().collect(),
+        pos: 0,
+        names,
+        point,
+        depth: 0,
+        budget,
+    };
+    parser.skip_ws();
+    if parser.peek().is_none() {
+        return Err(parser.error("empty polynomial"));
     }
-
-    /// `self^k`.
-    pub fn pow(&self, k: u32) -> Self {
-        let mut acc = Poly::constant(self.nvars, 1.0);
-        for _ in 0..k {
-            acc = &acc * self;
-        }
-        acc
-    }
-
-    /// `self += k * other`, in place.
-    fn add_scaled(&mut self, other: &Poly, k: f64) {
-        for (m, c) in &other.terms {
-            self.add_term(m.clone(), k * c);
-        }
-    }
-
-    fn add_term(&mut self, monomial: Monomial, c: f64) {
-        use std::collections::btree_map::Entry;
-        if c == 0.0 {
-            return;
-        }
-        match self.terms.entry(monomial) {
-            Entry::Occupied(mut e) => {
-                *e.get_mut() += c;
-                if *e.get() == 0.0 {
-                    e.remove();
-                }
-            }
-            Entry::Vacant(e) => {
-                e.insert(c);
-            }
-        }
-    }
-
-    /// Parses `text` with the variable names `names` (index = position in `names`).
-    ///
-    /// Grammar: sums and differences of products of powers; numbers like `3`, `0.5`,
-    /// `1e-3`; `^` takes a non-negative integer exponent; `/` divides by a non-zero
-    /// constant; parentheses group. Multiplication is explicit (`2*t1`, not `2t1`).
-    pub fn parse(text: &str, names: &[String]) -> Result<Poly, PolyParseError> {
-        Poly::parse_within(text, names, &mut MAX_EXPANSION.clone())
-    }
-
-    /// [`Poly::parse`] spending at most `*budget` term multiplications on products and
-    /// powers, and taking what it spent off `*budget`: the polynomials of one scenario share
-    /// one budget of [`MAX_EXPANSION`].
-    pub fn parse_within(
-        text: &str,
-        names: &[String],
-        budget: &mut u64,
-    ) -> Result<Poly, PolyParseError> {
-        let mut parser = Parser {
-            chars: text.chars().collect(),
-            pos: 0,
-            names,
-            depth: 0,
-            budget,
-        };
-        parser.skip_ws();
-        if parser.peek().is_none() {
-            return Err(parser.error("empty polynomial"));
-        }
-        let p = parser.expr()?;
-        parser.skip_ws();
-        match parser.peek() {
-            None => Ok(p),
-            Some(c) => Err(parser.error(format!("unexpected '{c}'"))),
-        }
+    let p = parser.expr()?;
+    parser.skip_ws();
+    match parser.peek() {
+        None => Ok(p),
+        Some(c) => Err(parser.error(format!("unexpected '{c}'"))),
     }
 }
 
-impl Add for &Poly {
-    type Output = Poly;
-    fn add(self, rhs: &Poly) -> Poly {
+impl<C: Coefficient> Add for &Polynomial<C> {
+    type Output = Polynomial<C>;
+    fn add(self, rhs: &Polynomial<C>) -> Polynomial<C> {
         assert_eq!(
             self.nvars, rhs.nvars,
             "adding polynomials over different variables"
         );
         let mut p = self.clone();
         for (m, c) in &rhs.terms {
-            p.add_term(m.clone(), *c);
+            p.add_term(m.clone(), c.clone());
         }
         p
     }
 }
 
-impl Sub for &Poly {
-    type Output = Poly;
-    fn sub(self, rhs: &Poly) -> Poly {
+impl<C: Coefficient> Sub for &Polynomial<C> {
+    type Output = Polynomial<C>;
+    fn sub(self, rhs: &Polynomial<C>) -> Polynomial<C> {
         self + &(-rhs)
     }
 }
 
-impl Neg for &Poly {
-    type Output = Poly;
-    fn neg(self) -> Poly {
-        self.scale(-1.0)
+impl<C: Coefficient> Neg for &Polynomial<C> {
+    type Output = Polynomial<C>;
+    fn neg(self) -> Polynomial<C> {
+        self.scale(C::one().negated())
     }
 }
 
-impl Mul for &Poly {
-    type Output = Poly;
-    fn mul(self, rhs: &Poly) -> Poly {
+impl<C: Coefficient> Mul for &Polynomial<C> {
+    type Output = Polynomial<C>;
+    fn mul(self, rhs: &Polynomial<C>) -> Polynomial<C> {
         assert_eq!(
             self.nvars, rhs.nvars,
             "multiplying polynomials over different variables"
         );
-        let mut p = Poly::zero(self.nvars);
+        let mut p = Polynomial::zero(self.nvars);
         for (ma, ca) in &self.terms {
             for (mb, cb) in &rhs.terms {
                 let m: Monomial = ma.iter().zip(mb).map(|(a, b)| a + b).collect();
-                p.add_term(m, ca * cb);
+                p.add_term(m, ca.times(cb));
             }
         }
         p
@@ -309,10 +383,12 @@ impl fmt::Display for Poly {
     }
 }
 
-struct Parser<'a> {
+struct Parser<'a, C> {
     chars: Vec<char>,
     pos: usize,
     names: &'a [String],
+    /// When set, each name stands for its value here (see [`Polynomial::value_of_text`]).
+    point: Option<&'a [C]>,
     /// Current nesting of parentheses and unary signs (see [`MAX_NESTING`]).
     depth: usize,
     /// Term multiplications still allowed (see [`MAX_EXPANSION`]).
@@ -333,14 +409,14 @@ fn monomials_up_to(degree: u32, nvars: usize) -> usize {
 }
 
 /// How many variables occur in any of `polys`.
-fn used_vars(polys: &[&Poly]) -> usize {
+fn used_vars<C>(polys: &[&Polynomial<C>]) -> usize {
     let nvars = polys.first().map_or(0, |p| p.nvars);
     (0..nvars)
         .filter(|&k| polys.iter().any(|p| p.terms.keys().any(|m| m[k] > 0)))
         .count()
 }
 
-impl Parser<'_> {
+impl<C: Coefficient> Parser<'_, C> {
     fn error(&self, message: impl Into<String>) -> PolyParseError {
         PolyParseError {
             position: self.pos + 1,
@@ -417,15 +493,15 @@ impl Parser<'_> {
     }
 
     /// expr := term (('+' | '-') term)*
-    fn expr(&mut self) -> Result<Poly, PolyParseError> {
+    fn expr(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         let mut acc = self.term()?;
         loop {
             if self.eat('+') {
                 let rhs = self.term()?;
-                acc.add_scaled(&rhs, 1.0);
+                acc.add_scaled(&rhs, &C::one());
             } else if self.eat('-') {
                 let rhs = self.term()?;
-                acc.add_scaled(&rhs, -1.0);
+                acc.add_scaled(&rhs, &C::one().negated());
             } else {
                 return Ok(acc);
             }
@@ -456,7 +532,7 @@ impl Parser<'_> {
     }
 
     /// term := unary (('*' | '/') unary)*
-    fn term(&mut self) -> Result<Poly, PolyParseError> {
+    fn term(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         let mut acc = self.unary()?;
         loop {
             if self.eat('*') {
@@ -475,12 +551,11 @@ impl Parser<'_> {
                     self.pos = at;
                     return Err(self.error("division is only by a constant"));
                 }
-                let value = divisor.coeff(&vec![0; self.nvars()]);
-                if value == 0.0 {
+                let Some(inverse) = divisor.coeff(&vec![0; self.nvars()]).recip() else {
                     self.pos = at;
                     return Err(self.error("division by zero"));
-                }
-                acc = acc.scale(1.0 / value);
+                };
+                acc = acc.scale(inverse);
             } else {
                 return Ok(acc);
             }
@@ -488,7 +563,7 @@ impl Parser<'_> {
     }
 
     /// unary := ('-' | '+') unary | power
-    fn unary(&mut self) -> Result<Poly, PolyParseError> {
+    fn unary(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         if self.eat('-') {
             return Ok(-&self.nested(Self::unary)?);
         }
@@ -499,7 +574,7 @@ impl Parser<'_> {
     }
 
     /// power := atom ('^' integer)?
-    fn power(&mut self) -> Result<Poly, PolyParseError> {
+    fn power(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         let base = self.atom()?;
         if !self.eat('^') {
             return Ok(base);
@@ -527,7 +602,7 @@ impl Parser<'_> {
         let terms = base.terms.len().saturating_pow(k);
         self.check_size(start, degree, terms, used_vars(&[&base]))?;
         // base^k by k products, each charged before it is expanded.
-        let mut acc = Poly::constant(base.nvars, 1.0);
+        let mut acc = Polynomial::constant(base.nvars, C::one());
         for _ in 0..k {
             self.spend(start, (acc.terms.len() as u64) * (base.terms.len() as u64))?;
             acc = &acc * &base;
@@ -536,7 +611,7 @@ impl Parser<'_> {
     }
 
     /// atom := number | name | '(' expr ')'
-    fn atom(&mut self) -> Result<Poly, PolyParseError> {
+    fn atom(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         self.skip_ws();
         match self.peek() {
             None => Err(self.error("unexpected end of polynomial")),
@@ -554,7 +629,7 @@ impl Parser<'_> {
         }
     }
 
-    fn number(&mut self) -> Result<Poly, PolyParseError> {
+    fn number(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         let start = self.pos;
         while self.peek().is_some_and(|c| c.is_ascii_digit() || c == '.') {
             self.pos += 1;
@@ -575,23 +650,26 @@ impl Parser<'_> {
             }
         }
         let text: String = self.chars[start..self.pos].iter().collect();
-        match text.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(Poly::constant(self.nvars(), v)),
-            _ => Err(PolyParseError {
+        match C::from_decimal(&text) {
+            Some(v) => Ok(Polynomial::constant(self.nvars(), v)),
+            None => Err(PolyParseError {
                 position: start + 1,
                 message: format!("bad number '{text}'"),
             }),
         }
     }
 
-    fn name(&mut self) -> Result<Poly, PolyParseError> {
+    fn name(&mut self) -> Result<Polynomial<C>, PolyParseError> {
         let start = self.pos;
         while self.peek().is_some_and(|c| c.is_alphanumeric() || c == '_') {
             self.pos += 1;
         }
         let name: String = self.chars[start..self.pos].iter().collect();
         match self.names.iter().position(|n| *n == name) {
-            Some(i) => Ok(Poly::variable(self.nvars(), i)),
+            Some(i) => Ok(match self.point {
+                Some(point) => Polynomial::constant(self.nvars(), point[i].clone()),
+                None => Polynomial::variable(self.nvars(), i),
+            }),
             None => Err(PolyParseError {
                 position: start + 1,
                 message: format!(

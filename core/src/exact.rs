@@ -1,0 +1,248 @@
+//! Exact rational arithmetic on a scenario's numbers, for claims that must be proofs.
+//!
+//! A scenario's polynomials are decimal texts; their `f64` coefficients ([`crate::Poly`])
+//! are roundings of them. Where a claim must hold for the numbers as written (a witness
+//! theta lies in Omega, an interval or an ellipsoid contains Omega), the texts are parsed
+//! again into [`ExactPoly`] (rational coefficients) or evaluated at a rational point with
+//! [`Polynomial::value_of_text`], and an `f64` is read as the exact binary fraction it is
+//! ([`rational`]). Results go back to `f64` rounded in the direction that keeps the claim
+//! true ([`down`], [`up`]).
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+
+use crate::poly::{Coefficient, ExactPoly, PolyParseError, Polynomial};
+use crate::Scenario;
+
+/// Longest number text (digits and exponent together) parsed exactly: `1e-99999999`
+/// parses as 0.0 in `f64`, but 10^99999999 is not worth computing.
+pub const MAX_EXACT_DIGITS: i64 = 4_000;
+
+impl Coefficient for BigRational {
+    fn zero() -> Self {
+        Zero::zero()
+    }
+    fn one() -> Self {
+        One::one()
+    }
+    fn is_zero(&self) -> bool {
+        Zero::is_zero(self)
+    }
+    fn plus(&self, other: &Self) -> Self {
+        self + other
+    }
+    fn times(&self, other: &Self) -> Self {
+        self * other
+    }
+    fn negated(&self) -> Self {
+        -self
+    }
+    fn recip(&self) -> Option<Self> {
+        (!Zero::is_zero(self)).then(|| BigRational::recip(self))
+    }
+    fn from_decimal(text: &str) -> Option<Self> {
+        decimal(text)
+    }
+}
+
+/// The exact value of a decimal text `digits[.digits][(e|E)[+-]digits]`.
+pub fn decimal(text: &str) -> Option<BigRational> {
+    let (mantissa, exponent) = match text.find(['e', 'E']) {
+        Some(at) => (&text[..at], text[at + 1..].parse::<i64>().ok()?),
+        None => (text, 0),
+    };
+    let (whole, fraction) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let all_digits = |s: &str| s.chars().all(|c| c.is_ascii_digit());
+    if whole.len() + fraction.len() == 0 || !all_digits(whole) || !all_digits(fraction) {
+        return None;
+    }
+    let scale = exponent.checked_sub(fraction.len() as i64)?;
+    if scale.abs() + (whole.len() + fraction.len()) as i64 > MAX_EXACT_DIGITS {
+        return None;
+    }
+    let digits: BigInt = format!("{whole}{fraction}").parse().ok()?;
+    let ten = BigInt::from(10u32).pow(scale.unsigned_abs() as u32);
+    Some(if scale >= 0 {
+        BigRational::from_integer(digits * ten)
+    } else {
+        BigRational::new(digits, ten)
+    })
+}
+
+/// The exact value of a finite `f64`.
+pub fn rational(x: f64) -> Option<BigRational> {
+    BigRational::from_float(x)
+}
+
+/// The decimal an `f64` was most likely written as: its shortest round-trip text (`47.98`
+/// for the double nearest 47.98, which is 47.979999999999996...). Scenario fields that TOML
+/// reads as numbers (`uncertainty.bounds`) keep no other text.
+pub fn written(x: f64) -> Option<BigRational> {
+    if !x.is_finite() {
+        return None;
+    }
+    let text = format!("{:e}", x.abs());
+    let v = decimal(&text)?;
+    Some(if x < 0.0 { -v } else { v })
+}
+
+/// The largest `f64` <= `q` (-inf when there is none).
+pub fn down(q: &BigRational) -> f64 {
+    let mut f = q.to_f64().unwrap_or(0.0);
+    if f == f64::INFINITY {
+        f = f64::MAX;
+    }
+    // `to_f64` is within a few units in the last place; step until the claim holds.
+    while rational(f).is_some_and(|r| &r > q) {
+        f = next_down(f);
+    }
+    f
+}
+
+/// The smallest `f64` >= `q` (+inf when there is none).
+pub fn up(q: &BigRational) -> f64 {
+    -down(&-q)
+}
+
+/// The next `f64` towards -inf (`f64::next_down`, newer than this crate's rust-version).
+pub fn next_down(x: f64) -> f64 {
+    if x.is_nan() || x == f64::NEG_INFINITY {
+        return x;
+    }
+    if x == 0.0 {
+        return -f64::from_bits(1);
+    }
+    let bits = x.to_bits();
+    f64::from_bits(if x > 0.0 { bits - 1 } else { bits + 1 })
+}
+
+/// The next `f64` towards +inf.
+pub fn next_up(x: f64) -> f64 {
+    -next_down(-x)
+}
+
+/// The exact value of the polynomial `text` at the `f64` point `theta`.
+pub fn value_at(text: &str, names: &[String], theta: &[f64]) -> Result<BigRational, String> {
+    let point: Vec<BigRational> = theta
+        .iter()
+        .map(|&t| rational(t).ok_or_else(|| format!("theta {theta:?} is not finite")))
+        .collect::<Result<_, _>>()?;
+    Polynomial::value_of_text(text, names, &point).map_err(|e: PolyParseError| e.to_string())
+}
+
+/// `q` as a short decimal for messages (`-1.7e-13`).
+pub fn show(q: &BigRational) -> String {
+    format!("{:.3e}", q.to_f64().unwrap_or(f64::NAN))
+}
+
+/// Whether `q` < 0.
+pub fn negative(q: &BigRational) -> bool {
+    q.is_negative()
+}
+
+impl Scenario {
+    /// The constraints s_i(theta) >= 0 with exact coefficients, parsed again from their
+    /// texts; the error names the constraint.
+    pub fn exact_constraints(&self) -> Result<Vec<ExactPoly>, String> {
+        self.constraint_texts
+            .iter()
+            .enumerate()
+            .map(|(k, text)| {
+                ExactPoly::parse(text, &self.parameters)
+                    .map_err(|e| format!("uncertainty.constraints[{k}] '{text}': {e}"))
+            })
+            .collect()
+    }
+
+    /// The edge weights with exact coefficients, in the order of `edges`.
+    pub fn exact_weights(&self) -> Result<Vec<ExactPoly>, String> {
+        self.edges
+            .iter()
+            .map(|e| {
+                ExactPoly::parse(&e.weight_text, &self.parameters).map_err(|err| {
+                    format!(
+                        "the weight of {}-{} '{}': {err}",
+                        e.i + 1,
+                        e.j + 1,
+                        e.weight_text
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// `uncertainty.bounds` as written, exactly (see [`written`]).
+    pub fn exact_bounds(&self) -> Vec<(BigRational, BigRational)> {
+        self.bounds
+            .iter()
+            .map(|&(lo, hi)| {
+                // Validation keeps only finite bounds, so `written` always has a value.
+                let w = |x: f64| written(x).unwrap_or_else(Zero::zero);
+                (w(lo), w(hi))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(n: i64, d: i64) -> BigRational {
+        BigRational::new(n.into(), d.into())
+    }
+
+    #[test]
+    fn decimals_are_exact_and_bad_texts_are_refused() {
+        assert_eq!(decimal("47.98"), Some(q(4798, 100)));
+        assert_eq!(decimal("1e-3"), Some(q(1, 1000)));
+        assert_eq!(decimal("2.5E2"), Some(q(250, 1)));
+        assert_eq!(decimal(".5"), Some(q(1, 2)));
+        assert_eq!(decimal("5."), Some(q(5, 1)));
+        for bad in [".", "1.2.3", "e5", "1e", "1e999999999", "-1"] {
+            assert_eq!(decimal(bad), None, "{bad}");
+        }
+        // 47.98 as a double is below 47.98; as written it is 47.98.
+        assert!(rational(47.98).unwrap() < q(4798, 100));
+        assert_eq!(written(47.98), Some(q(4798, 100)));
+        assert_eq!(written(-0.25), Some(q(-1, 4)));
+    }
+
+    #[test]
+    fn directed_rounding_brackets_the_value() {
+        for v in [
+            q(1, 3),
+            q(-2, 3),
+            q(4798, 100),
+            q(1, 10_i64.pow(18)),
+            q(0, 1),
+        ] {
+            let (lo, hi) = (down(&v), up(&v));
+            assert!(
+                rational(lo).unwrap() <= v && v <= rational(hi).unwrap(),
+                "{v}"
+            );
+            assert!(hi == lo || next_up(lo) == hi, "{v}: {lo} {hi}");
+        }
+        assert_eq!(down(&q(1, 2)), 0.5);
+        assert_eq!(next_down(0.0), -f64::from_bits(1));
+        assert_eq!(next_up(1.0), 1.0 + f64::EPSILON);
+    }
+
+    /// The constraint the box [47.98, 47.9800016099] becomes, at the double nearest its lower
+    /// end: 0 or rounding noise in f64, negative exactly (the double is below 47.98).
+    #[test]
+    fn exact_values_of_texts_see_what_rounding_hides() {
+        let names = vec!["t1".to_string()];
+        let text = "(47.9800016099 - t1)*(t1 - (47.98))";
+        let v = value_at(text, &names, &[47.98]).unwrap();
+        assert!(negative(&v), "{v}");
+        let inside = value_at(text, &names, &[47.980001]).unwrap();
+        assert!(!negative(&inside));
+        let p = ExactPoly::parse(text, &names).unwrap();
+        assert_eq!(p.coeff(&[2]), q(-1, 1));
+        assert_eq!(p.coeff(&[1]), decimal("95.9600016099").unwrap());
+        assert!(value_at("t1/(1 - 1)", &names, &[1.0]).is_err());
+    }
+}
