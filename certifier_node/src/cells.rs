@@ -43,10 +43,12 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
 use formation_core::graph::{laplacian, restricted_min_eigenvalue};
-use formation_core::{Poly, Scenario};
+use formation_core::{ExactPoly, Scenario};
 use nalgebra::DMatrix;
+use num_traits::ToPrimitive;
 
 use crate::haar::Haar;
+use crate::omega::{Ellipsoid, Univariate};
 use crate::sdp::psd_lower_bound;
 #[cfg(doc)]
 use crate::sparse_eig::GroundedFactor;
@@ -129,13 +131,15 @@ impl AffineCase {
             return Err(format!("{} agents: more than {MAX_AGENTS}", s.n_agents()));
         }
         let mut edges = Vec::with_capacity(s.edges.len());
-        for e in &s.edges {
-            let (w0, a) = affine_parts(&e.weight, r).ok_or_else(|| {
+        // Coefficients from the exact texts, each rounded once (a text that cancels in f64,
+        // `(1 + 1e-17) - 1`, cannot hide an error larger than the check pays for).
+        for (e, w) in s.edges.iter().zip(s.exact_weights()?) {
+            let (w0, a) = affine_parts(&w, r).ok_or_else(|| {
                 format!("weight of edge ({}, {}) is not affine", e.i + 1, e.j + 1)
             })?;
             edges.push((e.i, e.j, w0, a));
         }
-        let shape = shape_of(&s.constraints, r)?;
+        let shape = shape_of(&s.exact_constraints()?, r)?;
         if let Shape::Ball { center, map } = &shape {
             for (i, j, w0, a) in &edges {
                 if weight_min_on_ball(*w0, a, center, map) <= 0.0 {
@@ -190,14 +194,15 @@ fn map_t(map: &[Vec<f64>], a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// (w0, a) of a polynomial of degree <= 1.
-fn affine_parts(p: &Poly, r: usize) -> Option<(f64, Vec<f64>)> {
+/// (w0, a) of a polynomial of degree <= 1, each coefficient rounded to the nearest double.
+fn affine_parts(p: &ExactPoly, r: usize) -> Option<(f64, Vec<f64>)> {
     let mut w0 = 0.0;
     let mut a = vec![0.0; r];
     for (m, c) in p.terms() {
+        let c = c.to_f64()?;
         match m.iter().sum::<u32>() {
-            0 => w0 += c,
-            1 => a[m.iter().position(|&d| d == 1)?] += c,
+            0 => w0 = c,
+            1 => a[m.iter().position(|&d| d == 1)?] = c,
             _ => return None,
         }
     }
@@ -205,16 +210,21 @@ fn affine_parts(p: &Poly, r: usize) -> Option<(f64, Vec<f64>)> {
 }
 
 /// An ellipsoid (a ball) from one constraint alpha + b . theta - theta^T A theta (A positive
-/// definite), or a box from constraints that each bound one parameter to an interval
-/// (degree 1, or degree 2 with a negative leading coefficient), every parameter bounded.
-fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
+/// definite) with a map proven to cover it, or a box from constraints that each bound one
+/// parameter to an interval (degree 1, or degree 2 with a negative leading coefficient),
+/// every parameter bounded, its ends rounded outward (module [`crate::omega`]).
+fn shape_of(constraints: &[ExactPoly], r: usize) -> Result<Shape, String> {
     if r == 0 {
         return Err("no parameters".into());
     }
-    if let [s] = constraints {
-        if let Some(ball) = ball_of(s, r) {
+    // One parameter: an interval, handled as a box below.
+    if let ([s], true) = (constraints, r >= 2) {
+        if let Some(e) = Ellipsoid::of(s, r)? {
             return if (2..=3).contains(&r) {
-                Ok(ball)
+                Ok(Shape::Ball {
+                    center: e.center,
+                    map: e.map,
+                })
             } else {
                 Err(format!(
                     "a ball of {r} parameters (cells are arcs or triangles: 2 or 3)"
@@ -225,9 +235,10 @@ fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
     let mut lo = vec![f64::NEG_INFINITY; r];
     let mut hi = vec![f64::INFINITY; r];
     for s in constraints {
-        let (k, l, h) = interval_of(s, r).ok_or("Omega is neither a ball nor a box")?;
-        lo[k] = lo[k].max(l);
-        hi[k] = hi[k].min(h);
+        let u = Univariate::of(s, r).ok_or("Omega is neither a ball nor a box")?;
+        let (l, h) = u.enclosure().ok_or("Omega is empty")?;
+        lo[u.param] = lo[u.param].max(l);
+        hi[u.param] = hi[u.param].min(h);
     }
     if lo.iter().chain(&hi).any(|v| !v.is_finite()) || lo.iter().zip(&hi).any(|(l, h)| l > h) {
         return Err("Omega is a box that is unbounded or empty".into());
@@ -236,106 +247,6 @@ fn shape_of(constraints: &[Poly], r: usize) -> Result<Shape, String> {
         return Err(format!("a box of {r} parameters has too many corners"));
     }
     Ok(Shape::Box { lo, hi })
-}
-
-fn ball_of(s: &Poly, r: usize) -> Option<Shape> {
-    if r < 2 || s.degree() != 2 {
-        return None;
-    }
-    let mut alpha = 0.0;
-    let mut b = vec![0.0; r];
-    let mut quad = DMatrix::<f64>::zeros(r, r);
-    for (m, c) in s.terms() {
-        let vars: Vec<usize> = (0..r)
-            .flat_map(|k| std::iter::repeat_n(k, m[k] as usize))
-            .collect();
-        match vars[..] {
-            [] => alpha += c,
-            [k] => b[k] += c,
-            [k, l] => {
-                quad[(k, l)] += c;
-            }
-            _ => return None,
-        }
-    }
-    // s = alpha + b . theta - theta^T A theta with A = -(symmetric part of quad).
-    let a = DMatrix::from_fn(r, r, |k, l| -0.5 * (quad[(k, l)] + quad[(l, k)]));
-    let eig = nalgebra::SymmetricEigen::new(a.clone());
-    if eig.eigenvalues.iter().any(|&e| e <= 0.0) {
-        return None;
-    }
-    // Centre c = A^-1 b / 2; s = alpha + c^T A c - (theta - c)^T A (theta - c).
-    let bv = nalgebra::DVector::from_column_slice(&b);
-    let c = a.clone().cholesky()?.solve(&bv) * 0.5;
-    let level = alpha + c.dot(&(&a * &c));
-    if level <= 0.0 {
-        return None;
-    }
-    // theta = c + R phi, R = sqrt(level) A^(-1/2): |phi| <= 1 is exactly s >= 0.
-    let inv_sqrt =
-        nalgebra::DVector::from_iterator(r, eig.eigenvalues.iter().map(|&e| (level / e).sqrt()));
-    let m = &eig.eigenvectors
-        * nalgebra::DMatrix::from_diagonal(&inv_sqrt)
-        * eig.eigenvectors.transpose();
-    // A ball stays exactly radius I (no rounding from the eigenvectors).
-    let is_ball = (0..r).all(|k| (0..r).all(|l| a[(k, l)] == if k == l { a[(0, 0)] } else { 0.0 }));
-    let map = (0..r)
-        .map(|k| {
-            (0..r)
-                .map(|l| match (is_ball, k == l) {
-                    (true, true) => (level / a[(0, 0)]).sqrt(),
-                    (true, false) => 0.0,
-                    _ => m[(k, l)],
-                })
-                .collect()
-        })
-        .collect();
-    Some(Shape::Ball {
-        center: c.iter().copied().collect(),
-        map,
-    })
-}
-
-/// (parameter, lo, hi) of a univariate constraint whose set is an interval (or half-line).
-fn interval_of(s: &Poly, r: usize) -> Option<(usize, f64, f64)> {
-    let mut var = None;
-    let mut c = [0.0; 3];
-    for (m, coef) in s.terms() {
-        let d = m.iter().sum::<u32>() as usize;
-        if d > 2 {
-            return None;
-        }
-        if d > 0 {
-            let k = (0..r).find(|&k| m[k] > 0)?;
-            if m[k] as usize != d || var.is_some_and(|v| v != k) {
-                return None;
-            }
-            var = Some(k);
-        }
-        c[d] += coef;
-    }
-    let k = var?;
-    let [c0, c1, c2] = c;
-    if c2 == 0.0 {
-        // c0 + c1 t >= 0.
-        return match c1 {
-            x if x > 0.0 => Some((k, -c0 / c1, f64::INFINITY)),
-            x if x < 0.0 => Some((k, f64::NEG_INFINITY, -c0 / c1)),
-            _ => None,
-        };
-    }
-    if c2 > 0.0 {
-        return None;
-    }
-    let disc = c1 * c1 - 4.0 * c2 * c0;
-    if disc < 0.0 {
-        return None;
-    }
-    let (a, b) = (
-        (-c1 + disc.sqrt()) / (2.0 * c2),
-        (-c1 - disc.sqrt()) / (2.0 * c2),
-    );
-    Some((k, a.min(b), a.max(b)))
 }
 
 /// Approximate values (for steering) and verified ones (for the bound).
@@ -505,6 +416,7 @@ fn ball_bound(
     if !(kappa >= 0.0 && kappa.is_finite()) {
         return None;
     }
+    let slack = vertex_slack(center, map);
     let (mut dirs, faces) = initial_mesh(r);
     let point = |u: &[f64]| -> Vec<f64> {
         center
@@ -520,7 +432,7 @@ fn ball_bound(
     let mut leaves: BinaryHeap<Leaf> = BinaryHeap::new();
     let push =
         |vertices: Vec<usize>, dirs: &[Vec<f64>], values: &[f64], leaves: &mut BinaryHeap<Leaf>| {
-            let delta = (1.0 - flat_distance(&vertices, dirs)) * kappa;
+            let delta = (1.0 - flat_distance(&vertices, dirs) + slack) * kappa;
             let low = vertices
                 .iter()
                 .map(|&v| values[v])
@@ -571,6 +483,30 @@ fn ball_bound(
         ),
         converged,
     )
+}
+
+/// How far (in phi, as a fraction of the unit radius) a vertex c + R u computed in doubles
+/// may lie from the exact c + R u: (r + 1) u_round (|c_k| + |R_k|_1) per coordinate, times
+/// |R^-1| (from the singular values, with 1% to spare), plus the rounding of |u| = 1. A
+/// vertex off the sphere by epsilon moves the points of its cells by at most epsilon |R^T a_e|
+/// per weight, so each cell's delta pays epsilon kappa more (a tiny ball far from the origin,
+/// radius 2^-13 at (300, 10): epsilon about 1e-9).
+fn vertex_slack(center: &[f64], map: &[Vec<f64>]) -> f64 {
+    let r = center.len();
+    let u = f64::EPSILON / 2.0;
+    let coordinate = center
+        .iter()
+        .zip(map)
+        .map(|(c, row)| (r as f64 + 1.0) * u * (c.abs() + row.iter().map(|x| x.abs()).sum::<f64>()))
+        .fold(0.0, f64::max);
+    let m = DMatrix::from_fn(r, r, |k, l| map[k][l]);
+    let smallest = m.singular_values().min();
+    let inverse_norm = if smallest > 0.0 {
+        1.01 / smallest
+    } else {
+        f64::INFINITY
+    };
+    coordinate * (r as f64).sqrt() * inverse_norm + 4.0 * r as f64 * u
 }
 
 /// A cell of the refinement with its bound, ordered so that the lowest bound is on top of a
@@ -812,7 +748,7 @@ mod tests {
     #[test]
     fn a_single_edge_meets_its_exact_minimum_on_an_ellipse() {
         let names: Vec<String> = vec!["t1".into(), "t2".into()];
-        let s = Poly::parse("1 - 0.25 * t1^2 - t2^2", &names).unwrap();
+        let s = ExactPoly::parse("1 - 0.25 * t1^2 - t2^2", &names).unwrap();
         let case = AffineCase {
             n: 2,
             edges: vec![(0, 1, 3.0, vec![1.0, 1.0])],
@@ -964,7 +900,7 @@ mod tests {
     #[test]
     fn shapes_are_recognised() {
         let names: Vec<String> = vec!["t1".into(), "t2".into()];
-        let p = |t: &str| Poly::parse(t, &names).unwrap();
+        let p = |t: &str| ExactPoly::parse(t, &names).unwrap();
         assert_eq!(
             shape_of(&[p("4 - (t1 - 1)^2 - t2^2")], 2),
             Ok(Shape::Ball {
@@ -996,7 +932,7 @@ mod tests {
         assert!(shape_of(&[p("1 - t1")], 2).is_err());
         assert!(affine_parts(&p("1 + t1 * t2"), 2).is_none());
         let four: Vec<String> = (1..=4).map(|k| format!("t{k}")).collect();
-        let ball4 = Poly::parse("1 - t1^2 - t2^2 - t3^2 - t4^2", &four).unwrap();
+        let ball4 = ExactPoly::parse("1 - t1^2 - t2^2 - t3^2 - t4^2", &four).unwrap();
         assert_eq!(
             shape_of(&[ball4], 4),
             Err("a ball of 4 parameters (cells are arcs or triangles: 2 or 3)".to_string())

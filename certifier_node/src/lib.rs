@@ -29,7 +29,9 @@ pub mod haar;
 pub mod lifted;
 pub mod memory;
 pub mod monomials;
+pub mod omega;
 pub mod problems;
+pub mod proof;
 pub mod ring;
 pub mod sampling;
 pub mod sdp;
@@ -267,8 +269,11 @@ pub struct CertificateReport {
     /// What `lambda2_lower_bound` is: the margin itself, interlacing, or the cells.
     pub lambda2_source: String,
     pub witness_theta: Option<Vec<f64>>,
-    /// Smallest eigenvalue of L(witness) on the complement of 1.
+    /// Smallest eigenvalue of L(witness) on the complement of 1 (computed).
     pub witness_lambda: Option<f64>,
+    /// What exact arithmetic proves of it (module [`proof`]): lambda <= this (< 0), or
+    /// exactly 0 for a disconnected graph. A witness without a proof is dropped.
+    pub witness_lambda_bound: Option<f64>,
     /// Clarabel status of the deciding SDP.
     pub solver_status: String,
     /// Clarabel status of the margin SDP (paper formulation: a second SDP).
@@ -834,8 +839,9 @@ pub fn certify_observed(
         lambda2_lower_bound,
         lambda2_upper_bound: beside.as_ref().map(|b| b.upper),
         lambda2_source: lambda2_source.to_string(),
-        witness_theta: witness.as_ref().map(|w| w.theta.clone()),
-        witness_lambda: witness.as_ref().map(|w| w.value),
+        witness_theta: witness.as_ref().map(|w| w.min.theta.clone()),
+        witness_lambda: witness.as_ref().map(|w| w.min.value),
+        witness_lambda_bound: witness.as_ref().map(|w| w.proof.lambda_bound),
         solver_status: main.sol.status_text(),
         margin_solver_status: best.sol.status_text(),
         sdp_size: main.sol.size.clone(),
@@ -948,6 +954,7 @@ fn cells_report(
         lambda2_source: "the margin itself (concavity cells)".to_string(),
         witness_theta: None,
         witness_lambda: None,
+        witness_lambda_bound: None,
         solver_status: "none (no SDP)".to_string(),
         margin_solver_status: "none (no SDP)".to_string(),
         sdp_size: SdpSize::default(),
@@ -1175,10 +1182,92 @@ fn sample_omega_sparse(
     search_both(scenario, budget, &f, g.as_ref().map(|g| g as Objective))
 }
 
+/// A refutation's witness: the point the search found and what exact arithmetic proves.
+#[derive(Clone, Debug)]
+struct Witness {
+    min: sampling::Minimum,
+    proof: proof::Proof,
+}
+
+/// The search's candidate witness, kept only with a proof (module [`proof`]).
+fn witness_of(
+    scenario: &Scenario,
+    m: &sampling::Minimum,
+    witness_tol: f64,
+    notes: &mut Vec<String>,
+) -> Option<Witness> {
+    let candidate = computed_witness(scenario, m, witness_tol, notes)?;
+    proven_witness(scenario, candidate, notes)
+}
+
+/// Fractions of the way from the search's point (moved into `bounds`) to the realised theta
+/// (inside Omega) at which a witness that fails its proof is tried again: a minimiser on the
+/// boundary is often a rounding error outside it (the double nearest 47.98 is below 47.98),
+/// and where the constraint cancels in f64 the search strays further (1e-7 below that box).
+const WITNESS_PULLS: [f64; 7] = [0.0, 1e-9, 1e-6, 1e-3, 0.01, 0.1, 0.5];
+
+/// The first of the candidate and its pulls towards the realised theta that has a proof;
+/// else a note saying why the candidate is no proof.
+fn proven_witness(
+    scenario: &Scenario,
+    candidate: sampling::Minimum,
+    notes: &mut Vec<String>,
+) -> Option<Witness> {
+    let why = match proof::prove_witness(scenario, &candidate.theta) {
+        Ok(proof) => {
+            let min = candidate;
+            return Some(Witness { min, proof });
+        }
+        Err(why) => why,
+    };
+    let inside = into_bounds(scenario, &candidate.theta);
+    let mut tried = vec![candidate.theta.clone()];
+    for f in WITNESS_PULLS {
+        let theta: Vec<f64> = inside
+            .iter()
+            .zip(&scenario.theta)
+            .map(|(w, c)| w + f * (c - w))
+            .collect();
+        if tried.contains(&theta) {
+            continue;
+        }
+        tried.push(theta.clone());
+        if let Ok(proof) = proof::prove_witness(scenario, &theta) {
+            notes.push(format!(
+                "the search's witness theta = {:?} is no proof ({why}); moved into the bounds and {f:e} of the way to the realised theta, theta = {theta:?} is",
+                candidate.theta
+            ));
+            let min = sampling::Minimum {
+                value: restricted_lambda(scenario, &theta),
+                theta,
+                ..candidate
+            };
+            return Some(Witness { min, proof });
+        }
+    }
+    notes.push(format!(
+        "the search found lambda = {:.3e} at theta = {:?}, but that is no proof ({why}), nor is any point between it and the realised theta: dropped, so the answer is not refuted",
+        candidate.value, candidate.theta
+    ));
+    None
+}
+
+/// `theta` moved into `uncertainty.bounds` as written (each coordinate clamped to the
+/// doubles within its exact interval).
+fn into_bounds(scenario: &Scenario, theta: &[f64]) -> Vec<f64> {
+    use formation_core::exact::{down, up};
+    scenario
+        .exact_bounds()
+        .iter()
+        .zip(theta)
+        .map(|((lo, hi), &t)| t.clamp(up(lo), down(hi)))
+        .collect()
+}
+
 /// A refutation needs a non-positive eigenvalue: a computed value in (0, witness_tol] is
 /// numerically singular, not disconnected, and is reported as such (inconclusive) unless a
 /// round theta next to it is exactly disconnected ([`snap_to_zero`]).
-fn witness_of(
+fn computed_witness(
     scenario: &Scenario,
     m: &sampling::Minimum,
     witness_tol: f64,
@@ -1218,8 +1307,9 @@ fn witness_of(
 
 /// A theta where the search stopped at a tiny positive eigenvalue often sits a rounding
 /// error away from a zero weight (a corner of a box where 1 - t1 t2 = 0, reached by
-/// bisection to 1 - 1e-16): rounded to 12, 9 or 6 decimals, is it in Omega with every weight
-/// >= 0 and the positive-weight graph disconnected? Then lambda_2 = 0 exactly there.
+/// bisection to 1 - 1e-16): rounded to 12, 9 or 6 decimals, is it in Omega with every
+/// weight non-negative and the positive-weight graph disconnected, in exact arithmetic? Then
+/// lambda_2 = 0 exactly there.
 fn snap_to_zero(scenario: &Scenario, m: &sampling::Minimum) -> Option<sampling::Minimum> {
     [12, 9, 6].into_iter().find_map(|digits| {
         let scale = 10f64.powi(digits);
@@ -1228,7 +1318,7 @@ fn snap_to_zero(scenario: &Scenario, m: &sampling::Minimum) -> Option<sampling::
             .iter()
             .map(|x| (x * scale).round() / scale)
             .collect();
-        let exact = scenario.in_omega(&theta) && exactly_disconnected(scenario, &theta);
+        let exact = proof::prove_witness(scenario, &theta).is_ok_and(|p| p.disconnected);
         exact.then_some(sampling::Minimum {
             theta,
             value: 0.0,
@@ -1237,36 +1327,9 @@ fn snap_to_zero(scenario: &Scenario, m: &sampling::Minimum) -> Option<sampling::
     })
 }
 
-/// Every weight >= 0 and the edges of positive weight do not connect all agents: L is then
-/// PSD with a kernel of dimension >= 2, so its smallest eigenvalue on 1-perp is exactly 0.
-fn exactly_disconnected(scenario: &Scenario, theta: &[f64]) -> bool {
-    let weights = scenario.weights_at(theta);
-    if weights.iter().any(|&(_, _, w)| w < 0.0) {
-        return false;
-    }
-    let n = scenario.n_agents();
-    let mut root: Vec<usize> = (0..n).collect();
-    fn find(root: &mut [usize], mut a: usize) -> usize {
-        while root[a] != a {
-            root[a] = root[root[a]];
-            a = root[a];
-        }
-        a
-    }
-    let mut components = n;
-    for (i, j, w) in weights {
-        let (a, b) = (find(&mut root, i), find(&mut root, j));
-        if w > 0.0 && a != b {
-            root[a] = b;
-            components -= 1;
-        }
-    }
-    components > 1
-}
-
 fn decide(
     certified_sdp: bool,
-    witness: &Option<sampling::Minimum>,
+    witness: &Option<Witness>,
     notes: &mut Vec<String>,
 ) -> (bool, Verdict) {
     match (certified_sdp, witness) {
@@ -1275,7 +1338,7 @@ fn decide(
         (true, Some(w)) => {
             notes.push(format!(
                 "contradiction: the SDP certifies but theta = {:?} gives lambda = {}; reported as inconclusive",
-                w.theta, w.value
+                w.min.theta, w.min.value
             ));
             (false, Verdict::Inconclusive)
         }
