@@ -613,7 +613,7 @@ pub fn certify_observed(
     let (n, r) = (scenario.n_agents(), scenario.n_params());
     let dense_gram = (n - 1) * basis_len;
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    let mut notes: Vec<String> = Vec::new();
+    let mut notes: Vec<String> = omega_in_bounds(scenario)?.into_iter().collect();
     let top_from_p = lhat_deg + 2 * d_p;
     let top_from_r = constraints
         .iter()
@@ -637,7 +637,7 @@ pub fn certify_observed(
         && options.structured_margin == StructuredMargin::Lambda2
         && options.lambda2_cells
     {
-        match cells_first(scenario, options, stage) {
+        match cells_first(scenario, options, stage, &notes) {
             Ok(report) => return Ok(report),
             Err(why) => notes.push(why),
         }
@@ -862,6 +862,21 @@ pub fn certify_observed(
     })
 }
 
+/// Every check of the certifier (the sampling, the SDP verification's bounds on the box,
+/// the witness's membership) assumes Omega inside `uncertainty.bounds` (module [`omega`]):
+/// a scenario whose Omega provably leaves the box is refused, naming the constraints; one
+/// where it is neither proven nor refuted gets a note (its answers are about Omega within
+/// the bounds).
+fn omega_in_bounds(scenario: &Scenario) -> Result<Option<String>, CertifyError> {
+    match omega::containment(scenario) {
+        omega::Containment::Proven(_) => Ok(None),
+        omega::Containment::Unproven(why) => Ok(Some(format!(
+            "{why}; every answer is about the part of Omega inside the bounds"
+        ))),
+        omega::Containment::Refuted(why) => Err(CertifyError::bad("uncertainty.constraints", why)),
+    }
+}
+
 /// `--margin lambda2` by the concavity cells (module [`cells`]): the whole answer when the
 /// scenario fits (affine weights, Omega a ball or a box) and the verified bound certifies;
 /// else why not, for the notes of the lifted program that runs instead.
@@ -869,6 +884,7 @@ fn cells_first(
     scenario: &Scenario,
     options: &CertifyOptions,
     stage: &dyn Fn(&str),
+    notes: &[String],
 ) -> Result<CertificateReport, String> {
     let case = cells::AffineCase::of(scenario).map_err(|why| {
         format!("lambda_2 by concavity does not apply ({why}): the lifted program")
@@ -891,7 +907,9 @@ fn cells_first(
     }
     let seconds = start.elapsed().as_secs_f64();
     let cpu = sdp::thread_cpu_seconds() - cpu_start;
-    Ok(cells_report(scenario, options, b, seconds, cpu))
+    let mut report = cells_report(scenario, options, b, seconds, cpu);
+    report.notes.extend_from_slice(notes);
+    Ok(report)
 }
 
 /// The concavity cells beside a grounded margin (`lambda2_lower_bound`), when they apply;
