@@ -326,15 +326,18 @@ stop_all() { # TERM everything still running, then KILL after a grace period
   reap
 }
 
-on_signal() {
+on_signal() { # the exit code of the signal (130, 143): launch.sh ends with it
   [[ $STOPPING -eq 1 ]] && return
   STOPPING=1
+  SIGNAL_CODE=$1
   echo "launch.sh: interrupted; stopping all processes" >&2
   stop_all 5
   INTERRUPTED=1
 }
 INTERRUPTED=0
-trap on_signal INT TERM
+SIGNAL_CODE=""
+trap 'on_signal $EXIT_SIGINT' INT
+trap 'on_signal $EXIT_SIGTERM' TERM
 trap 'stop_all 2' EXIT
 
 START_NS=$(date +%s%N)
@@ -430,6 +433,7 @@ END_NS=$(date +%s%N)
 WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
 [[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=$EXIT_TIMEOUT
 [[ $CERT_DIED -eq 1 ]] && WORLD_CODE=$EXIT_LOST
+[[ -n "$SIGNAL_CODE" ]] && WORLD_CODE=$SIGNAL_CODE
 # Per-process exit codes, as JSON for the report and the tests.
 {
   echo "{"

@@ -27,10 +27,28 @@ if [[ "$1" == --join ]]; then
   exec nsenter --net="/proc/$pid/ns/net" -- "$@"
 fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
-exec unshare --net --kill-child=SIGTERM -- bash -c '
+# util-linux 2.38's `unshare --kill-child` blocks SIGINT and SIGTERM in itself, so this shell
+# stays the process the caller started (it does not exec unshare) and hands both signals on
+# to the command, once. Job control (set -m) puts the command in a process group of its own,
+# so a terminal's Ctrl-C reaches it through this shell only, and keeps SIGINT from being
+# ignored in it (a non-interactive shell's background jobs ignore SIGINT otherwise).
+# Whatever ends this shell, SIGKILL included, ends unshare (setpriv --pdeathsig), and
+# unshare's end sends the command SIGTERM (--kill-child).
+set -m
+setpriv --pdeathsig KILL -- unshare --net --kill-child=SIGTERM -- bash -c '
   set -e
   ip link set lo up
   ip link set lo multicast on
   ip route add 224.0.0.0/4 dev lo
   exec "$@"
-' netns "$@"
+' netns "$@" &
+child=$!
+forward() { pkill "-$1" -P "$child" 2>/dev/null || true; }
+trap 'forward TERM' TERM
+trap 'forward INT' INT
+while :; do
+  status=0
+  wait "$child" || status=$?
+  kill -0 "$child" 2>/dev/null || break
+done
+exit "$status"

@@ -101,8 +101,33 @@ pub fn ensure_ros_distro() {
 /// What every node process does first: `ROS_DISTRO` (see [`ensure_ros_distro`]) and logging
 /// to stderr and `/rosout` ([`log`]; `RUST_LOG` sets the filter).
 pub fn init_node_process() {
+    die_with_parent();
     ensure_ros_distro();
     log::init();
+}
+
+/// Asks the kernel to send this process SIGTERM when its parent (the supervisor that
+/// started it, `launch.sh`) dies, whatever kills it (PR_SET_PDEATHSIG): a supervisor
+/// SIGKILLed or OOM-killed leaves no node behind, and each node still ends as on any
+/// SIGTERM (its files whole, exit 143). A parent that died before the call is noticed by the
+/// change of parent, and the process ends at once.
+fn die_with_parent() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getppid and prctl(PR_SET_PDEATHSIG, signal) read and set one attribute of
+        // this process; no memory is passed.
+        let (before, set, after) = unsafe {
+            let before = libc::getppid();
+            let set = libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            (before, set, libc::getppid())
+        };
+        if set != 0 {
+            eprintln!("warning: PR_SET_PDEATHSIG failed: this node may outlive its supervisor");
+        } else if after != before {
+            eprintln!("the supervisor (pid {before}) is gone: exiting");
+            std::process::exit(i32::from(Exit::Sigterm.code()));
+        }
+    }
 }
 
 /// Which remote participants a node's participant discovers. Each node's participant

@@ -1,0 +1,101 @@
+//! Supervision: no node outlives its supervisor, and a signal to the process the user
+//! started stops the run cleanly, in every mode.
+
+mod common;
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+/// No node outlives its supervisor: launch.sh SIGKILLed mid-run (an OOM kill, a stray
+/// signal) cannot stop its nodes itself, but each node asked the kernel for SIGTERM at its
+/// parent's death (PR_SET_PDEATHSIG), so within 2 s none is left, and the world, ending as
+/// on any SIGTERM, leaves a whole summary.json.
+#[test]
+fn a_killed_supervisor_leaves_no_node_behind() {
+    let fault = r#"
+grown_past 200000
+kill -KILL $L && echo killed >"$O.killed"
+me=$(readlink /proc/self/ns/net)
+nodes() {
+  for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node); do
+    s="$(awk '{ print $3 }' "/proc/$p/stat" 2>/dev/null)"
+    [[ -n "$s" && "$s" != Z && "$(readlink /proc/$p/ns/net 2>/dev/null)" == "$me" ]] && echo "$p"
+  done
+}
+for i in $(seq 1 40); do [[ -z "$(nodes)" ]] && break; sleep 0.05; done
+nodes >"$O.after2s"
+for i in $(seq 1 200); do [[ -z "$(nodes)" ]] && break; sleep 0.05; done
+"#;
+    let r = launch_with_fault(
+        "supervisor_killed",
+        "--t-final 600",
+        fault,
+        Duration::from_secs(120),
+    );
+    assert!(r.marker("killed").is_some(), "not killed\n{}", r.ctx);
+    assert_eq!(r.rc, "137", "{}", r.ctx);
+    assert_eq!(
+        r.marker("after2s").as_deref(),
+        Some(""),
+        "node processes 2 s after the supervisor's SIGKILL\n{}",
+        r.ctx
+    );
+    r.assert_nothing_left();
+    let summary = read_json(&r.out.join("summary.json"));
+    assert_eq!(summary["completed"], false, "{summary}");
+    assert!(
+        summary["stop_reason"]
+            .as_str()
+            .is_some_and(|s| s.contains("signal")),
+        "{summary}"
+    );
+}
+
+/// SIGTERM and SIGINT to the pid the user started (`launch.sh --isolated`, which used to
+/// exec into `unshare --kill-child`, a process that blocks both) stop the run cleanly: the
+/// code of the signal, processes.json and report.txt written, summary.json whole.
+#[test]
+fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
+    ensure_built();
+    require_root();
+    for (signal, code) in [("TERM", 143), ("INT", 130)] {
+        let out = out_dir(&format!("isolated_sig{signal}"));
+        let child = Command::new(root().join("launch_scripts/launch.sh"))
+            .args(["--isolated", "--no-build", "--t-final", "600", "--scenario"])
+            .arg(root().join("scenarios/example2.toml"))
+            .arg("--out")
+            .arg(&out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start launch.sh");
+        let trajectory = out.join("trajectory.csv");
+        let until = Instant::now() + Duration::from_secs(60);
+        while std::fs::metadata(&trajectory).map_or(0, |m| m.len()) < 200_000 {
+            assert!(Instant::now() < until, "the run did not start");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let pid = child.id().to_string();
+        assert!(Command::new("kill")
+            .args([&format!("-{signal}"), &pid])
+            .status()
+            .unwrap()
+            .success());
+        let o = wait_with_timeout(child, Duration::from_secs(60), "launch.sh after a signal");
+        let ctx = format!(
+            "stdout:\n{}\nstderr:\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(o.status.code(), Some(code), "SIG{signal}\n{ctx}");
+        let procs = read_json(&out.join("processes.json"));
+        assert_eq!(procs["exit_code"], code, "{procs}");
+        assert!(out.join("report.txt").exists(), "{ctx}");
+        let summary = read_json(&out.join("summary.json"));
+        assert_eq!(summary["completed"], false, "{summary}");
+        assert!(!out.join("netns.pid").exists(), "netns.pid left behind");
+    }
+}
