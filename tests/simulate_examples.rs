@@ -288,3 +288,52 @@ fn a_long_fine_run_without_a_rate_writes_a_bounded_trajectory() {
     assert_eq!(s2["record_every"], 1, "{s2}");
     assert_eq!(s2["record_every_source"], "default_rate", "{s2}");
 }
+
+/// Failing to write is an output failure: `simulate` on a full disk (a 256 KiB tmpfs, in a
+/// mount namespace of its own) exits 1 naming the file and the reason, leaves no summary.json
+/// at all rather than an empty or partial one, and trajectory.csv ends with a whole row.
+#[test]
+fn a_full_disk_is_an_output_failure_with_whole_files() {
+    common::require_root();
+    common::ensure_built();
+    let keep = out_dir("full_disk");
+    let script = format!(
+        r#"
+set -u
+D=$(mktemp -d)
+mount -t tmpfs -o size=256k tmpfs "$D"
+'{bin}' simulate --scenario '{scenario}' --out "$D/out" --t-final 30 >"{keep}/stdout" 2>"{keep}/stderr"
+echo $? >"{keep}/rc"
+ls "$D/out" >"{keep}/files"
+tail -c 1 "$D/out/trajectory.csv" | od -An -c | tr -d ' ' >"{keep}/last_char"
+[[ -e "$D/out/summary.json" ]] && cp "$D/out/summary.json" "{keep}/summary.json"
+umount "$D"; rmdir "$D"
+"#,
+        bin = bin("world_node").display(),
+        scenario = root().join("scenarios/example2.toml").display(),
+        keep = keep.display(),
+    );
+    let o = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "bash", "-c", &script])
+        .output()
+        .expect("unshare --mount");
+    assert!(o.status.success(), "{o:?}");
+    let read = |f: &str| std::fs::read_to_string(keep.join(f)).unwrap_or_default();
+    assert_eq!(read("rc").trim(), "1", "stderr: {}", read("stderr"));
+    let err = read("stderr");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(err.contains(".csv"), "the error names the file: {err}");
+    assert!(
+        !read("files").contains("summary.json.tmp"),
+        "{}",
+        read("files")
+    );
+    assert_eq!(
+        read("last_char").trim(),
+        "\\n",
+        "trajectory.csv ends mid-row"
+    );
+    if keep.join("summary.json").exists() {
+        read_json(&keep.join("summary.json"));
+    }
+}

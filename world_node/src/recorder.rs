@@ -108,12 +108,30 @@ impl LogFile {
         })
     }
 
+    /// Writes the buffered rows. When the write fails (a full disk), the part of them that
+    /// made it is cut off again, so the file always ends with a whole row, and the error
+    /// names the file and what it kept.
     fn flush(&mut self) -> std::io::Result<()> {
-        if !self.buffer.is_empty() {
-            self.file.write_all(self.buffer.as_bytes())?;
-            self.written += self.buffer.len() as u64;
-            self.buffer.clear();
+        if self.buffer.is_empty() {
+            return Ok(());
         }
+        if let Err(e) = self.file.write_all(self.buffer.as_bytes()) {
+            let kept = self.written;
+            let cut = self
+                .file
+                .set_len(kept)
+                .and_then(|()| self.file.seek(SeekFrom::Start(kept)));
+            let whole = match cut {
+                Ok(_) => format!("it ends with a whole row, {kept} bytes"),
+                Err(c) => format!("cutting it back to its {kept} bytes of whole rows failed: {c}"),
+            };
+            return Err(std::io::Error::new(
+                e.kind(),
+                format!("{}: {e} ({whole})", self.path),
+            ));
+        }
+        self.written += self.buffer.len() as u64;
+        self.buffer.clear();
         Ok(())
     }
 

@@ -152,6 +152,10 @@ pub enum SimError {
         path: String,
         source: std::io::Error,
     },
+    /// A run log (trajectory.csv, metrics.csv, edges.csv) could not be written; the error
+    /// names the file and what it kept (`recorder`).
+    #[error("{0}")]
+    Log(std::io::Error),
 }
 
 /// The resolved settings of a run.
@@ -518,8 +522,23 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), SimError> {
         source,
     };
     let text = serde_json::to_string_pretty(summary).map_err(|e| output(e.into()))?;
-    let mut f = File::create(&path).map_err(output)?;
-    writeln!(f, "{text}").map_err(output)
+    write_atomically(&path, &format!("{text}\n")).map_err(output)
+}
+
+/// Writes a file that is written once (a JSON report) so that it is either whole or absent,
+/// never empty or cut short: into a temporary name in the same directory, then renamed over
+/// `path`. On failure the temporary file is removed.
+pub fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    let written = File::create(&tmp)
+        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Why [`advance`] took no step.
@@ -604,10 +623,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
         dim,
         settings.record_every,
     )?;
-    let io = |source| SimError::Output {
-        path: "trajectory.csv".into(),
-        source,
-    };
+    let io = SimError::Log;
     let mut metrics = RunMetrics::new(&world, s.radii.d_s, s.radii.r_z);
     let mut inputs = vec![0.0; world.n_agents() * dim];
     let mut mcap = match (&o.out_dir, o.mcap) {

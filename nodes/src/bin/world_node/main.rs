@@ -400,8 +400,8 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
             );
             summary.exit().into()
         }
-        Err(world_node::SimError::Output { path, source }) => {
-            eprintln!("error: {path}: {source}");
+        Err(e @ (world_node::SimError::Output { .. } | world_node::SimError::Log(_))) => {
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
         Err(e) => {

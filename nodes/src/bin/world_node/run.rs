@@ -48,7 +48,7 @@ use world_node::markers::{markers, MarkerScene};
 use world_node::metrics::RunMetrics;
 use world_node::progress::{plain_line, LINE_SECONDS};
 use world_node::realtime::{self, brake, overdue, Lateness, Pace};
-use world_node::sim::{advance, summarize, write_summary, Recorder, StepError};
+use world_node::sim::{advance, summarize, write_atomically, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
 use world_node::{messages, RunSettings, World};
 
@@ -153,6 +153,8 @@ enum Stop {
     /// The certificate's verdict (refuted or inconclusive) and the refusal in one line.
     Refused(Verdict, String),
     Signal(Exit),
+    /// An output file could not be written (a full disk): the message names it.
+    Output(String),
 }
 
 enum Event {
@@ -516,12 +518,6 @@ async fn await_certificate(
 }
 
 /// Writes `text` to `path` through a temporary file and a rename: a reader never sees half.
-fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
-}
-
 /// The refusal in one line: verdict, reason, witness.
 pub fn refusal_text(c: &Certificate) -> String {
     let mut s = format!(
@@ -604,14 +600,21 @@ async fn run(
     } = run;
     // The run is over, whatever its end: nothing is left to resume.
     Checkpoint::remove(&args.out);
-    if let Err(e) = recorder.finish() {
-        tracing::error!("trajectory.csv: {e}");
-    }
+    // The last rows not written is an output failure of the run, whatever else ended it.
+    let outcome = match (outcome, recorder.finish()) {
+        (Ok(()), Err(e)) => Err(Stop::Output(e.to_string())),
+        (outcome, Err(e)) => {
+            tracing::error!("{e}");
+            outcome
+        }
+        (outcome, Ok(())) => outcome,
+    };
     let (code, status, reason) = match &outcome {
         Ok(()) => (Exit::Ok, GraphState::STATUS_FINISHED, String::new()),
         Err(Stop::NonFinite(r)) => (Exit::Stopped, GraphState::STATUS_ABORTED, r.clone()),
         Err(Stop::Lost(r)) => (Exit::Lost, GraphState::STATUS_ABORTED, r.clone()),
         Err(Stop::Refused(v, r)) => (v.exit(), GraphState::STATUS_REFUSED, r.clone()),
+        Err(Stop::Output(r)) => (Exit::Failure, GraphState::STATUS_ABORTED, r.clone()),
         Err(Stop::Signal(c)) => (
             *c,
             GraphState::STATUS_ABORTED,
@@ -638,8 +641,10 @@ async fn run(
             summary.rejected_commands
         );
     }
+    let mut code = code;
     if let Err(e) = write_summary(&args.out, &summary) {
         tracing::error!("{e}");
+        code = Exit::Failure;
     }
     let steps = world.step_index();
     let rate = if run_wall > 0.0 {
@@ -662,8 +667,12 @@ async fn run(
         "realtime": realtime,
         "startup": startup,
     });
-    if let Err(e) = std::fs::write(args.out.join("world_run.json"), format!("{run_record:#}\n")) {
-        tracing::warn!("world_run.json not written: {e}");
+    if let Err(e) = write_atomically(
+        &args.out.join("world_run.json"),
+        &format!("{run_record:#}\n"),
+    ) {
+        tracing::error!("world_run.json not written: {e}");
+        code = Exit::Failure;
     }
     if let Err(e) = io.publish_graph(&world, status, &reason, &formation).await {
         tracing::warn!("final graph status not published: {e}");
@@ -858,8 +867,9 @@ fn lost(e: impl std::fmt::Display) -> Stop {
     Stop::Lost(e.to_string())
 }
 
+/// A run log that could not be written: the error names the file (`world_node::recorder`).
 fn trajectory_error(e: std::io::Error) -> Stop {
-    Stop::Lost(format!("trajectory.csv: {e}"))
+    Stop::Output(e.to_string())
 }
 
 impl<'a> Run<'a> {
