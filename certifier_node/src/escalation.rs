@@ -22,6 +22,7 @@ use crate::basis::SymMatPoly;
 use crate::lifted::{build_lifted_margin, MeanLift};
 use crate::monomials::{half_degree, power_vector_len};
 use crate::problems::{build_margin, Sparsity};
+use crate::rounding::DataRounding;
 use crate::sdp::SolveSettings;
 use crate::verify::verify_margin;
 use crate::{solve_built, CertifyError, Solved, MAX_BASIS_LEN};
@@ -96,6 +97,8 @@ pub fn rungs(level0: Rung, dense_ok: bool) -> Vec<Rung> {
 pub struct MarginProgram<'a> {
     /// L_hat, or L itself with `tree` (the lifted lambda_2 program).
     pub lhat: &'a SymMatPoly,
+    /// Its data's proven rounding (module `rounding`; None: nothing is certified).
+    pub rounding: Option<&'a DataRounding>,
     pub tree: Option<&'a MeanLift>,
     pub constraints: &'a [Poly],
     pub bounds: &'a [(f64, f64)],
@@ -151,7 +154,7 @@ impl MarginProgram<'_> {
             ),
         };
         solve_built(built, self.solver, self.tol, &|b, x| {
-            verify_margin(b, x, self.constraints, self.bounds)
+            verify_margin(b, x, self.constraints, self.bounds, self.rounding)
         })
     }
 }

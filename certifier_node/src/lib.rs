@@ -33,6 +33,7 @@ pub mod omega;
 pub mod problems;
 pub mod proof;
 pub mod ring;
+pub mod rounding;
 pub mod sampling;
 pub mod sdp;
 pub mod sos;
@@ -50,6 +51,7 @@ use nalgebra::DMatrix;
 use basis::{default_ground_node, reduced_laplacian, BasisKind, SymMatPoly};
 use monomials::{half_degree, power_vector_len};
 use problems::{build_margin, build_theorem1_in, Built, CSpace, Sparsity};
+use rounding::DataRounding;
 use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
 use sparse_eig::GroundedPlan;
@@ -702,6 +704,7 @@ pub fn certify_observed(
     }
     let program = escalation::MarginProgram {
         lhat: &level0.margin_lhat,
+        rounding: level0.margin_rounding.as_ref(),
         tree: level0.tree.as_ref(),
         constraints,
         bounds,
@@ -800,6 +803,9 @@ pub fn certify_observed(
                 "not certified: verified c* = {:.3e} <= {:e} (status {:?})",
                 v.verified, tol, main.sol.status
             ));
+            if let Some(why) = rounding_note(v, tol) {
+                notes.push(why);
+            }
         }
     }
     if grounded && lambda_lower_bound.is_some_and(|v| v > 0.0) {
@@ -1002,6 +1008,9 @@ struct Level0 {
     /// The matrix the margin program bounds (L itself for the lifted program), and the
     /// lifted program's mean tree.
     margin_lhat: SymMatPoly,
+    /// The proven rounding of `margin_lhat`'s data (None: the exact data could not be
+    /// formed; then nothing is certified, see `verify`).
+    margin_rounding: Option<DataRounding>,
     tree: Option<lifted::MeanLift>,
     basis_text: String,
     c_text: String,
@@ -1022,22 +1031,34 @@ fn solve_level0(
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     if formulation == Formulation::Paper {
         let lhat_main = reduced_laplacian(scenario, options.basis);
+        let main_rounding = rounding_of(scenario, options.basis, &lhat_main);
         let m = solve_built(
             build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
             &options.solver,
             options.certify_tol,
-            &|b, x| verify_theorem1(b, x, &lhat_main, constraints, bounds),
+            &|b, x| {
+                verify_theorem1(
+                    b,
+                    x,
+                    &lhat_main,
+                    constraints,
+                    bounds,
+                    main_rounding.as_ref(),
+                )
+            },
         )?;
-        let lhat_orth = if options.basis == BasisKind::Orthonormal {
-            lhat_main
+        let (lhat_orth, orth_rounding) = if options.basis == BasisKind::Orthonormal {
+            (lhat_main, main_rounding)
         } else {
-            reduced_laplacian(scenario, BasisKind::Orthonormal)
+            let l = reduced_laplacian(scenario, BasisKind::Orthonormal);
+            let r = rounding_of(scenario, BasisKind::Orthonormal, &l);
+            (l, r)
         };
         let g = solve_built(
             build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
             &options.solver,
             options.certify_tol,
-            &|b, x| verify_margin(b, x, constraints, bounds),
+            &|b, x| verify_margin(b, x, constraints, bounds, orth_rounding.as_ref()),
         )?;
         let c_text = match options.c_space {
             CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
@@ -1047,6 +1068,7 @@ fn solve_level0(
             main: m,
             margin: Some(g),
             margin_lhat: lhat_orth,
+            margin_rounding: orth_rounding,
             tree: None,
             basis_text: options.basis.describe(n),
             c_text: c_text.to_string(),
@@ -1059,6 +1081,7 @@ fn solve_level0(
     }
     let kind = BasisKind::Grounded { node: ground };
     let lhat_main = reduced_laplacian(scenario, kind);
+    let rounding = rounding_of(scenario, kind, &lhat_main);
     let built = problems::build_margin(
         &lhat_main,
         constraints,
@@ -1066,11 +1089,12 @@ fn solve_level0(
         options.sparsity,
         options.term_sparsity,
     );
-    let m = solve_margin(built, scenario, options)?;
+    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
         margin_lhat: lhat_main,
+        margin_rounding: rounding,
         tree: None,
         basis_text: kind.describe(n),
         c_text: "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string(),
@@ -1087,11 +1111,35 @@ fn solve_margin(
     built: Built,
     scenario: &Scenario,
     options: &CertifyOptions,
+    rounding: Option<&DataRounding>,
 ) -> Result<Solved, CertifyError> {
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     solve_built(built, &options.solver, options.certify_tol, &|b, x| {
-        verify_margin(b, x, constraints, bounds)
+        verify_margin(b, x, constraints, bounds, rounding)
     })
+}
+
+/// Why a solver value above tol did not verify, when the rounding is what it lost to.
+fn rounding_note(v: &Verification, tol: f64) -> Option<String> {
+    if v.raw <= tol || v.verified + v.rounding_cost <= tol {
+        return None;
+    }
+    Some(if v.rounding_cost.is_finite() {
+        format!(
+            "the solver's value {:.6e} lost {:.3e} to proven rounding bounds (the data's rounding and the SMR residual, module verify): inconclusive rather than a bound the exact data may not allow",
+            v.raw, v.rounding_cost
+        )
+    } else {
+        "the exact data (the scenario's texts in rational arithmetic) could not be formed, so no bound is proven".to_string()
+    })
+}
+
+/// The proven rounding of L_hat = M^T L M for the basis `kind` (module `rounding`); None
+/// when the exact data cannot be formed (then the verification certifies nothing).
+fn rounding_of(scenario: &Scenario, kind: BasisKind, lhat: &SymMatPoly) -> Option<DataRounding> {
+    let rows = basis::basis_rows(kind, scenario.n_agents());
+    let inexact = kind == BasisKind::Orthonormal;
+    rounding::data_rounding(scenario, &rows, lhat, inexact).ok()
 }
 
 /// Level 0 of `--margin lambda2`: the lifted program (module [`lifted`]) over a balanced
@@ -1108,11 +1156,15 @@ fn solve_lifted_level0(
     let tree = lifted::MeanLift::balanced(&order);
     let built =
         lifted::build_lifted_margin(&laplacian, &tree, constraints, d_r, options.term_sparsity);
-    let m = solve_margin(built, scenario, options)?;
+    // L itself: M = I, whose rows are exact.
+    let rows: Vec<Vec<(usize, f64)>> = (0..n).map(|v| vec![(v, 1.0)]).collect();
+    let rounding = rounding::data_rounding(scenario, &rows, &laplacian, false).ok();
+    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
         margin_lhat: laplacian,
+        margin_rounding: rounding,
         basis_text: format!(
             "none: x in R^{n} lifted by a balanced tree of partial sums ({} nodes, |y|^2 <= {} |x|^2 on ker B), B v = 0 by a Finsler multiplier",
             tree.nodes.len(),
@@ -1538,6 +1590,7 @@ mod tests {
             gram_min_eigenvalue: gram_min,
             p_min_eigenvalue: None,
             r_min_eigenvalues: Vec::new(),
+            rounding_cost: 0.0,
         });
         settled(&sol, &ver, 1e-6)
     }

@@ -193,7 +193,7 @@ pub fn build_lifted_margin(
     Built::margin(
         problem,
         gamma,
-        gram,
+        (gram, target),
         gram_monos,
         (r_blocks, r_monos),
         d_h,

@@ -50,6 +50,9 @@ pub struct Built {
     /// lifted lambda_2 program's v = (x, y) has 1 / (1 + depth)): verification penalties on
     /// |v|^2 become penalties on |x|^2 after division by it.
     pub metric_min_eigenvalue: f64,
+    /// The left side of the identity target(theta) = Phi(S) the Gram blocks encode (with the
+    /// Gram-space c: Phi(S - c I) + c phi^T phi I), kept for the verification's residual.
+    pub target: AffMat,
 }
 
 impl Built {
@@ -58,7 +61,7 @@ impl Built {
     pub fn margin(
         problem: SdpProblem,
         gamma: usize,
-        gram: GramInfo,
+        (gram, target): (GramInfo, AffMat),
         gram_monos: Vec<Monomial>,
         multipliers: (Vec<usize>, Vec<Monomial>),
         d_h: u32,
@@ -67,6 +70,7 @@ impl Built {
         Built {
             c_in_gram: false,
             metric_min_eigenvalue,
+            target,
             problem,
             objective_var: gamma,
             gram,
@@ -149,6 +153,7 @@ pub fn build_theorem1_in(
     Built {
         c_in_gram: c_space == CSpace::Gram,
         metric_min_eigenvalue: 1.0,
+        target: h,
         problem,
         objective_var: c,
         gram,
@@ -243,7 +248,7 @@ pub fn build_margin(
     Built::margin(
         problem,
         gamma,
-        gram,
+        (gram, target),
         gram_monos,
         (r_blocks, r_monos),
         d_h,

@@ -16,11 +16,31 @@
 //!   c_verified > 0 proves (6) for the shifted P (w_H >= 1 since phi contains 1).
 //!   A PSD P with P L_hat + L_hat P > 0 is automatically non-singular (P v = 0 would give
 //!   v^T (P L_hat + L_hat P) v = 0), so P > 0 as Lemma 2 needs.
+//!
+//! **Rounding** (every floating-point step between the weights as written and the bound).
+//! "Holds exactly for any x" is true of the program's `f64` data in real arithmetic; the
+//! claim is about the exact data. Two more terms are paid, both as spectral-norm bounds over
+//! the box (Gershgorin on coefficient bounds times max |theta^alpha|):
+//! - the SMR residual E = target(x) - Phi(S(x)) of eq. (11), with S(x) the very `f64` matrix
+//!   whose eigenvalues were checked, summed per coefficient in `f64` with Higham's bound
+//!   |fl(sum of k products) - sum| <= gamma_k sum |terms|, gamma_k = k u / (1 - k u)
+//!   ([`smr_residual_norm`]);
+//! - the data's rounding ([`crate::rounding`]): L_hat_exact - L_hat_f (eq. 5) and
+//!   s_i,exact - s_i,f (eq. 3), which enter through P (Theorem 1: 2 |P| |dL_hat|) and the
+//!   multipliers (|R_i| |ds_i|), with |P(theta)| <= |P_bar| w_P^max, |R_i| <= |R_bar_i| w_R^max.
+//!
+//! Without the exact data (a number text too long to expand) the bound is -inf: nothing
+//! is certified.
 
 use formation_core::{Monomial, Poly};
 
+use std::collections::BTreeMap;
+
 use crate::basis::SymMatPoly;
+use crate::monomials::mono_add;
 use crate::problems::Built;
+use crate::rounding::{Bounds, DataRounding};
+use crate::sdp::PsdBlock;
 use crate::sparse_chol::{psd_lower_bound_sparse, SparseSym};
 
 /// Smallest eigenvalues found and the verified objective.
@@ -34,6 +54,134 @@ pub struct Verification {
     pub gram_min_eigenvalue: f64,
     pub p_min_eigenvalue: Option<f64>,
     pub r_min_eigenvalues: Vec<f64>,
+    /// What the rounding cost the bound (the SMR residual and the data's rounding, see the
+    /// module docs), already subtracted from `verified`.
+    pub rounding_cost: f64,
+}
+
+/// Unit roundoff of `f64`.
+const U: f64 = f64::EPSILON / 2.0;
+
+/// Higham's gamma_k = k u / (1 - k u).
+fn gamma(k: usize) -> f64 {
+    let ku = k as f64 * U;
+    if ku >= 0.5 {
+        f64::INFINITY
+    } else {
+        ku / (1.0 - ku)
+    }
+}
+
+/// A bound computed in `f64` from fewer than 10^6 non-negative terms, rounded up: their
+/// summation's relative error is below 10^6 u < 10^-9.
+fn inflate(x: f64) -> f64 {
+    x * (1.0 + 1e-9)
+}
+
+/// An upper bound on sum_alpha b_alpha |theta^alpha| over the box.
+pub fn bounds_abs_max(b: &Bounds, bounds: &[(f64, f64)]) -> f64 {
+    inflate(b.iter().map(|(m, c)| c * max_abs_over_box(m, bounds)).sum())
+}
+
+/// An upper bound on the spectral norm over the box of a symmetric matrix polynomial whose
+/// coefficients are bounded by `m` (upper triangle; Gershgorin).
+pub fn bounds_norm_max(m: &BTreeMap<(usize, usize), Bounds>, bounds: &[(f64, f64)]) -> f64 {
+    let mut rows: BTreeMap<usize, f64> = BTreeMap::new();
+    for (&(a, b), p) in m {
+        let v = bounds_abs_max(p, bounds);
+        *rows.entry(a).or_default() += v;
+        if a != b {
+            *rows.entry(b).or_default() += v;
+        }
+    }
+    inflate(rows.into_values().fold(0.0, f64::max))
+}
+
+/// max_row sum |entries| of a block at x: >= its spectral norm.
+fn block_norm(block: &PsdBlock, x: &[f64]) -> f64 {
+    let mut rows = vec![0.0; block.dim];
+    for (&(i, j), e) in &block.entries {
+        let v = e.eval(x).abs();
+        rows[i] += v;
+        if i != j {
+            rows[j] += v;
+        }
+    }
+    inflate(rows.into_iter().fold(0.0, f64::max))
+}
+
+/// Per coefficient (a, b, alpha) of the identity: the `f64` sum, the sum of the terms'
+/// absolute values, and how many roundings went in.
+type Residual = BTreeMap<(usize, usize, formation_core::Monomial), (f64, f64, usize)>;
+
+fn add_term(res: &mut Residual, key: (usize, usize, formation_core::Monomial), v: f64, k: usize) {
+    let slot = res.entry(key).or_insert((0.0, 0.0, 0));
+    slot.0 += v;
+    slot.1 += v.abs();
+    slot.2 += k;
+}
+
+/// A proven bound on max over the box of |E(theta)|, E = target(x) - Phi(S(x)) (eq. 11),
+/// S(x) the `f64` blocks whose eigenvalues were checked (with the Gram-space c, S - c I is
+/// the block and c phi^T phi I is added back). Each target coefficient is a constant plus
+/// products c_k x_k whose c_k carry at most one rounding of their own (two contributions
+/// merged by `LinExpr::normalize`, as P_ab L_bb + P_ba L_aa in P L_hat + L_hat P): counted
+/// as two roundings per product.
+pub fn smr_residual_norm(built: &Built, x: &[f64], bounds: &[(f64, f64)]) -> f64 {
+    let mut res = Residual::new();
+    for (&(a, b), poly) in &built.target.entries {
+        for (m, e) in poly {
+            let key = (a, b, m.clone());
+            add_term(&mut res, key.clone(), e.constant, 1);
+            for &(v, c) in &e.terms {
+                add_term(&mut res, key.clone(), c * x[v], 3);
+            }
+        }
+    }
+    let monos = &built.gram_monos;
+    let l = monos.len();
+    for (&blk, rows) in built.gram.blocks.iter().zip(&built.gram.block_rows) {
+        for (&(i, j), e) in &built.problem.blocks[blk].entries {
+            let (r, c) = (rows[i].min(rows[j]), rows[i].max(rows[j]));
+            let (a, mi, b, mj) = (r / l, r % l, c / l, c % l);
+            // Phi(S)_ab = sum_ij phi_i S[(a,i),(b,j)] phi_j: an off-diagonal entry of a
+            // diagonal node block appears with its mirror.
+            let mult = if a == b && mi != mj { 2.0 } else { 1.0 };
+            let key = (a, b, mono_add(&monos[mi], &monos[mj]));
+            add_term(&mut res, key.clone(), -mult * e.eval(x), 1);
+            if built.c_in_gram && r == c {
+                add_term(&mut res, key, -x[built.objective_var], 1);
+            }
+        }
+    }
+    let mut m: BTreeMap<(usize, usize), Bounds> = BTreeMap::new();
+    for ((a, b, mono), (sum, abs, k)) in res {
+        let bound = inflate(sum.abs() + gamma(k + 1) * abs);
+        if bound > 0.0 {
+            m.entry((a, b)).or_default().insert(mono, bound);
+        }
+    }
+    bounds_norm_max(&m, bounds)
+}
+
+/// What the data's rounding can move the identity by: |dL_hat| times `lhat_weight` (1, or
+/// 2 |P| for P L_hat + L_hat P) plus sum_i |R_i| |ds_i|, over the box.
+fn data_rounding_cost(
+    built: &Built,
+    x: &[f64],
+    rounding: Option<&DataRounding>,
+    bounds: &[(f64, f64)],
+    lhat_weight: f64,
+) -> f64 {
+    let Some(d) = rounding else {
+        return f64::INFINITY;
+    };
+    let w_r = basis_weight_max(&built.r_monos, bounds);
+    let mut total = lhat_weight * bounds_norm_max(&d.lhat, bounds);
+    for (&blk, ds) in built.r_blocks.iter().zip(&d.constraints) {
+        total += block_norm(&built.problem.blocks[blk], x) * w_r * bounds_abs_max(ds, bounds);
+    }
+    inflate(total)
 }
 
 fn max_abs_over_box(m: &[u32], bounds: &[(f64, f64)]) -> f64 {
@@ -97,12 +245,15 @@ pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
     if negative == 0.0 {
         return eigs.iter().copied().fold(f64::INFINITY, f64::min);
     }
-    let assembled = psd_lower_bound_sparse(&assembled_gram(built, x)).unwrap_or(f64::NEG_INFINITY);
+    let (s, slack) = assembled_gram(built, x);
+    let assembled = psd_lower_bound_sparse(&s).map_or(f64::NEG_INFINITY, |b| b - slack);
     assembled.max(-negative)
 }
 
-/// S = sum_C E_C^T X_C E_C at x, over the rows some block holds (the others are 0).
-fn assembled_gram(built: &Built, x: &[f64]) -> SparseSym {
+/// S = sum_C E_C^T X_C E_C at x, over the rows some block holds (the others are 0), and a
+/// bound on the spectral norm of its summation's rounding (Gershgorin on gamma_k sum |terms|
+/// per entry), which the assembled bound pays.
+fn assembled_gram(built: &Built, x: &[f64]) -> (SparseSym, f64) {
     let gram = &built.gram;
     let mut index = vec![usize::MAX; gram.full_dim];
     let mut used = 0;
@@ -115,15 +266,28 @@ fn assembled_gram(built: &Built, x: &[f64]) -> SparseSym {
         }
     }
     let mut s = SparseSym::new(used);
+    let mut abs: BTreeMap<(usize, usize), (f64, usize)> = BTreeMap::new();
     for (&b, rows) in gram.blocks.iter().zip(&gram.block_rows) {
         for (&(i, j), e) in &built.problem.blocks[b].entries {
             let v = e.eval(x);
             if v != 0.0 {
-                s.add(index[rows[i]], index[rows[j]], v);
+                let (r, c) = (index[rows[i]], index[rows[j]]);
+                s.add(r, c, v);
+                let slot = abs.entry((r.min(c), r.max(c))).or_insert((0.0, 0));
+                slot.0 += v.abs();
+                slot.1 += 1;
             }
         }
     }
-    s
+    let mut rows = vec![0.0; used];
+    for ((r, c), (a, k)) in abs {
+        let e = gamma(k) * a;
+        rows[r] += e;
+        if r != c {
+            rows[c] += e;
+        }
+    }
+    (s, inflate(rows.into_iter().fold(0.0, f64::max)))
 }
 
 fn r_correction(
@@ -143,24 +307,30 @@ fn r_correction(
     (eigs, total)
 }
 
-/// Verification of the margin program.
+/// Verification of the margin program; `rounding` bounds the data's rounding (None: not
+/// known, nothing is certified).
 pub fn verify_margin(
     built: &Built,
     x: &[f64],
     constraints: &[Poly],
     bounds: &[(f64, f64)],
+    rounding: Option<&DataRounding>,
 ) -> Verification {
     let raw = x[built.objective_var];
     let gram = gram_min_eigenvalue(built, x);
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let w_h = basis_weight_max(&built.gram_monos, bounds);
-    let verified = raw - ((-gram).max(0.0) * w_h + r_corr) / built.metric_min_eigenvalue;
+    let rounding_cost =
+        smr_residual_norm(built, x, bounds) + data_rounding_cost(built, x, rounding, bounds, 1.0);
+    let penalty = inflate((-gram).max(0.0) * w_h + r_corr + rounding_cost);
+    let verified = raw - penalty / built.metric_min_eigenvalue;
     Verification {
         raw,
         verified,
         gram_min_eigenvalue: gram,
         p_min_eigenvalue: None,
         r_min_eigenvalues: r_eigs,
+        rounding_cost,
     }
 }
 
@@ -171,6 +341,7 @@ pub fn verify_theorem1(
     lhat: &SymMatPoly,
     constraints: &[Poly],
     bounds: &[(f64, f64)],
+    rounding: Option<&DataRounding>,
 ) -> Verification {
     let raw = x[built.objective_var];
     let gram = gram_min_eigenvalue(built, x);
@@ -190,13 +361,21 @@ pub fn verify_theorem1(
     } else {
         basis_weight_max(&built.gram_monos, bounds)
     };
-    let verified = raw - (-gram).max(0.0) * w_h - p_corr - r_corr;
+    // H_exact = H_f + P dL_hat + dL_hat P - sum R_i ds_i: |P(theta)| <= |P_bar| w_P^max.
+    let p_norm = built.p_block.map_or(0.0, |b| {
+        block_norm(&built.problem.blocks[b], x) * basis_weight_max(&built.p_monos, bounds)
+    });
+    let rounding_cost = smr_residual_norm(built, x, bounds)
+        + data_rounding_cost(built, x, rounding, bounds, 2.0 * p_norm);
+    // The cost is paid on I <= phi^T phi I (w_H >= 1), so subtracting it from c is enough.
+    let verified = raw - inflate((-gram).max(0.0) * w_h + p_corr + r_corr + rounding_cost);
     Verification {
         raw,
         verified,
         gram_min_eigenvalue: gram,
         p_min_eigenvalue: p_eig,
         r_min_eigenvalues: r_eigs,
+        rounding_cost,
     }
 }
 
@@ -213,5 +392,42 @@ mod tests {
         assert_eq!(poly_abs_max(&p, &b), 1.0 + 1.0 + 6.0);
         // phi = (1, a, b): 1 + 1 + 4.
         assert_eq!(basis_weight_max(&power_vector(2, 1), &b), 6.0);
+    }
+
+    #[test]
+    fn gamma_grows_with_the_number_of_roundings_and_saturates() {
+        assert_eq!(gamma(0), 0.0);
+        assert!(gamma(2) > 2.0 * U && gamma(2) < 2.0 * U * (1.0 + 1e-15));
+        assert_eq!(gamma(usize::MAX / 2), f64::INFINITY);
+    }
+
+    /// The grounded margin of the mixed-scale path (L_g = diag(a, b) at node 2, minimum of
+    /// min(a, b) on the disc 9e-5 exactly): the verified bound pays a positive rounding cost
+    /// and stays at most the exact minimum; without the exact data it is -inf.
+    #[test]
+    fn the_rounding_cost_is_paid_and_unknown_data_certify_nothing() {
+        use crate::basis::{basis_rows, reduced_laplacian, BasisKind};
+        use crate::problems::{build_margin, Sparsity};
+        let path = format!(
+            "{}/tests/cases/num_mixed_scale.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let s = formation_core::Scenario::load(std::path::Path::new(&path)).unwrap();
+        let kind = BasisKind::Grounded { node: 1 };
+        let lhat = reduced_laplacian(&s, kind);
+        let rounding =
+            crate::rounding::data_rounding(&s, &basis_rows(kind, 3), &lhat, false).unwrap();
+        let built = build_margin(&lhat, &s.constraints, 0, Sparsity::Dense, false);
+        let sol = built
+            .problem
+            .solve(&crate::sdp::SolveSettings::default())
+            .unwrap();
+        assert!(sol.has_point(), "{:?}", sol.status);
+        let v = verify_margin(&built, &sol.x, &s.constraints, &s.bounds, Some(&rounding));
+        assert!(v.rounding_cost > 0.0 && v.rounding_cost < 1e-6, "{v:?}");
+        assert!(v.verified <= 9e-5 && v.verified > 8.9e-5, "{v:?}");
+        assert!(v.verified <= v.raw - v.rounding_cost, "{v:?}");
+        let unknown = verify_margin(&built, &sol.x, &s.constraints, &s.bounds, None);
+        assert_eq!(unknown.verified, f64::NEG_INFINITY);
     }
 }

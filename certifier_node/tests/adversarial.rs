@@ -189,18 +189,34 @@ fn num_mixed_scale_cells_bound_holds() {
     }
 }
 
-/// Open: the SDP programs' verification does not yet pay for the rounding of L_hat's
-/// entries (weights near 1e8: about 1e-8 absolute), so the default bound, 1.35001254e-4,
-/// lies 9.3e-6 relative above the exact minimum 1.35e-4.
+/// Every option set's SDP bounds pay for the rounding of L_hat's entries (weights near
+/// 1e8: about 1e-8 absolute, more through the orthonormal basis's square roots) and of the
+/// SMR identity: the default margin bound used to be 1.35001254e-4, 9.3e-6 relative above
+/// the exact minimum 1.35e-4.
 #[test]
-#[ignore = "open: the SDP verification does not pay for the rounding of L_hat at weights of 1e8"]
 fn num_mixed_scale_sdp_bounds_hold() {
     let s = case("num_mixed_scale");
     for (name, r) in run_all(&s) {
         for lb in certified_lambda2_bounds(&r) {
             assert!(lb <= 1.35e-4, "{name}: {lb}");
         }
+        // Theorem 1's c* (trace(P_bar) = 1, N = 3) is not above lambda_min either.
+        if let Some(c) = r
+            .c_star_verified
+            .filter(|_| r.verdict == Verdict::Certified)
+        {
+            assert!(c <= 1.35e-4, "{name}: c* = {c}");
+        }
     }
+    // The defaults still certify, by a margin the rounding leaves positive.
+    let r = certify(&s, &CertifyOptions::default()).unwrap();
+    assert_eq!(r.verdict, Verdict::Certified);
+    let margin = r.margin_verification.as_ref().unwrap();
+    assert!(margin.rounding_cost > 1e-9, "{margin:?}");
+    assert!(
+        margin.verified <= margin.raw - margin.rounding_cost,
+        "{margin:?}"
+    );
 }
 
 /// Every weight about 1e-300 and positive on the disc: connected everywhere. The -7.4e-17
