@@ -114,6 +114,33 @@ impl MeanLift {
         above[..n].iter().copied().fold(0.0, f64::max)
     }
 
+    /// An upper bound on |w - m 1|^2 for the exact weights w of y_root = w^T x on ker B (the
+    /// product of the `f64` coefficients on the path from the root to each agent) and m the
+    /// mean of their `f64` values: for x orthogonal to 1, y_root^2 <= this |x|^2. It would be
+    /// 0 with the irrational coefficients 1 / sqrt(|c|) the tree stands for; the rounding of
+    /// a path of d products is at most gamma_(d+1) |w_i| (Higham).
+    pub fn root_leakage(&self) -> f64 {
+        let n = self.agents;
+        let mut weight = vec![0.0; self.vars()];
+        let mut depth = vec![0usize; self.vars()];
+        weight[self.root] = 1.0;
+        for (c, children) in self.nodes.iter().enumerate().rev() {
+            for &(v, k) in children {
+                weight[v] = weight[n + c] * k;
+                depth[v] = depth[n + c] + 1;
+            }
+        }
+        let w = &weight[..n];
+        let mean = w.iter().sum::<f64>() / n as f64;
+        let dev = w.iter().map(|x| (x - mean).powi(2)).sum::<f64>().sqrt();
+        let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let d = depth[..n].iter().copied().max().unwrap_or(0) + 1;
+        let u = f64::EPSILON / 2.0;
+        let gamma = d as f64 * u / (1.0 - d as f64 * u);
+        // Sums of n <= 10^6 terms and a square root: 1e-9 relative pays for their rounding.
+        ((dev + gamma * norm) * (1.0 + 1e-9)).powi(2) * (1.0 + 1e-9)
+    }
+
     /// Number of variables of v = (x, y).
     pub fn vars(&self) -> usize {
         self.agents + self.nodes.len()
@@ -190,7 +217,7 @@ pub fn build_lifted_margin(
         term_sparse,
     );
     let metric = 1.0 / (1.0 + tree.kappa());
-    Built::margin(
+    let mut built = Built::margin(
         problem,
         gamma,
         (gram, target),
@@ -198,7 +225,10 @@ pub fn build_lifted_margin(
         (r_blocks, r_monos),
         d_h,
         metric,
-    )
+    );
+    // + beta y_root^2 in the identity costs beta |w - m 1|^2 |x|^2 for x orthogonal to 1.
+    built.leakage = Some((beta, tree.root_leakage()));
+    built
 }
 
 fn add_var_at(target: &mut AffMat, key: (usize, usize), m: &[u32], var: usize, k: f64) {
@@ -311,6 +341,18 @@ mod tests {
                 "{}",
                 tree.kappa()
             );
+        }
+    }
+
+    /// The root's weights are 1 / sqrt(N) up to rounding: the leak the verification pays is
+    /// of the size of that rounding (|w - m 1| of about a hundred u at N = 1,000), not 0,
+    /// and far below anything a bound could notice.
+    #[test]
+    fn the_root_leaks_only_rounding() {
+        for n in [2usize, 3, 11, 64, 1000] {
+            let tree = MeanLift::balanced(&(0..n).collect::<Vec<_>>());
+            let leak = tree.root_leakage();
+            assert!(leak > 0.0 && leak < 1e-25, "N = {n}: {leak}");
         }
     }
 }

@@ -53,6 +53,10 @@ pub struct Built {
     /// The left side of the identity target(theta) = Phi(S) the Gram blocks encode (with the
     /// Gram-space c: Phi(S - c I) + c phi^T phi I), kept for the verification's residual.
     pub target: AffMat,
+    /// (variable, k): the identity's claim costs k max(0, x[variable]) more (the lifted
+    /// program's beta y_root^2 where the `f64` tree leaves y_root slightly off 1^T x, see
+    /// `MeanLift::root_leakage`).
+    pub leakage: Option<(usize, f64)>,
 }
 
 impl Built {
@@ -71,6 +75,7 @@ impl Built {
             c_in_gram: false,
             metric_min_eigenvalue,
             target,
+            leakage: None,
             problem,
             objective_var: gamma,
             gram,
@@ -154,6 +159,7 @@ pub fn build_theorem1_in(
         c_in_gram: c_space == CSpace::Gram,
         metric_min_eigenvalue: 1.0,
         target: h,
+        leakage: None,
         problem,
         objective_var: c,
         gram,

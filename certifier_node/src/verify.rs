@@ -29,6 +29,9 @@
 //!   s_i,exact - s_i,f (eq. 3), which enter through P (Theorem 1: 2 |P| |dL_hat|) and the
 //!   multipliers (|R_i| |ds_i|), with |P(theta)| <= |P_bar| w_P^max, |R_i| <= |R_bar_i| w_R^max.
 //!
+//! - the lifted program's + beta y_root^2 term (module `lifted`), whose `f64` tree makes
+//!   y_root slightly off 1^T x / sqrt(N): beta^+ |w - m 1|^2 (`Built::leakage`).
+//!
 //! Without the exact data (a number text too long to expand) the bound is -inf: nothing
 //! is certified.
 
@@ -320,8 +323,10 @@ pub fn verify_margin(
     let gram = gram_min_eigenvalue(built, x);
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let w_h = basis_weight_max(&built.gram_monos, bounds);
-    let rounding_cost =
-        smr_residual_norm(built, x, bounds) + data_rounding_cost(built, x, rounding, bounds, 1.0);
+    let leakage = built.leakage.map_or(0.0, |(v, k)| x[v].max(0.0) * k);
+    let rounding_cost = smr_residual_norm(built, x, bounds)
+        + data_rounding_cost(built, x, rounding, bounds, 1.0)
+        + leakage;
     let penalty = inflate((-gram).max(0.0) * w_h + r_corr + rounding_cost);
     let verified = raw - penalty / built.metric_min_eigenvalue;
     Verification {
