@@ -20,6 +20,7 @@ use formation_core::Poly;
 
 use crate::basis::SymMatPoly;
 use crate::lifted::{build_lifted_margin, MeanLift};
+use crate::memory;
 use crate::monomials::{half_degree, power_vector_len};
 use crate::problems::{build_margin, Sparsity};
 use crate::rounding::DataRounding;
@@ -128,12 +129,27 @@ impl MarginProgram<'_> {
             ));
         }
         let dense = self.lhat.dim.saturating_mul(l);
-        (rung.layout == Sparsity::Dense && dense > self.max_dense_gram).then(|| {
-            format!(
+        if rung.layout == Sparsity::Dense && dense > self.max_dense_gram {
+            return Some(format!(
                 "a dense {dense}-row Gram matrix (limit {})",
                 self.max_dense_gram
-            )
-        })
+            ));
+        }
+        // The structured layouts' cliques, before building (module `memory`).
+        if self.tree.is_some() {
+            return None;
+        }
+        let dims = memory::margin_dims(self.lhat, l, rung.layout);
+        memory::check(&dims, memory::available_bytes(), self.advice(rung)).err()
+    }
+
+    /// What a memory refusal suggests at this rung.
+    fn advice(&self, rung: &Rung) -> memory::Advice {
+        if rung.structured || self.tree.is_some() {
+            memory::Advice::Structured
+        } else {
+            memory::Advice::Paper
+        }
     }
 
     pub(crate) fn solve(&self, rung: &Rung) -> Result<Solved, CertifyError> {
@@ -153,7 +169,8 @@ impl MarginProgram<'_> {
                 rung.term_sparsity,
             ),
         };
-        solve_built(built, self.solver, self.tol, &|b, x| {
+        let settings = (self.solver, self.advice(rung));
+        solve_built(built, settings, self.tol, &|b, x| {
             verify_margin(b, x, self.constraints, self.bounds, self.rounding)
         })
     }

@@ -394,8 +394,12 @@ pub(crate) struct Solved {
 /// not fit in `available` bytes. Only the cones Clarabel gets count: an implied multiplier
 /// block (the ring's R, N - 1 rows, see `problems::mark_implied_multipliers`) is never sent,
 /// and counting it refused the ring at N = 1,000 (12083.9 GiB for a 999 x 999 block).
-fn memory_check(built: &Built, available: Option<u64>) -> Result<(), CertifyError> {
-    memory::check(&built.problem.solver_psd_dims(), available)
+fn memory_check(
+    built: &Built,
+    available: Option<u64>,
+    advice: memory::Advice,
+) -> Result<(), CertifyError> {
+    memory::check(&built.problem.solver_psd_dims(), available, advice)
         .map_err(|r| CertifyError::bad("scenario", r))
 }
 
@@ -408,13 +412,14 @@ pub(crate) type Verifier<'a> = &'a dyn Fn(&Built, &[f64]) -> Verification;
 /// verified point is already [`accepted`] (retries only cost time then: the ring at
 /// N = 1,000 ends AlmostSolved three times with bounds equal to 6e-5 relative, 72 s in
 /// all). The first settled attempt wins, else the first point, else the last status.
+/// `advice`: what a memory refusal suggests (never the formulation in use).
 pub(crate) fn solve_built(
     built: Built,
-    settings: &SolveSettings,
+    (settings, advice): (&SolveSettings, memory::Advice),
     tol: f64,
     verify: Verifier<'_>,
 ) -> Result<Solved, CertifyError> {
-    memory_check(&built, memory::available_bytes())?;
+    memory_check(&built, memory::available_bytes(), advice)?;
     let attempts = [
         settings.clone(),
         SolveSettings {
@@ -1034,7 +1039,7 @@ fn solve_level0(
         let main_rounding = rounding_of(scenario, options.basis, &lhat_main);
         let m = solve_built(
             build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
-            &options.solver,
+            (&options.solver, memory::Advice::Paper),
             options.certify_tol,
             &|b, x| {
                 verify_theorem1(
@@ -1056,7 +1061,7 @@ fn solve_level0(
         };
         let g = solve_built(
             build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
-            &options.solver,
+            (&options.solver, memory::Advice::Paper),
             options.certify_tol,
             &|b, x| verify_margin(b, x, constraints, bounds, orth_rounding.as_ref()),
         )?;
@@ -1081,6 +1086,19 @@ fn solve_level0(
     }
     let kind = BasisKind::Grounded { node: ground };
     let lhat_main = reduced_laplacian(scenario, kind);
+    // Refused before it is built when its cliques alone are too large (building the
+    // 401-agent ring with 400 chords took 1.7 GB and 6 s before the estimate could refuse).
+    let l = monomials::power_vector(
+        scenario.n_params(),
+        problems::margin_half_degree(&lhat_main, constraints, d_r),
+    )
+    .len();
+    memory::check(
+        &memory::margin_dims(&lhat_main, l, options.sparsity),
+        memory::available_bytes(),
+        memory::Advice::Structured,
+    )
+    .map_err(|why| CertifyError::bad("scenario", why))?;
     let rounding = rounding_of(scenario, kind, &lhat_main);
     let built = problems::build_margin(
         &lhat_main,
@@ -1114,7 +1132,8 @@ fn solve_margin(
     rounding: Option<&DataRounding>,
 ) -> Result<Solved, CertifyError> {
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    solve_built(built, &options.solver, options.certify_tol, &|b, x| {
+    let settings = (&options.solver, memory::Advice::Structured);
+    solve_built(built, settings, options.certify_tol, &|b, x| {
         verify_margin(b, x, constraints, bounds, rounding)
     })
 }
@@ -1552,7 +1571,17 @@ mod tests {
             let r = &built.problem.blocks[built.r_blocks[0]];
             assert!(r.implied && r.dim == n - 1, "N = {n}");
             assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
-            assert!(memory_check(&built, Some(1 << 30)).is_ok(), "N = {n}");
+            assert!(memory_check(&built, Some(1 << 30), memory::Advice::Structured).is_ok());
+            // The estimate before building counts the cliques of 4 nodes x 4 monomials
+            // before term sparsity splits them: larger (about 1 GiB at N = 1,000), still small.
+            let lg = reduced_laplacian(
+                &Scenario::from_toml_str(&ring::ring_scenario_toml(n).unwrap()).unwrap(),
+                BasisKind::Grounded { node: 0 },
+            );
+            let before = memory::margin_dims(&lg, 4, Sparsity::Cliques);
+            assert!(before.iter().all(|&d| d <= 16), "N = {n}: {before:?}");
+            assert!(memory::estimated_bytes(&before) < 5 << 29, "N = {n}");
+            assert!(memory::check(&before, Some(2 << 30), memory::Advice::Structured).is_ok());
         }
     }
 

@@ -6,7 +6,10 @@
 //! few times that. The model below is fitted to `certifier_node bench` (peak resident memory,
 //! README): [`BYTES_PER_KKT_ENTRY`] x sum of svec(d)^2 + [`BASE_BYTES`] gives 12 MiB for the
 //! paper formulation of N = 6 (Gram 20; measured 12.5 MiB) and 456 MiB for N = 20 (Gram 76;
-//! measured 454.5 MiB).
+//! measured 454.5 MiB), and within 3% of the structured formulation's single clique on a
+//! complete graph K_N with one parameter (N = 30, 40, 50: 155, 481, 1177 MiB estimated,
+//! 159, 488, 1189 MiB measured). [`margin_dims`] gives a margin program's blocks
+//! before it is built (building the 401-agent ring with 400 chords alone took 1.7 GB).
 
 /// The process before any SDP (binary, scenario, sampling).
 pub const BASE_BYTES: u64 = 10 << 20;
@@ -39,23 +42,76 @@ fn parse_mem_available(meminfo: &str) -> Option<u64> {
     Some(kb.saturating_mul(1024))
 }
 
-/// Refuses an SDP whose estimate exceeds `available` (None: unknown, nothing refused), with
-/// the figures.
-pub fn check(psd_dims: &[usize], available: Option<u64>) -> Result<(), String> {
+/// What to suggest when an SDP is refused: never the option already in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Advice {
+    /// The paper formulation (dense Gram matrix): the structured one scales.
+    Paper,
+    /// The structured formulation (or the lifted program) is already in use: its blocks are
+    /// the cliques of a chordal extension of the graph, times the monomials per node.
+    Structured,
+}
+
+impl Advice {
+    fn text(self) -> &'static str {
+        match self {
+            Advice::Paper => {
+                "use the structured formulation (--formulation structured) or lower --p-degree / --r-degree"
+            }
+            Advice::Structured => {
+                "the structured formulation is already in use and its blocks are the graph's cliques (a chordal extension of L_g) times the monomials per node: lower --r-degree, use fewer parameters, or a sparser graph"
+            }
+        }
+    }
+}
+
+/// The model's fit is within 25% of the measured peaks (tests below), so an SDP is refused
+/// when its estimate exceeds this share of the available memory: one estimated at 22.4 GiB
+/// would otherwise start on a machine with 22.9 GiB and exhaust it.
+pub const USABLE_SHARE: f64 = 0.8;
+
+/// Refuses an SDP whose estimate exceeds [`USABLE_SHARE`] of `available` (None: unknown,
+/// nothing refused), with the figures and `advice`.
+pub fn check(psd_dims: &[usize], available: Option<u64>, advice: Advice) -> Result<(), String> {
     let need = estimated_bytes(psd_dims);
     match available {
-        Some(have) if need > have => {
+        Some(have) if need as f64 > USABLE_SHARE * have as f64 => {
             let largest = psd_dims.iter().max().copied().unwrap_or(0);
             Err(format!(
                 "the SDP ({} PSD blocks, the largest {largest} x {largest}) needs about {} of \
-                 memory to solve, and this machine has {} available: use the structured \
-                 formulation (--formulation structured) or lower --p-degree / --r-degree",
+                 memory to solve, and this machine has {} available: {}",
                 psd_dims.len(),
                 human(need),
-                human(have)
+                human(have),
+                advice.text()
             ))
         }
         _ => Ok(()),
+    }
+}
+
+/// The PSD block sizes of a margin program (`problems::build_margin`) before it is built,
+/// as [`estimated_bytes`] will count them after: one block of dim x l for the layouts that
+/// leave the decomposition to Clarabel (dense, pattern, chordal-pattern), else the maximal
+/// cliques of the chordal extension of L_hat's pattern (`sos::chordal_extension`, as
+/// `build_margin` does) times `l` monomials per node. Term sparsity may split a clique's
+/// block further (K70 with two parameters: 207 rows here, at most 104 built), so this is an
+/// upper bound on what is built, used to refuse before building.
+pub fn margin_dims(
+    lhat: &crate::basis::SymMatPoly,
+    l: usize,
+    sparsity: crate::problems::Sparsity,
+) -> Vec<usize> {
+    use crate::problems::Sparsity;
+    match sparsity {
+        Sparsity::Dense | Sparsity::Pattern | Sparsity::ChordalPattern => {
+            vec![lhat.dim.saturating_mul(l)]
+        }
+        Sparsity::Cliques | Sparsity::GramChordal => {
+            let pattern = crate::problems::pattern_of(lhat);
+            let (_, cliques) = crate::sos::chordal_extension(lhat.dim, &pattern);
+            cliques.iter().map(|c| c.len() * l).collect()
+        }
     }
 }
 
@@ -89,14 +145,34 @@ mod tests {
     #[test]
     fn an_sdp_larger_than_the_machine_is_refused_with_the_figures() {
         let dims = [796, 5, 5];
-        let err = check(&dims, Some(8 << 30)).unwrap_err();
+        let err = check(&dims, Some(8 << 30), Advice::Paper).unwrap_err();
         assert!(
             err.starts_with("the SDP (3 PSD blocks, the largest 796 x 796) needs about"),
             "{err}"
         );
         assert!(err.contains("this machine has 8.0 GiB available"), "{err}");
-        assert!(check(&[76, 3, 3], Some(8 << 30)).is_ok());
-        assert!(check(&dims, None).is_ok(), "unknown memory refuses nothing");
+        assert!(err.ends_with("(--formulation structured) or lower --p-degree / --r-degree"));
+        assert!(check(&[76, 3, 3], Some(8 << 30), Advice::Paper).is_ok());
+        assert!(
+            check(&dims, None, Advice::Paper).is_ok(),
+            "unknown memory refuses nothing"
+        );
+    }
+
+    /// Under the structured formulation the message never suggests it; and an SDP whose
+    /// estimate is within the model's error of all the memory there is, is refused.
+    #[test]
+    fn the_advice_never_names_the_option_in_use_and_a_margin_is_kept() {
+        let dims = [796, 5, 5];
+        let err = check(&dims, Some(8 << 30), Advice::Structured).unwrap_err();
+        assert!(!err.contains("--formulation structured"), "{err}");
+        assert!(
+            err.contains("already in use") && err.contains("--r-degree"),
+            "{err}"
+        );
+        let need = estimated_bytes(&[207]);
+        assert!(check(&[207], Some(need + need / 50), Advice::Structured).is_err());
+        assert!(check(&[207], Some(need * 2), Advice::Structured).is_ok());
     }
 
     #[test]

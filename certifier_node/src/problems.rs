@@ -230,7 +230,7 @@ pub fn build_margin(
         pattern.as_ref(),
     );
     target.normalize();
-    let d_h = half_degree(deg_h(lhat.degree(), 0, constraints, d_r));
+    let d_h = margin_half_degree(lhat, constraints, d_r);
     let gram_monos = power_vector(r, d_h);
     let layout = match (&pattern, sparsity) {
         (None, _) => GramLayout::Dense,
@@ -260,6 +260,11 @@ pub fn build_margin(
         d_h,
         1.0,
     )
+}
+
+/// d_H of the margin program: half the largest of deg L_hat and 2 d_r + deg s_i.
+pub fn margin_half_degree(lhat: &SymMatPoly, constraints: &[Poly], d_r: u32) -> u32 {
+    half_degree(deg_h(lhat.degree(), 0, constraints, d_r))
 }
 
 /// `target -= sum_i R_i s_i` with new multipliers R_i = Phi(R_bar_i) >= 0 of degree 2 d_r on

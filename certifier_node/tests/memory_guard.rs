@@ -1,0 +1,186 @@
+//! The memory guard (module `memory`) on cases built in code, without solving anything: a
+//! perturbed complete graph K70 and a 401-agent ring with 400 chords under the structured
+//! formulation are refused before their programs are built, and the refusal never suggests
+//! the formulation already in use.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use certifier_node::basis::SymMatPoly;
+use certifier_node::memory::{self, Advice};
+use certifier_node::problems::{build_margin, Sparsity};
+use certifier_node::{certify, CertifyError, CertifyOptions, Formulation};
+use formation_core::{Poly, Scenario};
+
+/// The machine of the reports: 22.9 GiB available (24,000,000 kB of MemAvailable).
+const AVAILABLE: u64 = 24_000_000 << 10;
+
+fn names(r: usize) -> Vec<String> {
+    (1..=r).map(|k| format!("t{k}")).collect()
+}
+
+/// L_g (node 0 grounded) of the graph `edges` on n agents, edge e weighted
+/// 1 + 0.1 t_(e mod r + 1).
+fn grounded(n: usize, edges: &[(usize, usize)], r: usize) -> SymMatPoly {
+    let names = names(r);
+    let mut entries: BTreeMap<(usize, usize), Poly> = BTreeMap::new();
+    let row = |v: usize| v.checked_sub(1);
+    for (e, &(i, j)) in edges.iter().enumerate() {
+        let w = Poly::parse(&format!("1 + 0.1*t{}", e % r + 1), &names).unwrap();
+        for (x, y, sign) in [
+            (row(i), row(i), 1.0),
+            (row(j), row(j), 1.0),
+            (row(i), row(j), -1.0),
+        ] {
+            if let (Some(x), Some(y)) = (x, y) {
+                let slot = entries
+                    .entry((x.min(y), x.max(y)))
+                    .or_insert_with(|| Poly::zero(r));
+                *slot = &*slot + &w.scale(sign);
+            }
+        }
+    }
+    SymMatPoly {
+        dim: n - 1,
+        nvars: r,
+        entries,
+    }
+}
+
+fn complete(n: usize) -> Vec<(usize, usize)> {
+    (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .collect()
+}
+
+/// A ring of n agents and `chords` chords drawn by a fixed linear congruential generator.
+fn ring_with_chords(n: usize, chords: usize) -> Vec<(usize, usize)> {
+    let mut edges: Vec<(usize, usize)> = (0..n)
+        .map(|i| (i.min((i + 1) % n), i.max((i + 1) % n)))
+        .collect();
+    let mut state: u64 = 12345;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as usize % n
+    };
+    while edges.len() < n + chords {
+        let (i, j) = (next(), next());
+        let e = (i.min(j), i.max(j));
+        if i != j && !edges.contains(&e) {
+            edges.push(e);
+        }
+    }
+    edges
+}
+
+fn assert_structured_refusal(err: &str) {
+    assert!(err.starts_with("the SDP ("), "{err}");
+    assert!(!err.contains("--formulation structured"), "{err}");
+    assert!(err.contains("already in use"), "{err}");
+}
+
+/// K70, two parameters (3 monomials per node): one clique of 69 nodes, 207 rows before term
+/// sparsity. Refused before building; the built program (70 blocks of at most 104 rows) is
+/// refused too, by the same advice.
+#[test]
+fn k70_structured_is_refused_and_never_told_to_use_structured() {
+    let lg = grounded(70, &complete(70), 2);
+    let dims = memory::margin_dims(&lg, 3, Sparsity::Cliques);
+    assert_eq!(dims, vec![207]);
+    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    assert_structured_refusal(&err);
+    let names = names(2);
+    let disc = Poly::parse("1 - t1^2 - t2^2", &names).unwrap();
+    let built = build_margin(&lg, &[disc], 0, Sparsity::Cliques, true);
+    let built_dims = built.problem.solver_psd_dims();
+    assert!(built_dims.iter().all(|&d| d <= 207), "{built_dims:?}");
+    let err = memory::check(&built_dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    assert_structured_refusal(&err);
+}
+
+/// K70 with one parameter: level 0 (one clique of 138 rows, about 4.5 GiB, measured within 3%
+/// at N = 50) may run on that machine; the hierarchy's r_degree 2 (207 rows, 22.4 GiB, all
+/// but 0.5 GiB of it) is refused, where it used to start.
+#[test]
+fn k70_with_one_parameter_runs_level0_but_not_the_r_degree_2_rung() {
+    let lg = grounded(70, &complete(70), 1);
+    let level0 = memory::margin_dims(&lg, 2, Sparsity::Cliques);
+    assert!(memory::check(&level0, Some(AVAILABLE), Advice::Structured).is_ok());
+    let need = memory::estimated_bytes(&level0) as f64 / (1u64 << 30) as f64;
+    assert!((4.0..5.0).contains(&need), "{need} GiB");
+    let rung = memory::margin_dims(&lg, 3, Sparsity::Cliques);
+    assert!(
+        memory::estimated_bytes(&rung) < AVAILABLE,
+        "below all of it ..."
+    );
+    let err = memory::check(&rung, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    assert_structured_refusal(&err);
+}
+
+/// 401 agents, a ring and 400 random chords, two parameters: the chordal extension's cliques
+/// alone ask for about 456 GiB; refused from L_g's pattern, without building the program
+/// (which took 1.7 GB and 6 s).
+#[test]
+fn ring401_with_400_chords_is_refused_from_its_cliques() {
+    let edges = ring_with_chords(401, 400);
+    assert_eq!(edges.len(), 801);
+    let lg = grounded(401, &edges, 2);
+    let dims = memory::margin_dims(&lg, 3, Sparsity::Cliques);
+    let need = memory::estimated_bytes(&dims);
+    assert!(need > 10 * AVAILABLE, "{need}");
+    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    assert_structured_refusal(&err);
+}
+
+/// The same refusal through `certify` on a K70 scenario (agents on a 3 x 3 x 3 spaced grid
+/// with r_s = 20, so every pair may be an edge): bad input before any SDP is built, whatever
+/// memory this machine has (the clique alone needs 22 GiB; skipped above 28 GiB free).
+#[test]
+fn certify_refuses_a_k70_scenario_under_structured() {
+    if memory::available_bytes().is_none_or(|b| b > 28 << 30) {
+        eprintln!("skipped: more than 28 GiB available, the guard would let it run");
+        return;
+    }
+    let n = 70;
+    let mut t = String::new();
+    t.push_str("name = \"k70\"\n[model]\ndimension = 3\nr_a = 0.75\nr_s = 20.0\nr_z = 2.5\n");
+    t.push_str("r_c = 0.9375\nd_s = 1.875\nepsilon = 0.1\n[uncertainty]\n");
+    t.push_str("parameters = [\"t1\", \"t2\"]\nconstraints = [\"1 - t1^2 - t2^2\"]\n");
+    t.push_str("bounds = [[-1.0, 1.0], [-1.0, 1.0]]\ntheta = [0.0, 0.0]\n[graph]\nedges = [\n");
+    for (e, (i, j)) in complete(n).into_iter().enumerate() {
+        let w = format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2);
+        writeln!(
+            t,
+            "  {{ between = [{}, {}], weight = \"{w}\" }},",
+            i + 1,
+            j + 1
+        )
+        .unwrap();
+    }
+    let path: Vec<String> = (1..n).map(|k| format!("[{k}, {}]", k + 1)).collect();
+    writeln!(t, "]\n[formation]\nedges = [{}]", path.join(", ")).unwrap();
+    for k in 0..n {
+        let p = [k % 5, (k / 5) % 5, k / 25].map(|c| c as f64 * 3.0);
+        let p = format!("[{}, {}, {}]", p[0], p[1], p[2]);
+        writeln!(
+            t,
+            "[[agents]]\nposition = {p}\nvelocity = [0.0, 0.0, 0.0]\noffset = {p}"
+        )
+        .unwrap();
+    }
+    t.push_str("[simulation]\ndt = 0.01\nt_final = 1.0\n");
+    let s = Scenario::from_toml_str(&t).unwrap();
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        ..CertifyOptions::default()
+    };
+    match certify(&s, &options) {
+        Err(CertifyError::BadInput { field, reason }) => {
+            assert_eq!(field, "scenario");
+            assert_structured_refusal(&reason);
+        }
+        other => panic!("{other:?}"),
+    }
+}
