@@ -1603,6 +1603,29 @@ mod tests {
         assert!(widest <= Some(4), "{widest:?}");
     }
 
+    /// A solver value above tol that only the rounding cost pushed below gets a note with
+    /// both figures; one below tol anyway, or lost to other penalties, gets none.
+    #[test]
+    fn a_bound_lost_to_rounding_says_so() {
+        let v = |raw, verified, rounding_cost| Verification {
+            raw,
+            verified,
+            gram_min_eigenvalue: 0.0,
+            p_min_eigenvalue: None,
+            r_min_eigenvalues: Vec::new(),
+            rounding_cost,
+        };
+        let note = rounding_note(&v(3e-6, 5e-7, 2.5e-6), 1e-6).unwrap();
+        assert!(
+            note.contains("3.000000e-6") && note.contains("2.500e-6"),
+            "{note}"
+        );
+        assert!(rounding_note(&v(3e-6, 5e-7, 1e-7), 1e-6).is_none());
+        assert!(rounding_note(&v(5e-7, 4e-7, 1e-7), 1e-6).is_none());
+        let unknown = rounding_note(&v(3e-6, f64::NEG_INFINITY, f64::INFINITY), 1e-6).unwrap();
+        assert!(unknown.contains("could not be formed"), "{unknown}");
+    }
+
     fn outcome(status: SolverStatus, verified: f64, gram_min: f64) -> bool {
         let sol = SdpSolution {
             status,

@@ -39,15 +39,25 @@ const HELMERT_REL: f64 = 2.0001 * U;
 /// |p_f - p_exact| per monomial, rounded up.
 fn poly_rounding(f: &Poly, exact: &BTreeMap<Monomial, BigRational>) -> Bounds {
     let mut out: BTreeMap<Monomial, BigRational> = exact.clone();
+    let mut unbounded: Vec<Monomial> = Vec::new();
     for (m, c) in f.terms() {
-        let q = rational(c).unwrap_or_else(Zero::zero);
+        // A coefficient that is not finite bounds nothing.
+        let Some(q) = rational(c) else {
+            unbounded.push(m.clone());
+            continue;
+        };
         let slot = out.entry(m.clone()).or_insert_with(Zero::zero);
         *slot = &q - &*slot;
     }
-    out.into_iter()
+    let mut bounds: Bounds = out
+        .into_iter()
         .map(|(m, d)| (m, up(&d.abs())))
         .filter(|t| t.1 != 0.0)
-        .collect()
+        .collect();
+    for m in unbounded {
+        bounds.insert(m, f64::INFINITY);
+    }
+    bounds
 }
 
 /// Bounds for L_hat = M^T L M built by [`crate::basis`] with M's rows `rows` (`dim` columns).

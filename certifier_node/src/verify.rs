@@ -169,9 +169,12 @@ pub fn smr_residual_norm(built: &Built, x: &[f64], bounds: &[(f64, f64)]) -> f64
 
 /// What the data's rounding can move the identity by: |dL_hat| times `lhat_weight` (1, or
 /// 2 |P| for P L_hat + L_hat P) plus sum_i |R_i| |ds_i|, over the box.
+/// `r_eigs`: lambda_min of each R_bar_i; the shift to R_bar_i + eps_i I (and the
+/// eps_i s_i^max the shift costs, bounded with s_f where s_exact is meant) makes the factor
+/// |R_bar_i| + eps_i.
 fn data_rounding_cost(
     built: &Built,
-    x: &[f64],
+    (x, r_eigs): (&[f64], &[f64]),
     rounding: Option<&DataRounding>,
     bounds: &[(f64, f64)],
     lhat_weight: f64,
@@ -181,8 +184,9 @@ fn data_rounding_cost(
     };
     let w_r = basis_weight_max(&built.r_monos, bounds);
     let mut total = lhat_weight * bounds_norm_max(&d.lhat, bounds);
-    for (&blk, ds) in built.r_blocks.iter().zip(&d.constraints) {
-        total += block_norm(&built.problem.blocks[blk], x) * w_r * bounds_abs_max(ds, bounds);
+    for ((&blk, ds), e) in built.r_blocks.iter().zip(&d.constraints).zip(r_eigs) {
+        let r_norm = block_norm(&built.problem.blocks[blk], x) + (-e).max(0.0);
+        total += r_norm * w_r * bounds_abs_max(ds, bounds);
     }
     inflate(total)
 }
@@ -325,7 +329,7 @@ pub fn verify_margin(
     let w_h = basis_weight_max(&built.gram_monos, bounds);
     let leakage = built.leakage.map_or(0.0, |(v, k)| x[v].max(0.0) * k);
     let rounding_cost = smr_residual_norm(built, x, bounds)
-        + data_rounding_cost(built, x, rounding, bounds, 1.0)
+        + data_rounding_cost(built, (x, &r_eigs), rounding, bounds, 1.0)
         + leakage;
     let penalty = inflate((-gram).max(0.0) * w_h + r_corr + rounding_cost);
     let verified = raw - penalty / built.metric_min_eigenvalue;
@@ -366,12 +370,14 @@ pub fn verify_theorem1(
     } else {
         basis_weight_max(&built.gram_monos, bounds)
     };
-    // H_exact = H_f + P dL_hat + dL_hat P - sum R_i ds_i: |P(theta)| <= |P_bar| w_P^max.
+    // H_exact = H_f + P dL_hat + dL_hat P - sum R_i ds_i for the shifted P_bar + eps_P I:
+    // |P(theta)| <= (|P_bar| + eps_P) w_P^max (which also pays for |L_hat_exact| in p_corr).
     let p_norm = built.p_block.map_or(0.0, |b| {
-        block_norm(&built.problem.blocks[b], x) * basis_weight_max(&built.p_monos, bounds)
+        let eps = p_eig.map_or(0.0, |e| (-e).max(0.0));
+        (block_norm(&built.problem.blocks[b], x) + eps) * basis_weight_max(&built.p_monos, bounds)
     });
     let rounding_cost = smr_residual_norm(built, x, bounds)
-        + data_rounding_cost(built, x, rounding, bounds, 2.0 * p_norm);
+        + data_rounding_cost(built, (x, &r_eigs), rounding, bounds, 2.0 * p_norm);
     // The cost is paid on I <= phi^T phi I (w_H >= 1), so subtracting it from c is enough.
     let verified = raw - inflate((-gram).max(0.0) * w_h + p_corr + r_corr + rounding_cost);
     Verification {
