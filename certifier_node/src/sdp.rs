@@ -143,6 +143,52 @@ impl PsdBlock {
     }
 }
 
+impl PsdBlock {
+    /// A proven lower bound on lambda_min of the block's `f64` value at x, for the
+    /// verification: [`certified_min_eigenvalue`] up to [`EXACT_EIGEN_LIMIT`], above it
+    /// [`PsdBlock::min_eigenvalue`]'s Cholesky bounds (already proven).
+    pub fn certified_min_eigenvalue(&self, x: &[f64]) -> f64 {
+        if self.dim == 0 || self.dim > EXACT_EIGEN_LIMIT {
+            return self.min_eigenvalue(x);
+        }
+        certified_min_eigenvalue(self.eval(x))
+    }
+}
+
+/// A proven lower bound on lambda_min(m), near the computed eigenvalue lam: the first
+/// sigma (the one whose bound is 0 when lam is clearly positive, then min(lam, 0) - k base,
+/// k = 1, 4, 16, 256, base = the slack at sigma = 0) for which the Cholesky factorisation of
+/// m - sigma I succeeds gives lambda_min >= sigma - slack, slack = (4 n (n + 1) + 1) u
+/// (max|m_ii| + |sigma|) (the backward error of [`psd_lower_bound`], plus the rounding of the
+/// shifted diagonal). The computed eigenvalue alone is not a bound: its error is of the order
+/// n u |m| (1e-7 for the Gram entries of 1e8 of `num_mixed_scale`). Falls back to
+/// [`psd_lower_bound`].
+pub fn certified_min_eigenvalue(m: DMatrix<f64>) -> f64 {
+    let n = m.nrows();
+    if n == 0 {
+        return f64::INFINITY;
+    }
+    let lam = min_symmetric_eigenvalue(m.clone());
+    let d = (0..n).map(|i| m[(i, i)].abs()).fold(0.0, f64::max);
+    let rel = (4 * n * (n + 1) + 1) as f64 * f64::EPSILON * 0.5;
+    let base = rel * d.max(f64::MIN_POSITIVE);
+    // A clearly positive definite m first tries the sigma whose bound is exactly 0.
+    let zero_bound = (lam > 2.0 * base).then_some(rel * d / (1.0 - rel));
+    let shifts = [1.0, 4.0, 16.0, 256.0].map(|k| lam.min(0.0) - k * base);
+    for sigma in zero_bound.into_iter().chain(shifts) {
+        // Rounded up (the 1e-9 pays for computing it in f64).
+        let slack = rel * (d + sigma.abs()) * (1.0 + 1e-9);
+        let mut shifted = m.clone();
+        for i in 0..n {
+            shifted[(i, i)] -= sigma;
+        }
+        if nalgebra::Cholesky::new(shifted).is_some() {
+            return (sigma - slack).min(lam);
+        }
+    }
+    psd_lower_bound(m)
+}
+
 /// Blocks up to this size get their exact smallest eigenvalue.
 pub const EXACT_EIGEN_LIMIT: usize = 200;
 
@@ -477,6 +523,19 @@ fn drop_zeros(a: CscMatrix<f64>) -> CscMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Entries of 1e8 with lambda_min = 5e-5 exactly to 1e-13: the proven bound is at most
+    /// that and about 0 (its slack is 2.8e-7 of the diagonal's 1e8, paid only below zero); a
+    /// negative eigenvalue is bounded below, within its slack.
+    #[test]
+    fn certified_eigenvalue_bounds_are_below_the_truth() {
+        let m = DMatrix::from_row_slice(2, 2, &[1e8, 1e8, 1e8, 1e8 + 1e-4]);
+        let b = certified_min_eigenvalue(m);
+        assert!((-1e-12..=0.0).contains(&b), "{b} (the truth is 5e-5)");
+        let m = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1e-3]);
+        let b = certified_min_eigenvalue(m);
+        assert!(b <= -1e-3 && b > -1.000001e-3, "{b}");
+    }
 
     #[test]
     fn svec_is_column_stacked_upper_triangle() {

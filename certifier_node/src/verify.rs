@@ -53,7 +53,9 @@ pub struct Verification {
     pub raw: f64,
     /// The value the checks below guarantee.
     pub verified: f64,
-    /// lambda_min of the Gram matrix S (with -c I for Theorem 1).
+    /// A proven lower bound on lambda_min of the Gram matrix S (with -c I for Theorem 1),
+    /// as the others below ([`crate::sdp::certified_min_eigenvalue`]: the computed
+    /// eigenvalue less a Cholesky backward-error slack, so rarely positive).
     pub gram_min_eigenvalue: f64,
     pub p_min_eigenvalue: Option<f64>,
     pub r_min_eigenvalues: Vec<f64>,
@@ -237,7 +239,7 @@ pub fn gram_min_eigenvalue(built: &Built, x: &[f64]) -> f64 {
     let eigs: Vec<f64> = gram
         .blocks
         .iter()
-        .map(|&b| built.problem.blocks[b].min_eigenvalue(x))
+        .map(|&b| built.problem.blocks[b].certified_min_eigenvalue(x))
         .collect();
     if eigs.len() == 1 {
         return eigs[0];
@@ -307,7 +309,7 @@ fn r_correction(
     let mut eigs = Vec::new();
     let mut total = 0.0;
     for (&blk, s) in built.r_blocks.iter().zip(constraints) {
-        let e = built.problem.blocks[blk].min_eigenvalue(x);
+        let e = built.problem.blocks[blk].certified_min_eigenvalue(x);
         eigs.push(e);
         total += (-e).max(0.0) * w_r * poly_abs_max(s, bounds);
     }
@@ -357,7 +359,7 @@ pub fn verify_theorem1(
     let (r_eigs, r_corr) = r_correction(built, x, constraints, bounds);
     let p_eig = built
         .p_block
-        .map(|b| built.problem.blocks[b].min_eigenvalue(x));
+        .map(|b| built.problem.blocks[b].certified_min_eigenvalue(x));
     let p_corr = p_eig.map_or(0.0, |e| {
         2.0 * (-e).max(0.0)
             * basis_weight_max(&built.p_monos, bounds)
@@ -413,7 +415,7 @@ mod tests {
     }
 
     /// The grounded margin of the mixed-scale path (L_g = diag(a, b) at node 2, minimum of
-    /// min(a, b) on the disc 9e-5 exactly): the verified bound pays a positive rounding cost
+    /// min(a, b) on the disc 9e-5 exactly; the solver says 9.001e-5): the verified bound pays a positive rounding cost
     /// and stays at most the exact minimum; without the exact data it is -inf.
     #[test]
     fn the_rounding_cost_is_paid_and_unknown_data_certify_nothing() {
@@ -436,7 +438,8 @@ mod tests {
         assert!(sol.has_point(), "{:?}", sol.status);
         let v = verify_margin(&built, &sol.x, &s.constraints, &s.bounds, Some(&rounding));
         assert!(v.rounding_cost > 0.0 && v.rounding_cost < 1e-6, "{v:?}");
-        assert!(v.verified <= 9e-5 && v.verified > 8.9e-5, "{v:?}");
+        // The Gram check pays 4 n (n + 1) u of the diagonal of 1e8 (about 3e-6 here).
+        assert!(v.verified <= 9e-5 && v.verified > 8e-5, "{v:?}");
         assert!(v.verified <= v.raw - v.rounding_cost, "{v:?}");
         let unknown = verify_margin(&built, &sol.x, &s.constraints, &s.bounds, None);
         assert_eq!(unknown.verified, f64::NEG_INFINITY);

@@ -303,9 +303,10 @@ fn ring_family_structured_bounds_meet() {
         assert_eq!(without.lambda2_upper_bound, None);
         assert_eq!(r.sdp_size.gram_dim, 4 * (n - 1));
         // R's cone is implied by S >= 0 (S's (theta_k, theta_k) block is R) and not sent to
-        // Clarabel; the verification still finds it PSD.
+        // Clarabel; the verification still finds it PSD, up to its proven rounding slack
+        // (the reported eigenvalues are proven lower bounds).
         let v = r.verification.clone().unwrap();
-        assert!(v.r_min_eigenvalues[0] > 0.0, "{v:?}");
+        assert!(v.r_min_eigenvalues[0] > -1e-15, "{v:?}");
         assert!(
             !r.sdp_size.psd_dims.contains(&(n - 1)),
             "{:?}",
