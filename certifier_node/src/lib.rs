@@ -33,6 +33,7 @@ pub mod omega;
 pub mod problems;
 pub mod proof;
 pub mod ring;
+pub mod rounding;
 pub mod sampling;
 pub mod sdp;
 pub mod sos;
@@ -50,6 +51,7 @@ use nalgebra::DMatrix;
 use basis::{default_ground_node, reduced_laplacian, BasisKind, SymMatPoly};
 use monomials::{half_degree, power_vector_len};
 use problems::{build_margin, build_theorem1_in, Built, CSpace, Sparsity};
+use rounding::DataRounding;
 use sampling::{minimise_over_omega, SearchBudget};
 use sdp::{min_symmetric_eigenvalue, SdpSize, SdpSolution, SolveSettings};
 use sparse_eig::GroundedPlan;
@@ -392,8 +394,12 @@ pub(crate) struct Solved {
 /// not fit in `available` bytes. Only the cones Clarabel gets count: an implied multiplier
 /// block (the ring's R, N - 1 rows, see `problems::mark_implied_multipliers`) is never sent,
 /// and counting it refused the ring at N = 1,000 (12083.9 GiB for a 999 x 999 block).
-fn memory_check(built: &Built, available: Option<u64>) -> Result<(), CertifyError> {
-    memory::check(&built.problem.solver_psd_dims(), available)
+fn memory_check(
+    built: &Built,
+    available: Option<u64>,
+    advice: memory::Advice,
+) -> Result<(), CertifyError> {
+    memory::check(&built.problem.solver_psd_dims(), available, advice)
         .map_err(|r| CertifyError::bad("scenario", r))
 }
 
@@ -406,13 +412,14 @@ pub(crate) type Verifier<'a> = &'a dyn Fn(&Built, &[f64]) -> Verification;
 /// verified point is already [`accepted`] (retries only cost time then: the ring at
 /// N = 1,000 ends AlmostSolved three times with bounds equal to 6e-5 relative, 72 s in
 /// all). The first settled attempt wins, else the first point, else the last status.
+/// `advice`: what a memory refusal suggests (never the formulation in use).
 pub(crate) fn solve_built(
     built: Built,
-    settings: &SolveSettings,
+    (settings, advice): (&SolveSettings, memory::Advice),
     tol: f64,
     verify: Verifier<'_>,
 ) -> Result<Solved, CertifyError> {
-    memory_check(&built, memory::available_bytes())?;
+    memory_check(&built, memory::available_bytes(), advice)?;
     let attempts = [
         settings.clone(),
         SolveSettings {
@@ -702,6 +709,7 @@ pub fn certify_observed(
     }
     let program = escalation::MarginProgram {
         lhat: &level0.margin_lhat,
+        rounding: level0.margin_rounding.as_ref(),
         tree: level0.tree.as_ref(),
         constraints,
         bounds,
@@ -800,6 +808,9 @@ pub fn certify_observed(
                 "not certified: verified c* = {:.3e} <= {:e} (status {:?})",
                 v.verified, tol, main.sol.status
             ));
+            if let Some(why) = rounding_note(v, tol) {
+                notes.push(why);
+            }
         }
     }
     if grounded && lambda_lower_bound.is_some_and(|v| v > 0.0) {
@@ -1002,6 +1013,9 @@ struct Level0 {
     /// The matrix the margin program bounds (L itself for the lifted program), and the
     /// lifted program's mean tree.
     margin_lhat: SymMatPoly,
+    /// The proven rounding of `margin_lhat`'s data (None: the exact data could not be
+    /// formed; then nothing is certified, see `verify`).
+    margin_rounding: Option<DataRounding>,
     tree: Option<lifted::MeanLift>,
     basis_text: String,
     c_text: String,
@@ -1022,22 +1036,34 @@ fn solve_level0(
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
     if formulation == Formulation::Paper {
         let lhat_main = reduced_laplacian(scenario, options.basis);
+        let main_rounding = rounding_of(scenario, options.basis, &lhat_main);
         let m = solve_built(
             build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
-            &options.solver,
+            (&options.solver, memory::Advice::Paper),
             options.certify_tol,
-            &|b, x| verify_theorem1(b, x, &lhat_main, constraints, bounds),
+            &|b, x| {
+                verify_theorem1(
+                    b,
+                    x,
+                    &lhat_main,
+                    constraints,
+                    bounds,
+                    main_rounding.as_ref(),
+                )
+            },
         )?;
-        let lhat_orth = if options.basis == BasisKind::Orthonormal {
-            lhat_main
+        let (lhat_orth, orth_rounding) = if options.basis == BasisKind::Orthonormal {
+            (lhat_main, main_rounding)
         } else {
-            reduced_laplacian(scenario, BasisKind::Orthonormal)
+            let l = reduced_laplacian(scenario, BasisKind::Orthonormal);
+            let r = rounding_of(scenario, BasisKind::Orthonormal, &l);
+            (l, r)
         };
         let g = solve_built(
             build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
-            &options.solver,
+            (&options.solver, memory::Advice::Paper),
             options.certify_tol,
-            &|b, x| verify_margin(b, x, constraints, bounds),
+            &|b, x| verify_margin(b, x, constraints, bounds, orth_rounding.as_ref()),
         )?;
         let c_text = match options.c_space {
             CSpace::Gram => "c I subtracted in Gram space (eq. 12): H(theta) - c phi^T phi I is SOS, trace(P_bar) = 1",
@@ -1047,6 +1073,7 @@ fn solve_level0(
             main: m,
             margin: Some(g),
             margin_lhat: lhat_orth,
+            margin_rounding: orth_rounding,
             tree: None,
             basis_text: options.basis.describe(n),
             c_text: c_text.to_string(),
@@ -1059,6 +1086,20 @@ fn solve_level0(
     }
     let kind = BasisKind::Grounded { node: ground };
     let lhat_main = reduced_laplacian(scenario, kind);
+    // Refused before it is built when its cliques alone are too large (building the
+    // 401-agent ring with 400 chords took 1.7 GB and 6 s before the estimate could refuse).
+    let l = monomials::power_vector(
+        scenario.n_params(),
+        problems::margin_half_degree(&lhat_main, constraints, d_r),
+    )
+    .len();
+    memory::check(
+        &memory::margin_dims(&lhat_main, l, options.sparsity),
+        memory::available_bytes(),
+        memory::Advice::Structured,
+    )
+    .map_err(|why| CertifyError::bad("scenario", why))?;
+    let rounding = rounding_of(scenario, kind, &lhat_main);
     let built = problems::build_margin(
         &lhat_main,
         constraints,
@@ -1066,11 +1107,12 @@ fn solve_level0(
         options.sparsity,
         options.term_sparsity,
     );
-    let m = solve_margin(built, scenario, options)?;
+    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
         margin_lhat: lhat_main,
+        margin_rounding: rounding,
         tree: None,
         basis_text: kind.describe(n),
         c_text: "gamma I subtracted in polynomial space: L_g(theta) - gamma I - sum R_i s_i is SOS (P = I)".to_string(),
@@ -1087,11 +1129,36 @@ fn solve_margin(
     built: Built,
     scenario: &Scenario,
     options: &CertifyOptions,
+    rounding: Option<&DataRounding>,
 ) -> Result<Solved, CertifyError> {
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    solve_built(built, &options.solver, options.certify_tol, &|b, x| {
-        verify_margin(b, x, constraints, bounds)
+    let settings = (&options.solver, memory::Advice::Structured);
+    solve_built(built, settings, options.certify_tol, &|b, x| {
+        verify_margin(b, x, constraints, bounds, rounding)
     })
+}
+
+/// Why a solver value above tol did not verify, when the rounding is what it lost to.
+fn rounding_note(v: &Verification, tol: f64) -> Option<String> {
+    if v.raw <= tol || v.verified + v.rounding_cost <= tol {
+        return None;
+    }
+    Some(if v.rounding_cost.is_finite() {
+        format!(
+            "the solver's value {:.6e} lost {:.3e} to proven rounding bounds (the data's rounding and the SMR residual, module verify): inconclusive rather than a bound the exact data may not allow",
+            v.raw, v.rounding_cost
+        )
+    } else {
+        "the exact data (the scenario's texts in rational arithmetic) could not be formed, so no bound is proven".to_string()
+    })
+}
+
+/// The proven rounding of L_hat = M^T L M for the basis `kind` (module `rounding`); None
+/// when the exact data cannot be formed (then the verification certifies nothing).
+fn rounding_of(scenario: &Scenario, kind: BasisKind, lhat: &SymMatPoly) -> Option<DataRounding> {
+    let rows = basis::basis_rows(kind, scenario.n_agents());
+    let inexact = kind == BasisKind::Orthonormal;
+    rounding::data_rounding(scenario, &rows, lhat, inexact).ok()
 }
 
 /// Level 0 of `--margin lambda2`: the lifted program (module [`lifted`]) over a balanced
@@ -1108,11 +1175,15 @@ fn solve_lifted_level0(
     let tree = lifted::MeanLift::balanced(&order);
     let built =
         lifted::build_lifted_margin(&laplacian, &tree, constraints, d_r, options.term_sparsity);
-    let m = solve_margin(built, scenario, options)?;
+    // L itself: M = I, whose rows are exact.
+    let rows: Vec<Vec<(usize, f64)>> = (0..n).map(|v| vec![(v, 1.0)]).collect();
+    let rounding = rounding::data_rounding(scenario, &rows, &laplacian, false).ok();
+    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
         margin_lhat: laplacian,
+        margin_rounding: rounding,
         basis_text: format!(
             "none: x in R^{n} lifted by a balanced tree of partial sums ({} nodes, |y|^2 <= {} |x|^2 on ker B), B v = 0 by a Finsler multiplier",
             tree.nodes.len(),
@@ -1500,7 +1571,17 @@ mod tests {
             let r = &built.problem.blocks[built.r_blocks[0]];
             assert!(r.implied && r.dim == n - 1, "N = {n}");
             assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
-            assert!(memory_check(&built, Some(1 << 30)).is_ok(), "N = {n}");
+            assert!(memory_check(&built, Some(1 << 30), memory::Advice::Structured).is_ok());
+            // The estimate before building counts the cliques of 4 nodes x 4 monomials
+            // before term sparsity splits them: larger (about 1 GiB at N = 1,000), still small.
+            let lg = reduced_laplacian(
+                &Scenario::from_toml_str(&ring::ring_scenario_toml(n).unwrap()).unwrap(),
+                BasisKind::Grounded { node: 0 },
+            );
+            let before = memory::margin_dims(&lg, 4, Sparsity::Cliques);
+            assert!(before.iter().all(|&d| d <= 16), "N = {n}: {before:?}");
+            assert!(memory::estimated_bytes(&before) < 5 << 29, "N = {n}");
+            assert!(memory::check(&before, Some(2 << 30), memory::Advice::Structured).is_ok());
         }
     }
 
@@ -1522,6 +1603,29 @@ mod tests {
         assert!(widest <= Some(4), "{widest:?}");
     }
 
+    /// A solver value above tol that only the rounding cost pushed below gets a note with
+    /// both figures; one below tol anyway, or lost to other penalties, gets none.
+    #[test]
+    fn a_bound_lost_to_rounding_says_so() {
+        let v = |raw, verified, rounding_cost| Verification {
+            raw,
+            verified,
+            gram_min_eigenvalue: 0.0,
+            p_min_eigenvalue: None,
+            r_min_eigenvalues: Vec::new(),
+            rounding_cost,
+        };
+        let note = rounding_note(&v(3e-6, 5e-7, 2.5e-6), 1e-6).unwrap();
+        assert!(
+            note.contains("3.000000e-6") && note.contains("2.500e-6"),
+            "{note}"
+        );
+        assert!(rounding_note(&v(3e-6, 5e-7, 1e-7), 1e-6).is_none());
+        assert!(rounding_note(&v(5e-7, 4e-7, 1e-7), 1e-6).is_none());
+        let unknown = rounding_note(&v(3e-6, f64::NEG_INFINITY, f64::INFINITY), 1e-6).unwrap();
+        assert!(unknown.contains("could not be formed"), "{unknown}");
+    }
+
     fn outcome(status: SolverStatus, verified: f64, gram_min: f64) -> bool {
         let sol = SdpSolution {
             status,
@@ -1538,6 +1642,7 @@ mod tests {
             gram_min_eigenvalue: gram_min,
             p_min_eigenvalue: None,
             r_min_eigenvalues: Vec::new(),
+            rounding_cost: 0.0,
         });
         settled(&sol, &ver, 1e-6)
     }

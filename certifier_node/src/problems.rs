@@ -50,6 +50,13 @@ pub struct Built {
     /// lifted lambda_2 program's v = (x, y) has 1 / (1 + depth)): verification penalties on
     /// |v|^2 become penalties on |x|^2 after division by it.
     pub metric_min_eigenvalue: f64,
+    /// The left side of the identity target(theta) = Phi(S) the Gram blocks encode (with the
+    /// Gram-space c: Phi(S - c I) + c phi^T phi I), kept for the verification's residual.
+    pub target: AffMat,
+    /// (variable, k): the identity's claim costs k max(0, x[variable]) more (the lifted
+    /// program's beta y_root^2 where the `f64` tree leaves y_root slightly off 1^T x, see
+    /// `MeanLift::root_leakage`).
+    pub leakage: Option<(usize, f64)>,
 }
 
 impl Built {
@@ -58,7 +65,7 @@ impl Built {
     pub fn margin(
         problem: SdpProblem,
         gamma: usize,
-        gram: GramInfo,
+        (gram, target): (GramInfo, AffMat),
         gram_monos: Vec<Monomial>,
         multipliers: (Vec<usize>, Vec<Monomial>),
         d_h: u32,
@@ -67,6 +74,8 @@ impl Built {
         Built {
             c_in_gram: false,
             metric_min_eigenvalue,
+            target,
+            leakage: None,
             problem,
             objective_var: gamma,
             gram,
@@ -149,6 +158,8 @@ pub fn build_theorem1_in(
     Built {
         c_in_gram: c_space == CSpace::Gram,
         metric_min_eigenvalue: 1.0,
+        target: h,
+        leakage: None,
         problem,
         objective_var: c,
         gram,
@@ -219,7 +230,7 @@ pub fn build_margin(
         pattern.as_ref(),
     );
     target.normalize();
-    let d_h = half_degree(deg_h(lhat.degree(), 0, constraints, d_r));
+    let d_h = margin_half_degree(lhat, constraints, d_r);
     let gram_monos = power_vector(r, d_h);
     let layout = match (&pattern, sparsity) {
         (None, _) => GramLayout::Dense,
@@ -243,12 +254,17 @@ pub fn build_margin(
     Built::margin(
         problem,
         gamma,
-        gram,
+        (gram, target),
         gram_monos,
         (r_blocks, r_monos),
         d_h,
         1.0,
     )
+}
+
+/// d_H of the margin program: half the largest of deg L_hat and 2 d_r + deg s_i.
+pub fn margin_half_degree(lhat: &SymMatPoly, constraints: &[Poly], d_r: u32) -> u32 {
+    half_degree(deg_h(lhat.degree(), 0, constraints, d_r))
 }
 
 /// `target -= sum_i R_i s_i` with new multipliers R_i = Phi(R_bar_i) >= 0 of degree 2 d_r on
