@@ -99,3 +99,46 @@ fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
         assert!(!out.join("netns.pid").exists(), "netns.pid left behind");
     }
 }
+
+/// The chaos harness's short schedule: Example 2 in lockstep to t = 300 (30,000 steps) under
+/// four faults drawn from seed 1 (`launch_scripts/chaos.sh`): the run passes its own checks
+/// (exit 0, trajectory.csv equal to simulate byte for byte, no node left, memory and file
+/// descriptors flat), and chaos.json lists what was done.
+#[test]
+fn a_short_chaos_schedule_passes() {
+    ensure_built();
+    require_root();
+    let out = out_dir("chaos_seed1");
+    let child = Command::new(root().join("launch_scripts/chaos.sh"))
+        .args(["--seed", "1", "--faults", "4", "--t-final", "300", "--no-build"])
+        .arg("--scenario")
+        .arg(root().join("scenarios/example2.toml"))
+        .arg("--out")
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start chaos.sh");
+    let o = wait_with_timeout(child, Duration::from_secs(300), "chaos.sh");
+    let ctx = format!(
+        "stderr:\n{}\nlaunch:\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        tail(
+            &std::fs::read_to_string(out.join("chaos.launch.log")).unwrap_or_default(),
+            30
+        )
+    );
+    let report = read_json(&out.join("chaos.json"));
+    assert_eq!(report["passed"], true, "{ctx}");
+    assert_eq!(o.status.code(), Some(0), "{ctx}");
+    assert_eq!(report["exit_code"], 0, "{ctx}");
+    assert_eq!(report["equal_to_simulate"], true, "{ctx}");
+    assert_eq!(report["orphans"].as_array().map(Vec::len), Some(0), "{ctx}");
+    let faults = report["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 4, "{report}");
+    assert!(
+        report["samples"].as_array().is_some_and(|s| !s.is_empty()),
+        "no memory samples"
+    );
+}
