@@ -10,7 +10,7 @@ export FORMATION_REQUIRE_RCLPY=1
 log="$(mktemp)"
 trap 'rm -f "$log"' EXIT
 status=0
-cargo test --release --workspace "$@" 2>&1 | tee "$log" || status=$?
+cargo test --release --workspace --no-fail-fast "$@" 2>&1 | tee "$log" || status=$?
 # The vendored RustDDS's own unit tests (the tests of its patches among them), with the
 # `security` feature the nodes use (ros2-client's), so that the DDS Security code and its
 # patches (7, 10, 11) are tested too: the crate is outside the workspace

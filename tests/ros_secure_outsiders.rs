@@ -390,7 +390,8 @@ fn outsiders_cannot_steer_a_secure_realtime_run() {
 /// Lockstep without agent 1, so that the forged commands are the only ones for agent 1: a
 /// secured world waits at step 0 and ends at its start-up timeout naming agent 1 (exit 5):
 /// not one forged command was taken. Control: without DDS Security the same forgery is
-/// agent 1's command, the run completes, and the forged input is applied.
+/// agent 1's command, the run completes, and the forged input is applied: it breaks the
+/// formation, and the run exits 7 (VIOLATED).
 #[test]
 fn outsiders_cannot_stand_in_for_an_agent() {
     let _serial = one_at_a_time();
@@ -416,7 +417,8 @@ fn outsiders_cannot_stand_in_for_an_agent() {
 
     let name = "secure_forged_commands_lockstep_control";
     let (control, ctx) = steered(name, &py, &outsider, common);
-    assert_eq!(code(&control, "launch"), "0", "{ctx}");
+    let violated = formation_core::Exit::Violated.code().to_string();
+    assert_eq!(code(&control, "launch"), violated, "{ctx}");
     let s = read_json(&control.join("run/summary.json"));
     assert_eq!(s["steps"], 100, "{ctx}");
     let max_u = s["max_input_norm"].as_f64().expect("max_input_norm");
