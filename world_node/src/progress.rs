@@ -4,10 +4,11 @@
 //! Callers report every [`TICK_EVERY`] steps or so, so the hot loop pays one comparison a
 //! step; the bar and the lines are behind a mutex (sweeps report from many threads).
 
+use std::fmt::Write;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 
 /// How progress is shown.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -56,11 +57,7 @@ pub fn plain_line(label: &str, unit: &str, done: u64, total: u64, elapsed: f64) 
     } else {
         0.0
     };
-    let rate_text = if rate < 10.0 {
-        format!("{rate:.2}")
-    } else {
-        format!("{rate:.0}")
-    };
+    let rate_text = rate_text(rate);
     let eta = if rate > 0.0 && done < total {
         format!("ETA {}", seconds_text((total - done) as f64 / rate))
     } else {
@@ -69,12 +66,34 @@ pub fn plain_line(label: &str, unit: &str, done: u64, total: u64, elapsed: f64) 
     format!("{label}: {done}/{total} {unit} ({share:.0}%), {rate_text} {unit}/s, {eta}")
 }
 
+/// A rate as the plain line and the bar print it: two decimals below 10 a second (`0.17`),
+/// whole units from there on (`386981`), whatever the estimator's own precision.
+pub fn rate_text(rate: f64) -> String {
+    if rate < 10.0 {
+        format!("{rate:.2}")
+    } else {
+        format!("{rate:.0}")
+    }
+}
+
 fn seconds_text(s: f64) -> String {
     match s {
         s if s < 120.0 => format!("{s:.0} s"),
         s if s < 7200.0 => format!("{:.0} min", s / 60.0),
         s => format!("{:.1} h", s / 3600.0),
     }
+}
+
+/// The bar's style: `label [====>   ] pos/len unit rate unit/s ETA eta`, the rate through
+/// [`rate_text`] (indicatif's own `{per_sec}` prints `386,980.7896/s`).
+fn bar_style(label: &str, unit: &str) -> Option<ProgressStyle> {
+    let template =
+        format!("{label} [{{bar:40}}] {{pos}}/{{len}} {unit} {{rate}} {unit}/s ETA {{eta}}");
+    let style = ProgressStyle::with_template(&template).ok()?;
+    let rate = |state: &ProgressState, w: &mut dyn Write| {
+        let _ = w.write_str(&rate_text(state.per_sec()));
+    };
+    Some(style.with_key("rate", rate).progress_chars("=> "))
 }
 
 /// The progress of one piece of work of `total` units.
@@ -93,10 +112,8 @@ impl Progress {
     pub fn new(mode: ProgressMode, label: &str, unit: &'static str, total: u64) -> Progress {
         let bar = (mode == ProgressMode::Bar).then(|| {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-            let template =
-                format!("{label} [{{bar:40}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}}");
-            if let Ok(style) = ProgressStyle::with_template(&template) {
-                bar.set_style(style.progress_chars("=> "));
+            if let Some(style) = bar_style(label, unit) {
+                bar.set_style(style);
             }
             bar
         });
@@ -243,6 +260,68 @@ mod tests {
             plain_line("simulate", "steps", 0, 10, 0.0),
             "simulate: 0/10 steps (0%), 0.00 steps/s, ETA -"
         );
+    }
+
+    #[test]
+    fn a_rate_prints_whole_units_from_ten_a_second() {
+        assert_eq!(rate_text(386_980.789_6), "386981");
+        assert_eq!(rate_text(10.4), "10");
+        assert_eq!(rate_text(9.996), "10.00");
+        assert_eq!(rate_text(0.1666), "0.17");
+        assert_eq!(rate_text(0.0), "0.00");
+    }
+
+    /// A terminal that keeps what is written to it.
+    #[derive(Debug, Default, Clone)]
+    struct Screen(std::sync::Arc<Mutex<String>>);
+
+    impl indicatif::TermLike for Screen {
+        fn width(&self) -> u16 {
+            200
+        }
+        fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn write_line(&self, s: &str) -> std::io::Result<()> {
+            self.write_str(s)?;
+            self.write_str("\n")
+        }
+        fn write_str(&self, s: &str) -> std::io::Result<()> {
+            self.0.lock().unwrap().push_str(s);
+            Ok(())
+        }
+        fn clear_line(&self) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn flush(&self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_bar_prints_the_rate_in_whole_steps_a_second() {
+        let screen = Screen::default();
+        let target = ProgressDrawTarget::term_like(Box::new(screen.clone()));
+        let bar = ProgressBar::with_draw_target(Some(1_000_000), target);
+        bar.set_style(bar_style("simulate", "steps").expect("the template parses"));
+        bar.set_position(386_981);
+        bar.finish();
+        let text = screen.0.lock().unwrap().clone();
+        let line = text.lines().last().expect("the bar drew a line");
+        assert!(line.starts_with("simulate ["), "{line}");
+        let after = line.split("386981/1000000 steps ").nth(1).expect("pos/len");
+        let (rate, rest) = after.split_once(' ').expect("a rate");
+        assert!(rate.bytes().all(|b| b.is_ascii_digit()), "{line}");
+        assert!(rest.starts_with("steps/s ETA "), "{line}");
     }
 
     #[test]
