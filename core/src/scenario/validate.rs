@@ -28,6 +28,8 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     // pairs the edge and separation rules look at), without comparing all pairs.
     let positions: Vec<&[f64]> = agents.iter().map(|a| a.position.as_slice()).collect();
     let close = close_pairs(&positions, radii.r_s);
+    // Before any edge rule: two agents on one spot are an overlap, not a missing weight.
+    check_initial_separation(&agents, &radii, &close)?;
     let edges = check_edges(
         &raw.graph,
         &parameters,
@@ -63,7 +65,6 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
         digest: String::new(),
     };
     check_formation_geometry(&scenario)?;
-    check_initial_separation(&scenario, &close)?;
     scenario.warnings = assumption3_warnings(&scenario);
     design::resolve_mu(&mut scenario, raw.model.mu_1, raw.model.mu_2)?;
     Ok(scenario)
@@ -522,23 +523,36 @@ fn check_formation_geometry(s: &Scenario) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-/// `close`: the pairs closer than r_s at t0 (d_s < r_s), in (i, j) order.
+/// `close`: the pairs closer than r_s at t0 (d_s < r_s), in (i, j) order. The first pair
+/// at d_s or closer is refused, named by its first agent's field (`agents[i].position`).
 fn check_initial_separation(
-    s: &Scenario,
+    agents: &[AgentInit],
+    radii: &Radii,
     close: &[(usize, usize, f64)],
 ) -> Result<(), ScenarioError> {
-    match close.iter().find(|&&(_, _, d)| d <= s.radii.d_s) {
-        Some(&(i, j, d)) => err(
-            "agents.position",
+    let Some(&(i, j, d)) = close.iter().find(|&&(_, _, d)| d <= radii.d_s) else {
+        return Ok(());
+    };
+    let field = format!("agents[{i}].position");
+    let (a, b) = (i + 1, j + 1);
+    if d == 0.0 {
+        let at = &agents[i].position;
+        return err(
+            field,
             format!(
-                "agents {} and {} start {d:.4} apart, not beyond d_s = {}",
-                i + 1,
-                j + 1,
-                s.radii.d_s
+                "agents {a} and {b} start at the same position {at:?}; agents must start \
+                 more than d_s = {} apart",
+                radii.d_s
             ),
-        ),
-        None => Ok(()),
+        );
     }
+    err(
+        field,
+        format!(
+            "agents {a} and {b} start {d:.4} apart, closer than d_s = {}",
+            radii.d_s
+        ),
+    )
 }
 
 /// Assumption 3 (r_s - |tau_ij| > d_s + |tau_ij| for all pairs) cannot hold for every pair
