@@ -10,7 +10,7 @@
 #       [--allow-uncertified] [--t-final T] [--step-timeout S] [--realtime-factor F]
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--markers-every K] [--markers-sensing]
-#       [--timeout S] [--no-build] [--no-certifier] [--without-agent I]
+#       [--timeout S] [--build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
 #
@@ -33,7 +33,10 @@
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --quiet      no progress on stderr (default: the world's latest progress line, steps, rate
 #                and ETA, redrawn in place on a terminal, else printed every 5 s).
-#   --no-build   do not run `cargo build --release` first.
+#   --build      run `cargo build --release` first (no-op when up to date). Without it the
+#                binaries in target/release are used as they are (setup.sh builds them):
+#                no cargo needed; a missing one is an error that says how to build it.
+#   --no-build   accepted and ignored (the default since --build exists; kept for old scripts).
 #   --no-certifier      start no certifier (the certificate comes from elsewhere, e.g. an
 #                       rclpy publisher in the interoperability test).
 #   --without-agent I   do not start agent I (to exercise the lost-agent report).
@@ -58,11 +61,11 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SELF="$ROOT/launch_scripts/launch.sh"
 ORIG_ARGS=("$@")
 
-usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$SELF" >&2; }
+usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$SELF"; }
 # Before the binaries exist: 2 is formation_core::Exit::BadInput, 1 Exit::Failure.
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
 
-SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=1 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
+SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
@@ -80,7 +83,8 @@ while [[ $# -gt 0 ]]; do
     --quiet) QUIET=1; shift ;;
     --rclpy-agents) RCLPY_AGENTS=1; shift ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
-    --no-build) BUILD=0; shift ;;
+    --build) BUILD=1; shift ;;
+    --no-build) shift ;;
     --no-certifier) CERTIFIER=0; shift ;;
     --without-agent) [[ $# -ge 2 ]] || die "--without-agent needs an agent id"; WITHOUT="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
@@ -139,6 +143,7 @@ if [[ -n "${FORMATION_NETNS:-}" ]]; then
 fi
 
 if [[ $BUILD -eq 1 ]]; then
+  command -v cargo >/dev/null || die "--build: cargo is not on PATH (install Rust, or drop --build to use the binaries in $BIN)"
   echo "launch.sh: cargo build --release (no-op when up to date)" >&2
   (cd "$ROOT" && cargo build --release -q -p formation_nodes -p formation_netem) \
     || { echo "launch.sh: error: build failed" >&2; exit 1; }
@@ -147,7 +152,7 @@ NEEDED=(world_node agent_node certifier_node)
 [[ -n "$IMPAIR_DELAY_US" ]] && NEEDED+=(link_impair)
 [[ $RECORD -eq 1 ]] && NEEDED+=(recorder_node)
 for b in "${NEEDED[@]}"; do
-  [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b (build with cargo build --release)"
+  [[ -x "$BIN/$b" ]] || die "missing binary $BIN/$b: run \`cargo build --release\` (or launch_scripts/setup.sh) first, or pass --build"
 done
 if [[ -n "$IMPAIR" && $HOSTS -eq 0 ]]; then
   impair_delay_start lo "$BIN/link_impair" || die "--impair: link_impair did not start (see above)"

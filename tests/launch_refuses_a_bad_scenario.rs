@@ -11,12 +11,7 @@ use common::*;
 fn launch_refuses_a_bad_scenario_before_starting_anything() {
     ensure_built();
     let dir = out_dir("launch_bad_scenario");
-    let path = dir.join("bad.toml");
-    let text = std::fs::read_to_string(root().join("scenarios/example2.toml"))
-        .unwrap()
-        .replace("r_s = 8.0", "r_s = -1.0");
-    assert!(text.contains("r_s = -1.0"), "the scenario did change");
-    std::fs::write(&path, text).unwrap();
+    let path = bad_scenario(&dir);
     let run_dir = dir.join("run");
     let out = Command::new(root().join("launch_scripts/launch.sh"))
         .args(["--no-build", "--scenario"])

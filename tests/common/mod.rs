@@ -21,6 +21,18 @@ pub fn bin(name: &str) -> PathBuf {
     root().join("target").join("release").join(name)
 }
 
+/// Example 2 with a negative sensing radius, written to DIR/bad.toml: refused by
+/// `world_node info` with `model.r_s: must be a positive number`.
+pub fn bad_scenario(dir: &Path) -> PathBuf {
+    let path = dir.join("bad.toml");
+    let text = std::fs::read_to_string(root().join("scenarios/example2.toml"))
+        .unwrap()
+        .replace("r_s = 8.0", "r_s = -1.0");
+    assert!(text.contains("r_s = -1.0"), "the scenario did change");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 /// `cargo build --release -q ARGS` in the repository root; panics naming `what` when it fails.
 fn cargo_build(args: &[&str], what: &str) {
     let out = Command::new(env!("CARGO"))
