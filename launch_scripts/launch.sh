@@ -64,6 +64,8 @@ ORIG_ARGS=("$@")
 usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$SELF"; }
 # Before the binaries exist: 2 is formation_core::Exit::BadInput, 1 Exit::Failure.
 die() { echo "launch.sh: error: $*" >&2; exit 2; }
+# OUT/netns.pid and netns.domain (--isolated) exist only while the launch runs.
+netns_files_rm() { [[ -z "${OUT:-}" ]] || rm -f "$OUT/netns.pid" "$OUT/netns.domain"; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
@@ -137,7 +139,9 @@ if [[ -n "${FORMATION_NETNS:-}" ]]; then
   elif [[ -n "$IMPAIR" ]]; then
     impair_apply lo 127.0.0.1 || die "--impair: iptables failed (is it installed? setup.sh)"
   fi
-  # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run).
+  # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run); removed on every
+  # way out (a refused launch included), so --join never finds a stale one.
+  trap netns_files_rm EXIT
   echo $$ >"$OUT/netns.pid"
   echo "$ROS_DOMAIN_ID" >"$OUT/netns.domain"
 fi
@@ -343,7 +347,7 @@ INTERRUPTED=0
 SIGNAL_CODE=""
 trap 'on_signal $EXIT_SIGINT' INT
 trap 'on_signal $EXIT_SIGTERM' TERM
-trap 'stop_all 2' EXIT
+trap 'stop_all 2; netns_files_rm' EXIT
 
 START_NS=$(date +%s%N)
 WHERE=""
@@ -432,7 +436,7 @@ for ((t = 0; t < 100; t++)); do
 done
 stop_all 5
 trap - EXIT
-rm -f "$OUT/netns.pid" "$OUT/netns.domain"
+netns_files_rm
 END_NS=$(date +%s%N)
 
 WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}

@@ -1,5 +1,6 @@
 //! `launch.sh` validates the scenario (`world_node info`) before it starts anything: a bad
-//! file gets exit 2, a message naming the field, and no process, log or result file.
+//! file gets exit 2, a message naming the field, and no process, log or result file (with
+//! `--isolated` no `netns.pid` either).
 
 mod common;
 
@@ -12,27 +13,35 @@ fn launch_refuses_a_bad_scenario_before_starting_anything() {
     ensure_built();
     let dir = out_dir("launch_bad_scenario");
     let path = bad_scenario(&dir);
-    let run_dir = dir.join("run");
-    let out = Command::new(root().join("launch_scripts/launch.sh"))
-        .args(["--no-build", "--scenario"])
-        .arg(&path)
-        .arg("--out")
-        .arg(&run_dir)
-        .output()
-        .expect("run launch.sh");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("model.r_s: must be a positive number"),
-        "{err}"
-    );
-    for file in [
-        "processes.json",
-        "summary.json",
-        "report.txt",
-        "logs/world.log",
-    ] {
-        assert!(!run_dir.join(file).exists(), "{file} exists: half-started");
+    // Also --isolated (root: a network namespace): its netns.pid and netns.domain go too.
+    for isolated in [false, true] {
+        let run_dir = dir.join(if isolated { "run_isolated" } else { "run" });
+        let mut launch = Command::new(root().join("launch_scripts/launch.sh"));
+        launch
+            .arg("--scenario")
+            .arg(&path)
+            .arg("--out")
+            .arg(&run_dir);
+        if isolated {
+            launch.arg("--isolated");
+        }
+        let out = launch.output().expect("run launch.sh");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("model.r_s: must be a positive number"),
+            "{err}"
+        );
+        for file in [
+            "processes.json",
+            "summary.json",
+            "report.txt",
+            "logs/world.log",
+            "netns.pid",
+            "netns.domain",
+        ] {
+            assert!(!run_dir.join(file).exists(), "{file} exists: half-started");
+        }
     }
 }
 
