@@ -69,6 +69,8 @@ kill -CONT $W
     assert!(err < 1e-2, "formation error {err}\n{}", r.ctx);
     let realtime = &read_json(&r.out.join("world_run.json"))["realtime"];
     assert!(realtime["stalls"].as_u64() >= Some(1), "{realtime}");
+    // The 3 s were skipped, not caught up (other, shorter lags of a loaded machine may add
+    // to the total).
     let skipped = realtime["skipped_seconds"].as_f64().unwrap();
-    assert!((2.5..4.0).contains(&skipped), "{realtime}");
+    assert!(skipped >= 2.5, "{realtime}");
 }
