@@ -40,7 +40,7 @@ const REFUSED: &[(&str, &str, &str)] = &[
     ("dt_tiny", "simulation.t_final", "more than 1e9 steps"),
     ("nan_position", "agents[1].position", "must be finite"),
     ("inf_r_s", "model.r_s", "positive"),
-    ("agents_on_top", "graph.edges[1].between", "not within r_s"),
+    ("agents_on_top", "agents[0].position", "start at the same position"),
     ("empty_omega", "uncertainty.theta", "outside Omega"),
     ("id_huge", "graph.edges[4].between", "out of range"),
     ("id_negative", "graph.edges[4].between", "out of range"),
