@@ -146,7 +146,9 @@ if [[ $FAULTS -gt 0 && $((RANDOM % 4)) -eq 0 ]]; then
 fi
 # The schedule: wait until the run is under way, then the faults about --every apart.
 for _ in $(seq 1 1200); do [[ $(rows) -gt 10 || -e "$OUT/certificate.json" ]] && break; running || break; sleep 0.05; done
-next="$(awk -v n="$(now)" -v d="$(draw "$(awk -v e="$EVERY" 'BEGIN { print e / 2 }')" "$(awk -v e="$EVERY" 'BEGIN { print 1.5 * e }')")" 'BEGIN { print n + d }')"
+# The time of the next fault: `every` (uniform in [every/2, 3 every/2]) after $1.
+next_after() { awk -v n="$1" -v d="$(draw "$(awk -v e="$EVERY" 'BEGIN { print e / 2 }')" "$(awk -v e="$EVERY" 'BEGIN { print 1.5 * e }')")" 'BEGIN { print n + d }'; }
+next="$(next_after "$(now)")"
 last_sample=0
 while running; do
   t="$(now)"
@@ -154,7 +156,7 @@ while running; do
   if [[ $done_faults -lt $FAULTS ]] && awk -v t="$t" -v n="$next" 'BEGIN { exit !(t >= n) }'; then
     inject "$done_faults" || true
     done_faults=$((done_faults + 1))
-    next="$(awk -v n="$t" -v d="$(draw "$(awk -v e="$EVERY" 'BEGIN { print e / 2 }')" "$(awk -v e="$EVERY" 'BEGIN { print 1.5 * e }')")" 'BEGIN { print n + d }')"
+    next="$(next_after "$t")"
   fi
   sleep 0.2
 done

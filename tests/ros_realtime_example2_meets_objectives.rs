@@ -44,7 +44,8 @@ fn realtime_example2_meets_objectives() {
 /// run the lost 300 steps back to back on commands computed before the stall (it did, and
 /// the formation broke, with collisions): it skips the lost time and goes on at the
 /// real-time pace, and its peers, whose leases of it ended meanwhile, are matched again
-/// (RustDDS patch 17). The objectives hold and every process exits 0.
+/// (RustDDS patch 17). The run goes on 3,800 steps (38 s) past the stall, well past the 3 s
+/// lease and the 10 s step timeout. The objectives hold and every process exits 0.
 #[test]
 fn a_world_stalled_for_3_s_in_real_time_goes_on_safely() {
     let fault = r#"
@@ -56,7 +57,7 @@ kill -CONT $W
 "#;
     let r = launch_with_fault(
         "realtime_world_stalled",
-        "--mode realtime --t-final 20",
+        "--mode realtime --t-final 40",
         fault,
         Duration::from_secs(240),
     );

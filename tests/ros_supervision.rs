@@ -8,6 +8,23 @@ use std::time::{Duration, Instant};
 
 use common::*;
 
+/// `launch_scripts/SCRIPT ARGS --no-build --scenario scenarios/example2.toml --out OUT`,
+/// started with its output captured.
+fn start_on_example2(script: &str, args: &[&str], out: &std::path::Path) -> std::process::Child {
+    Command::new(root().join("launch_scripts").join(script))
+        .args(args)
+        .arg("--no-build")
+        .arg("--scenario")
+        .arg(root().join("scenarios/example2.toml"))
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("start {script}: {e}"))
+}
+
 /// No node outlives its supervisor: launch.sh SIGKILLed mid-run (an OOM kill, a stray
 /// signal) cannot stop its nodes itself, but each node asked the kernel for SIGTERM at its
 /// parent's death (PR_SET_PDEATHSIG), so within 2 s none is left, and the world, ending as
@@ -62,16 +79,7 @@ fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
     require_root();
     for (signal, code) in [("TERM", 143), ("INT", 130)] {
         let out = out_dir(&format!("isolated_sig{signal}"));
-        let child = Command::new(root().join("launch_scripts/launch.sh"))
-            .args(["--isolated", "--no-build", "--t-final", "600", "--scenario"])
-            .arg(root().join("scenarios/example2.toml"))
-            .arg("--out")
-            .arg(&out)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start launch.sh");
+        let child = start_on_example2("launch.sh", &["--isolated", "--t-final", "600"], &out);
         let trajectory = out.join("trajectory.csv");
         let until = Instant::now() + Duration::from_secs(60);
         while std::fs::metadata(&trajectory).map_or(0, |m| m.len()) < 200_000 {
@@ -109,17 +117,8 @@ fn a_short_chaos_schedule_passes() {
     ensure_built();
     require_root();
     let out = out_dir("chaos_seed1");
-    let child = Command::new(root().join("launch_scripts/chaos.sh"))
-        .args(["--seed", "1", "--faults", "4", "--t-final", "300", "--no-build"])
-        .arg("--scenario")
-        .arg(root().join("scenarios/example2.toml"))
-        .arg("--out")
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start chaos.sh");
+    let args = ["--seed", "1", "--faults", "4", "--t-final", "300"];
+    let child = start_on_example2("chaos.sh", &args, &out);
     let o = wait_with_timeout(child, Duration::from_secs(300), "chaos.sh");
     let ctx = format!(
         "stderr:\n{}\nlaunch:\n{}",

@@ -497,7 +497,8 @@ async fn await_certificate(
                     tracing::warn!("world: the certificate is not relayed: {e}");
                 }
                 // After the relay: launch.sh reads this file as "the certificate is safe".
-                let _ = std::fs::write(out.join("certificate.json"), &c.report_json);
+                // launch.sh takes its existence for "the world has its certificate".
+                let _ = write_atomically(&out.join("certificate.json"), &c.report_json);
                 io.verdict = c.verdict.clone();
                 if c.certified {
                     tracing::info!(
