@@ -15,8 +15,9 @@ cd "$ROOT"
 # fonts-dejavu-core: the text of the PNG figures (`world_node plot`, README "Outputs of a run").
 # libssl-dev (with pkg-config): ros2-client's `security` feature (RustDDS's DDS Security
 #   plugins link OpenSSL); openssl: launch_scripts/keystore.sh.
+# patch: third_party/rustdds/regenerate.sh (the vendored RustDDS is a patch series).
 PACKAGES=(libopenblas-dev libgfortran-12-dev pkg-config cmake g++ iproute2 util-linux procps iptables
-  libssl-dev openssl fonts-dejavu-core)
+  libssl-dev openssl fonts-dejavu-core patch)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
