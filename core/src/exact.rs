@@ -141,6 +141,92 @@ pub fn negative(q: &BigRational) -> bool {
     q.is_negative()
 }
 
+/// `p(centre + half * phi)`, coordinate by coordinate, exactly: the polynomial in phi whose
+/// values on [-1, 1]^r are those of `p` on the box of that centre and half widths.
+pub fn affine_substitution(
+    p: &ExactPoly,
+    centre: &[BigRational],
+    half: &[BigRational],
+) -> ExactPoly {
+    let r = p.nvars();
+    let maps: Vec<ExactPoly> = (0..r)
+        .map(|k| {
+            let c = Polynomial::constant(r, centre[k].clone());
+            let h = Polynomial::variable(r, k).scale(half[k].clone());
+            &c + &h
+        })
+        .collect();
+    let mut out = Polynomial::zero(r);
+    for (m, c) in p.terms() {
+        let mut term = Polynomial::constant(r, c);
+        for (k, &e) in m.iter().enumerate() {
+            if e > 0 {
+                term = &term * &maps[k].pow(e);
+            }
+        }
+        out = &out + &term;
+    }
+    out
+}
+
+/// A text of `p` that parses back to exactly `p` ([`Polynomial::parse`] with `names`):
+/// every coefficient an integer or `(numerator/denominator)`.
+pub fn exact_text(p: &ExactPoly, names: &[String]) -> String {
+    if p.is_zero() {
+        return "0".to_string();
+    }
+    let mut text = String::new();
+    for (k, (m, c)) in p.terms().enumerate() {
+        let sign = if c.is_negative() { "-" } else { "+" };
+        if k == 0 {
+            if c.is_negative() {
+                text.push('-');
+            }
+        } else {
+            text.push_str(&format!(" {sign} "));
+        }
+        let a = c.abs();
+        let mut factors = vec![if a.is_integer() {
+            a.numer().to_string()
+        } else {
+            format!("({}/{})", a.numer(), a.denom())
+        }];
+        for (name, &e) in names.iter().zip(m) {
+            match e {
+                0 => {}
+                1 => factors.push(name.clone()),
+                _ => factors.push(format!("{name}^{e}")),
+            }
+        }
+        text.push_str(&factors.join("*"));
+    }
+    text
+}
+
+/// `p` with each coefficient rounded to an `f64` (to the nearest, as `to_f64` does).
+pub fn rounded(p: &ExactPoly) -> crate::Poly {
+    p.map_coefficients(|c| c.to_f64().unwrap_or(0.0))
+}
+
+/// 2^e, exactly.
+pub fn power_of_two(e: i64) -> BigRational {
+    let p = BigRational::from_integer(BigInt::from(2u32).pow(e.unsigned_abs() as u32));
+    if e >= 0 {
+        p
+    } else {
+        p.recip()
+    }
+}
+
+/// floor(log2 |q|) to within one (from the bit lengths; no overflow at any size); `None`
+/// for 0.
+pub fn log2_magnitude(q: &BigRational) -> Option<i64> {
+    if Zero::is_zero(q) {
+        return None;
+    }
+    Some(q.numer().bits() as i64 - q.denom().bits() as i64)
+}
+
 impl Scenario {
     /// The constraints s_i(theta) >= 0 with exact coefficients, parsed again from their
     /// texts; the error names the constraint.
@@ -228,6 +314,41 @@ mod tests {
         assert_eq!(down(&q(1, 2)), 0.5);
         assert_eq!(next_down(0.0), -f64::from_bits(1));
         assert_eq!(next_up(1.0), 1.0 + f64::EPSILON);
+    }
+
+    /// A box's polynomial moved onto [-1, 1] and written as text parses back to itself,
+    /// and its values at phi are those of the original at centre + half phi.
+    #[test]
+    fn affine_substitution_is_exact_and_its_text_parses_back() {
+        let names = vec!["t1".to_string(), "t2".to_string()];
+        let p = ExactPoly::parse(
+            "(47.9800016099 - t1)*(t1 - 47.98) + 1e-300*t2^2 - 3",
+            &names,
+        )
+        .unwrap();
+        let centre = [decimal("47.98000080495").unwrap(), q(-1, 3)];
+        let half = [decimal("0.00000080495").unwrap(), q(1, 7)];
+        let moved = affine_substitution(&p, &centre, &half);
+        let text = exact_text(&moved, &names);
+        assert_eq!(ExactPoly::parse(&text, &names).unwrap(), moved, "{text}");
+        for phi in [[q(-1, 1), q(1, 2)], [q(1, 3), q(-1, 1)], [q(0, 1), q(0, 1)]] {
+            let theta: Vec<BigRational> = (0..2).map(|k| &centre[k] + &half[k] * &phi[k]).collect();
+            let want = Polynomial::value_of_text(
+                "(47.9800016099 - t1)*(t1 - 47.98) + 1e-300*t2^2 - 3",
+                &names,
+                &theta,
+            )
+            .unwrap();
+            assert_eq!(
+                Polynomial::value_of_text(&text, &names, &phi).unwrap(),
+                want
+            );
+        }
+        assert_eq!(log2_magnitude(&q(1, 1)), Some(0));
+        assert!(
+            log2_magnitude(&decimal("1e-300").unwrap()).is_some_and(|e| (-998..=-995).contains(&e))
+        );
+        assert_eq!(log2_magnitude(&q(0, 1)), None);
     }
 
     /// The constraint the box [47.98, 47.9800016099] becomes, at the double nearest its lower

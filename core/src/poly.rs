@@ -166,6 +166,24 @@ impl<C: Coefficient> Polynomial<C> {
         p
     }
 
+    /// The polynomial with these terms (equal monomials summed, zeros dropped).
+    pub fn from_terms(nvars: usize, terms: impl IntoIterator<Item = (Monomial, C)>) -> Self {
+        let mut p = Polynomial::zero(nvars);
+        for (m, c) in terms {
+            debug_assert_eq!(m.len(), nvars);
+            p.add_term(m, c);
+        }
+        p
+    }
+
+    /// The same monomials with each coefficient mapped by `f` (zeros dropped).
+    pub fn map_coefficients<D: Coefficient>(&self, f: impl Fn(&C) -> D) -> Polynomial<D> {
+        Polynomial::from_terms(
+            self.nvars,
+            self.terms.iter().map(|(m, c)| (m.clone(), f(c))),
+        )
+    }
+
     /// `self^k`.
     pub fn pow(&self, k: u32) -> Self {
         let mut acc = Polynomial::constant(self.nvars, C::one());
