@@ -29,6 +29,7 @@ pub mod haar;
 pub mod lifted;
 pub mod memory;
 pub mod monomials;
+pub mod normalise;
 pub mod omega;
 pub mod problems;
 pub mod proof;
@@ -142,6 +143,13 @@ pub struct CertifyOptions {
 /// certifier builds: above it, a weight of degree 64 in two parameters (561) used to make it
 /// try to allocate terabytes.
 pub const MAX_BASIS_LEN: usize = 200;
+
+/// A grounded margin program estimated above this (module [`memory`]) is not the first
+/// thing tried when the concavity cells apply: they answer in seconds and megabytes (the
+/// ring of 3,000 took 128 s and 1.86 GB by the SDP, 4 s and 39 MB by the cells; K70's
+/// single clique asks for gigabytes). Below it (the ring of 300 and less) the SDP runs as
+/// before, with the cells beside it.
+pub const CELLS_FIRST_BYTES: u64 = 1 << 30;
 
 /// Default time budget of the hierarchy ([`CertifyOptions::escalation_seconds`]).
 pub const DEFAULT_ESCALATION_SECONDS: f64 = 60.0;
@@ -299,6 +307,10 @@ pub struct CertificateReport {
     /// The rungs the hierarchy tried after level 0 (empty when level 0 decided).
     pub hierarchy: Vec<escalation::RungReport>,
     pub tolerances: Tolerances,
+    /// How the data was normalised before the certificate (module [`normalise`]): every
+    /// bound and theta above is in the scenario's own units; the tolerances, `verification`,
+    /// `margin_verification` and `hierarchy` are the normalised data's. Null: as written.
+    pub normalisation: Option<normalise::NormalisationSummary>,
     pub notes: Vec<String>,
 }
 
@@ -610,6 +622,86 @@ pub fn certify_observed(
     options: &CertifyOptions,
     stage: &dyn Fn(&str),
 ) -> Result<CertificateReport, CertifyError> {
+    check_input(scenario, options)?;
+    let mut notes: Vec<String> = omega_in_bounds(scenario)?.into_iter().collect();
+    let normalised = normalise::Normalised::of(scenario).unwrap_or_else(|why| {
+        notes.push(format!(
+            "the data could not be normalised ({why}): the tolerances are absolute"
+        ));
+        None
+    });
+    match normalised {
+        None => certify_as_given(scenario, options, stage, notes),
+        Some(norm) => {
+            let scaled = 2f64.powi(norm.tolerance_exponent);
+            let relative = CertifyOptions {
+                certify_tol: options.certify_tol * scaled,
+                witness_tol: options.witness_tol * scaled,
+                ..options.clone()
+            };
+            let mut report = certify_as_given(&norm.scenario, &relative, stage, notes)?;
+            report.tolerances = Tolerances::of(options);
+            Ok(in_scenario_units(scenario, &norm, report))
+        }
+    }
+}
+
+/// The report of the normalised scenario in the scenario's own units (module
+/// [`normalise`]): bounds times 2^e (lower bounds rounded down), thetas mapped back, and the
+/// witness proven again on the scenario's texts at the point reported (else the answer is
+/// not a refutation).
+fn in_scenario_units(
+    scenario: &Scenario,
+    norm: &normalise::Normalised,
+    mut r: CertificateReport,
+) -> CertificateReport {
+    let lower = |v: Option<f64>| v.map(|x| norm.lower_bound(x));
+    r.lambda_lower_bound = lower(r.lambda_lower_bound);
+    r.lambda2_lower_bound = lower(r.lambda2_lower_bound);
+    r.c_star_verified = lower(r.c_star_verified);
+    r.c_star = r.c_star.map(|x| norm.value(x));
+    r.lambda_upper_bound = norm.value(r.lambda_upper_bound);
+    r.lambda2_upper_bound = r.lambda2_upper_bound.map(|x| norm.value(x));
+    r.gap = r.lambda_lower_bound.map(|lb| r.lambda_upper_bound - lb);
+    r.lambda_upper_theta = norm.to_theta(&r.lambda_upper_theta);
+    let summary = &norm.summary;
+    r.notes.push(format!(
+        "normalised data: weights divided by 2^{}, theta = c + h phi with c = {:?}, h = {:?} (phi in [-1, 1]^r), constraints divided by 2^{:?}; bounds and thetas are reported in the scenario's units, certify_tol and witness_tol applied to the normalised data times 2^{} (relative to the smallest weight's size)",
+        summary.weight_exponent, summary.theta_centre, summary.theta_half_width, summary.constraint_exponents, summary.tolerance_exponent
+    ));
+    if let Some(phi) = r.witness_theta.take() {
+        let candidate = sampling::Minimum {
+            theta: norm.to_theta_inward(&phi),
+            value: norm.value(r.witness_lambda.unwrap_or(0.0)),
+            evaluations: 0,
+        };
+        match proven_witness(scenario, candidate, &mut r.notes) {
+            Some(w) => {
+                r.witness_theta = Some(w.min.theta);
+                r.witness_lambda = Some(w.min.value);
+                r.witness_lambda_bound = Some(w.proof.lambda_bound);
+            }
+            None => {
+                r.witness_lambda = None;
+                r.witness_lambda_bound = None;
+                if r.verdict == Verdict::Refuted {
+                    r.verdict = Verdict::Inconclusive;
+                    r.certified = false;
+                }
+            }
+        }
+    }
+    r.normalisation = Some(summary.clone());
+    r
+}
+
+/// [`certify_observed`] on the data as it is (normalised or not), after the checks.
+fn certify_as_given(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    stage: &dyn Fn(&str),
+    mut notes: Vec<String>,
+) -> Result<CertificateReport, CertifyError> {
     let InputPlan {
         formulation,
         d_p,
@@ -620,7 +712,6 @@ pub fn certify_observed(
     let (n, r) = (scenario.n_agents(), scenario.n_params());
     let dense_gram = (n - 1) * basis_len;
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    let mut notes: Vec<String> = omega_in_bounds(scenario)?.into_iter().collect();
     let top_from_p = lhat_deg + 2 * d_p;
     let top_from_r = constraints
         .iter()
@@ -654,6 +745,25 @@ pub fn certify_observed(
         .unwrap_or_else(|| default_ground_node(scenario));
     let grounded = formulation == Formulation::Structured
         && options.structured_margin == StructuredMargin::Grounded;
+    if grounded && options.lambda2_cells {
+        let lg = reduced_laplacian(scenario, BasisKind::Grounded { node: ground });
+        let need = memory::estimated_bytes(&grounded_level0_dims(&lg, scenario, options, d_r));
+        if need > CELLS_FIRST_BYTES {
+            match cells_first(scenario, options, stage, &notes) {
+                Ok(mut report) => {
+                    report.notes.push(format!(
+                        "the grounded margin SDP would need about {} (estimate, module memory): lambda_2 by concavity answered first, no SDP",
+                        memory::human(need)
+                    ));
+                    return Ok(report);
+                }
+                Err(why) => notes.push(format!(
+                    "the grounded margin SDP, estimated at {}, runs: {why}",
+                    memory::human(need)
+                )),
+            }
+        }
+    }
 
     // ---- Sampling first: the hierarchy below runs only when no witness exists.
     let t_sample = Instant::now();
@@ -869,6 +979,7 @@ pub fn certify_observed(
         margin_verification: margin_report.and_then(|g| g.ver.clone()),
         hierarchy,
         tolerances: Tolerances::of(options),
+        normalisation: None,
         notes,
     })
 }
@@ -1000,6 +1111,7 @@ fn cells_report(
         margin_verification: None,
         hierarchy: Vec::new(),
         tolerances: Tolerances::of(options),
+        normalisation: None,
         notes,
     }
 }
@@ -1088,13 +1200,8 @@ fn solve_level0(
     let lhat_main = reduced_laplacian(scenario, kind);
     // Refused before it is built when its cliques alone are too large (building the
     // 401-agent ring with 400 chords took 1.7 GB and 6 s before the estimate could refuse).
-    let l = monomials::power_vector(
-        scenario.n_params(),
-        problems::margin_half_degree(&lhat_main, constraints, d_r),
-    )
-    .len();
     memory::check(
-        &memory::margin_dims(&lhat_main, l, options.sparsity),
+        &grounded_level0_dims(&lhat_main, scenario, options, d_r),
         memory::available_bytes(),
         memory::Advice::Structured,
     )
@@ -1122,6 +1229,19 @@ fn solve_level0(
         ),
         margin_symbol: "lambda_min(L_g)",
     })
+}
+
+/// The PSD blocks of level 0's grounded margin program on `lg`, before it is built
+/// ([`memory::margin_dims`]).
+fn grounded_level0_dims(
+    lg: &SymMatPoly,
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    d_r: u32,
+) -> Vec<usize> {
+    let d_h = problems::margin_half_degree(lg, &scenario.constraints, d_r);
+    let l = monomials::power_vector(scenario.n_params(), d_h).len();
+    memory::margin_dims(lg, l, options.sparsity)
 }
 
 /// [`solve_built`] for a margin program, verified with [`verify_margin`].

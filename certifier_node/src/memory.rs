@@ -115,7 +115,8 @@ pub fn margin_dims(
     }
 }
 
-fn human(bytes: u64) -> String {
+/// `bytes` as GiB (from 1 GiB) or MiB, for messages.
+pub fn human(bytes: u64) -> String {
     let gib = bytes as f64 / (1u64 << 30) as f64;
     if gib >= 1.0 {
         format!("{gib:.1} GiB")

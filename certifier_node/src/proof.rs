@@ -120,11 +120,20 @@ fn negative_quadratic_form(s: &Scenario, weights: &[BigRational]) -> Result<f64,
             "{n} agents: above {MAX_PROOF_AGENTS}, the exact check of the witness's eigenvalue is not run"
         ));
     }
+    // The eigenvectors do not change when every weight is divided by the same power of two:
+    // weights of 1e300 (or 1e-300) are brought near 1 first, so that the Laplacian's sums
+    // neither overflow nor lose digits to subnormal numbers.
+    let top = weights
+        .iter()
+        .filter_map(exact::log2_magnitude)
+        .max()
+        .unwrap_or(0);
+    let unit = exact::power_of_two(-top);
     let rounded: Vec<(usize, usize, f64)> = s
         .edges
         .iter()
         .zip(weights)
-        .map(|(e, w)| (e.i, e.j, exact::down(w)))
+        .map(|(e, w)| (e.i, e.j, exact::down(&(w * &unit))))
         .collect();
     let eig = nalgebra::SymmetricEigen::new(laplacian(n, rounded));
     let mut order: Vec<usize> = (0..n).collect();

@@ -1,7 +1,9 @@
 //! The memory guard (module `memory`) on cases built in code, without solving anything: a
 //! perturbed complete graph K70 and a 401-agent ring with 400 chords under the structured
 //! formulation are refused before their programs are built, and the refusal never suggests
-//! the formulation already in use.
+//! the formulation already in use; where the concavity cells apply they answer first.
+
+mod common;
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -134,23 +136,45 @@ fn ring401_with_400_chords_is_refused_from_its_cliques() {
     assert_structured_refusal(&err);
 }
 
-/// The same refusal through `certify` on a K70 scenario (agents on a 3 x 3 x 3 spaced grid
-/// with r_s = 20, so every pair may be an edge): bad input before any SDP is built, whatever
-/// memory this machine has (the clique alone needs 22 GiB; skipped above 28 GiB free).
+/// The same refusal through `certify` on a K70 scenario with `--no-cells`: bad input before any SDP
+/// is built, whatever memory this machine has (the clique alone needs 22 GiB; skipped above
+/// 28 GiB free).
 #[test]
 fn certify_refuses_a_k70_scenario_under_structured() {
     if memory::available_bytes().is_none_or(|b| b > 28 << 30) {
         eprintln!("skipped: more than 28 GiB available, the guard would let it run");
         return;
     }
-    let n = 70;
+    let s = complete_scenario(70, |e| format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2));
+    // Without the cells (which answer K70 first, test below) the SDP is all there is.
+    let options = CertifyOptions {
+        formulation: Formulation::Structured,
+        lambda2_cells: false,
+        ..CertifyOptions::default()
+    };
+    match certify(&s, &options) {
+        Err(CertifyError::BadInput { field, reason }) => {
+            assert_eq!(field, "scenario");
+            assert_structured_refusal(&reason);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// A complete graph in R^n: agents at 5.62 e_k, every pair 7.95 apart (within r_s = 8), each
+/// edge weighted `weight(e)`, two parameters on the unit disc.
+fn complete_scenario(n: usize, weight: impl Fn(usize) -> String) -> Scenario {
     let mut t = String::new();
-    t.push_str("name = \"k70\"\n[model]\ndimension = 3\nr_a = 0.75\nr_s = 20.0\nr_z = 2.5\n");
+    writeln!(
+        t,
+        "name = \"k{n}\"\n[model]\ndimension = {n}\nr_a = 0.75\nr_s = 8.0\nr_z = 2.5"
+    )
+    .unwrap();
     t.push_str("r_c = 0.9375\nd_s = 1.875\nepsilon = 0.1\n[uncertainty]\n");
     t.push_str("parameters = [\"t1\", \"t2\"]\nconstraints = [\"1 - t1^2 - t2^2\"]\n");
-    t.push_str("bounds = [[-1.0, 1.0], [-1.0, 1.0]]\ntheta = [0.0, 0.0]\n[graph]\nedges = [\n");
+    t.push_str("bounds = [[-1.0, 1.0], [-1.0, 1.0]]\n[graph]\nedges = [\n");
     for (e, (i, j)) in complete(n).into_iter().enumerate() {
-        let w = format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2);
+        let w = weight(e);
         writeln!(
             t,
             "  {{ between = [{}, {}], weight = \"{w}\" }},",
@@ -161,26 +185,55 @@ fn certify_refuses_a_k70_scenario_under_structured() {
     }
     let path: Vec<String> = (1..n).map(|k| format!("[{k}, {}]", k + 1)).collect();
     writeln!(t, "]\n[formation]\nedges = [{}]", path.join(", ")).unwrap();
-    for k in 0..n {
-        let p = [k % 5, (k / 5) % 5, k / 25].map(|c| c as f64 * 3.0);
-        let p = format!("[{}, {}, {}]", p[0], p[1], p[2]);
-        writeln!(
-            t,
-            "[[agents]]\nposition = {p}\nvelocity = [0.0, 0.0, 0.0]\noffset = {p}"
-        )
-        .unwrap();
-    }
+    t.push_str(&common::simplex_agents(n));
     t.push_str("[simulation]\ndt = 0.01\nt_final = 1.0\n");
-    let s = Scenario::from_toml_str(&t).unwrap();
-    let options = CertifyOptions {
-        formulation: Formulation::Structured,
-        ..CertifyOptions::default()
+    Scenario::from_toml_str(&t).unwrap()
+}
+
+/// The estimate that decides whether the cells go first in the default mode
+/// (`CELLS_FIRST_BYTES`): the ring of 300 stays on its SDP (a few hundred MiB), the ring of
+/// 3,000 (1.86 GB by the SDP) and K70 (one clique of 69 nodes) do not. Nothing is solved.
+#[test]
+fn the_cells_go_first_exactly_where_the_sdp_is_estimated_above_a_gibibyte() {
+    use certifier_node::basis::{default_ground_node, reduced_laplacian, BasisKind};
+    use certifier_node::CELLS_FIRST_BYTES;
+    let estimate = |s: &Scenario, l: usize| {
+        let node = default_ground_node(s);
+        let lg = reduced_laplacian(s, BasisKind::Grounded { node });
+        memory::estimated_bytes(&memory::margin_dims(&lg, l, Sparsity::Cliques))
     };
-    match certify(&s, &options) {
-        Err(CertifyError::BadInput { field, reason }) => {
-            assert_eq!(field, "scenario");
-            assert_structured_refusal(&reason);
-        }
-        other => panic!("{other:?}"),
+    let ring = |n| {
+        let text = certifier_node::ring::ring_scenario_toml(n).unwrap();
+        Scenario::from_toml_str(&text).unwrap()
+    };
+    let (r300, r3000) = (estimate(&ring(300), 4), estimate(&ring(3000), 4));
+    assert!(r300 < CELLS_FIRST_BYTES, "{r300}");
+    assert!(r3000 > CELLS_FIRST_BYTES, "{r3000}");
+    let k70 = complete_scenario(70, |e| format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2));
+    assert!(estimate(&k70, 3) > 10 * CELLS_FIRST_BYTES);
+}
+
+/// K70 in the default mode and under `--formulation structured` (weights perturbed edge by
+/// edge): answered by the concavity cells, which never build the 22 GiB clique, saying why.
+#[test]
+fn k70_is_certified_by_the_cells_without_building_its_sdp() {
+    let perturbed = complete_scenario(70, |e| {
+        let a = 1.0 + 0.01 * ((e * 37) % 17) as f64;
+        let b = 0.05 + 0.01 * ((e * 11) % 13) as f64;
+        format!("{a} + {b}*t{} - 0.03*t{}", 1 + e % 2, 2 - e % 2)
+    });
+    for options in [
+        CertifyOptions::default(),
+        CertifyOptions {
+            formulation: Formulation::Structured,
+            ..CertifyOptions::default()
+        },
+    ] {
+        let r = certify(&perturbed, &options).unwrap();
+        assert_eq!(r.formulation, "cells", "{:?}", r.notes);
+        assert_eq!(r.verdict, certifier_node::Verdict::Certified);
+        assert!(r.lambda_lower_bound.is_some_and(|b| b > 0.0));
+        let why = r.notes.iter().find(|n| n.contains("would need about"));
+        assert!(why.is_some_and(|n| n.contains("GiB")), "{:?}", r.notes);
     }
 }

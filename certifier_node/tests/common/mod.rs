@@ -207,3 +207,25 @@ fn to_boundary(s: &Scenario, from: &[f64], to: &[f64]) -> Vec<f64> {
     }
     at(lo)
 }
+
+/// The `[[agents]]` tables of n agents at 5.62 e_k in R^n (offsets 5.06 e_k): every pair
+/// 7.95 apart, within r_s = 8 and beyond r_s - epsilon = 7.9, so exactly the listed pairs
+/// are edges and any graph on them is valid (the outside tester's layout).
+pub fn simplex_agents(n: usize) -> String {
+    let mut t = String::new();
+    for k in 0..n {
+        let unit = |a: f64| {
+            let v: Vec<String> = (0..n)
+                .map(|l| if l == k { a.to_string() } else { "0.0".into() })
+                .collect();
+            format!("[{}]", v.join(", "))
+        };
+        t.push_str(&format!(
+            "[[agents]]\nposition = {}\nvelocity = {}\noffset = {}\n",
+            unit(5.621498910433052),
+            unit(0.0),
+            unit(5.059349019389748)
+        ));
+    }
+    t
+}
