@@ -13,6 +13,10 @@
 //! never certifies. See `certifier_node/README.md` for the decisions (choice of M, where c I
 //! is subtracted, the structured form) and the meaning of every reported number.
 //!
+//! Before anything is built, [`normalise`] rewrites the data exactly (bounds onto [-1, 1]^r,
+//! weights by a power of two) so that the absolute tolerances below meet every scenario at
+//! the same scale; the report is mapped back to the scenario's units.
+//!
 //! Pipeline modules: [`basis`] (M and L_hat, eq. 5), [`monomials`] (phi(r, d), eq. 10),
 //! [`sos`] (SMR / Gram assembly with D(delta), eq. 10-11), [`problems`] (eq. 12 and the
 //! margin program), [`sdp`] (cone packing and the Clarabel call), [`verify`] (a-posteriori
