@@ -80,15 +80,20 @@ running() { kill -0 "$L" 2>/dev/null; }
 for _ in $(seq 1 600); do [[ -s "$OUT/netns.pid" ]] && break; running || break; sleep 0.05; done
 NS_PID="$(cat "$OUT/netns.pid" 2>/dev/null || echo)"
 NS="$(readlink "/proc/$NS_PID/ns/net" 2>/dev/null || echo none)"
-nodes() { # name pid, one a line, of the run's node processes (own namespaces with --hosts)
-  local p name id
-  for p in $(pgrep -x agent_node; pgrep -x world_node; pgrep -x certifier_node); do
-    local args; args="$( { tr '\0' ' ' <"/proc/$p/cmdline"; } 2>/dev/null)" || continue
-    [[ "$args" == *"$OUT"* || "$(readlink "/proc/$p/ns/net" 2>/dev/null)" == "$NS" ]] || continue
-    name="$(basename "${args%% *}")"
-    if [[ "$name" == agent_node ]]; then id="$(grep -o -- '--id [0-9]*' <<<"$args" | cut -d' ' -f2)"; name="agent_$id"; fi
-    [[ "$name" == world_node ]] && name=world
-    [[ "$name" == certifier_node ]] && name=certifier
+# Every process started under launch.sh, at any depth (the namespace wrappers of --isolated
+# and --hosts in between).
+descendants() { local c; for c in $(pgrep -P "$1"); do echo "$c"; descendants "$c"; done; }
+nodes() { # name pid, one a line, of the run's node processes
+  local p name args
+  for p in $(descendants "$L"); do
+    name="$(cat "/proc/$p/comm" 2>/dev/null)" || continue
+    case "$name" in
+      agent_node) args="$( { tr '\0' ' ' <"/proc/$p/cmdline"; } 2>/dev/null)" || continue
+                  name="agent_$(grep -o -- '--id [0-9]*' <<<"$args" | cut -d' ' -f2)" ;;
+      world_node) name=world ;;
+      certifier_node) name=certifier ;;
+      *) continue ;;
+    esac
     echo "$name $p"
   done
 }
@@ -162,7 +167,12 @@ while running; do
 done
 code=0; wait "$L" || code=$?
 wait  # the CONT and iptables helpers
-orphans="$(nodes | awk '{ print $2 }' | tr '\n' ' ')"
+# Orphans: node processes seen during the run (in the samples) still alive after launch.sh
+# ended (a left node is no longer under launch.sh, so descendants cannot find it).
+orphans=""
+for p in $(awk '{ print $3 }' "$LOG.samples" | sort -u); do
+  case "$(cat "/proc/$p/comm" 2>/dev/null)" in agent_node|world_node|certifier_node) orphans+="$p " ;; esac
+done
 
 equal=null
 if [[ "$MODE" == lockstep ]]; then

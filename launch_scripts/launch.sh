@@ -13,6 +13,7 @@
 #       [--timeout S] [--build] [--no-certifier] [--without-agent I]
 #       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
+#       [--rt-priority P [--pin]]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -30,6 +31,13 @@
 #                waits for the recorder before each step, so the recording misses nothing.
 #   --rclpy-agents  run launch_scripts/rclpy_agent.py (a plain rclpy node, the venv's Python)
 #                for every agent instead of agent_node: the Python peer of the benchmark.
+#   --rt-priority P  real time on a loaded machine: the world and the agents run every
+#                thread under SCHED_FIFO at priority P (1-99, needs root), before every
+#                normal process (a build, a logger); --mode realtime only (a lockstep team
+#                runs flat out and would starve the machine). The certifier and the
+#                recorder keep the normal policy.
+#   --pin        with --rt-priority: the world on the last CPU, the agents on the others
+#                (every node's `--cpus`).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --quiet      no progress on stderr (default: the world's latest progress line, steps, rate
 #                and ETA, redrawn in place on a terminal, else printed every 5 s).
@@ -69,6 +77,7 @@ netns_files_rm() { [[ -z "${OUT:-}" ]] || rm -f "$OUT/netns.pid" "$OUT/netns.dom
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
+RT_PRIORITY="" PIN=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -84,6 +93,8 @@ while [[ $# -gt 0 ]]; do
     --record) RECORD=1; shift ;;
     --quiet) QUIET=1; shift ;;
     --rclpy-agents) RCLPY_AGENTS=1; shift ;;
+    --rt-priority) [[ $# -ge 2 ]] || die "--rt-priority needs a priority (1-99)"; RT_PRIORITY="$2"; shift 2 ;;
+    --pin) PIN=1; shift ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --build) BUILD=1; shift ;;
     --no-build) shift ;;
@@ -111,6 +122,13 @@ done
 [[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
 [[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
 [[ -z "$IMPAIR" ]] || impair_parse "$IMPAIR"
+if [[ -n "$RT_PRIORITY" ]]; then
+  [[ "$RT_PRIORITY" =~ ^[0-9]+$ && "$RT_PRIORITY" -ge 1 && "$RT_PRIORITY" -le 99 ]] \
+    || die "--rt-priority: must be a SCHED_FIFO priority from 1 to 99, got '$RT_PRIORITY'"
+  [[ "$MODE" == realtime ]] || die "--rt-priority: is for --mode realtime: a lockstep team runs flat out and under SCHED_FIFO would starve every other process of the machine"
+  [[ $RCLPY_AGENTS -eq 0 ]] || die "--rt-priority: not for --rclpy-agents (the Python agents have no --rt-priority)"
+fi
+[[ $PIN -eq 0 || -n "$RT_PRIORITY" ]] || die "--pin needs --rt-priority"
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
 [[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
@@ -192,6 +210,15 @@ if [[ $RCLPY_AGENTS -eq 1 ]]; then
   AGENT=("$PYTHON" "$ROOT/launch_scripts/rclpy_agent.py" --design "$OUT/design.json")
 fi
 COMMON=(--mode "$MODE")
+# --rt-priority and --pin: each node's scheduling flags (formation_ros::sched).
+WORLD_SCHED=() AGENT_SCHED=()
+if [[ -n "$RT_PRIORITY" ]]; then
+  WORLD_SCHED=(--rt-priority "$RT_PRIORITY") AGENT_SCHED=(--rt-priority "$RT_PRIORITY")
+  CPUS=$(nproc)
+  if [[ $PIN -eq 1 && $CPUS -ge 2 ]]; then
+    WORLD_SCHED+=(--cpus "$((CPUS - 1))") AGENT_SCHED+=(--cpus "0-$((CPUS - 2))")
+  fi
+fi
 ALLOW_FLAG=()
 [[ $ALLOW -eq 1 ]] && ALLOW_FLAG=(--allow-uncertified)
 
@@ -370,11 +397,11 @@ GRACE=()
 [[ $RESPAWN -eq 1 ]] && GRACE=(--stall-grace "$MAX_RESTARTS")
 enclave world
 start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
-  "${GRACE[@]}" "${WORLD_EXTRA[@]}" "${ENCLAVE[@]}"
+  "${GRACE[@]}" "${WORLD_EXTRA[@]}" "${WORLD_SCHED[@]}" "${ENCLAVE[@]}"
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
   enclave "agent_$i"
-  start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${ENCLAVE[@]}"
+  start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${AGENT_SCHED[@]}" "${ENCLAVE[@]}"
 done
 PROCS=${#NAMES[@]}
 

@@ -75,3 +75,40 @@ kill -CONT $W
     let skipped = realtime["skipped_seconds"].as_f64().unwrap();
     assert!(skipped >= 2.5, "{realtime}");
 }
+
+/// `--rt-priority 10 --pin`: the world and every agent run under SCHED_FIFO, pinned (the
+/// world on the last CPU, the agents on the others), and the run meets its objectives as at
+/// the normal policy. Each node logs the policy and CPUs the kernel reports once they are
+/// applied (that the threads started later inherit them is formation_ros::sched's unit test).
+#[test]
+fn realtime_example2_under_fifo_and_pinning_meets_objectives() {
+    let out = out_dir("realtime_example2_fifo");
+    let args = ["--mode", "realtime", "--realtime-factor", "4", "--t-final", "20"];
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &[&args[..], &["--rt-priority", "10", "--pin"]].concat(),
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    assert_all_exit(&l, &[], 0);
+    assert_safe_and_connected(&l.json("summary.json"), &l.describe());
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (world_cpus, agent_cpus) = if cpus >= 2 {
+        (format!("[{}]", cpus - 1), format!("{:?}", (0..cpus - 1).collect::<Vec<_>>()))
+    } else {
+        ("[0]".to_string(), "[0]".to_string())
+    };
+    let world = l.log("world");
+    assert!(
+        world.contains(&format!("scheduling: SCHED_FIFO, priority 10, CPUs {world_cpus}")),
+        "{world}"
+    );
+    for i in 1..=6 {
+        let agent = l.log(&format!("agent_{i}"));
+        assert!(
+            agent.contains(&format!("scheduling: SCHED_FIFO, priority 10, CPUs {agent_cpus}")),
+            "agent {i}: {agent}"
+        );
+    }
+}

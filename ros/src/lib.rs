@@ -27,6 +27,7 @@ use formation_msgs::RosMessage;
 
 pub mod cli;
 pub mod log;
+pub mod sched;
 pub mod security;
 pub mod wire;
 use futures::StreamExt;

@@ -31,6 +31,7 @@ use clap::Parser;
 use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
 use formation_ros::cli::{self, BadInput};
+use formation_ros::sched::Scheduling;
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, Peers, RosError, RosNode, NAMESPACE};
 use tokio::sync::mpsc;
@@ -66,6 +67,8 @@ struct Args {
     /// it the ROS_SECURITY_* variables decide (formation_ros::security).
     #[arg(long)]
     enclave: Option<PathBuf>,
+    #[command(flatten)]
+    sched: Scheduling,
 }
 
 /// What reaches the agent's loop: an input of the node logic, or a stop signal. (Moving a
@@ -106,6 +109,8 @@ fn check(args: &Args) -> Result<(Scenario, usize, Security), BadInput> {
     }
     cli::positive("--idle-timeout", args.idle_timeout)?;
     cli::positive("--certificate-timeout", args.certificate_timeout)?;
+    // Before the runtime's threads exist, so that they inherit it (formation_ros::sched).
+    args.sched.apply(args.mode == Mode::Realtime)?;
     let name = format!("{NAMESPACE}/{}", ros::agent_node_name(args.id as usize));
     let security = cli::security(args.enclave.as_deref(), &name)?;
     Ok((scenario, args.id as usize - 1, security))

@@ -37,6 +37,7 @@ use formation_msgs::{
 };
 use formation_record::Progress;
 use formation_ros::cli::{self, BadInput};
+use formation_ros::sched::Scheduling;
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
 use ros2_client::Publisher;
@@ -66,6 +67,8 @@ pub struct RunArgs {
     /// it the ROS_SECURITY_* variables decide (formation_ros::security).
     #[arg(long)]
     enclave: Option<PathBuf>,
+    #[command(flatten)]
+    sched: Scheduling,
     /// Output folder for summary.json and trajectory.csv (created if needed).
     #[arg(long)]
     out: PathBuf,
@@ -220,6 +223,8 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resume>, Secur
     }
     // Before --out is created: a refused enclave leaves nothing behind.
     let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/world"))?;
+    // Before the runtime's threads exist, so that they inherit it (formation_ros::sched).
+    args.sched.apply(args.mode == Mode::Realtime)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| BadInput::new("--out", format!("{}: {e}", args.out.display())))?;
     let checkpoint = if args.resume {
