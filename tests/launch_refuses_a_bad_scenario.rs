@@ -67,25 +67,49 @@ fn rt_priority_in_lockstep_is_refused_before_starting_anything() {
     ensure_built();
     let dir = out_dir("launch_rt_lockstep");
     let out = Command::new(root().join("launch_scripts/launch.sh"))
-        .args(["--scenario", "scenarios/example2.toml", "--rt-priority", "20", "--out"])
+        .args([
+            "--scenario",
+            "scenarios/example2.toml",
+            "--rt-priority",
+            "20",
+            "--out",
+        ])
         .arg(&dir)
         .current_dir(root())
         .output()
         .expect("run launch.sh");
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--rt-priority: is for --mode realtime"), "{err}");
+    assert!(
+        err.contains("--rt-priority: is for --mode realtime"),
+        "{err}"
+    );
     assert!(!dir.join("logs/world.log").exists(), "half-started");
     let agent = Command::new(bin("agent_node"))
-        .args(["--scenario", "scenarios/example2.toml", "--id", "1", "--rt-priority", "20"])
+        .args([
+            "--scenario",
+            "scenarios/example2.toml",
+            "--id",
+            "1",
+            "--rt-priority",
+            "20",
+        ])
         .current_dir(root())
         .output()
         .expect("run agent_node");
     let err = String::from_utf8_lossy(&agent.stderr);
     assert_eq!(agent.status.code(), Some(2), "{err}");
-    assert!(err.contains("error: --rt-priority: is for --mode realtime"), "{err}");
+    assert!(
+        err.contains("error: --rt-priority: is for --mode realtime"),
+        "{err}"
+    );
     let bad = Command::new(root().join("launch_scripts/launch.sh"))
-        .args(["--scenario", "scenarios/example2.toml", "--mode", "realtime"])
+        .args([
+            "--scenario",
+            "scenarios/example2.toml",
+            "--mode",
+            "realtime",
+        ])
         .args(["--rt-priority", "100", "--out"])
         .arg(&dir)
         .current_dir(root())

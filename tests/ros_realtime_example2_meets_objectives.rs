@@ -83,7 +83,14 @@ kill -CONT $W
 #[test]
 fn realtime_example2_under_fifo_and_pinning_meets_objectives() {
     let out = out_dir("realtime_example2_fifo");
-    let args = ["--mode", "realtime", "--realtime-factor", "4", "--t-final", "20"];
+    let args = [
+        "--mode",
+        "realtime",
+        "--realtime-factor",
+        "4",
+        "--t-final",
+        "20",
+    ];
     let l = launch(
         "scenarios/example2.toml",
         &out,
@@ -95,19 +102,26 @@ fn realtime_example2_under_fifo_and_pinning_meets_objectives() {
     assert_safe_and_connected(&l.json("summary.json"), &l.describe());
     let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
     let (world_cpus, agent_cpus) = if cpus >= 2 {
-        (format!("[{}]", cpus - 1), format!("{:?}", (0..cpus - 1).collect::<Vec<_>>()))
+        (
+            format!("[{}]", cpus - 1),
+            format!("{:?}", (0..cpus - 1).collect::<Vec<_>>()),
+        )
     } else {
         ("[0]".to_string(), "[0]".to_string())
     };
     let world = l.log("world");
     assert!(
-        world.contains(&format!("scheduling: SCHED_FIFO, priority 10, CPUs {world_cpus}")),
+        world.contains(&format!(
+            "scheduling: SCHED_FIFO, priority 10, CPUs {world_cpus}"
+        )),
         "{world}"
     );
     for i in 1..=6 {
         let agent = l.log(&format!("agent_{i}"));
         assert!(
-            agent.contains(&format!("scheduling: SCHED_FIFO, priority 10, CPUs {agent_cpus}")),
+            agent.contains(&format!(
+                "scheduling: SCHED_FIFO, priority 10, CPUs {agent_cpus}"
+            )),
             "agent {i}: {agent}"
         );
     }

@@ -49,8 +49,15 @@ impl Scheduling {
         }
         if *self != Scheduling::default() {
             let (policy, cpus) = current();
-            let policy = if policy == libc::SCHED_FIFO { "SCHED_FIFO" } else { "not SCHED_FIFO" };
-            tracing::info!("scheduling: {policy}, priority {}, CPUs {cpus:?}", priority());
+            let policy = if policy == libc::SCHED_FIFO {
+                "SCHED_FIFO"
+            } else {
+                "not SCHED_FIFO"
+            };
+            tracing::info!(
+                "scheduling: {policy}, priority {}, CPUs {cpus:?}",
+                priority()
+            );
         }
         Ok(())
     }
@@ -82,7 +89,9 @@ fn check_priority(priority: i32) -> Result<(), String> {
     if FIFO_PRIORITIES.contains(&priority) {
         Ok(())
     } else {
-        Err(format!("must be a SCHED_FIFO priority from 1 to 99, got {priority}"))
+        Err(format!(
+            "must be a SCHED_FIFO priority from 1 to 99, got {priority}"
+        ))
     }
 }
 
@@ -109,7 +118,10 @@ pub fn parse_cpu_list(list: &str) -> Result<Vec<usize>, String> {
     cpus.sort_unstable();
     cpus.dedup();
     match cpus.iter().find(|&&c| c >= libc::CPU_SETSIZE as usize) {
-        Some(c) => Err(format!("CPU {c} is beyond the {} a CPU set holds", libc::CPU_SETSIZE)),
+        Some(c) => Err(format!(
+            "CPU {c} is beyond the {} a CPU set holds",
+            libc::CPU_SETSIZE
+        )),
         None => Ok(cpus),
     }
 }
@@ -162,7 +174,9 @@ mod tests {
         assert_eq!(parse_cpu_list("0-3,6"), Ok(vec![0, 1, 2, 3, 6]));
         assert_eq!(parse_cpu_list("2,0-1,1"), Ok(vec![0, 1, 2]));
         assert!(parse_cpu_list("3-1").unwrap_err().contains("3-1 is empty"));
-        assert!(parse_cpu_list("a").unwrap_err().contains("'a' is not a CPU number"));
+        assert!(parse_cpu_list("a")
+            .unwrap_err()
+            .contains("'a' is not a CPU number"));
         assert!(parse_cpu_list("").is_err());
         assert!(parse_cpu_list("100000").unwrap_err().contains("beyond"));
     }
@@ -192,7 +206,12 @@ mod tests {
             rt_priority: None,
             cpus: Some("0".into()),
         };
-        assert_eq!(std::thread::spawn(move || pinned.apply(false)).join().unwrap(), Ok(()));
+        assert_eq!(
+            std::thread::spawn(move || pinned.apply(false))
+                .join()
+                .unwrap(),
+            Ok(())
+        );
     }
 
     #[test]
@@ -201,9 +220,16 @@ mod tests {
             rt_priority: None,
             cpus: Some("1000".into()),
         };
-        let e = std::thread::spawn(move || bad.apply(true)).join().unwrap().unwrap_err();
+        let e = std::thread::spawn(move || bad.apply(true))
+            .join()
+            .unwrap()
+            .unwrap_err();
         assert_eq!(e.flag, "--cpus");
-        assert!(e.reason.contains("sched_setaffinity refused"), "{}", e.reason);
+        assert!(
+            e.reason.contains("sched_setaffinity refused"),
+            "{}",
+            e.reason
+        );
     }
 
     /// Applied in one thread, the settings hold in the threads it starts afterwards (as in
@@ -217,7 +243,9 @@ mod tests {
                 rt_priority: Some(1),
                 cpus: Some("0".into()),
             };
-            sched.apply(true).map(|()| std::thread::spawn(current).join().unwrap())
+            sched
+                .apply(true)
+                .map(|()| std::thread::spawn(current).join().unwrap())
         })
         .join()
         .unwrap();
@@ -227,6 +255,10 @@ mod tests {
         } else {
             assert_eq!(outcome.unwrap_err().flag, "--rt-priority");
         }
-        assert_eq!(current().0, libc::SCHED_OTHER, "the test's own thread is untouched");
+        assert_eq!(
+            current().0,
+            libc::SCHED_OTHER,
+            "the test's own thread is untouched"
+        );
     }
 }
