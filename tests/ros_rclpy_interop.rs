@@ -134,7 +134,13 @@ wait $L; echo $? >"$O/launch.rc"
         has("/formation/status", "formation_msgs/msg/RunStatus"),
         "{topics}"
     );
-    assert!(has("/clock", "rosgraph_msgs/msg/Clock"), "{topics}");
+    // One type on /clock: the world's Clock, and no node's reader of another type (what
+    // ros2-client's spinner would add in every node).
+    assert_eq!(
+        topics["/clock"],
+        serde_json::json!(["rosgraph_msgs/msg/Clock"]),
+        "{topics}"
+    );
 
     // /rosout carries the nodes' log lines: each line from a Rust node is in its log file.
     assert_eq!(
@@ -283,6 +289,18 @@ wait $L; echo $? >"$O/launch.rc"
     for (name, code) in procs["exit_codes"].as_object().unwrap() {
         assert!(code.is_i64(), "{name} has no exit code: {procs}");
     }
+
+    // A clean run: no node logged an error (what /rosout carries is in these files), the
+    // "Inconsistent topic update" of a topic with two types among them.
+    let logs = std::fs::read_dir(out.join("run/logs")).expect("run/logs");
+    let mut read = 0;
+    for entry in logs.map(|e| e.expect("run/logs entry").path()) {
+        let text = std::fs::read_to_string(&entry).unwrap_or_default();
+        let errors: Vec<&str> = text.lines().filter(|l| l.contains(" ERROR ")).collect();
+        assert!(errors.is_empty(), "{}: {errors:#?}", entry.display());
+        read += 1;
+    }
+    assert!(read >= 8, "only {read} node logs in run/logs");
 }
 
 #[test]

@@ -186,7 +186,7 @@ async fn forge_certificate(
     ros::publish(&publisher, cert).await?;
     let mut watch = Watch::new(timeout);
     while let Some(event) = watch
-        .next(&mut rx, || publisher.get_subscription_count(&node.node))
+        .next(&mut rx, || node.subscription_count(&publisher))
         .await
     {
         if let Seen::Status(s) = event {
@@ -227,7 +227,7 @@ async fn steer(
     let (mut seen, mut published) = (0u64, 0u64);
     let mut latest: Option<(u32, u64)> = None;
     while let Some(event) = watch
-        .next(&mut rx, || publisher.get_subscription_count(&node.node))
+        .next(&mut rx, || node.subscription_count(&publisher))
         .await
     {
         match event {

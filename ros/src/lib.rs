@@ -21,16 +21,20 @@
 //! | `markers` | reliable (never waits) | transient-local | RViz2 and Foxglove subscribe reliable by default (a best-effort writer would not match them); a late viewer gets the latest array; a full send window drops the array instead of slowing the run |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use formation_msgs::RosMessage;
 
 pub mod cli;
 pub mod log;
+pub mod matching;
 pub mod security;
 pub mod wire;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;
+use matching::MatchedReaders;
+use ros2_client::dds::rustdds::StatusEvented;
 use ros2_client::{
     Context, MessageInfo, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -159,10 +163,13 @@ impl Peers {
     }
 }
 
-/// A started ROS 2 node: the context and the node, with its spinner running on tokio.
+/// A started ROS 2 node: the context and the node, with its discovery task (the readers its
+/// writers matched, [`matching`]) running on tokio. No ros2-client `Spinner` runs: it would
+/// subscribe `/clock` with the wrong type ([`matching`] says why).
 pub struct RosNode {
     pub node: Node,
-    spinner: tokio::task::JoinHandle<()>,
+    matched: Arc<Mutex<MatchedReaders>>,
+    discovery: tokio::task::JoinHandle<()>,
     // Dropped last: the participant announces its departure.
     _context: Context,
 }
@@ -184,7 +191,7 @@ fn ros_err(what: &str, e: impl std::fmt::Debug) -> RosError {
 }
 
 impl RosNode {
-    /// Creates node `namespace/name` and spawns its spinner on the current tokio `LocalSet`
+    /// Creates node `namespace/name` and spawns its discovery task on the current tokio `LocalSet`
     /// (ros2-client's streams are not `Send`: every binary runs a current-thread runtime
     /// inside a `LocalSet`, see [`run_local`]).
     pub fn start(namespace: &str, name: &str) -> Result<RosNode, RosError> {
@@ -231,21 +238,26 @@ impl RosNode {
             .map_err(|e| ros_err("DDS participant", e))?;
         let context = Context::from_domain_participant(participant)
             .map_err(|e| ros_err("ROS 2 context", e))?;
-        let mut node = context
+        let node = context
             .new_node(node_name, Self::node_options())
             .map_err(|e| ros_err("ROS 2 node", e))?;
-        let spinner = node.spinner().map_err(|e| ros_err("node spinner", e))?;
         log::attach(&node);
-        let spinner = tokio::task::spawn_local(async move {
-            if let Err(e) = spinner.spin().await {
-                tracing::warn!("ROS 2 spinner stopped: {e:?}");
-            }
-        });
+        let matched = Arc::new(Mutex::new(MatchedReaders::default()));
+        let discovery = track_matches(&context, Arc::clone(&matched));
         Ok(RosNode {
             node,
-            spinner,
+            matched,
+            discovery,
             _context: context,
         })
+    }
+
+    /// How many remote readers `publisher` has matched and not lost (ros2-client's
+    /// `Publisher::get_subscription_count` needs its spinner).
+    pub fn subscription_count<M: Serialize>(&self, publisher: &Publisher<M>) -> usize {
+        self.matched
+            .lock()
+            .map_or(0, |table| table.count(publisher.guid()))
     }
 
     fn dds_topic<M: RosMessage>(
@@ -284,26 +296,39 @@ impl RosNode {
             .map_err(|e| ros_err(&format!("subscription {topic}"), e))
     }
 
-    /// Drops the node (which stops its spinner), waits for the spinner, then drops the
-    /// context, in that order, so that RustDDS can announce the departure cleanly.
+    /// Stops the discovery task, drops the node, then the context, in that order, so that
+    /// RustDDS can announce the departure cleanly.
     pub async fn shutdown(self) {
         let RosNode {
             node,
-            mut spinner,
+            discovery,
             _context,
+            ..
         } = self;
         log::detach();
-        // Dropping the node tells its spinner to stop.
+        discovery.abort();
+        let _ = discovery.await;
         drop(node);
-        if tokio::time::timeout(SPINNER_STOP, &mut spinner)
-            .await
-            .is_err()
-        {
-            spinner.abort();
-            let _ = spinner.await;
-        }
         drop(_context);
     }
+}
+
+/// Spawns the task that keeps `table` up to date from the participant's discovery events
+/// (it ends when aborted, or when the participant's event stream ends).
+fn track_matches(
+    context: &Context,
+    table: Arc<Mutex<MatchedReaders>>,
+) -> tokio::task::JoinHandle<()> {
+    let listener = context.domain_participant().status_listener();
+    tokio::task::spawn_local(async move {
+        let events = listener.as_async_status_stream();
+        futures::pin_mut!(events);
+        while let Some(event) = events.next().await {
+            if let Ok(mut table) = table.lock() {
+                table.apply(&event);
+            }
+        }
+    })
 }
 
 /// The DDS domain: `ROS_DOMAIN_ID` (0 to 232) when set, else 0.
@@ -461,9 +486,6 @@ pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
 
 /// The pause between two of [`publish`]'s attempts (each already waited for the window).
 const PUBLISH_RETRY: Duration = Duration::from_millis(10);
-
-/// How long [`RosNode::shutdown`] lets the spinner end on its own before aborting it.
-const SPINNER_STOP: Duration = Duration::from_secs(1);
 
 /// The topic table: every topic of the system declared once, with its message type (the
 /// ROS type name is the message type's own, [`RosMessage`]) and QoS, so that a publisher can

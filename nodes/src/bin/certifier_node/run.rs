@@ -252,7 +252,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     // for it when the certifier left at once on STATUS_REFUSED).
     if !run_finished {
         ros::linger(LINGER, || {
-            ros::stop_requested().is_none() && publisher.get_subscription_count(&node.node) > 0
+            ros::stop_requested().is_none() && node.subscription_count(&publisher) > 0
         })
         .await;
     }

@@ -90,10 +90,7 @@ async fn ping(rounds: u64, warmup: u64, timeout: Duration) -> Result<(), RosErro
     let echoes = node.subscription(&topics::bench_pong())?;
     let timed = time_rounds(&out, &echoes, rounds, warmup, timeout).await;
     if timed.is_ok() {
-        ros::linger(Duration::from_secs(2), || {
-            out.get_subscription_count(&node.node) > 0
-        })
-        .await;
+        ros::linger(Duration::from_secs(2), || node.subscription_count(&out) > 0).await;
     }
     drop((echoes, out));
     node.shutdown().await;

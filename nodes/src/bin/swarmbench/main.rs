@@ -395,12 +395,8 @@ impl Net {
             } => {
                 // Reliable samples still in flight (the last step) reach the other side.
                 ros::linger(Duration::from_secs(2), || {
-                    states
-                        .iter()
-                        .any(|p| p.get_subscription_count(&node.node) > 0)
-                        || inputs
-                            .iter()
-                            .any(|p| p.get_subscription_count(&node.node) > 0)
+                    states.iter().any(|p| node.subscription_count(p) > 0)
+                        || inputs.iter().any(|p| node.subscription_count(p) > 0)
                 })
                 .await;
                 ros::stop_tasks(tasks).await;

@@ -111,8 +111,8 @@ pub struct RunArgs {
     /// Publish /formation/graph every K steps.
     #[arg(long, default_value_t = 10)]
     graph_every: u64,
-    /// Publish /clock every K steps (every ros2-client node reads /clock, so each sample
-    /// costs one delivery per process; 10 gives 10 Hz of sim time at dt = 0.01).
+    /// Publish /clock every K steps (for ROS tools: no node of the system reads it; 10 gives
+    /// 10 Hz of sim time at dt = 0.01).
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
     /// Publish the live view /formation/markers (visualization_msgs/MarkerArray, frame
@@ -440,12 +440,12 @@ impl Io {
     /// crashed, or that left before the world met it, makes the world wait a whole limit;
     /// launch.sh sends SIGTERM once every agent it started has exited.)
     async fn linger(&self, limit: Duration) {
-        let node = &self.ros.node;
+        let ros = &self.ros;
         let seen = std::cell::RefCell::new(vec![false; self.neighbors.len()]);
         ros::linger(FINAL_STATUS_ARRIVAL, || {
             let mut seen = seen.borrow_mut();
             for (s, p) in seen.iter_mut().zip(&self.neighbors) {
-                *s |= p.get_subscription_count(node) > 0;
+                *s |= ros.subscription_count(p) > 0;
             }
             ros::stop_requested().is_none() && !seen.iter().all(|&s| s)
         })
@@ -453,10 +453,7 @@ impl Io {
 
         ros::linger(limit, || {
             ros::stop_requested().is_none()
-                && self
-                    .states
-                    .iter()
-                    .any(|p| p.get_subscription_count(node) > 0)
+                && self.states.iter().any(|p| ros.subscription_count(p) > 0)
         })
         .await;
     }
