@@ -26,6 +26,9 @@ RUNTIME_PKGS=(
   # Reading launch.sh --record's run.mcap (launch_scripts/read_mcap.py, the recording test).
   mcap==1.6.0
   mcap-ros2-support==0.6.0
+  # A second reader that shares no code with mcap's: rosbag2's layout (offered_qos_profiles)
+  # and rosbags-convert to a sqlite3 bag (the recording test).
+  rosbags==0.11.9
 )
 # The wheels under-declare what building an interface package needs; this set is enough.
 BUILD_PKGS=(

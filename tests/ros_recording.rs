@@ -8,6 +8,12 @@
 //! continued 2 s after the world has its certificate, still records everything: the world
 //! waited for it (without that gate the run ends while it is frozen and the file is empty).
 //! `world_node simulate --mcap` records the same states and commands.
+//!
+//! What `ros2 bag play` would offer, read with `rosbags` (which shares no code with the
+//! project nor with `mcap`): every channel carries its writers' `offered_qos_profiles`
+//! (latched topics transient-local, `/clock` best-effort volatile, `/rosout` with its 10 s
+//! lifespan), `rosbags-convert` keeps them in a sqlite3 bag's metadata.yaml, `/rosout` is
+//! recorded, and the in-process file's log times are a real epoch, not 1970.
 
 mod common;
 
@@ -50,14 +56,18 @@ fn a_recorded_lockstep_run_holds_every_sample_and_equals_simulate() {
     );
     let in_process = read_recording(&py, &sim, "simulate --mcap");
     assert_eq!(in_process["profile"], "ros2");
+    assert_playback_settings(&py, &out, &sim, &l.describe());
     for key in ["states", "commands"] {
         assert!(
             in_process[key] == rec[key],
             "simulate --mcap's {key} differ"
         );
     }
+    // Simulate has no certificate (it does not certify), no /rosout (no node runs) and no
+    // frames; every other topic is the recorder's, with the same schema.
+    let only_recorded = ["/formation/certificate", "/rosout", "/tf", "/tf_static"];
     for (topic, entry) in rec["topics"].as_object().expect("topics") {
-        if topic != "/formation/certificate" {
+        if !only_recorded.contains(&topic.as_str()) {
             assert_eq!(
                 in_process["topics"][topic]["schema"], entry["schema"],
                 "{topic}"
@@ -93,6 +103,106 @@ sleep 2; kill -CONT $P
     let rec = read_recording(&py, &r.out, &r.ctx);
     assert_counts(&rec, &r.ctx);
     assert_states_equal_the_trajectory(&rec, &r.out.join("trajectory.csv"));
+}
+
+/// `bag_qos.py PATH` (rosbags), parsed.
+fn bag_qos(py: &std::path::Path, path: &std::path::Path) -> Value {
+    let read = Command::new(py)
+        .arg(root().join("launch_scripts/bag_qos.py"))
+        .arg(path)
+        .output()
+        .expect("run bag_qos.py");
+    assert!(
+        read.status.success(),
+        "bag_qos.py {} failed:\n{}",
+        path.display(),
+        String::from_utf8_lossy(&read.stderr),
+    );
+    serde_json::from_slice(&read.stdout).expect("bag_qos.py prints JSON")
+}
+
+/// The profile `ros2 bag play` must offer for `topic`: what its writers offer.
+fn expected_qos(topic: &str) -> Value {
+    let (reliability, durability, lifespan) = match topic {
+        "/clock" => ("best_effort", "volatile", Value::Null),
+        "/rosout" => (
+            "reliable",
+            "transient_local",
+            Value::from(10_000_000_000u64),
+        ),
+        _ => ("reliable", "transient_local", Value::Null),
+    };
+    serde_json::json!([{
+        "history": "keep_last",
+        "depth": 1,
+        "reliability": reliability,
+        "durability": durability,
+        "lifespan_ns": lifespan,
+    }])
+}
+
+/// The recorder's `run.mcap` (in `out`) and simulate's (in `sim`) as rosbags reads them: every
+/// topic with the profile its writers offer, `/rosout` recorded, the same profiles after
+/// `rosbags-convert` to sqlite3, and simulate's log times in the present epoch.
+fn assert_playback_settings(
+    py: &std::path::Path,
+    out: &std::path::Path,
+    sim: &std::path::Path,
+    context: &str,
+) {
+    let recorded = bag_qos(py, &out.join("run.mcap"));
+    let topics = recorded["topics"].as_object().expect("topics");
+    for (topic, entry) in topics {
+        assert_eq!(entry["qos"], expected_qos(topic), "{topic}: {entry}");
+    }
+    let rosout = &recorded["topics"]["/rosout"];
+    assert_eq!(
+        rosout["type"], "rcl_interfaces/msg/Log",
+        "{recorded}\n{context}"
+    );
+    assert!(rosout["count"].as_u64() >= Some(1), "{rosout}\n{context}");
+
+    let bag = out.join("bag_sqlite3");
+    let _ = std::fs::remove_dir_all(&bag);
+    let convert = Command::new(py.with_file_name("rosbags-convert"))
+        .arg("--src")
+        .arg(out.join("run.mcap"))
+        .arg("--dst")
+        .arg(&bag)
+        .args(["--dst-storage", "sqlite3"])
+        .output()
+        .expect("run rosbags-convert");
+    assert!(
+        convert.status.success(),
+        "rosbags-convert: {}",
+        String::from_utf8_lossy(&convert.stderr)
+    );
+    let converted = bag_qos(py, &bag);
+    assert_eq!(converted["topics"], recorded["topics"]);
+    let metadata = std::fs::read_to_string(bag.join("metadata.yaml")).expect("metadata.yaml");
+    assert!(!metadata.contains("offered_qos_profiles: []"), "{metadata}");
+
+    let in_process = bag_qos(py, &sim.join("run.mcap"));
+    for (topic, entry) in in_process["topics"].as_object().expect("topics") {
+        assert_eq!(entry["qos"], recorded["topics"][topic]["qos"], "{topic}");
+    }
+    // 2020-01-01 to now: the recording's own start, plus the run's simulated 5 s.
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_nanos() as u64;
+    let start = in_process["start_ns"].as_u64().expect("start_ns");
+    assert!(
+        (1_577_836_800_000_000_000..now).contains(&start),
+        "simulate --mcap starts at {start} ns"
+    );
+    let end = in_process["end_ns"].as_u64().expect("end_ns");
+    // The run's own pace: 500 steps of 0.01 s (summed in floating point: to the microsecond).
+    assert!(
+        (end - start).abs_diff(5_000_000_000) < 1_000,
+        "simulate --mcap spans {} ns",
+        end - start
+    );
 }
 
 /// `read_mcap.py OUT/run.mcap`, parsed.

@@ -4,10 +4,16 @@
 //! header), so Foxglove, `ros2 bag info/play` and the Python readers (`mcap-ros2-support`,
 //! `rosbags`) read them.
 //!
+//! Each channel carries the QoS its writers offer ([`OfferedQos`]) as rosbag2's
+//! `offered_qos_profiles` metadata, so `ros2 bag play` republishes a latched topic
+//! transient-local (without it every topic replays volatile, and a late subscriber gets
+//! nothing).
+//!
 //! [`Recording`] is the file; [`StepTracker`] is the recorder node's bookkeeping of what it
 //! holds (the lockstep gate of `launch.sh --record`, see `tracker`). Nothing here links DDS:
 //! the recorder node (`nodes/src/bin/recorder_node`) feeds it what it receives.
 
+mod qos;
 mod tracker;
 
 use std::collections::BTreeMap;
@@ -18,6 +24,7 @@ use std::path::{Path, PathBuf};
 use formation_msgs::RosMessage;
 use serde::Serialize;
 
+pub use qos::OfferedQos;
 pub use tracker::{Progress, Sample, StepTracker};
 
 /// The CDR encapsulation header of a little-endian plain-CDR payload (RTPS 9.4.2.12), as
@@ -79,17 +86,25 @@ impl Recording {
     }
 
     /// The channel of `topic` carrying `M` (schema `pkg/msg/Name` with its complete ros2msg
-    /// definition; no `offered_qos_profiles` metadata, so `ros2 bag play` uses its defaults).
-    pub fn channel<M: RosMessage>(&mut self, topic: &str) -> Result<Channel, RecordError> {
+    /// definition), whose writers offer `qos` (the channel's `offered_qos_profiles`).
+    pub fn channel<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: &OfferedQos,
+    ) -> Result<Channel, RecordError> {
         let schema_name = format!("{}/msg/{}", M::PACKAGE, M::NAME);
         let schema = M::ros2msg_schema();
         let schema_id = self
             .writer
             .add_schema(&schema_name, "ros2msg", schema.as_bytes())
             .map_err(|e| file_error(&self.path, e))?;
+        let metadata = BTreeMap::from([(
+            qos::METADATA_KEY.to_string(),
+            OfferedQos::rosbag2_yaml(std::slice::from_ref(qos)),
+        )]);
         let id = self
             .writer
-            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+            .add_channel(schema_id, topic, "cdr", &metadata)
             .map_err(|e| file_error(&self.path, e))?;
         let index = usize::from(id);
         if self.topics.len() <= index {
@@ -208,10 +223,10 @@ mod tests {
         let path = dir.join("run.mcap");
         let mut rec = Recording::create(&path).unwrap();
         let a = rec
-            .channel::<AgentState>("/formation/agent_1/state")
+            .channel::<AgentState>("/formation/agent_1/state", &OfferedQos::LATCHED)
             .unwrap();
         let b = rec
-            .channel::<AgentState>("/formation/agent_2/state")
+            .channel::<AgentState>("/formation/agent_2/state", &OfferedQos::CLOCK)
             .unwrap();
         for k in 0..3 {
             rec.write(a, &state(k), 10 + k, 10 + k).unwrap();
@@ -237,6 +252,11 @@ mod tests {
             std::str::from_utf8(&schema.data).unwrap(),
             AgentState::ros2msg_schema()
         );
+        assert_eq!(
+            first.channel.metadata["offered_qos_profiles"],
+            OfferedQos::rosbag2_yaml(&[OfferedQos::LATCHED])
+        );
+        assert!(messages[3].channel.metadata["offered_qos_profiles"].contains("best_effort"));
         assert_eq!(&first.data[..4], &CDR_LE_HEADER);
         let (decoded, _) =
             cdr_encoding::from_bytes::<AgentState, byteorder::LittleEndian>(&first.data[4..])

@@ -20,6 +20,7 @@
 //! | `graph` | reliable | transient-local | edges and metrics every `--graph-every` steps, for tools |
 //! | `markers` | reliable (never waits) | transient-local | RViz2 and Foxglove subscribe reliable by default (a best-effort writer would not match them); a late viewer gets the latest array; a full send window drops the array instead of slowing the run |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
+//! | `/rosout` | reliable | transient-local | ros2-client's own (keep-last 1, a 10 s lifespan); read by the recorder |
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -494,13 +495,15 @@ pub mod topics {
     use std::fmt;
     use std::marker::PhantomData;
 
+    use formation_msgs::rcl_interfaces::Log;
     use formation_msgs::rosgraph_msgs::Clock;
     use formation_msgs::topic_names as names;
     use formation_msgs::visualization_msgs::MarkerArray;
     use formation_msgs::{
         AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
     };
-    use ros2_client::qos::History;
+    use formation_record::OfferedQos;
+    use ros2_client::qos::{Durability, History, Reliability};
     use ros2_client::QosProfile;
 
     use super::{agent_namespace, qos, NAMESPACE};
@@ -536,6 +539,22 @@ pub mod topics {
         pub fn read_deep(self, depth: usize) -> Topic<M> {
             let qos = self.qos.clone().history(History::KeepLast { depth });
             self.with_reader_qos(qos)
+        }
+
+        /// What the topic's writers offer, as a recording keeps it for `ros2 bag play`.
+        pub fn offered_qos(&self) -> OfferedQos {
+            let q = &self.qos;
+            OfferedQos {
+                reliable: matches!(q.reliability, Reliability::Reliable { .. }),
+                transient_local: q.durability == Durability::TransientLocal,
+                keep_last: match q.history {
+                    History::KeepLast { depth } => Some(depth),
+                    History::KeepAll => None,
+                },
+                deadline: q.deadline,
+                lifespan: q.lifespan,
+                liveliness_lease: q.liveliness_lease,
+            }
         }
     }
 
@@ -600,6 +619,13 @@ pub mod topics {
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
         Topic::new("/", names::CLOCK, qos::clock())
+    }
+
+    /// `/rosout`, where every node logs (ros2-client's writer, its QoS): recorded by the
+    /// recorder.
+    pub fn rosout() -> Topic<Log> {
+        let qos = QosProfile::from(&*ros2_client::builtin_topics::rosout::QOS);
+        Topic::new("/", "rosout", qos)
     }
 
     /// `/formation/recorder/progress`, published by the recorder (`recorder_node`): what it
@@ -705,6 +731,30 @@ mod tests {
             schema.contains("\nMSG: std_msgs/Header\n")
                 && schema.contains("\nMSG: builtin_interfaces/Time\n")
         );
+    }
+
+    /// What a recording says each topic's writers offer: the in-process recording
+    /// (`world_node::mcap`, no DDS) uses formation_record's constants, which must be the
+    /// table's.
+    #[test]
+    fn recorded_qos_is_the_table_s() {
+        use formation_record::OfferedQos;
+        for offered in [
+            topics::agent_state(2).offered_qos(),
+            topics::neighbor_set(2).offered_qos(),
+            topics::control_input(2).offered_qos(),
+            topics::certificate().offered_qos(),
+            topics::graph().offered_qos(),
+            topics::run_status().offered_qos(),
+            topics::markers().offered_qos(),
+        ] {
+            assert_eq!(offered, OfferedQos::LATCHED);
+        }
+        assert_eq!(topics::clock().offered_qos(), OfferedQos::CLOCK);
+        let rosout = topics::rosout().offered_qos();
+        assert_eq!(topics::rosout().to_string(), "/rosout");
+        assert!(rosout.reliable && rosout.transient_local);
+        assert_eq!(rosout.lifespan, Some(Duration::from_secs(10)));
     }
 
     #[test]

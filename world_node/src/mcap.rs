@@ -2,16 +2,21 @@
 //! distributed lockstep run carries (`formation_record`, the recorder node's format): per
 //! recorded step each agent's state, neighbour set and command, `/formation/graph`,
 //! `/formation/markers` and `/clock` every [`GRAPH_EVERY`] steps (the world node's defaults),
-//! the run status at the start and the end. Log and publish times are the simulated time: the file plays back at
-//! the run's own pace. There is no certificate in it (simulate does not certify).
+//! the run status at the start and the end. Log and publish times are the wall-clock time the
+//! recording began plus the simulated time: tools show the date of the run (not 1970), and the
+//! file plays back at the run's own pace; the messages' stamps and `/clock` carry the
+//! simulated time, as in a distributed run. Each channel offers the QoS of the world node's
+//! writers (`offered_qos_profiles`: latched topics replay transient-local). There is no
+//! certificate in it (simulate does not certify), and no `/rosout` (no node runs).
 
 use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::topic_names::{self as names, agent_namespace, NAMESPACE};
 use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RosMessage, RunStatus};
-use formation_record::{Channel, RecordCounts, Recording};
+use formation_record::{Channel, OfferedQos, RecordCounts, Recording};
 
 use crate::markers::{markers, MarkerScene};
 use crate::messages;
@@ -36,6 +41,8 @@ pub struct McapLog {
     formation: Vec<(usize, usize)>,
     within: Vec<usize>,
     last_status: Option<u8>,
+    /// Nanoseconds since the Unix epoch at simulated time 0 (the recording's start).
+    epoch: u64,
 }
 
 /// The file name in the run's output folder (as `launch.sh --record` names it).
@@ -61,10 +68,11 @@ impl McapLog {
         let states = per_agent::<AgentState>(&mut rec, n, names::STATE)?;
         let neighbors = per_agent::<NeighborSet>(&mut rec, n, names::NEIGHBORS)?;
         let commands = per_agent::<ControlInput>(&mut rec, n, names::CMD)?;
-        let graph = channel::<GraphState>(&mut rec, NAMESPACE, names::GRAPH)?;
-        let status = channel::<RunStatus>(&mut rec, NAMESPACE, names::STATUS)?;
-        let clock = channel::<Clock>(&mut rec, "/", names::CLOCK)?;
-        let markers = channel::<MarkerArray>(&mut rec, NAMESPACE, names::MARKERS)?;
+        let latched = OfferedQos::LATCHED;
+        let graph = channel::<GraphState>(&mut rec, NAMESPACE, names::GRAPH, &latched)?;
+        let status = channel::<RunStatus>(&mut rec, NAMESPACE, names::STATUS, &latched)?;
+        let clock = channel::<Clock>(&mut rec, "/", names::CLOCK, &OfferedQos::CLOCK)?;
+        let markers = channel::<MarkerArray>(&mut rec, NAMESPACE, names::MARKERS, &latched)?;
         Ok(McapLog {
             rec,
             states,
@@ -79,6 +87,9 @@ impl McapLog {
             formation: scenario.formation_edges.clone(),
             within: Vec::new(),
             last_status: None,
+            epoch: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)),
         })
     }
 
@@ -120,7 +131,10 @@ impl McapLog {
         message: &M,
         t: u64,
     ) -> Result<(), SimError> {
-        self.rec.write(channel, message, t, t).map_err(record_error)
+        let at = self.epoch.saturating_add(t);
+        self.rec
+            .write(channel, message, at, at)
+            .map_err(record_error)
     }
 
     /// Writes the summary section and closes the file.
@@ -129,13 +143,14 @@ impl McapLog {
     }
 }
 
-/// The channel of topic `namespace/name` carrying `M`.
+/// The channel of topic `namespace/name` carrying `M`, offered with `qos`.
 fn channel<M: RosMessage>(
     rec: &mut Recording,
     namespace: &str,
     name: &str,
+    qos: &OfferedQos,
 ) -> Result<Channel, SimError> {
-    rec.channel::<M>(&names::full(namespace, name))
+    rec.channel::<M>(&names::full(namespace, name), qos)
         .map_err(record_error)
 }
 
@@ -146,7 +161,7 @@ fn per_agent<M: RosMessage>(
     leaf: &str,
 ) -> Result<Vec<Channel>, SimError> {
     (1..=n)
-        .map(|id| channel::<M>(rec, &agent_namespace(id), leaf))
+        .map(|id| channel::<M>(rec, &agent_namespace(id), leaf, &OfferedQos::LATCHED))
         .collect()
 }
 

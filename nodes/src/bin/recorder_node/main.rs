@@ -3,10 +3,12 @@
 //!
 //! It subscribes like any other ROS tool to every topic of the run (from the topic table,
 //! `formation_ros::topics`: each agent's state, neighbour set and command, the certificate,
-//! the graph, the status, the markers, `/clock`), so it also records what another process (an rclpy tool)
-//! publishes there, and writes every sample into an MCAP file as `ros2 bag record -s mcap`
-//! would (`formation_record`): receive time as log time, the writer's source timestamp as
-//! publish time. After every sample that completes a step it publishes what it holds on
+//! the graph, the status, the markers, `/clock`, `/rosout`), so it also records what another
+//! process (an rclpy tool) publishes there, and writes every sample into an MCAP file as
+//! `ros2 bag record -s mcap` would (`formation_record`): receive time as log time, the writer's
+//! source timestamp as publish time, each channel with the QoS its writers offer (the topic
+//! table's) as `offered_qos_profiles`, so `ros2 bag play` replays latched topics
+//! transient-local. After every sample that completes a step it publishes what it holds on
 //! `/formation/recorder/progress`; a world started with `--record` waits for that before its
 //! next step (lockstep), so the recording misses nothing (`formation_record`'s tracker says
 //! why a start-up wait could not promise that). In real time the world does not wait: the
@@ -126,7 +128,7 @@ where
     F: Fn(&M) -> Option<Sample> + 'static,
 {
     let channel = rec
-        .channel::<M>(&topic.to_string())
+        .channel::<M>(&topic.to_string(), &topic.offered_qos())
         .map_err(|e| e.to_string())?;
     let sub = ros
         .subscription(&topic.read_deep(READER_DEPTH))
@@ -158,7 +160,7 @@ fn subscribe_all(
     n: usize,
     tx: &mpsc::UnboundedSender<Input>,
 ) -> Result<Vec<JoinHandle<()>>, String> {
-    let mut tasks = Vec::with_capacity(3 * n + 4);
+    let mut tasks = Vec::with_capacity(3 * n + 7);
     for agent in 0..n {
         let id = agent + 1;
         tasks.push(record(ros, rec, topics::agent_state(id), tx, move |m| {
@@ -195,6 +197,7 @@ fn subscribe_all(
     })?);
     tasks.push(record(ros, rec, topics::markers(), tx, |_| None)?);
     tasks.push(record(ros, rec, topics::clock(), tx, |_| None)?);
+    tasks.push(record(ros, rec, topics::rosout(), tx, |_| None)?);
     Ok(tasks)
 }
 
