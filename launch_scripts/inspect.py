@@ -79,6 +79,26 @@ def clock_qos():
     )
 
 
+def tf_qos(depth):
+    """/tf as tf2_ros's listener reads it: reliable, volatile (the world's /tf writer is
+    volatile, so a transient-local reader would not match it)."""
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+    )
+
+
+def echo_qos(topic, count):
+    """The reader QoS that matches the world's writer of `topic`."""
+    if topic == "/clock":
+        return clock_qos()
+    if topic == "/tf":
+        return tf_qos(max(100, count))
+    return latched_qos(depth=max(1, count))
+
+
 def message_class(type_name):
     """'formation_msgs/msg/AgentState' -> the Python class."""
     pkg, kind, name = type_name.split("/")
@@ -162,7 +182,7 @@ def cmd_echo(node, args):
         print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
         return 1
     cls = message_class(type_name)
-    qos = clock_qos() if args.topic == "/clock" else latched_qos(depth=max(1, args.count))
+    qos = echo_qos(args.topic, args.count)
     received = []
     node.create_subscription(cls, args.topic, lambda m: received.append(m), qos)
     while len(received) < args.count and time.monotonic() < deadline:

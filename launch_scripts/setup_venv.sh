@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Creates (or refreshes) a Python venv with the real ROS 2 Jazzy rclpy from the ros-jazzy-*
-# wheels, builds the formation_msgs interface package (../msg) for it with plain cmake and
-# installs it into the venv. Idempotent: a second run only rebuilds formation_msgs when the
-# .msg files changed.
+# wheels, builds the formation_msgs interface package (../msg) and tf2_msgs (no wheel of it
+# exists; ../msg/ros_interfaces/tf2_msgs) for it with plain cmake and installs them into the
+# venv. Idempotent: a second run only rebuilds them when their .msg files changed.
 #
 # Usage: launch_scripts/setup_venv.sh [VENV_DIR]      (default: .venv at the repository root)
 set -euo pipefail
@@ -23,6 +23,8 @@ RUNTIME_PKGS=(
   ros-jazzy-builtin-interfaces
   ros-jazzy-rosgraph-msgs
   ros-jazzy-visualization-msgs==5.3.6
+  # TransformStamped, which tf2_msgs/TFMessage (/tf) nests.
+  ros-jazzy-geometry-msgs==5.3.6
   # Reading launch.sh --record's run.mcap (launch_scripts/read_mcap.py, the recording test).
   mcap==1.6.0
   mcap-ros2-support==0.6.0
@@ -60,12 +62,19 @@ else
   log "wheels already installed"
 fi
 
-# Rebuild formation_msgs when its sources changed.
-HASH="$(cat "$ROOT/msg/package.xml" "$ROOT/msg/CMakeLists.txt" "$ROOT"/msg/msg/*.msg | sha256sum | cut -d' ' -f1)"
-STAMP_MSGS="$VENV/.formation_msgs_hash"
-if [[ ! -f "$STAMP_MSGS" ]] || [[ "$(cat "$STAMP_MSGS")" != "$HASH" ]] \
-   || ! "$VENV/bin/python" -c 'from formation_msgs.msg import AgentState' 2>/dev/null; then
-  log "building formation_msgs into the venv"
+# Builds the interface package in folder $1 (named $2) into the venv when its sources changed
+# or its Python module ($3, a `from ... import ...` line) does not import.
+build_interfaces() {
+  local SRC="$1" NAME="$2" PROBE="$3"
+  local HASH STAMP
+  HASH="$(cat "$SRC/package.xml" "$SRC/CMakeLists.txt" "$SRC"/msg/*.msg | sha256sum | cut -d' ' -f1)"
+  STAMP="$VENV/.${NAME}_hash"
+  if [[ -f "$STAMP" ]] && [[ "$(cat "$STAMP")" == "$HASH" ]] \
+     && "$VENV/bin/python" -c "$PROBE" 2>/dev/null; then
+    log "$NAME up to date"
+    return
+  fi
+  log "building $NAME into the venv"
   # The message wheels' exported CMake targets name the include directories of the machine
   # that built them (/opt/python/cp311-cp311/...), which do not exist here; point them at this
   # venv's Python and NumPy headers (only the CMake export files are touched).
@@ -76,24 +85,26 @@ if [[ ! -f "$STAMP_MSGS" ]] || [[ "$(cat "$STAMP_MSGS")" != "$HASH" ]] \
     | xargs -0 -r sed -i -E \
         -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#$NP_INC#g" \
         -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/include/python3\.[0-9]+#$PY_INC#g"
-  BUILD="$VENV/.build/formation_msgs"
+  local BUILD="$VENV/.build/$NAME"
   rm -rf "$BUILD"
   mkdir -p "$BUILD"
   (
     export PATH="$VENV/bin:$PATH"
-    cmake -S "$ROOT/msg" -B "$BUILD" -DCMAKE_PREFIX_PATH="$VENV" -DCMAKE_INSTALL_PREFIX="$VENV" \
+    cmake -S "$SRC" -B "$BUILD" -DCMAKE_PREFIX_PATH="$VENV" -DCMAKE_INSTALL_PREFIX="$VENV" \
       -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >"$BUILD.log" 2>&1 \
       && cmake --build "$BUILD" -j "$(nproc)" >>"$BUILD.log" 2>&1 \
       && cmake --install "$BUILD" >>"$BUILD.log" 2>&1
-  ) || { log "building formation_msgs failed; see $BUILD.log"; tail -n 30 "$BUILD.log" >&2; exit 1; }
-  printf '%s' "$HASH" >"$STAMP_MSGS"
-else
-  log "formation_msgs up to date"
-fi
+  ) || { log "building $NAME failed; see $BUILD.log"; tail -n 30 "$BUILD.log" >&2; exit 1; }
+  printf '%s' "$HASH" >"$STAMP"
+}
+
+build_interfaces "$ROOT/msg" formation_msgs 'from formation_msgs.msg import AgentState'
+build_interfaces "$ROOT/msg/ros_interfaces/tf2_msgs" tf2_msgs 'from tf2_msgs.msg import TFMessage'
 
 "$VENV/bin/python" -c '
 from formation_msgs.msg import AgentState, ControlInput, NeighborSet, Certificate, GraphState, RunStatus
+from tf2_msgs.msg import TFMessage
 import rclpy
-print("setup_venv: ok: rclpy and formation_msgs importable")
+print("setup_venv: ok: rclpy, formation_msgs and tf2_msgs importable")
 '
 log "done in $(( $(date +%s) - START )) s: $VENV"

@@ -42,6 +42,7 @@ const FOREIGN_PACKAGES: &[&str] = &[
     "visualization_msgs",
     "rosgraph_msgs",
     "rcl_interfaces",
+    "tf2_msgs",
 ];
 
 /// Types `src/lib.rs` writes by hand (with methods and derives of their own); still parsed.

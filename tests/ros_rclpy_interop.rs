@@ -5,6 +5,8 @@
 //!   /formation/certifier, and the topics with their formation_msgs/msg/... types;
 //! - rclpy decodes AgentState with the right values (equal to the world's trajectory row
 //!   of the same step) and the Certificate with the certifier's numbers;
+//! - rclpy decodes the world's frames: `/tf` (tf2_msgs/TFMessage) holds `world -> agent_I`
+//!   at the agents' positions of that step, `/tf_static` the identity `map -> world`;
 //! - a Certificate published by rclpy is received by the Rust world and agents: with no
 //!   certifier process, the run starts on it and completes; one whose scenario digest is
 //!   another file's (Example 3's) is ignored.
@@ -38,6 +40,8 @@ fn rclpy_sees_nodes_topics_and_decodes_messages() {
             "/formation/status",
             "/clock",
             "/formation/agent_6/cmd",
+            "/tf",
+            "/tf_static",
         ],
     );
     // A real-time run long enough to be inspected; stopped with SIGTERM afterwards.
@@ -55,6 +59,8 @@ R=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/certificate --json >"$O/cert.json" 2>"$O/cert.err"; echo $? >"$O/cert.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_3/neighbors --json >"$O/nbrs.json" 2>"$O/nbrs.err"; echo $? >"$O/nbrs.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/graph --json >"$O/graph.json" 2>"$O/graph.err"; echo $? >"$O/graph.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf -n 3 --json >"$O/tf.json" 2>"$O/tf.err"; echo $? >"$O/tf.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf_static --json >"$O/tf_static.json" 2>"$O/tf_static.err"; echo $? >"$O/tf_static.rc"
 wait $R; echo $? >"$O/rosout.rc"
 kill -TERM $L
 wait $L; echo $? >"$O/launch.rc"
@@ -283,6 +289,40 @@ wait $L; echo $? >"$O/launch.rc"
     );
     assert_eq!(g["connected"], true);
 
+    // /tf: every agent's frame at its position of that step (the markers' cadence),
+    // unrotated; /tf_static: map -> world.
+    assert!(has("/tf", "tf2_msgs/msg/TFMessage"), "{topics}");
+    assert!(has("/tf_static", "tf2_msgs/msg/TFMessage"), "{topics}");
+    assert_eq!(
+        read_code(&out.join("tf.rc")),
+        0,
+        "inspect.py echo /tf\n{ctx}"
+    );
+    let tf = read_json(&out.join("tf.json"));
+    let tf = tf["messages"].as_array().expect("messages");
+    assert_eq!(tf.len(), 3);
+    for m in tf {
+        assert_transforms_equal_the_states(&m["transforms"], &rows);
+    }
+    assert_eq!(
+        read_code(&out.join("tf_static.rc")),
+        0,
+        "inspect.py echo /tf_static\n{ctx}"
+    );
+    let fixed = &read_json(&out.join("tf_static.json"))["messages"][0]["transforms"];
+    assert_eq!(fixed.as_array().map(Vec::len), Some(1), "{fixed}");
+    assert_eq!(fixed[0]["header"]["frame_id"], "map");
+    assert_eq!(fixed[0]["child_frame_id"], "world");
+    assert_eq!(
+        numbers(&serde_json::json!([
+            fixed[0]["transform"]["translation"]["x"],
+            fixed[0]["transform"]["translation"]["y"],
+            fixed[0]["transform"]["translation"]["z"],
+            fixed[0]["transform"]["rotation"]["w"]
+        ])),
+        [0.0, 0.0, 0.0, 1.0]
+    );
+
     // SIGTERM to launch.sh stops everything cleanly: every process exited, none orphaned.
     assert_eq!(read_code(&out.join("launch.rc")), 143, "{ctx}");
     let procs = read_json(&out.join("run/processes.json"));
@@ -301,6 +341,31 @@ wait $L; echo $? >"$O/launch.rc"
         read += 1;
     }
     assert!(read >= 8, "only {read} node logs in run/logs");
+}
+
+/// One `/tf` message (rclpy's decoding, as JSON): `world -> agent_I` for I = 1..6, each at
+/// agent I's position in the trajectory row of the stamp's time, exactly, z = 0, unrotated.
+fn assert_transforms_equal_the_states(transforms: &Value, rows: &[Vec<f64>]) {
+    let transforms = transforms.as_array().expect("transforms");
+    assert_eq!(transforms.len(), 6, "{transforms:?}");
+    for (k, t) in transforms.iter().enumerate() {
+        let stamp = &t["header"]["stamp"];
+        let time = stamp["sec"].as_f64().unwrap() + stamp["nanosec"].as_f64().unwrap() * 1e-9;
+        let row = rows
+            .iter()
+            .find(|r| (r[0] - time).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("no trajectory row at t = {time}"));
+        assert_eq!(t["header"]["frame_id"], "world");
+        assert_eq!(t["child_frame_id"], format!("agent_{}", k + 1));
+        let v = &t["transform"]["translation"];
+        let q = &t["transform"]["rotation"];
+        let got = numbers(&serde_json::json!([v["x"], v["y"], v["z"]]));
+        // trajectory.csv: t, then per agent x (2), v (2), u (2).
+        let x = &row[1 + 6 * k..3 + 6 * k];
+        assert_eq!(got, [x[0], x[1], 0.0], "agent {} at t = {time}", k + 1);
+        let rotation = numbers(&serde_json::json!([q["x"], q["y"], q["z"], q["w"]]));
+        assert_eq!(rotation, [0.0, 0.0, 0.0, 1.0]);
+    }
 }
 
 #[test]

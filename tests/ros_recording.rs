@@ -11,8 +11,8 @@
 //!
 //! What `ros2 bag play` would offer, read with `rosbags` (which shares no code with the
 //! project nor with `mcap`): every channel carries its writers' `offered_qos_profiles`
-//! (latched topics transient-local, `/clock` best-effort volatile, `/rosout` with its 10 s
-//! lifespan), `rosbags-convert` keeps them in a sqlite3 bag's metadata.yaml, `/rosout` is
+//! (latched topics transient-local, `/clock` best-effort volatile, `/tf` reliable volatile
+//! with tf2's depth 100, `/rosout` with its 10 s lifespan), `rosbags-convert` keeps them in a sqlite3 bag's metadata.yaml, `/rosout` is
 //! recorded, and the in-process file's log times are a real epoch, not 1970.
 
 mod common;
@@ -123,18 +123,20 @@ fn bag_qos(py: &std::path::Path, path: &std::path::Path) -> Value {
 
 /// The profile `ros2 bag play` must offer for `topic`: what its writers offer.
 fn expected_qos(topic: &str) -> Value {
-    let (reliability, durability, lifespan) = match topic {
-        "/clock" => ("best_effort", "volatile", Value::Null),
+    let (reliability, durability, depth, lifespan) = match topic {
+        "/clock" => ("best_effort", "volatile", 1, Value::Null),
+        "/tf" => ("reliable", "volatile", 100, Value::Null),
         "/rosout" => (
             "reliable",
             "transient_local",
+            1,
             Value::from(10_000_000_000u64),
         ),
-        _ => ("reliable", "transient_local", Value::Null),
+        _ => ("reliable", "transient_local", 1, Value::Null),
     };
     serde_json::json!([{
         "history": "keep_last",
-        "depth": 1,
+        "depth": depth,
         "reliability": reliability,
         "durability": durability,
         "lifespan_ns": lifespan,
@@ -155,12 +157,18 @@ fn assert_playback_settings(
     for (topic, entry) in topics {
         assert_eq!(entry["qos"], expected_qos(topic), "{topic}: {entry}");
     }
-    let rosout = &recorded["topics"]["/rosout"];
-    assert_eq!(
-        rosout["type"], "rcl_interfaces/msg/Log",
-        "{recorded}\n{context}"
-    );
-    assert!(rosout["count"].as_u64() >= Some(1), "{rosout}\n{context}");
+    for (topic, ty) in [
+        ("/rosout", "rcl_interfaces/msg/Log"),
+        ("/tf", "tf2_msgs/msg/TFMessage"),
+        ("/tf_static", "tf2_msgs/msg/TFMessage"),
+    ] {
+        let entry = &recorded["topics"][topic];
+        assert_eq!(entry["type"], ty, "{recorded}\n{context}");
+        assert!(
+            entry["count"].as_u64() >= Some(1),
+            "{topic}: {entry}\n{context}"
+        );
+    }
 
     let bag = out.join("bag_sqlite3");
     let _ = std::fs::remove_dir_all(&bag);

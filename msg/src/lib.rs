@@ -265,6 +265,11 @@ pub mod visualization_msgs {
     include!(concat!(env!("OUT_DIR"), "/ros_visualization_msgs.rs"));
 }
 
+/// `tf2_msgs/msg/TFMessage` (generated): the transforms of `/tf` and `/tf_static`.
+pub mod tf2_msgs {
+    include!(concat!(env!("OUT_DIR"), "/ros_tf2_msgs.rs"));
+}
+
 /// `rcl_interfaces/msg/Log` (generated): the type of `/rosout`, which ros2-client publishes
 /// with its own struct of the same layout; here for its schema (recorders).
 pub mod rcl_interfaces {
@@ -331,6 +336,14 @@ mod tests {
             (
                 MsgType::of::<rcl_interfaces::Log>(),
                 <rcl_interfaces::Log as RosMessage>::FIELDS,
+            ),
+            (
+                MsgType::of::<tf2_msgs::TFMessage>(),
+                <tf2_msgs::TFMessage as RosMessage>::FIELDS,
+            ),
+            (
+                MsgType::of::<geometry_msgs::TransformStamped>(),
+                <geometry_msgs::TransformStamped as RosMessage>::FIELDS,
             ),
         ];
         for (t, fields) in cases {
@@ -436,7 +449,7 @@ mod tests {
                 count += 1;
             }
         }
-        assert_eq!(count, 15);
+        assert_eq!(count, 18);
     }
 
     /// Our schemas equal rosbag2's assembly done independently on the wheels' installed
@@ -460,6 +473,7 @@ mod tests {
                 rosgraph_msgs::Clock::ros2msg_schema(),
             ),
             ("rcl_interfaces/Log", rcl_interfaces::Log::ros2msg_schema()),
+            ("tf2_msgs/TFMessage", tf2_msgs::TFMessage::ros2msg_schema()),
             (
                 "visualization_msgs/MarkerArray",
                 visualization_msgs::MarkerArray::ros2msg_schema(),

@@ -20,6 +20,8 @@
 //! | `graph` | reliable | transient-local | edges and metrics every `--graph-every` steps, for tools |
 //! | `markers` | reliable (never waits) | transient-local | RViz2 and Foxglove subscribe reliable by default (a best-effort writer would not match them); a late viewer gets the latest array; a full send window drops the array instead of slowing the run |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
+//! | `/tf` | reliable (never waits), keep-last 100 | volatile | tf2's `DynamicBroadcasterQoS`; world -> agent_I every `--markers-every` steps |
+//! | `/tf_static` | reliable (never waits) | transient-local | tf2's `StaticBroadcasterQoS`: map -> world, once |
 //! | `/rosout` | reliable | transient-local | ros2-client's own (keep-last 1, a 10 s lifespan); read by the recorder |
 
 use std::sync::{Arc, Mutex};
@@ -82,6 +84,14 @@ pub mod qos {
         latched(1).reliability(Reliability::Reliable {
             when_full: WhenFull::Fail,
         })
+    }
+
+    /// `/tf`: reliable, volatile, keep-last 100 (tf2_ros's `DynamicBroadcasterQoS`), and a
+    /// full send window fails at once (a slow viewer never holds the world back).
+    pub fn tf() -> QosProfile {
+        markers()
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 100 })
     }
 
     /// Best-effort, volatile, keep-last 1 (the ROS clock convention).
@@ -497,6 +507,7 @@ pub mod topics {
 
     use formation_msgs::rcl_interfaces::Log;
     use formation_msgs::rosgraph_msgs::Clock;
+    use formation_msgs::tf2_msgs::TFMessage;
     use formation_msgs::topic_names as names;
     use formation_msgs::visualization_msgs::MarkerArray;
     use formation_msgs::{
@@ -614,6 +625,17 @@ pub mod topics {
     /// end: the live view (`world_node::markers`).
     pub fn markers() -> Topic<MarkerArray> {
         Topic::new(NAMESPACE, names::MARKERS, qos::markers())
+    }
+
+    /// `/tf`, published by the world with the markers: `world -> agent_I`.
+    pub fn tf() -> Topic<TFMessage> {
+        Topic::new("/", "tf", qos::tf())
+    }
+
+    /// `/tf_static`, published by the world once: `map -> world` (tf2's static QoS:
+    /// transient-local, keep-last 1, what [`qos::markers`] is).
+    pub fn tf_static() -> Topic<TFMessage> {
+        Topic::new("/", "tf_static", qos::markers())
     }
 
     /// `/clock` (sim time), published by the world.

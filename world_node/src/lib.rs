@@ -20,6 +20,7 @@ pub mod recorder;
 pub mod report;
 pub mod sim;
 pub mod sweep;
+pub mod tf;
 pub mod verlet;
 pub mod world;
 

@@ -3,7 +3,7 @@
 //!
 //! It subscribes like any other ROS tool to every topic of the run (from the topic table,
 //! `formation_ros::topics`: each agent's state, neighbour set and command, the certificate,
-//! the graph, the status, the markers, `/clock`, `/rosout`), so it also records what another
+//! the graph, the status, the markers, `/tf`, `/tf_static`, `/clock`, `/rosout`), so it also records what another
 //! process (an rclpy tool) publishes there, and writes every sample into an MCAP file as
 //! `ros2 bag record -s mcap` would (`formation_record`): receive time as log time, the writer's
 //! source timestamp as publish time, each channel with the QoS its writers offer (the topic
@@ -160,7 +160,7 @@ fn subscribe_all(
     n: usize,
     tx: &mpsc::UnboundedSender<Input>,
 ) -> Result<Vec<JoinHandle<()>>, String> {
-    let mut tasks = Vec::with_capacity(3 * n + 7);
+    let mut tasks = Vec::with_capacity(3 * n + 9);
     for agent in 0..n {
         let id = agent + 1;
         tasks.push(record(ros, rec, topics::agent_state(id), tx, move |m| {
@@ -196,6 +196,8 @@ fn subscribe_all(
         })
     })?);
     tasks.push(record(ros, rec, topics::markers(), tx, |_| None)?);
+    tasks.push(record(ros, rec, topics::tf(), tx, |_| None)?);
+    tasks.push(record(ros, rec, topics::tf_static(), tx, |_| None)?);
     tasks.push(record(ros, rec, topics::clock(), tx, |_| None)?);
     tasks.push(record(ros, rec, topics::rosout(), tx, |_| None)?);
     Ok(tasks)

@@ -2,9 +2,10 @@
 //!
 //! It owns the physics (the library's [`World`]: exact ZOH step, realised theta on the link
 //! weights, hysteresis), publishes every agent's state and neighbour set (the sensing/link
-//! layer), `/clock`, `/formation/graph` and the live view `/formation/markers`
-//! ([`world_node::markers`], every `--markers-every` steps and at the end; it only reads the
-//! world, so the run is unchanged), and collects every agent's command.
+//! layer), `/clock`, `/formation/graph` and the live view `/formation/markers` with the agents'
+//! frames on `/tf` and `/tf_static` ([`world_node::markers`], [`world_node::tf`], every
+//! `--markers-every` steps and at the end; they only read the world, so the run is
+//! unchanged), and collects every agent's command.
 //!
 //! - **lockstep** (default): publish step k; wait until every agent's command for step k has
 //!   arrived (timeout `--step-timeout`, `--startup-timeout` for step 0); integrate. The inputs
@@ -31,6 +32,7 @@ use std::time::{Duration, Instant};
 
 use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::rosgraph_msgs::Clock;
+use formation_msgs::tf2_msgs::TFMessage;
 use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{
     AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
@@ -50,6 +52,7 @@ use world_node::progress::{plain_line, LINE_SECONDS};
 use world_node::realtime::{self, brake, overdue, Lateness, Pace};
 use world_node::sim::{advance, summarize, write_atomically, write_summary, Recorder, StepError};
 use world_node::sim::{Overrides, OBJECTIVE_TOLERANCE};
+use world_node::tf;
 use world_node::{messages, RunSettings, World};
 
 /// How the world advances: lockstep waits for every agent's command of step k before
@@ -116,7 +119,8 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 10)]
     clock_every: u64,
     /// Publish the live view /formation/markers (visualization_msgs/MarkerArray, frame
-    /// `world`) every K steps and at the end (0: never).
+    /// `world`) and the agents' frames on /tf (world -> agent_I; map -> world on /tf_static)
+    /// every K steps and at the end (0: never).
     #[arg(long, default_value_t = DEFAULT_MARKERS_EVERY, allow_hyphen_values = true)]
     markers_every: u64,
     /// Also draw the sensing circles r_s in the markers.
@@ -264,6 +268,8 @@ struct Io {
     verdict: String,
     clock: Publisher<Clock>,
     markers: Publisher<MarkerArray>,
+    tf: Publisher<TFMessage>,
+    tf_static: Publisher<TFMessage>,
     cmd_subs: Vec<tokio::task::JoinHandle<()>>,
     rx: mpsc::UnboundedReceiver<Event>,
     /// Commands that arrived while the world still waited for the certificate (agents may
@@ -310,6 +316,8 @@ impl Io {
         let status = ros.publisher(&topics::run_status())?;
         let clock = ros.publisher(&topics::clock())?;
         let markers = ros.publisher(&topics::markers())?;
+        let tf = ros.publisher(&topics::tf())?;
+        let tf_static = ros.publisher(&topics::tf_static())?;
         tokio::task::spawn_local(async move {
             let code = ros::shutdown_signal().await;
             let _ = tx.send(Event::Signal(code));
@@ -325,6 +333,8 @@ impl Io {
             verdict: String::new(),
             clock,
             markers,
+            tf,
+            tf_static,
             cmd_subs,
             rx,
             backlog: std::collections::VecDeque::new(),
@@ -420,11 +430,13 @@ impl Io {
             status,
             clock,
             markers,
+            tf,
+            tf_static,
             ..
         } = self;
         // The endpoints go before the node (a `..` field would only go at the end of scope).
         drop((states, neighbors, graph, certificate));
-        drop((status, clock, markers));
+        drop((status, clock, markers, tf, tf_static));
         ros.shutdown().await;
     }
 
@@ -819,6 +831,8 @@ struct MarkerLog {
     attempts: u64,
     /// Not sent: the send window was full ([`ros::qos::markers`] never waits).
     dropped: u64,
+    /// `/tf` and `/tf_static` samples not sent (full send window; they never wait either).
+    tf_dropped: u64,
     seconds: f64,
     /// Of `seconds`, building the arrays (the rest is the publish, which may also run other
     /// tasks while it awaits).
@@ -834,6 +848,7 @@ impl MarkerLog {
             "every": every,
             "published": self.attempts - self.dropped,
             "dropped": self.dropped,
+            "tf_dropped": self.tf_dropped,
             "mean_microseconds": mean_us(self.seconds),
             "mean_build_microseconds": mean_us(self.build_seconds),
             "final_bytes": self.final_bytes,
@@ -1020,15 +1035,27 @@ impl<'a> Run<'a> {
         }
     }
 
-    /// The markers of the world now (the first of this incarnation clears the view); an
-    /// array the send window has no room for is dropped and counted, never waited for.
+    /// The markers of the world now (the first of this incarnation clears the view), and
+    /// the agents' frames on `/tf` (the first also `map -> world` on `/tf_static`); a sample
+    /// the send window has no room for is dropped and counted, never waited for.
     async fn publish_markers(&mut self) -> MarkerArray {
         let started = Instant::now();
         let log = &mut self.marker_log;
-        let array = markers(&self.world, &self.scene, log.attempts == 0);
+        let first = log.attempts == 0;
+        let array = markers(&self.world, &self.scene, first);
+        let frames = tf::agent_transforms(&self.world);
         log.build_seconds += started.elapsed().as_secs_f64();
         if self.io.markers.async_publish(array.clone()).await.is_err() {
             log.dropped += 1;
+        }
+        if first {
+            let fixed = tf::static_transforms();
+            if self.io.tf_static.async_publish(fixed).await.is_err() {
+                log.tf_dropped += 1;
+            }
+        }
+        if self.io.tf.async_publish(frames).await.is_err() {
+            log.tf_dropped += 1;
         }
         log.attempts += 1;
         log.seconds += started.elapsed().as_secs_f64();
