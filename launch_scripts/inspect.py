@@ -6,6 +6,8 @@ and the built formation_msgs), in the same network namespace as the system:
 
     .venv/bin/python launch_scripts/inspect.py list [--wait-for NODE ...] [--json]
     .venv/bin/python launch_scripts/inspect.py echo TOPIC [-n N] [--json]
+    .venv/bin/python launch_scripts/inspect.py info TOPIC [-v]
+    .venv/bin/python launch_scripts/inspect.py hz TOPIC [-w WINDOW] [--wall-time] [--prints N]
     .venv/bin/python launch_scripts/inspect.py first-samples TOPIC [--seconds S]
     .venv/bin/python launch_scripts/inspect.py publish-certificate [--refused] [--scenario NAME]
     .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
@@ -14,7 +16,11 @@ and the built formation_msgs), in the same network namespace as the system:
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
-the graph). `first-samples` joins a topic late (reliable, transient-local, keep-last 1) and
+the graph). `info` and `hz` print what `ros2 topic info [-v]` and `ros2 topic hz` print, in
+their layout (ros2cli is not in the wheels): the type and the publisher and subscription
+counts (-v: every endpoint with its node, GID and QoS), and once a second the average rate
+of the messages received (ROS time, or --wall-time) with min, max, std dev and window;
+`hz` ends after --prints reports (default: at --timeout). `first-samples` joins a topic late (reliable, transient-local, keep-last 1) and
 prints, as JSON, each sample's arrival (seconds after the first) and stamp for S seconds: a
 late joiner's first sample must be the newest. `publish-certificate` publishes a formation_msgs/Certificate from rclpy
 (reliable, transient-local, published once) and keeps it available until the world reports
@@ -196,6 +202,102 @@ def cmd_echo(node, args):
             print(json.dumps(m, indent=2))
     if len(plain) < args.count:
         print(f"only {len(plain)} of {args.count} messages within {args.timeout} s", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_info(node, args):
+    """`ros2 topic info [-v]`: the topic's type(s), then its publishers and subscriptions
+    (with -v each endpoint as rclpy describes it, blank lines between, as ros2cli prints)."""
+    deadline = time.monotonic() + args.timeout
+    types = None
+    while types is None:
+        types = dict(node.get_topic_names_and_types()).get(args.topic)
+        if types is None and time.monotonic() > deadline:
+            print(f"Unknown topic '{args.topic}'", file=sys.stderr)
+            return 1
+        if types is None:
+            spin_for(node, 0.1)
+    # Let the endpoint counts settle (discovery is incremental).
+    spin_for(node, args.settle)
+    end = "\n\n" if args.verbose else "\n"
+    print("Type: %s" % (types[0] if len(types) == 1 else types), end=end)
+    print("Publisher count: %d" % node.count_publishers(args.topic), end=end)
+    if args.verbose:
+        for endpoint in node.get_publishers_info_by_topic(args.topic):
+            print(endpoint, end=end)
+    print("Subscription count: %d" % node.count_subscribers(args.topic), end=end)
+    if args.verbose:
+        for endpoint in node.get_subscriptions_info_by_topic(args.topic):
+            print(endpoint, end=end)
+    return 0
+
+
+class RateWindow:
+    """`ros2 topic hz`'s statistics: the gaps between the last `size` arrivals (nanoseconds),
+    reported at most once a second of that clock."""
+
+    def __init__(self, size):
+        self.size = size
+        self.gaps = []
+        self.last = None
+        self.reported_at = None
+
+    def arrived(self, now_ns):
+        if now_ns == 0:  # ROS time not started (or reset): nothing to measure against
+            self.gaps, self.last = [], None
+            return
+        if self.last is None or now_ns < self.last:
+            self.gaps, self.last = [], now_ns
+            return
+        self.gaps.append(now_ns - self.last)
+        self.last = now_ns
+        if len(self.gaps) > self.size:
+            del self.gaps[0]
+
+    def report(self):
+        """The report line, or None while there is none due."""
+        if not self.gaps:
+            return None
+        if self.reported_at is None:
+            self.reported_at = self.last
+            return None
+        if self.last < self.reported_at + 1_000_000_000:
+            return None
+        self.reported_at = self.last
+        n = len(self.gaps)
+        mean = sum(self.gaps) / n
+        rate = 1e9 / mean if mean > 0 else 0.0
+        std_dev = math.sqrt(sum((g - mean) ** 2 for g in self.gaps) / n)
+        return "average rate: %.3f\n\tmin: %.3fs max: %.3fs std dev: %.5fs window: %s" % (
+            rate, min(self.gaps) * 1e-9, max(self.gaps) * 1e-9, std_dev * 1e-9, n)
+
+
+def cmd_hz(node, args):
+    """`ros2 topic hz`: a best-effort reader (the sensor-data QoS, which matches any writer);
+    each arrival is timed on ROS time (the node's clock) or, with --wall-time, the system
+    clock, and the rate is printed once a second."""
+    from rclpy.clock import Clock, ClockType
+    from rclpy.qos import qos_profile_sensor_data
+
+    deadline = time.monotonic() + args.timeout
+    type_name = topic_type(node, args.topic, deadline)
+    if type_name is None:
+        print(f"topic {args.topic} not found within {args.timeout} s", file=sys.stderr)
+        return 1
+    clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.wall_time else node.get_clock()
+    window = RateWindow(args.window)
+    node.create_subscription(message_class(type_name), args.topic,
+                             lambda _m: window.arrived(clock.now().nanoseconds), qos_profile_sensor_data)
+    printed = 0
+    while time.monotonic() < deadline and (args.prints is None or printed < args.prints):
+        rclpy.spin_once(node, timeout_sec=0.1)
+        line = window.report()
+        if line is not None:
+            print(line, flush=True)
+            printed += 1
+    if args.prints is not None and printed < args.prints:
+        print(f"only {printed} of {args.prints} reports within {args.timeout} s", file=sys.stderr)
         return 1
     return 0
 
@@ -444,6 +546,15 @@ def main():
     pe.add_argument("-n", "--count", type=int, default=1)
     pe.add_argument("--type", help="message type, e.g. formation_msgs/msg/AgentState (default: from the graph)")
     pe.add_argument("--json", action="store_true")
+    pn = sub.add_parser("info", help="ros2 topic info: type, publisher and subscription counts")
+    pn.add_argument("topic")
+    pn.add_argument("-v", "--verbose", action="store_true", help="every endpoint: node, GID, QoS")
+    pn.add_argument("--settle", type=float, default=1.0, help="seconds of discovery before counting (default 1)")
+    ph = sub.add_parser("hz", help="ros2 topic hz: the average rate of a topic, once a second")
+    ph.add_argument("topic")
+    ph.add_argument("-w", "--window", type=int, default=10000, help="messages in the window (default 10000)")
+    ph.add_argument("--wall-time", action="store_true", help="time arrivals on the system clock, not ROS time")
+    ph.add_argument("--prints", type=int, help="end after this many reports (default: run until --timeout)")
     pf = sub.add_parser("first-samples", help="join late and record what arrives first (arrival, stamp)")
     pf.add_argument("topic")
     pf.add_argument("--seconds", type=float, default=0.5, help="how long to record after the first sample")
@@ -470,6 +581,10 @@ def main():
         p.error("--timeout: must be a positive number")
     if args.command == "echo" and args.count < 1:
         p.error("-n/--count: must be at least 1")
+    if args.command == "hz" and args.window < 1:
+        p.error("-w/--window: must be at least 1")
+    if args.command == "hz" and args.prints is not None and args.prints < 1:
+        p.error("--prints: must be at least 1")
     if args.command == "steer" and not all(math.isfinite(x) for x in args.u):
         p.error("--u: expected finite numbers")
 
@@ -479,6 +594,8 @@ def main():
         code = {
             "list": cmd_list,
             "echo": cmd_echo,
+            "info": cmd_info,
+            "hz": cmd_hz,
             "first-samples": cmd_first_samples,
             "publish-certificate": cmd_publish_certificate,
             "inject-commands": cmd_inject_commands,

@@ -5,6 +5,8 @@
 //!   /formation/certifier, and the topics with their formation_msgs/msg/... types;
 //! - rclpy decodes AgentState with the right values (equal to the world's trajectory row
 //!   of the same step) and the Certificate with the certifier's numbers;
+//! - `inspect.py info [-v]` and `hz` print what `ros2 topic info [-v]` and `ros2 topic hz`
+//!   print, in their layout (the world's state writer, its QoS; about 100 Hz in this 1x run);
 //! - rclpy decodes the world's frames: `/tf` (tf2_msgs/TFMessage) holds `world -> agent_I`
 //!   at the agents' positions of that step, `/tf_static` the identity `map -> world`;
 //! - a Certificate published by rclpy is received by the Rust world and agents: with no
@@ -61,6 +63,9 @@ R=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/graph --json >"$O/graph.json" 2>"$O/graph.err"; echo $? >"$O/graph.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf -n 3 --json >"$O/tf.json" 2>"$O/tf.err"; echo $? >"$O/tf.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf_static --json >"$O/tf_static.json" 2>"$O/tf_static.err"; echo $? >"$O/tf_static.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 info /formation/agent_1/state >"$O/info.txt" 2>"$O/info.err"; echo $? >"$O/info.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 info -v /formation/agent_1/state >"$O/info_v.txt" 2>"$O/info_v.err"; echo $? >"$O/info_v.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 hz /formation/agent_1/state --prints 2 >"$O/hz.txt" 2>"$O/hz.err"; echo $? >"$O/hz.rc"
 wait $R; echo $? >"$O/rosout.rc"
 kill -TERM $L
 wait $L; echo $? >"$O/launch.rc"
@@ -323,6 +328,8 @@ wait $L; echo $? >"$O/launch.rc"
         [0.0, 0.0, 0.0, 1.0]
     );
 
+    assert_topic_info_and_hz(&out, &ctx);
+
     // SIGTERM to launch.sh stops everything cleanly: every process exited, none orphaned.
     assert_eq!(read_code(&out.join("launch.rc")), 143, "{ctx}");
     let procs = read_json(&out.join("run/processes.json"));
@@ -341,6 +348,78 @@ wait $L; echo $? >"$O/launch.rc"
         read += 1;
     }
     assert!(read >= 8, "only {read} node logs in run/logs");
+}
+
+/// `inspect.py info`, `info -v` and `hz` of agent 1's state in the layout of ros2cli's
+/// `ros2 topic info`, `ros2 topic info -v` and `ros2 topic hz` (Jazzy).
+fn assert_topic_info_and_hz(out: &std::path::Path, ctx: &str) {
+    let text = |name: &str| {
+        assert_eq!(
+            read_code(&out.join(format!("{name}.rc"))),
+            0,
+            "{name}\n{ctx}"
+        );
+        std::fs::read_to_string(out.join(format!("{name}.txt"))).expect("output")
+    };
+    let info = text("info");
+    let lines: Vec<&str> = info.lines().collect();
+    assert_eq!(lines.len(), 3, "{info}");
+    assert_eq!(lines[0], "Type: formation_msgs/msg/AgentState");
+    assert_eq!(lines[1], "Publisher count: 1");
+    let subscriptions: u32 = lines[2]
+        .strip_prefix("Subscription count: ")
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{info}"));
+    assert!(subscriptions >= 1, "{info}");
+
+    // -v: blank lines between the entries, then each endpoint as rclpy describes it.
+    let verbose = text("info_v");
+    let head = "Type: formation_msgs/msg/AgentState\n\nPublisher count: 1\n\n\
+                Node name: world\nNode namespace: /formation\n\
+                Topic type: formation_msgs/msg/AgentState\n";
+    assert!(verbose.starts_with(head), "{verbose}");
+    for line in [
+        "Endpoint type: PUBLISHER",
+        "  Reliability: RELIABLE",
+        "  Durability: TRANSIENT_LOCAL",
+        "Endpoint type: SUBSCRIPTION",
+    ] {
+        assert!(
+            verbose.contains(&format!("\n{line}\n")),
+            "{line}: {verbose}"
+        );
+    }
+    assert!(
+        verbose.contains(&format!("\n\nSubscription count: {subscriptions}\n\n")),
+        "{verbose}"
+    );
+
+    // hz: two reports, each `average rate: R` then `\tmin: ..s max: ..s std dev: ..s window: N`.
+    let hz = text("hz");
+    let lines: Vec<&str> = hz.lines().collect();
+    assert_eq!(lines.len(), 4, "{hz}");
+    for report in lines.chunks(2) {
+        let rate: f64 = report[0]
+            .strip_prefix("average rate: ")
+            .and_then(|r| r.parse().ok())
+            .unwrap_or_else(|| panic!("{hz}"));
+        // 100 states a second at 1x: the order of magnitude (not a speed target).
+        assert!((10.0..1000.0).contains(&rate), "{hz}");
+        let fields: Vec<&str> = report[1].split(' ').collect();
+        assert_eq!(fields[0], "\tmin:", "{hz}");
+        assert_eq!(
+            (fields[2], fields[4], fields[5], fields[7]),
+            ("max:", "std", "dev:", "window:"),
+            "{hz}"
+        );
+        for seconds in [fields[1], fields[3], fields[6]] {
+            let value = seconds
+                .strip_suffix('s')
+                .and_then(|v| v.parse::<f64>().ok());
+            assert!(value.is_some_and(|v| v >= 0.0), "{seconds}: {hz}");
+        }
+        assert!(fields[8].parse::<u32>().is_ok_and(|n| n > 0), "{hz}");
+    }
 }
 
 /// One `/tf` message (rclpy's decoding, as JSON): `world -> agent_I` for I = 1..6, each at
