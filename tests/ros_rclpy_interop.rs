@@ -5,6 +5,10 @@
 //!   /formation/certifier, and the topics with their formation_msgs/msg/... types;
 //! - rclpy decodes AgentState with the right values (equal to the world's trajectory row
 //!   of the same step) and the Certificate with the certifier's numbers;
+//! - `inspect.py info [-v]` and `hz` print what `ros2 topic info [-v]` and `ros2 topic hz`
+//!   print, in their layout (the world's state writer, its QoS; about 100 Hz in this 1x run);
+//! - rclpy decodes the world's frames: `/tf` (tf2_msgs/TFMessage) holds `world -> agent_I`
+//!   at the agents' positions of that step, `/tf_static` the identity `map -> world`;
 //! - a Certificate published by rclpy is received by the Rust world and agents: with no
 //!   certifier process, the run starts on it and completes; one whose scenario digest is
 //!   another file's (Example 3's) is ignored.
@@ -38,6 +42,8 @@ fn rclpy_sees_nodes_topics_and_decodes_messages() {
             "/formation/status",
             "/clock",
             "/formation/agent_6/cmd",
+            "/tf",
+            "/tf_static",
         ],
     );
     // A real-time run long enough to be inspected; stopped with SIGTERM afterwards.
@@ -55,6 +61,11 @@ R=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/certificate --json >"$O/cert.json" 2>"$O/cert.err"; echo $? >"$O/cert.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/agent_3/neighbors --json >"$O/nbrs.json" 2>"$O/nbrs.err"; echo $? >"$O/nbrs.rc"
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /formation/graph --json >"$O/graph.json" 2>"$O/graph.err"; echo $? >"$O/graph.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf -n 3 --json >"$O/tf.json" 2>"$O/tf.err"; echo $? >"$O/tf.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 echo /tf_static --json >"$O/tf_static.json" 2>"$O/tf_static.err"; echo $? >"$O/tf_static.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 info /formation/agent_1/state >"$O/info.txt" 2>"$O/info.err"; echo $? >"$O/info.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 info -v /formation/agent_1/state >"$O/info_v.txt" 2>"$O/info_v.err"; echo $? >"$O/info_v.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 hz /formation/agent_1/state --prints 2 >"$O/hz.txt" 2>"$O/hz.err"; echo $? >"$O/hz.rc"
 wait $R; echo $? >"$O/rosout.rc"
 kill -TERM $L
 wait $L; echo $? >"$O/launch.rc"
@@ -134,7 +145,13 @@ wait $L; echo $? >"$O/launch.rc"
         has("/formation/status", "formation_msgs/msg/RunStatus"),
         "{topics}"
     );
-    assert!(has("/clock", "rosgraph_msgs/msg/Clock"), "{topics}");
+    // One type on /clock: the world's Clock, and no node's reader of another type (what
+    // ros2-client's spinner would add in every node).
+    assert_eq!(
+        topics["/clock"],
+        serde_json::json!(["rosgraph_msgs/msg/Clock"]),
+        "{topics}"
+    );
 
     // /rosout carries the nodes' log lines: each line from a Rust node is in its log file.
     assert_eq!(
@@ -277,11 +294,156 @@ wait $L; echo $? >"$O/launch.rc"
     );
     assert_eq!(g["connected"], true);
 
+    // /tf: every agent's frame at its position of that step (the markers' cadence),
+    // unrotated; /tf_static: map -> world.
+    assert!(has("/tf", "tf2_msgs/msg/TFMessage"), "{topics}");
+    assert!(has("/tf_static", "tf2_msgs/msg/TFMessage"), "{topics}");
+    assert_eq!(
+        read_code(&out.join("tf.rc")),
+        0,
+        "inspect.py echo /tf\n{ctx}"
+    );
+    let tf = read_json(&out.join("tf.json"));
+    let tf = tf["messages"].as_array().expect("messages");
+    assert_eq!(tf.len(), 3);
+    for m in tf {
+        assert_transforms_equal_the_states(&m["transforms"], &rows);
+    }
+    assert_eq!(
+        read_code(&out.join("tf_static.rc")),
+        0,
+        "inspect.py echo /tf_static\n{ctx}"
+    );
+    let fixed = &read_json(&out.join("tf_static.json"))["messages"][0]["transforms"];
+    assert_eq!(fixed.as_array().map(Vec::len), Some(1), "{fixed}");
+    assert_eq!(fixed[0]["header"]["frame_id"], "map");
+    assert_eq!(fixed[0]["child_frame_id"], "world");
+    assert_eq!(
+        numbers(&serde_json::json!([
+            fixed[0]["transform"]["translation"]["x"],
+            fixed[0]["transform"]["translation"]["y"],
+            fixed[0]["transform"]["translation"]["z"],
+            fixed[0]["transform"]["rotation"]["w"]
+        ])),
+        [0.0, 0.0, 0.0, 1.0]
+    );
+
+    assert_topic_info_and_hz(&out, &ctx);
+
     // SIGTERM to launch.sh stops everything cleanly: every process exited, none orphaned.
     assert_eq!(read_code(&out.join("launch.rc")), 143, "{ctx}");
     let procs = read_json(&out.join("run/processes.json"));
     for (name, code) in procs["exit_codes"].as_object().unwrap() {
         assert!(code.is_i64(), "{name} has no exit code: {procs}");
+    }
+
+    // A clean run: no node logged an error (what /rosout carries is in these files), the
+    // "Inconsistent topic update" of a topic with two types among them.
+    let logs = std::fs::read_dir(out.join("run/logs")).expect("run/logs");
+    let mut read = 0;
+    for entry in logs.map(|e| e.expect("run/logs entry").path()) {
+        let text = std::fs::read_to_string(&entry).unwrap_or_default();
+        let errors: Vec<&str> = text.lines().filter(|l| l.contains(" ERROR ")).collect();
+        assert!(errors.is_empty(), "{}: {errors:#?}", entry.display());
+        read += 1;
+    }
+    assert!(read >= 8, "only {read} node logs in run/logs");
+}
+
+/// `inspect.py info`, `info -v` and `hz` of agent 1's state in the layout of ros2cli's
+/// `ros2 topic info`, `ros2 topic info -v` and `ros2 topic hz` (Jazzy).
+fn assert_topic_info_and_hz(out: &std::path::Path, ctx: &str) {
+    let text = |name: &str| {
+        assert_eq!(
+            read_code(&out.join(format!("{name}.rc"))),
+            0,
+            "{name}\n{ctx}"
+        );
+        std::fs::read_to_string(out.join(format!("{name}.txt"))).expect("output")
+    };
+    let info = text("info");
+    let lines: Vec<&str> = info.lines().collect();
+    assert_eq!(lines.len(), 3, "{info}");
+    assert_eq!(lines[0], "Type: formation_msgs/msg/AgentState");
+    assert_eq!(lines[1], "Publisher count: 1");
+    let subscriptions: u32 = lines[2]
+        .strip_prefix("Subscription count: ")
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{info}"));
+    assert!(subscriptions >= 1, "{info}");
+
+    // -v: blank lines between the entries, then each endpoint as rclpy describes it.
+    let verbose = text("info_v");
+    let head = "Type: formation_msgs/msg/AgentState\n\nPublisher count: 1\n\n\
+                Node name: world\nNode namespace: /formation\n\
+                Topic type: formation_msgs/msg/AgentState\n";
+    assert!(verbose.starts_with(head), "{verbose}");
+    for line in [
+        "Endpoint type: PUBLISHER",
+        "  Reliability: RELIABLE",
+        "  Durability: TRANSIENT_LOCAL",
+        "Endpoint type: SUBSCRIPTION",
+    ] {
+        assert!(
+            verbose.contains(&format!("\n{line}\n")),
+            "{line}: {verbose}"
+        );
+    }
+    assert!(
+        verbose.contains(&format!("\n\nSubscription count: {subscriptions}\n\n")),
+        "{verbose}"
+    );
+
+    // hz: two reports, each `average rate: R` then `\tmin: ..s max: ..s std dev: ..s window: N`.
+    let hz = text("hz");
+    let lines: Vec<&str> = hz.lines().collect();
+    assert_eq!(lines.len(), 4, "{hz}");
+    for report in lines.chunks(2) {
+        let rate: f64 = report[0]
+            .strip_prefix("average rate: ")
+            .and_then(|r| r.parse().ok())
+            .unwrap_or_else(|| panic!("{hz}"));
+        // 100 states a second at 1x: the order of magnitude (not a speed target).
+        assert!((10.0..1000.0).contains(&rate), "{hz}");
+        let fields: Vec<&str> = report[1].split(' ').collect();
+        assert_eq!(fields[0], "\tmin:", "{hz}");
+        assert_eq!(
+            (fields[2], fields[4], fields[5], fields[7]),
+            ("max:", "std", "dev:", "window:"),
+            "{hz}"
+        );
+        for seconds in [fields[1], fields[3], fields[6]] {
+            let value = seconds
+                .strip_suffix('s')
+                .and_then(|v| v.parse::<f64>().ok());
+            assert!(value.is_some_and(|v| v >= 0.0), "{seconds}: {hz}");
+        }
+        assert!(fields[8].parse::<u32>().is_ok_and(|n| n > 0), "{hz}");
+    }
+}
+
+/// One `/tf` message (rclpy's decoding, as JSON): `world -> agent_I` for I = 1..6, each at
+/// agent I's position in the trajectory row of the stamp's time, exactly, z = 0, unrotated.
+fn assert_transforms_equal_the_states(transforms: &Value, rows: &[Vec<f64>]) {
+    let transforms = transforms.as_array().expect("transforms");
+    assert_eq!(transforms.len(), 6, "{transforms:?}");
+    for (k, t) in transforms.iter().enumerate() {
+        let stamp = &t["header"]["stamp"];
+        let time = stamp["sec"].as_f64().unwrap() + stamp["nanosec"].as_f64().unwrap() * 1e-9;
+        let row = rows
+            .iter()
+            .find(|r| (r[0] - time).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("no trajectory row at t = {time}"));
+        assert_eq!(t["header"]["frame_id"], "world");
+        assert_eq!(t["child_frame_id"], format!("agent_{}", k + 1));
+        let v = &t["transform"]["translation"];
+        let q = &t["transform"]["rotation"];
+        let got = numbers(&serde_json::json!([v["x"], v["y"], v["z"]]));
+        // trajectory.csv: t, then per agent x (2), v (2), u (2).
+        let x = &row[1 + 6 * k..3 + 6 * k];
+        assert_eq!(got, [x[0], x[1], 0.0], "agent {} at t = {time}", k + 1);
+        let rotation = numbers(&serde_json::json!([q["x"], q["y"], q["z"], q["w"]]));
+        assert_eq!(rotation, [0.0, 0.0, 0.0, 1.0]);
     }
 }
 

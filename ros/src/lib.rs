@@ -20,18 +20,25 @@
 //! | `graph` | reliable | transient-local | edges and metrics every `--graph-every` steps, for tools |
 //! | `markers` | reliable (never waits) | transient-local | RViz2 and Foxglove subscribe reliable by default (a best-effort writer would not match them); a late viewer gets the latest array; a full send window drops the array instead of slowing the run |
 //! | `/clock` | best-effort | volatile | the ROS convention for sim time (rclcpp `ClockQoS`) |
+//! | `/tf` | reliable (never waits), keep-last 100 | volatile | tf2's `DynamicBroadcasterQoS`; world -> agent_I every `--markers-every` steps |
+//! | `/tf_static` | reliable (never waits) | transient-local | tf2's `StaticBroadcasterQoS`: map -> world, once |
+//! | `/rosout` | reliable | transient-local | ros2-client's own (keep-last 1, a 10 s lifespan); read by the recorder |
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use formation_msgs::RosMessage;
 
 pub mod cli;
 pub mod log;
+pub mod matching;
 pub mod sched;
 pub mod security;
 pub mod wire;
 use futures::StreamExt;
 pub use log::DEFAULT_LOG_FILTER;
+use matching::MatchedReaders;
+use ros2_client::dds::rustdds::StatusEvented;
 use ros2_client::{
     Context, MessageInfo, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -78,6 +85,14 @@ pub mod qos {
         latched(1).reliability(Reliability::Reliable {
             when_full: WhenFull::Fail,
         })
+    }
+
+    /// `/tf`: reliable, volatile, keep-last 100 (tf2_ros's `DynamicBroadcasterQoS`), and a
+    /// full send window fails at once (a slow viewer never holds the world back).
+    pub fn tf() -> QosProfile {
+        markers()
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 100 })
     }
 
     /// Best-effort, volatile, keep-last 1 (the ROS clock convention).
@@ -160,10 +175,13 @@ impl Peers {
     }
 }
 
-/// A started ROS 2 node: the context and the node, with its spinner running on tokio.
+/// A started ROS 2 node: the context and the node, with its discovery task (the readers its
+/// writers matched, [`matching`]) running on tokio. No ros2-client `Spinner` runs: it would
+/// subscribe `/clock` with the wrong type ([`matching`] says why).
 pub struct RosNode {
     pub node: Node,
-    spinner: tokio::task::JoinHandle<()>,
+    matched: Arc<Mutex<MatchedReaders>>,
+    discovery: tokio::task::JoinHandle<()>,
     // Dropped last: the participant announces its departure.
     _context: Context,
 }
@@ -185,7 +203,7 @@ fn ros_err(what: &str, e: impl std::fmt::Debug) -> RosError {
 }
 
 impl RosNode {
-    /// Creates node `namespace/name` and spawns its spinner on the current tokio `LocalSet`
+    /// Creates node `namespace/name` and spawns its discovery task on the current tokio `LocalSet`
     /// (ros2-client's streams are not `Send`: every binary runs a current-thread runtime
     /// inside a `LocalSet`, see [`run_local`]).
     pub fn start(namespace: &str, name: &str) -> Result<RosNode, RosError> {
@@ -232,21 +250,26 @@ impl RosNode {
             .map_err(|e| ros_err("DDS participant", e))?;
         let context = Context::from_domain_participant(participant)
             .map_err(|e| ros_err("ROS 2 context", e))?;
-        let mut node = context
+        let node = context
             .new_node(node_name, Self::node_options())
             .map_err(|e| ros_err("ROS 2 node", e))?;
-        let spinner = node.spinner().map_err(|e| ros_err("node spinner", e))?;
         log::attach(&node);
-        let spinner = tokio::task::spawn_local(async move {
-            if let Err(e) = spinner.spin().await {
-                tracing::warn!("ROS 2 spinner stopped: {e:?}");
-            }
-        });
+        let matched = Arc::new(Mutex::new(MatchedReaders::default()));
+        let discovery = track_matches(&context, Arc::clone(&matched));
         Ok(RosNode {
             node,
-            spinner,
+            matched,
+            discovery,
             _context: context,
         })
+    }
+
+    /// How many remote readers `publisher` has matched and not lost (ros2-client's
+    /// `Publisher::get_subscription_count` needs its spinner).
+    pub fn subscription_count<M: Serialize>(&self, publisher: &Publisher<M>) -> usize {
+        self.matched
+            .lock()
+            .map_or(0, |table| table.count(publisher.guid()))
     }
 
     fn dds_topic<M: RosMessage>(
@@ -285,26 +308,39 @@ impl RosNode {
             .map_err(|e| ros_err(&format!("subscription {topic}"), e))
     }
 
-    /// Drops the node (which stops its spinner), waits for the spinner, then drops the
-    /// context, in that order, so that RustDDS can announce the departure cleanly.
+    /// Stops the discovery task, drops the node, then the context, in that order, so that
+    /// RustDDS can announce the departure cleanly.
     pub async fn shutdown(self) {
         let RosNode {
             node,
-            mut spinner,
+            discovery,
             _context,
+            ..
         } = self;
         log::detach();
-        // Dropping the node tells its spinner to stop.
+        discovery.abort();
+        let _ = discovery.await;
         drop(node);
-        if tokio::time::timeout(SPINNER_STOP, &mut spinner)
-            .await
-            .is_err()
-        {
-            spinner.abort();
-            let _ = spinner.await;
-        }
         drop(_context);
     }
+}
+
+/// Spawns the task that keeps `table` up to date from the participant's discovery events
+/// (it ends when aborted, or when the participant's event stream ends).
+fn track_matches(
+    context: &Context,
+    table: Arc<Mutex<MatchedReaders>>,
+) -> tokio::task::JoinHandle<()> {
+    let listener = context.domain_participant().status_listener();
+    tokio::task::spawn_local(async move {
+        let events = listener.as_async_status_stream();
+        futures::pin_mut!(events);
+        while let Some(event) = events.next().await {
+            if let Ok(mut table) = table.lock() {
+                table.apply(&event);
+            }
+        }
+    })
 }
 
 /// The DDS domain: `ROS_DOMAIN_ID` (0 to 232) when set, else 0.
@@ -463,9 +499,6 @@ pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
 /// The pause between two of [`publish`]'s attempts (each already waited for the window).
 const PUBLISH_RETRY: Duration = Duration::from_millis(10);
 
-/// How long [`RosNode::shutdown`] lets the spinner end on its own before aborting it.
-const SPINNER_STOP: Duration = Duration::from_secs(1);
-
 /// The topic table: every topic of the system declared once, with its message type (the
 /// ROS type name is the message type's own, [`RosMessage`]) and QoS, so that a publisher can
 /// never be paired with the wrong type name or QoS.
@@ -473,13 +506,16 @@ pub mod topics {
     use std::fmt;
     use std::marker::PhantomData;
 
+    use formation_msgs::rcl_interfaces::Log;
     use formation_msgs::rosgraph_msgs::Clock;
+    use formation_msgs::tf2_msgs::TFMessage;
     use formation_msgs::topic_names as names;
     use formation_msgs::visualization_msgs::MarkerArray;
     use formation_msgs::{
         AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
     };
-    use ros2_client::qos::History;
+    use formation_record::OfferedQos;
+    use ros2_client::qos::{Durability, History, Reliability};
     use ros2_client::QosProfile;
 
     use super::{agent_namespace, qos, NAMESPACE};
@@ -515,6 +551,22 @@ pub mod topics {
         pub fn read_deep(self, depth: usize) -> Topic<M> {
             let qos = self.qos.clone().history(History::KeepLast { depth });
             self.with_reader_qos(qos)
+        }
+
+        /// What the topic's writers offer, as a recording keeps it for `ros2 bag play`.
+        pub fn offered_qos(&self) -> OfferedQos {
+            let q = &self.qos;
+            OfferedQos {
+                reliable: matches!(q.reliability, Reliability::Reliable { .. }),
+                transient_local: q.durability == Durability::TransientLocal,
+                keep_last: match q.history {
+                    History::KeepLast { depth } => Some(depth),
+                    History::KeepAll => None,
+                },
+                deadline: q.deadline,
+                lifespan: q.lifespan,
+                liveliness_lease: q.liveliness_lease,
+            }
         }
     }
 
@@ -576,9 +628,27 @@ pub mod topics {
         Topic::new(NAMESPACE, names::MARKERS, qos::markers())
     }
 
+    /// `/tf`, published by the world with the markers: `world -> agent_I`.
+    pub fn tf() -> Topic<TFMessage> {
+        Topic::new("/", "tf", qos::tf())
+    }
+
+    /// `/tf_static`, published by the world once: `map -> world` (tf2's static QoS:
+    /// transient-local, keep-last 1, what [`qos::markers`] is).
+    pub fn tf_static() -> Topic<TFMessage> {
+        Topic::new("/", "tf_static", qos::markers())
+    }
+
     /// `/clock` (sim time), published by the world.
     pub fn clock() -> Topic<Clock> {
         Topic::new("/", names::CLOCK, qos::clock())
+    }
+
+    /// `/rosout`, where every node logs (ros2-client's writer, its QoS): recorded by the
+    /// recorder.
+    pub fn rosout() -> Topic<Log> {
+        let qos = QosProfile::from(&*ros2_client::builtin_topics::rosout::QOS);
+        Topic::new("/", "rosout", qos)
     }
 
     /// `/formation/recorder/progress`, published by the recorder (`recorder_node`): what it
@@ -684,6 +754,30 @@ mod tests {
             schema.contains("\nMSG: std_msgs/Header\n")
                 && schema.contains("\nMSG: builtin_interfaces/Time\n")
         );
+    }
+
+    /// What a recording says each topic's writers offer: the in-process recording
+    /// (`world_node::mcap`, no DDS) uses formation_record's constants, which must be the
+    /// table's.
+    #[test]
+    fn recorded_qos_is_the_table_s() {
+        use formation_record::OfferedQos;
+        for offered in [
+            topics::agent_state(2).offered_qos(),
+            topics::neighbor_set(2).offered_qos(),
+            topics::control_input(2).offered_qos(),
+            topics::certificate().offered_qos(),
+            topics::graph().offered_qos(),
+            topics::run_status().offered_qos(),
+            topics::markers().offered_qos(),
+        ] {
+            assert_eq!(offered, OfferedQos::LATCHED);
+        }
+        assert_eq!(topics::clock().offered_qos(), OfferedQos::CLOCK);
+        let rosout = topics::rosout().offered_qos();
+        assert_eq!(topics::rosout().to_string(), "/rosout");
+        assert!(rosout.reliable && rosout.transient_local);
+        assert_eq!(rosout.lifespan, Some(Duration::from_secs(10)));
     }
 
     #[test]
