@@ -8,6 +8,7 @@ pub mod design;
 pub mod exact;
 pub mod exit;
 pub mod graph;
+pub mod heartbeat;
 pub mod poly;
 pub mod scenario;
 pub mod vector;
