@@ -109,41 +109,37 @@ hosts_lan_up() {
   sysctl -qw net.ipv4.ip_forward=1
 }
 
-# Starts `command...` as host number `k` in the background (its pid in HOST_PID), with stdout
-# and stderr appended to `log`.
-host_spawn() { # k log command...
-  local k="$1" log="$2"; shift 2
-  local up_fifo="$OUT/.host_$k.up" go_fifo="$OUT/.host_$k.go" veth="fh$k" up go
-  rm -f "$up_fifo" "$go_fifo" && mkfifo "$up_fifo" "$go_fifo"
-  # Two fifos, which this shell holds open both ways (so its own opens never block): the
-  # child says "up" once it is in its new namespace, and execs the node on "go", once its
-  # interface is configured.
-  exec {up}<>"$up_fifo" {go}<>"$go_fifo"
-  local boot='echo up >"$0"; read -r _ <"$1"; shift; '
-  if [[ -n "$IMPAIR_DELAY_US" ]]; then
-    # The delay handler runs in the host's namespace, a child of what becomes the node.
-    boot+="$(declare -f impair_delay_start); IMPAIR_DELAY_US=$IMPAIR_DELAY_US"
-    boot+=" IMPAIR_JITTER_US=$IMPAIR_JITTER_US IMPAIR_REORDER=$IMPAIR_REORDER;"
-    boot+=" impair_delay_start eth0 $(printf %q "$BIN/link_impair")"
-    boot+=' || { echo "launch.sh: host: link_impair did not start" >&2; exit 1; }; '
-  fi
-  boot+='exec "$@"'
-  unshare --net -- bash -c "$boot" "$up_fifo" "$go_fifo" "$@" >>"$log" 2>&1 &
-  HOST_PID=$!
-  read -r -t 30 _ <&"$up" || echo "launch.sh: host $k did not come up" >&2
-  ip link del "$veth" 2>/dev/null
-  ip link add "$veth" type veth peer name eth0 netns "/proc/$HOST_PID/ns/net"
-  ip link set "$veth" master "$HOSTS_BRIDGE" up
-  nsenter --net="/proc/$HOST_PID/ns/net" -- bash -c "
+# The command line that runs `command...` as host number `k` (in HOST_CMD): the process
+# enters a network namespace of its own (`unshare --net`, which execs), creates its veth pair
+# from the run's namespace (that of its parent, the supervisor: nsenter), takes its address,
+# the multicast route and the impairments, and then execs the node, so the node keeps the pid
+# the supervisor started (and is its child: signals, exit codes and PR_SET_PDEATHSIG as
+# without --hosts).
+host_command() { # k command...
+  local k="$1"; shift
+  local boot
+  boot="$(declare -f impair_apply impair_delay_start)"
+  boot+="
     set -e
+    k=\$1; shift
+    veth=fh\$k
+    run_ns() { nsenter --net=/proc/\$PPID/ns/net -- \"\$@\"; }
+    # A veth of an earlier incarnation goes with its namespace; make sure it has.
+    run_ns ip link del \"\$veth\" 2>/dev/null || true
+    run_ns ip link add \"\$veth\" type veth peer name eth0 netns /proc/\$\$/ns/net
+    run_ns ip link set \"\$veth\" master $HOSTS_BRIDGE up
     ip link set lo up
-    ip addr add 10.77.$((k / 250)).$((k % 250 + 1))/16 dev eth0
+    ip addr add 10.77.\$((k / 250)).\$((k % 250 + 1))/16 dev eth0
     ip link set eth0 multicast on up
     ip route add 224.0.0.0/4 dev eth0
-    $(declare -f impair_apply); IMPAIR_LOSS='$IMPAIR_LOSS' IMPAIR_DUP='$IMPAIR_DUP'
+    IMPAIR_LOSS='$IMPAIR_LOSS' IMPAIR_DUP='$IMPAIR_DUP'
+    IMPAIR_DELAY_US='$IMPAIR_DELAY_US' IMPAIR_JITTER_US=$IMPAIR_JITTER_US IMPAIR_REORDER=$IMPAIR_REORDER
     [[ -z \"\$IMPAIR_LOSS\$IMPAIR_DUP\" ]] || impair_apply eth0 $HOSTS_GATEWAY
+    # The delay handler runs in the host's namespace, a child of what becomes the node.
+    impair_delay_start eth0 $(printf %q "$BIN/link_impair") \\
+      || { echo 'launch.sh: host: link_impair did not start' >&2; exit 1; }
+    set +e
+    exec \"\$@\"
   "
-  echo go >&"$go"
-  exec {up}>&- {go}>&-
-  rm -f "$up_fifo" "$go_fifo"
+  HOST_CMD=(unshare --net -- bash -c "$boot" "host_$k" "$k" "$@")
 }

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Launches the distributed formation system: the certifier, the world and one agent_node
 # process per agent; waits for the world to finish; restarts an agent, the world (from its
-# checkpoint) or a certifier (before its verdict) that crashed; shuts everything down (also on Ctrl-C, SIGTERM, or when a
-# process is lost for good); leaves DIR/summary.json, DIR/trajectory.csv,
-# DIR/logs/*.log and a one-screen DIR/report.txt (also printed).
+# checkpoint) or a certifier (before its verdict) that crashed or froze; shuts everything down
+# (also on Ctrl-C, SIGTERM, or when a process is lost for good); leaves DIR/summary.json,
+# DIR/trajectory.csv, DIR/logs/*.log and a one-screen DIR/report.txt (also printed).
+# The supervision itself is formation_launch's (launch/), which this script execs into with
+# DIR/plan.json once it has set up the namespaces, hosts and keystore.
 #
 # Usage:
 #   launch_scripts/launch.sh --scenario FILE --out DIR [--mode lockstep|realtime] [--isolated]
@@ -11,7 +13,8 @@
 #       [--record-every K] [--clock-every K] [--graph-every K] [--prefetch-margin M]
 #       [--markers-every K] [--markers-sensing]
 #       [--timeout S] [--build] [--no-certifier] [--without-agent I]
-#       [--no-respawn] [--max-restarts K] [--force] [--hosts] [--impair TEXT]
+#       [--no-respawn] [--max-restarts K] [--restart-window S] [--watchdog S]
+#       [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
@@ -47,13 +50,23 @@
 #   --force             let the world write a trajectory.csv above 10 GB.
 #   --markers-every K   the world's live view /formation/markers every K steps (default 10, 0: off);
 #   --markers-sensing   with the sensing circles r_s (README, "Watching a run live").
-#   --max-restarts K    restarts per process (default 3). A crash is an exit by a signal or
-#                       with 1 while the world runs; an agent (re)joins from the latched state,
-#                       neighbour set and certificate; the world resumes from DIR/checkpoint.0/.1
-#                       (world_node run --resume) as its next incarnation.
+#   --max-restarts K    restarts per process within any --restart-window (default 3). A crash
+#                       is an exit by a signal or with 1 while the world runs; an agent
+#                       (re)joins from the latched state, neighbour set and certificate; the
+#                       world resumes from DIR/checkpoint.0/.1 (world_node run --resume) as its
+#                       next incarnation.
+#   --restart-window S  the window of --max-restarts, seconds (default 600; 0: the whole run):
+#                       a crash loop still gives up within seconds, while a long run under rare
+#                       crashes (fewer than K in any S seconds) goes on.
+#   --watchdog S        a node that makes no progress for S seconds is frozen (default 5; 0:
+#                       off): the world or, before its verdict, the certifier whose heartbeat
+#                       stops, or in real time an agent whose commands stopped. It is killed and
+#                       restarted as a crashed one; with --no-respawn the run ends (exit 5)
+#                       naming it. Shorter stalls (a paused host) the world rides out itself.
 #
 # Exit status: the world's, or 2 for a bad launch.sh argument, 5 when the certifier died
-# without a verdict, 124 when --timeout expired: the system's one table, printed by
+# without a verdict or a node froze for good, 124 when --timeout expired, 130/143 on
+# SIGINT/SIGTERM: the system's one table, printed by
 # `world_node exit-codes` (formation_core::exit) and shown in the README.
 set -uo pipefail
 
@@ -68,7 +81,7 @@ die() { echo "launch.sh: error: $*" >&2; exit 2; }
 netns_files_rm() { [[ -z "${OUT:-}" ]] || rm -f "$OUT/netns.pid" "$OUT/netns.domain"; }
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
-RESPAWN=1 MAX_RESTARTS=3 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
+RESPAWN=1 MAX_RESTARTS=3 RESTART_WINDOW=600 WATCHDOG=5 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
 WORLD_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
@@ -93,6 +106,8 @@ while [[ $# -gt 0 ]]; do
     --no-respawn) RESPAWN=0; shift ;;
     --force) WORLD_EXTRA+=(--force); shift ;;
     --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; MAX_RESTARTS="$2"; shift 2 ;;
+    --restart-window) [[ $# -ge 2 ]] || die "--restart-window needs seconds"; RESTART_WINDOW="$2"; shift 2 ;;
+    --watchdog) [[ $# -ge 2 ]] || die "--watchdog needs seconds"; WATCHDOG="$2"; shift 2 ;;
     --markers-sensing) WORLD_EXTRA+=(--markers-sensing); shift ;;
     --markers-every)
       [[ $# -ge 2 && "$2" =~ ^[0-9]+$ ]] || die "--markers-every: expected an integer >= 0 (0: no markers), got '${2:-}'"
@@ -110,6 +125,13 @@ done
 [[ "$TIMEOUT" =~ ^[0-9]+$ && "$TIMEOUT" -gt 0 ]] || die "--timeout: expected a positive integer, got '$TIMEOUT'"
 [[ "$WITHOUT" =~ ^[0-9]+$ ]] || die "--without-agent: expected an agent id, got '$WITHOUT'"
 [[ "$MAX_RESTARTS" =~ ^[0-9]+$ ]] || die "--max-restarts: expected a count >= 0, got '$MAX_RESTARTS'"
+[[ "$RESTART_WINDOW" =~ ^[0-9]+(\.[0-9]+)?$ ]] \
+  || die "--restart-window: expected seconds >= 0 (0: the whole run), got '$RESTART_WINDOW'"
+[[ "$WATCHDOG" =~ ^[0-9]+(\.[0-9]+)?$ ]] || die "--watchdog: expected seconds >= 0 (0: off), got '$WATCHDOG'"
+# As JSON numbers for the plan (no leading zeros).
+MAX_RESTARTS=$((10#$MAX_RESTARTS)) TIMEOUT=$((10#$TIMEOUT))
+RESTART_WINDOW="$(awk -v x="$RESTART_WINDOW" 'BEGIN { print x + 0 }')"
+WATCHDOG="$(awk -v x="$WATCHDOG" 'BEGIN { print x + 0 }')"
 [[ -z "$IMPAIR" ]] || impair_parse "$IMPAIR"
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
@@ -130,7 +152,7 @@ SCENARIO="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 mkdir -p "$OUT/logs" || die "--out: cannot create $OUT"
 OUT="$(cd "$OUT" && pwd)"
 # No stale results from an earlier run in the same folder.
-rm -f "$OUT"/{summary.json,trajectory.csv,metrics.csv,edges.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,report.html,stalled.json,run.mcap,design.json} \
+rm -f "$OUT"/{summary.json,trajectory.csv,metrics.csv,edges.csv,world_run.json,commands.txt,checkpoint.0,checkpoint.1,certificate.json,certificate_report.json,processes.json,report.txt,report.html,stalled.json,run.mcap,design.json,plan.json,heartbeat.json,certifier_heartbeat.json} \
   "$OUT"/*.svg "$OUT"/*.png "$OUT"/logs/*.log
 BIN="${FORMATION_BIN_DIR:-$ROOT/target/release}"
 if [[ -n "${FORMATION_NETNS:-}" ]]; then
@@ -149,10 +171,10 @@ fi
 if [[ $BUILD -eq 1 ]]; then
   command -v cargo >/dev/null || die "--build: cargo is not on PATH (install Rust, or drop --build to use the binaries in $BIN)"
   echo "launch.sh: cargo build --release (no-op when up to date)" >&2
-  (cd "$ROOT" && cargo build --release -q -p formation_nodes -p formation_netem) \
+  (cd "$ROOT" && cargo build --release -q -p formation_nodes -p formation_netem -p formation_launch) \
     || { echo "launch.sh: error: build failed" >&2; exit 1; }
 fi
-NEEDED=(world_node agent_node certifier_node)
+NEEDED=(world_node agent_node certifier_node formation_launch)
 [[ -n "$IMPAIR_DELAY_US" ]] && NEEDED+=(link_impair)
 [[ $RECORD -eq 1 ]] && NEEDED+=(recorder_node)
 for b in "${NEEDED[@]}"; do
@@ -195,161 +217,40 @@ COMMON=(--mode "$MODE")
 ALLOW_FLAG=()
 [[ $ALLOW -eq 1 ]] && ALLOW_FLAG=(--allow-uncertified)
 
-declare -A PID_OF=()   # name -> pid
-declare -A CODE_OF=()  # name -> exit code
-declare -A CMD_OF=()   # name -> its command line, quoted (to restart it)
-declare -A RESTARTS_OF=()  # name -> restarts so far
-RESTARTS=()            # one JSON object per restart, for processes.json and the report
+# The plan formation_launch runs: every process's command line (wrapped for --hosts), its
+# log and heartbeat, and the supervision policy (launch/src/plan.rs reads and checks it).
+json_str() { # text: as a JSON string
+  local s="$1"
+  s="${s//\\/\\\\}"; s="${s//\"/\\\"}"
+  s="${s//$'\n'/\\n}"; s="${s//$'\t'/\\t}"; s="${s//$'\r'/\\r}"
+  printf '"%s"' "$s"
+}
+json_array() { # texts...: as a JSON array of strings
+  local sep="" a
+  printf '['
+  for a in "$@"; do printf '%s' "$sep"; json_str "$a"; sep=", "; done
+  printf ']'
+}
+json_bool() { [[ "$1" -eq 1 ]] && printf true || printf false; }
+
 NAMES=()
-STOPPING=0
-
-declare -A HOST_OF=()  # name -> host number (--hosts)
-spawn() { # name append: runs CMD_OF[name], its log truncated first unless append is 1
-  local name="$1" append="$2" log="$OUT/logs/$1.log"
-  [[ $append -eq 1 ]] || : >"$log"
-  if [[ $HOSTS -eq 1 ]]; then
-    eval "host_spawn ${HOST_OF[$name]} \"\$log\" ${CMD_OF[$name]}"
-    PID_OF[$name]=$HOST_PID
-  else
-    # exec: the node replaces the background subshell, so $! is the node's pid and its
-    # parent is this shell (the tests find nodes with pgrep -P).
-    eval "exec ${CMD_OF[$name]}" >>"$log" 2>&1 &
-    PID_OF[$name]=$!
-  fi
-}
-
-start() { # name, command...
+PLAN_PROCESSES=()
+start() { # name, command...: one process of the plan
   local name="$1"; shift
-  CMD_OF[$name]="$(printf '%q ' "$@")"
-  echo "$name: ${CMD_OF[$name]}" >>"$OUT/commands.txt"
+  echo "$name: $(printf '%q ' "$@")" >>"$OUT/commands.txt"
   NAMES+=("$name")
-  HOST_OF[$name]=${#NAMES[@]}
-  spawn "$name" 0
+  local argv=("$@") beat=""
+  if [[ $HOSTS -eq 1 ]]; then
+    host_command "${#NAMES[@]}" "${argv[@]}"
+    argv=("${HOST_CMD[@]}")
+  fi
+  case "$name" in
+    world) beat="$OUT/heartbeat.json" ;;
+    certifier) beat="$OUT/certifier_heartbeat.json" ;;
+  esac
+  PLAN_PROCESSES+=("{\"name\": $(json_str "$name"), \"argv\": $(json_array "${argv[@]}"), \"log\": $(json_str "$OUT/logs/$name.log")${beat:+, \"heartbeat\": $(json_str "$beat")}}")
 }
 
-# A crash: ended by a signal, or with 1 (any other failure), while the run goes on. An
-# agent's own ends (0 finished, 2 bad input, 4/6 refused, 5 lost the world) are not crashes.
-crashed() { [[ "$1" == "$EXIT_FAILURE" || "$1" -ge 128 ]]; }
-
-restart() { # name code: start the same command again, its log appended (the world resumes)
-  local name="$1" code="$2" now
-  now=$(( ($(date +%s%N) - START_NS) / 1000000 ))
-  RESTARTS_OF[$name]=$(( ${RESTARTS_OF[$name]:-0} + 1 ))
-  printf -v entry '{"name": "%s", "exit_code": %s, "at_seconds": %d.%03d}' \
-    "$name" "$code" $((now / 1000)) $((now % 1000))
-  RESTARTS+=("$entry")
-  echo "launch.sh: $name crashed (exit $code); restart ${RESTARTS_OF[$name]} of $MAX_RESTARTS" >&2
-  echo "=== launch.sh: restarted after exit $code ===" >>"$OUT/logs/$name.log"
-  [[ "$name" == world && "${CMD_OF[$name]}" != *" --resume "* ]] && CMD_OF[$name]+=" --resume "
-  spawn "$name" 1
-  unset "CODE_OF[$name]"
-}
-
-# A lockstep world that timed out waiting for agents names them in OUT/stalled.json (it was
-# given --stall-grace): they are frozen or stuck, so kill them; respawn restarts them.
-declare -A KILLED_FOR=()  # "step:agent" -> 1
-kill_stalled() {
-  [[ $RESPAWN -eq 1 && $STOPPING -eq 0 && -e "$OUT/stalled.json" ]] || return 0
-  local notice step ids id pid
-  notice="$(cat "$OUT/stalled.json" 2>/dev/null)" || return 0
-  step="$(grep -o '"step":[0-9]*' <<<"$notice" | cut -d: -f2)"
-  ids="$(grep -o '"agents":\[[0-9,]*\]' <<<"$notice" | tr -dc '0-9,' | tr ',' ' ')"
-  for id in $ids; do
-    [[ -n "${KILLED_FOR[$step:$id]:-}" ]] && continue
-    KILLED_FOR[$step:$id]=1
-    pid="${PID_OF[agent_$id]:-}"
-    [[ -n "$pid" && -z "${CODE_OF[agent_$id]:-}" ]] || continue
-    echo "launch.sh: the world waits for agent_$id at step $step; SIGKILL to restart it" >&2
-    kill -KILL "$pid" 2>/dev/null
-  done
-}
-
-# Restarts every crashed agent, the world, and a certifier that crashed before the world had
-# its certificate, within --max-restarts.
-respawn() {
-  [[ $RESPAWN -eq 1 && $STOPPING -eq 0 ]] || return 0
-  local name c
-  for name in "${NAMES[@]}"; do
-    c="${CODE_OF[$name]:-}"
-    [[ -n "$c" ]] && crashed "$c" || continue
-    [[ "$name" == certifier && -e "$OUT/certificate.json" ]] && continue
-    # A restarted recorder would start a new file; the lockstep world names its loss.
-    [[ "$name" == recorder ]] && continue
-    (( ${RESTARTS_OF[$name]:-0} < MAX_RESTARTS )) && restart "$name" "$c"
-  done
-}
-
-alive() { kill -0 "$1" 2>/dev/null; }
-
-# After its final status the world waits until it has met every agent (at most 30 s) and then
-# (up to 3 s) until no agent subscribes any more; an agent that crashed and was restarted
-# leaves its old subscriptions matched until their lease runs out, and an agent that is not
-# there (--without-agent, or gone before the world met it) is never met, so once the world has
-# written its files (world_run.json) and every agent started has exited (they leave on the
-# final status), SIGTERM ends the wait (the world keeps the run's exit status).
-end_linger() {
-  [[ $LINGER_CUT -eq 0 && -e "$OUT/world_run.json" ]] || return 0
-  # With --record the recorder may still be taking the world's last samples: cut the wait
-  # only for the leases of restarted agents.
-  [[ $RECORD -eq 0 || ${#RESTARTS[@]} -gt 0 ]] || return 0
-  local name
-  for name in "${NAMES[@]}"; do
-    [[ "$name" == agent_* && -z "${CODE_OF[$name]:-}" ]] && return 0
-  done
-  LINGER_CUT=1
-  kill -TERM "${PID_OF[world]}" 2>/dev/null
-}
-
-reap() { # collect exit codes of finished processes
-  local name pid
-  for name in "${NAMES[@]}"; do
-    [[ -n "${CODE_OF[$name]:-}" ]] && continue
-    pid=${PID_OF[$name]}
-    if ! alive "$pid"; then
-      wait "$pid" 2>/dev/null
-      CODE_OF[$name]=$?
-    fi
-  done
-}
-
-stop_all() { # TERM everything still running, then KILL after a grace period
-  local grace="${1:-5}" name pid t
-  for name in "${NAMES[@]}"; do
-    pid=${PID_OF[$name]}
-    [[ -z "${CODE_OF[$name]:-}" ]] && alive "$pid" && kill -TERM "$pid" 2>/dev/null
-  done
-  for ((t = 0; t < grace * 10; t++)); do
-    reap
-    local left=0
-    for name in "${NAMES[@]}"; do [[ -z "${CODE_OF[$name]:-}" ]] && left=1; done
-    [[ $left -eq 0 ]] && return
-    sleep 0.1
-  done
-  for name in "${NAMES[@]}"; do
-    pid=${PID_OF[$name]}
-    if [[ -z "${CODE_OF[$name]:-}" ]] && alive "$pid"; then
-      echo "launch.sh: $name (pid $pid) ignored SIGTERM; SIGKILL" >&2
-      kill -KILL "$pid" 2>/dev/null
-    fi
-  done
-  reap
-}
-
-on_signal() { # the exit code of the signal (130, 143): launch.sh ends with it
-  [[ $STOPPING -eq 1 ]] && return
-  STOPPING=1
-  SIGNAL_CODE=$1
-  echo "launch.sh: interrupted; stopping all processes" >&2
-  stop_all 5
-  INTERRUPTED=1
-}
-INTERRUPTED=0
-SIGNAL_CODE=""
-trap 'on_signal $EXIT_SIGINT' INT
-trap 'on_signal $EXIT_SIGTERM' TERM
-trap 'stop_all 2; netns_files_rm' EXIT
-
-START_NS=$(date +%s%N)
 WHERE=""
 [[ -n "${FORMATION_NETNS:-}" ]] && WHERE=", isolated network namespace"
 [[ $HOSTS -eq 1 ]] && WHERE+=", one host per process on bridge $HOSTS_BRIDGE"
@@ -364,113 +265,48 @@ fi
 if [[ $CERTIFIER -eq 1 ]]; then
   enclave certifier
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json" \
-    "${ENCLAVE[@]}"
+    --heartbeat "$OUT/certifier_heartbeat.json" "${ENCLAVE[@]}"
 fi
 GRACE=()
 [[ $RESPAWN -eq 1 ]] && GRACE=(--stall-grace "$MAX_RESTARTS")
 enclave world
 start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
-  "${GRACE[@]}" "${WORLD_EXTRA[@]}" "${ENCLAVE[@]}"
+  "${GRACE[@]}" --heartbeat "$OUT/heartbeat.json" "${WORLD_EXTRA[@]}" "${ENCLAVE[@]}"
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
   enclave "agent_$i"
   start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${ENCLAVE[@]}"
 done
-PROCS=${#NAMES[@]}
 
-# Progress: the world logs a line "world: k/K steps (p%), rate, ETA" every 5 s; show the
-# latest one (looked up every second), in place on a terminal, else when it changes.
-SHOWN_PROGRESS=""
-show_progress() {
-  [[ $QUIET -eq 0 ]] || return 0
-  local line
-  line="$(grep -ao 'world: [0-9]*/[0-9]* steps.*' "$OUT/logs/world.log" 2>/dev/null | tail -n 1)"
-  [[ -n "$line" && "$line" != "$SHOWN_PROGRESS" ]] || return 0
-  SHOWN_PROGRESS="$line"
-  if [[ -t 2 ]]; then printf '\r\033[Klaunch.sh: %s' "$line" >&2; else echo "launch.sh: $line" >&2; fi
-}
-end_progress() { [[ -n "$SHOWN_PROGRESS" && -t 2 ]] && printf '\n' >&2; return 0; }
-
-# Wait for the world (it ends the run and names a lost agent and step itself).
-DEADLINE=$(( $(date +%s) + TIMEOUT ))
-TIMED_OUT=0
-CERT_DIED=0
-POLLS=0
-LINGER_CUT=0
-while [[ $INTERRUPTED -eq 0 ]]; do
-  reap
-  respawn
-  [[ -n "${CODE_OF[world]:-}" ]] && break
-  end_linger
-  kill_stalled
-  # A certifier that died without a verdict (crash, bad input) leaves the world waiting for
-  # a certificate that never comes: stop the run. Once the world has the certificate
-  # (certificate.json, written after the world relays it, latched, to later joiners) the
-  # certifier's end changes nothing. (A lost agent is the world's to report: it names the
-  # agent and the step.)
-  c="${CODE_OF[certifier]:-}"
-  if [[ -n "$c" && "$c" != "$EXIT_OK" && "$c" != "$EXIT_REFUTED" && "$c" != "$EXIT_INCONCLUSIVE" \
-        && ! -e "$OUT/certificate.json" ]]; then
-    echo "launch.sh: the certifier died (exit $c) before the run finished; stopping all processes (see $OUT/logs/certifier.log)" >&2
-    CERT_DIED=1
-    stop_all 5
-    break
-  fi
-  (( ++POLLS % 5 == 0 )) && show_progress
-  if [[ $(date +%s) -ge $DEADLINE ]]; then
-    echo "launch.sh: --timeout $TIMEOUT s expired; stopping all processes" >&2
-    TIMED_OUT=1
-    stop_all 5
-    break
-  fi
-  sleep 0.2
-done
-end_progress
-# The others leave on the world's final status; give them a moment, then stop them.
-for ((t = 0; t < 100; t++)); do
-  reap
-  left=0
-  for name in "${NAMES[@]}"; do [[ -z "${CODE_OF[$name]:-}" ]] && left=1; done
-  [[ $left -eq 0 ]] && break
-  sleep 0.1
-done
-stop_all 5
-trap - EXIT
-netns_files_rm
-END_NS=$(date +%s%N)
-
-WORLD_CODE=${CODE_OF[world]:-$EXIT_FAILURE}
-[[ $TIMED_OUT -eq 1 ]] && WORLD_CODE=$EXIT_TIMEOUT
-[[ $CERT_DIED -eq 1 ]] && WORLD_CODE=$EXIT_LOST
-[[ -n "$SIGNAL_CODE" ]] && WORLD_CODE=$SIGNAL_CODE
-# Per-process exit codes, as JSON for the report and the tests.
+REMOVE_AT_END=("$OUT/heartbeat.json" "$OUT/certifier_heartbeat.json")
+[[ -n "${FORMATION_NETNS:-}" ]] && REMOVE_AT_END+=("$OUT/netns.pid" "$OUT/netns.domain")
+PROCESSES_JSON="$(IFS=,; echo "${PLAN_PROCESSES[*]}")"
+cat >"$OUT/plan.json" <<PLAN || die "--out: cannot write $OUT/plan.json"
 {
-  echo "{"
-  echo "  \"processes\": $PROCS,"
-  echo "  \"agents\": $N,"
-  echo "  \"mode\": \"$MODE\","
-  echo "  \"isolated\": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),"
-  echo "  \"hosts\": $([[ $HOSTS -eq 1 ]] && echo true || echo false),"
-  echo "  \"impair\": \"$IMPAIR\","
-  echo "  \"secure\": $([[ $SECURE -eq 1 ]] && echo true || echo false),"
-  WALL_MS=$(( (END_NS - START_NS) / 1000000 ))
-  printf '  "wall_seconds": %d.%03d,\n' $((WALL_MS / 1000)) $((WALL_MS % 1000))
-  echo "  \"exit_code\": $WORLD_CODE,"
-  echo "  \"restarts\": [$(IFS=,; echo "${RESTARTS[*]}")],"
-  echo "  \"exit_codes\": {"
-  sep=""
-  for name in "${NAMES[@]}"; do printf '%s    "%s": %s' "$sep" "$name" "${CODE_OF[$name]:-null}"; sep=$',\n'; done
-  echo
-  echo "  }"
-  echo "}"
-} >"$OUT/processes.json"
-
-"$BIN/world_node" report --run "$OUT" | tee "$OUT/report.txt"
-# Figures of the run (world_node plot: the paper's snapshots, paths, distances, ... as SVG
-# and PNG, and report.html) when it integrated.
-if [[ -s "$OUT/trajectory.csv" && -s "$OUT/summary.json" ]] \
-   && "$BIN/world_node" plot --run "$OUT" >"$OUT/logs/plot.log" 2>&1; then
-  echo "  figures         $OUT/report.html (snapshots, paths, distances, lambda_2, |u_i|, W: SVG and PNG)" | tee -a "$OUT/report.txt"
-fi
-[[ -s "$OUT/run.mcap" ]] && echo "  recording       $OUT/run.mcap (MCAP: Foxglove, ros2 bag, launch_scripts/read_mcap.py)" | tee -a "$OUT/report.txt"
-exit "$WORLD_CODE"
+  "out": $(json_str "$OUT"),
+  "world_node": $(json_str "$BIN/world_node"),
+  "processes": [$PROCESSES_JSON],
+  "policy": {
+    "respawn": $(json_bool $RESPAWN),
+    "max_restarts": $MAX_RESTARTS,
+    "restart_window_seconds": $RESTART_WINDOW,
+    "timeout_seconds": $TIMEOUT,
+    "watchdog_seconds": $WATCHDOG,
+    "record": $(json_bool $RECORD)
+  },
+  "run": {
+    "agents": $N,
+    "mode": $(json_str "$MODE"),
+    "isolated": $([[ -n "${FORMATION_NETNS:-}" ]] && echo true || echo false),
+    "hosts": $(json_bool $HOSTS),
+    "impair": $(json_str "$IMPAIR"),
+    "secure": $(json_bool $SECURE)
+  },
+  "remove_at_end": $(json_array "${REMOVE_AT_END[@]}"),
+  "quiet": $(json_bool $QUIET)
+}
+PLAN
+# formation_launch takes this pid over (exec): signals, SIGKILL and the nodes' parent stay
+# what the user started. It supervises (restarts, stalls, watchdogs, --timeout, signals) and
+# leaves processes.json, report.txt and the figures (launch/src/main.rs).
+exec "$BIN/formation_launch" "$OUT/plan.json"

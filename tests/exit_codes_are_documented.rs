@@ -33,15 +33,21 @@ fn launch_reads_the_codes_from_the_binary() {
     assert_eq!(shell, formation_core::Exit::shell_assignments());
     let launch = std::fs::read_to_string(common::root().join("launch_scripts/launch.sh")).unwrap();
     assert!(launch.contains(r#"eval "$("$BIN/world_node" exit-codes --shell)""#));
+    assert!(
+        launch.contains("$EXIT_BAD_INPUT"),
+        "launch.sh does not use EXIT_BAD_INPUT"
+    );
+    // The supervisor launch.sh execs decides the rest with formation_core's table itself.
+    let rules = std::fs::read_to_string(common::root().join("launch/src/rules.rs")).unwrap();
     for name in [
-        "EXIT_REFUTED",
-        "EXIT_INCONCLUSIVE",
-        "EXIT_LOST",
-        "EXIT_TIMEOUT",
+        "Exit::Refuted",
+        "Exit::Inconclusive",
+        "Exit::Lost",
+        "Exit::Timeout",
     ] {
         assert!(
-            launch.contains(&format!("${name}")),
-            "launch.sh does not use {name}"
+            rules.contains(name),
+            "launch/src/rules.rs does not use {name}"
         );
     }
 }

@@ -84,10 +84,10 @@ wait $L; echo $? >"$O.rc"
 
 #[test]
 fn dead_certifier_stops_the_run() {
-    // The real world and agents, and a certifier that dies without a verdict.
+    // The real world, agents and supervisor, and a certifier that dies without a verdict.
     let out = out_dir("dead_certifier");
     let bins = out_dir("dead_certifier_bin");
-    for b in ["world_node", "agent_node"] {
+    for b in ["world_node", "agent_node", "formation_launch"] {
         std::os::unix::fs::symlink(bin(b), bins.join(b)).expect("symlink");
     }
     let fake = bins.join("certifier_node");

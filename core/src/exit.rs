@@ -231,7 +231,10 @@ impl Process {
                 });
                 c.extend([
                     (Exit::BadInput, "a bad launch.sh argument, or the world's"),
-                    (Exit::Lost, "the certifier died without a verdict, or the world's"),
+                    (
+                        Exit::Lost,
+                        "the certifier died without a verdict, a node froze for good (--watchdog), or the world's",
+                    ),
                     (Exit::Timeout, "--timeout expired"),
                 ]);
                 c

@@ -34,7 +34,7 @@ pub const STOP_GRACE_SECONDS: f64 = 5.0;
 pub const DRAIN_SECONDS: f64 = 10.0;
 /// Seconds after SIGKILL after which the run ends even if a process was not reaped.
 pub const KILL_WAIT_SECONDS: f64 = 2.0;
-/// Start-up allowance of a (re)started agent before its overdue commands count: DDS discovery
+/// Start-up allowance of a restarted agent before its overdue commands count: DDS discovery
 /// and, under --secure, authentication take seconds.
 pub const STARTUP_SECONDS: f64 = 10.0;
 /// Allowance of a (re)started world or certifier before its first beat is expected (its
@@ -513,8 +513,12 @@ impl Supervisor {
             let Some(p) = self.proc(&name) else {
                 continue;
             };
-            // A (re)started agent gets its start-up allowance before its commands count.
-            let since = since.max(p.started_at + STARTUP_SECONDS);
+            // A restarted agent gets its start-up allowance before its commands count (the
+            // world names agents overdue only once every first command was in).
+            let since = match p.restarts_at.last() {
+                Some(&restarted) => since.max(restarted + STARTUP_SECONDS),
+                None => since,
+            };
             if p.running() && !p.frozen && now - since > period {
                 frozen.push((name, format!("no command for {period} s")));
             }

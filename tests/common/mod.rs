@@ -48,13 +48,20 @@ fn cargo_build(args: &[&str], what: &str) {
     );
 }
 
-/// Builds the three node binaries and link_impair once per test binary (a no-op when up to
-/// date).
+/// Builds the node binaries, link_impair and the supervisor formation_launch once per test
+/// binary (a no-op when up to date).
 pub fn ensure_built() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
         cargo_build(
-            &["-p", "formation_nodes", "-p", "formation_netem"],
+            &[
+                "-p",
+                "formation_nodes",
+                "-p",
+                "formation_netem",
+                "-p",
+                "formation_launch",
+            ],
             "the node binaries",
         )
     });

@@ -632,6 +632,15 @@ fn an_agent_whose_commands_stopped_is_killed_and_restarted() {
 }
 
 #[test]
+fn an_agent_frozen_early_is_found_as_soon() {
+    // The world names agents overdue only after every first command: no start-up allowance.
+    let mut s = sup(3);
+    beats(&mut s, 0.0, 1.5, &[]);
+    let a = beats(&mut s, 2.0, 5.5, &[3]);
+    assert_eq!(signals(&a), [("agent_3".to_string(), Sig::Kill)]);
+}
+
+#[test]
 fn overdue_agents_that_recover_are_left_alone() {
     let mut s = sup(2);
     beats(&mut s, 0.0, 20.0, &[]);

@@ -14,6 +14,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use certifier_node::{certify_observed, CertificateReport, CertifyOptions, Verdict};
+use formation_core::heartbeat::Pulse;
 use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
@@ -40,6 +41,10 @@ pub struct RunArgs {
     /// it the ROS_SECURITY_* variables decide (formation_ros::security).
     #[arg(long)]
     enclave: Option<PathBuf>,
+    /// Rewrite this file about every 0.5 s while the process runs (formation_core::heartbeat;
+    /// a thread the solver cannot block): the supervisor's watchdog.
+    #[arg(long)]
+    heartbeat: Option<PathBuf>,
 }
 
 enum Event {
@@ -111,6 +116,7 @@ pub fn main(args: RunArgs) -> ExitCode {
 }
 
 async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
+    let pulse = Pulse::start(args.heartbeat.clone(), "certifying");
     let mut node = match RosNode::start_secured(NAMESPACE, "certifier", &security) {
         Ok(n) => n,
         Err(e) => {
@@ -192,6 +198,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
             tracing::warn!("--json-out {}: {e}", path.display());
         }
     }
+    pulse.set(|b| b.phase = "verdict".into());
     let msg = to_message(&report, &digest);
     if !report.certified {
         tracing::warn!(

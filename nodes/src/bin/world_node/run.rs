@@ -29,6 +29,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use formation_core::heartbeat::{Pulse, Stalled};
 use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::visualization_msgs::MarkerArray;
@@ -82,8 +83,9 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 10.0)]
     step_timeout: f64,
     /// Lockstep: step timeouts granted per run while a supervisor restarts the agents that
-    /// missed one. At a timeout with grace left, the world writes OUT/stalled.json (step and
-    /// agents) and waits another step timeout; launch.sh kills and restarts those agents.
+    /// missed one. At a timeout with grace left, the world names the step and the agents in
+    /// its heartbeat (--heartbeat) and waits another step timeout; the supervisor kills and
+    /// restarts those agents.
     /// 0 (the default): the first timeout ends the run, naming the agents.
     #[arg(long, default_value_t = 0)]
     stall_grace: u32,
@@ -134,6 +136,11 @@ pub struct RunArgs {
     /// so the recording misses no sample.
     #[arg(long)]
     record: bool,
+    /// Rewrite this file about every 0.5 s while the process runs (waits included) with the
+    /// step, the phase, the overdue agents (real time) and a lockstep stall
+    /// (formation_core::heartbeat): the supervisor's watchdog and stall notice.
+    #[arg(long)]
+    heartbeat: Option<PathBuf>,
 }
 
 /// `--markers-every`: 10 Hz of sim time at dt = 0.01, a few percent of a lockstep step's cost.
@@ -569,6 +576,7 @@ async fn run(
     );
 
     let mut outcome = run.start(&scenario).await;
+    run.pulse.set(|b| b.phase = "stepping".into());
     let run_started = Instant::now();
     run.started = run_started;
     let first_step = run.world.step_index();
@@ -584,6 +592,10 @@ async fn run(
         run.first_step_done,
         run.world.step_index() - first_step,
     );
+    run.pulse.set(|b| {
+        b.phase = "final".into();
+        b.overdue_agents.clear();
+    });
     run.publish_final_markers().await;
     let markers = run.marker_log.report(args.markers_every);
     let realtime = (args.mode == Mode::Realtime).then(|| run.realtime_log.report());
@@ -756,6 +768,8 @@ struct Run<'a> {
     scene: MarkerScene,
     marker_log: MarkerLog,
     realtime_log: RealtimeLog,
+    /// What the heartbeat says (`--heartbeat`).
+    pulse: Pulse,
 }
 
 /// What the real-time mode did besides stepping (`world_run.json`'s `realtime`, and
@@ -976,6 +990,7 @@ impl<'a> Run<'a> {
             scene: MarkerScene::new(scenario, args.markers_sensing),
             marker_log: MarkerLog::default(),
             realtime_log: RealtimeLog::default(),
+            pulse: Pulse::start(args.heartbeat.clone(), "start"),
         })
     }
 
@@ -991,6 +1006,7 @@ impl<'a> Run<'a> {
         self.publish_graph(GraphState::STATUS_WAITING_FOR_CERTIFICATE)
             .await?;
         let a = self.args;
+        self.pulse.set(|b| b.phase = "certificate".into());
         let accepted = await_certificate(
             &mut self.io,
             scenario,
@@ -1120,16 +1136,15 @@ impl<'a> Run<'a> {
         self.resume_collect(commands, timeout).await
     }
 
-    /// [`Run::collect`], and at a timeout with `grace` left: name the missing agents in
-    /// OUT/stalled.json for the supervisor (which kills and restarts them) and wait again.
-    /// The commands already in for the step stay in.
+    /// [`Run::collect`], and at a timeout with `grace` left: name the missing agents in the
+    /// heartbeat for the supervisor (which kills and restarts them) and wait again. The
+    /// commands already in for the step stay in.
     async fn collect_with_grace(
         &mut self,
         commands: &mut StepCommands,
         timeout: f64,
         grace: &mut u32,
     ) -> Result<(), Stop> {
-        let stalled = self.args.out.join("stalled.json");
         let mut outcome = self.collect(commands, timeout).await;
         while let Err(Stop::Lost(report)) = &outcome {
             if *grace == 0 || commands.complete() {
@@ -1143,13 +1158,17 @@ impl<'a> Run<'a> {
                  ({} more step timeouts granted)",
                 *grace
             );
-            let notice = serde_json::json!({"step": step, "agents": missing});
-            if let Err(e) = write_atomically(&stalled, &format!("{notice}\n")) {
-                tracing::warn!("world: {}: {e}", stalled.display());
-            }
+            let agents = missing.iter().map(|&i| i as u32).collect();
+            self.pulse.set(|b| {
+                b.phase = "stall".into();
+                b.stalled = Some(Stalled { step, agents });
+            });
             outcome = self.resume_collect(commands, timeout).await;
         }
-        let _ = std::fs::remove_file(&stalled);
+        self.pulse.set(|b| {
+            b.phase = "stepping".into();
+            b.stalled = None;
+        });
         outcome
     }
 
@@ -1210,6 +1229,7 @@ impl<'a> Run<'a> {
     fn advance(&mut self, sender: &str) -> Result<(), Stop> {
         self.log_progress();
         let (k, t) = (self.world.step_index(), self.world.time());
+        self.pulse.set(|b| b.step = k);
         advance(
             &mut self.world,
             &self.inputs,
@@ -1363,15 +1383,19 @@ impl<'a> Run<'a> {
     }
 
     /// Brakes every agent whose held command is overdue at step `k` (`--command-deadline`).
+    /// The heartbeat names them (the supervisor restarts an agent overdue for long).
     fn brake_overdue(&mut self, held: &HeldCommands, k: u64) {
         let dim = self.limits.dim;
+        let mut late = Vec::new();
         for i in 0..self.world.n_agents() {
             if overdue(held.step_of(i), k, self.args.command_deadline) {
                 let u = &mut self.inputs[i * dim..(i + 1) * dim];
                 brake(self.world.velocity(i), self.args.brake_time, u);
                 self.realtime_log.note_braked(i, k);
+                late.push(i as u32 + 1);
             }
         }
+        self.pulse.set(|b| b.overdue_agents = late);
     }
 
     /// Every command that arrived since the last step, held per agent (real time).
