@@ -70,18 +70,18 @@ for i in $(seq 1 200); do [[ -z "$(nodes)" ]] && break; sleep 0.05; done
     );
 }
 
-/// SIGTERM and SIGINT to the pid the user started (`launch.sh --isolated`, which used to
-/// exec into `unshare --kill-child`, a process that blocks both) stop the run cleanly: the
-/// code of the signal, processes.json and report.txt written, summary.json whole.
-#[test]
-fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
+/// SIGTERM and SIGINT to the pid the user started (`launch.sh` with `mode`, which execs into
+/// netns.sh and, inside the namespace, the supervisor formation_launch) stop the run cleanly:
+/// the code of the signal, processes.json and report.txt written, summary.json whole.
+fn a_signal_stops_the_run_cleanly(mode: &[&str], tag: &str) {
     ensure_built();
     require_root();
     for (signal, code) in [("TERM", 143), ("INT", 130)] {
-        let out = out_dir(&format!("isolated_sig{signal}"));
-        let child = start_on_example2("launch.sh", &["--isolated", "--t-final", "600"], &out);
+        let out = out_dir(&format!("{tag}_sig{signal}"));
+        let args = [mode, &["--t-final", "600"]].concat();
+        let child = start_on_example2("launch.sh", &args, &out);
         let trajectory = out.join("trajectory.csv");
-        let until = Instant::now() + Duration::from_secs(60);
+        let until = Instant::now() + Duration::from_secs(90);
         while std::fs::metadata(&trajectory).map_or(0, |m| m.len()) < 200_000 {
             assert!(Instant::now() < until, "the run did not start");
             std::thread::sleep(Duration::from_millis(50));
@@ -94,7 +94,7 @@ fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
             .success());
         let o = wait_with_timeout(child, Duration::from_secs(60), "launch.sh after a signal");
         let ctx = format!(
-            "stdout:\n{}\nstderr:\n{}",
+            "{mode:?}\nstdout:\n{}\nstderr:\n{}",
             String::from_utf8_lossy(&o.stdout),
             String::from_utf8_lossy(&o.stderr)
         );
@@ -106,6 +106,75 @@ fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
         assert_eq!(summary["completed"], false, "{summary}");
         assert!(!out.join("netns.pid").exists(), "netns.pid left behind");
     }
+}
+
+#[test]
+fn a_signal_to_an_isolated_launch_stops_it_cleanly() {
+    a_signal_stops_the_run_cleanly(&["--isolated"], "isolated");
+}
+
+#[test]
+fn a_signal_to_a_launch_with_hosts_stops_it_cleanly() {
+    a_signal_stops_the_run_cleanly(&["--hosts"], "hosts");
+}
+
+#[test]
+fn a_signal_to_a_secure_launch_stops_it_cleanly() {
+    a_signal_stops_the_run_cleanly(&["--isolated", "--secure"], "secure");
+}
+
+/// SIGKILL of the supervisor itself (formation_launch, inside the run's namespace, where an
+/// OOM kill or a stray signal would hit it) in `mode`: its children, the nodes (in hosts of
+/// their own with --hosts), asked the kernel for SIGTERM at its death, so within 2 s none is
+/// left, and the world, ending as on any SIGTERM, leaves a whole summary.json.
+fn a_killed_supervisor_in_a_mode_leaves_no_node_behind(mode: &str, tag: &str) {
+    let fault = r#"
+grown_past 200000
+S=$(pgrep -f -- "formation_launch $O/plan.json")
+kids=$(pgrep -P "$S" | tr '\n' ' ')
+echo "$kids" >"$O.kids"
+kill -KILL $S && echo killed >"$O.killed"
+running() { local s; s="$(awk '{ print $3 }' "/proc/$1/stat" 2>/dev/null)"; [[ -n "$s" && "$s" != Z ]]; }
+left() { for p in $kids; do running $p && echo $p; done; }
+for i in $(seq 1 40); do [[ -z "$(left)" ]] && break; sleep 0.05; done
+left >"$O.after2s"
+for i in $(seq 1 200); do [[ -z "$(left)" ]] && break; sleep 0.05; done
+"#;
+    let r = launch_with_fault(
+        tag,
+        &format!("{mode} --t-final 600"),
+        fault,
+        Duration::from_secs(180),
+    );
+    assert!(r.marker("killed").is_some(), "not killed\n{}", r.ctx);
+    let kids = r.marker("kids").unwrap_or_default();
+    assert!(
+        kids.split_whitespace().count() >= 8,
+        "the supervisor's children: {kids}\n{}",
+        r.ctx
+    );
+    assert_eq!(
+        r.marker("after2s").as_deref(),
+        Some(""),
+        "node processes 2 s after the supervisor's SIGKILL\n{}",
+        r.ctx
+    );
+    r.assert_nothing_left();
+    let summary = read_json(&r.out.join("summary.json"));
+    assert_eq!(summary["completed"], false, "{summary}");
+}
+
+#[test]
+fn a_killed_supervisor_with_hosts_leaves_no_node_behind() {
+    a_killed_supervisor_in_a_mode_leaves_no_node_behind("--hosts", "supervisor_killed_hosts");
+}
+
+#[test]
+fn a_killed_secure_supervisor_leaves_no_node_behind() {
+    a_killed_supervisor_in_a_mode_leaves_no_node_behind(
+        "--isolated --secure",
+        "supervisor_killed_secure",
+    );
 }
 
 /// The chaos harness's short schedule: Example 2 in lockstep to t = 300 (30,000 steps) under
