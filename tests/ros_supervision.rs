@@ -51,17 +51,8 @@ for i in $(seq 1 200); do [[ -z "$(nodes)" ]] && break; sleep 0.05; done
         fault,
         Duration::from_secs(120),
     );
-    assert!(r.marker("killed").is_some(), "not killed\n{}", r.ctx);
     assert_eq!(r.rc, "137", "{}", r.ctx);
-    assert_eq!(
-        r.marker("after2s").as_deref(),
-        Some(""),
-        "node processes 2 s after the supervisor's SIGKILL\n{}",
-        r.ctx
-    );
-    r.assert_nothing_left();
-    let summary = read_json(&r.out.join("summary.json"));
-    assert_eq!(summary["completed"], false, "{summary}");
+    let summary = assert_none_left_after_2s(&r);
     assert!(
         summary["stop_reason"]
             .as_str()
@@ -146,13 +137,19 @@ for i in $(seq 1 200); do [[ -z "$(left)" ]] && break; sleep 0.05; done
         fault,
         Duration::from_secs(180),
     );
-    assert!(r.marker("killed").is_some(), "not killed\n{}", r.ctx);
     let kids = r.marker("kids").unwrap_or_default();
     assert!(
         kids.split_whitespace().count() >= 8,
         "the supervisor's children: {kids}\n{}",
         r.ctx
     );
+    assert_none_left_after_2s(&r);
+}
+
+/// The supervisor was SIGKILLed, no node process was left 2 s later (nor at the end), and the
+/// world's summary.json is whole, of an incomplete run; returns it.
+fn assert_none_left_after_2s(r: &FaultRun) -> serde_json::Value {
+    assert!(r.marker("killed").is_some(), "not killed\n{}", r.ctx);
     assert_eq!(
         r.marker("after2s").as_deref(),
         Some(""),
@@ -162,6 +159,7 @@ for i in $(seq 1 200); do [[ -z "$(left)" ]] && break; sleep 0.05; done
     r.assert_nothing_left();
     let summary = read_json(&r.out.join("summary.json"));
     assert_eq!(summary["completed"], false, "{summary}");
+    summary
 }
 
 #[test]

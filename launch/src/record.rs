@@ -12,12 +12,9 @@ use crate::rules::{Restart, Supervisor};
 pub struct Processes {
     /// How many processes were started.
     pub processes: usize,
-    pub agents: u32,
-    pub mode: String,
-    pub isolated: bool,
-    pub hosts: bool,
-    pub impair: String,
-    pub secure: bool,
+    /// agents, mode, isolated, hosts, impair, secure.
+    #[serde(flatten)]
+    pub run: RunFacts,
     /// Start to last exit, in seconds (to the millisecond).
     pub wall_seconds: f64,
     /// The run's exit code (launch.sh's).
@@ -44,12 +41,7 @@ impl Processes {
         let exit_codes = sup.exit_codes();
         Processes {
             processes: exit_codes.len(),
-            agents: run.agents,
-            mode: run.mode.clone(),
-            isolated: run.isolated,
-            hosts: run.hosts,
-            impair: run.impair.clone(),
-            secure: run.secure,
+            run: run.clone(),
             wall_seconds: millis(wall_seconds),
             exit_code: sup.code(),
             restarts: sup.restarts().iter().map(RestartEntry::of).collect(),
