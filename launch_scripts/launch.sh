@@ -162,7 +162,8 @@ if [[ -n "${FORMATION_NETNS:-}" ]]; then
     impair_apply lo 127.0.0.1 || die "--impair: iptables failed (is it installed? setup.sh)"
   fi
   # For `netns.sh --join OUT_DIR ...` (e.g. inspect.py against this run); removed on every
-  # way out (a refused launch included), so --join never finds a stale one.
+  # way out (a refused launch here, formation_launch at the end of the run), so --join never
+  # finds a stale one (but after a SIGKILL of the supervisor).
   trap netns_files_rm EXIT
   echo $$ >"$OUT/netns.pid"
   echo "$ROS_DOMAIN_ID" >"$OUT/netns.domain"
