@@ -9,9 +9,14 @@ use std::time::{Duration, Instant};
 use common::*;
 
 /// `launch_scripts/SCRIPT ARGS --no-build --scenario scenarios/example2.toml --out OUT`,
-/// started with its output captured.
+/// started with its output captured, and SIGINT at its default disposition, as a terminal's
+/// foreground job has it: a test run started in the background of a non-interactive shell
+/// (`cargo test &`) inherits SIGINT ignored, and bash can neither trap nor reset a signal
+/// ignored at its start, so the Ctrl-C cases would test the harness, not the launch.
 fn start_on_example2(script: &str, args: &[&str], out: &std::path::Path) -> std::process::Child {
-    Command::new(root().join("launch_scripts").join(script))
+    Command::new("env")
+        .arg("--default-signal=INT")
+        .arg(root().join("launch_scripts").join(script))
         .args(args)
         .arg("--no-build")
         .arg("--scenario")
