@@ -121,7 +121,7 @@ EOF
 # tools, the ROS graph and the logs. Everything else, the commands and the certificate among
 # it, is protected (the last rule, `*`; rules match in order, the first match counts).
 OPEN_TOPICS=('rt/formation/agent_*/state' 'rt/formation/agent_*/neighbors' rt/formation/graph
-  rt/formation/status rt/formation/markers rt/clock ros_discovery_info rt/rosout)
+  rt/formation/status rt/formation/markers rt/tf rt/tf_static rt/clock ros_discovery_info rt/rosout)
 
 governance_xml() {
   cat <<'EOF'
@@ -204,8 +204,8 @@ pub_of() {
     certifier) echo "rt/formation/certificate" ;;
     # The world relays the certificate it accepted, latched (world_node run.rs), so it
     # publishes the certificate topic too; and the live markers (every run creates that
-    # writer, whether or not anyone views them).
-    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers" ;;
+    # writer, whether or not anyone views them), with their transforms (/tf, /tf_static).
+    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers rt/tf rt/tf_static" ;;
     agent_*) echo "rt/formation/$1/cmd" ;;
   esac
 }
@@ -243,6 +243,14 @@ ensure_enclave() {
   cp_same "$DIR/enclaves/governance.p7s" "$e/governance.p7s"
   if [[ ! -f "$e/permissions.p7s" ]]; then
     permissions_xml "$node" "$(pub_of "$name")" "$(sub_of "$name")" >"$e/permissions.xml"
+  else
+    # Reused as it is (a keystore is the user's): say when this version would grant
+    # something else, e.g. a topic added since (the node is then refused that topic).
+    # (The validity dates differ by construction: compared without them.)
+    local undated='/<not_before>\|<not_after>/d'
+    permissions_xml "$node" "$(pub_of "$name")" "$(sub_of "$name")" | sed "$undated" \
+      | cmp -s - <(sed "$undated" "$e/permissions.xml") \
+      || echo "keystore.sh: warning: $e/permissions.xml differs from this version's permissions for $node (reused as it is; remove $DIR to recreate the keystore)" >&2
   fi
   ensure_signed "$e/permissions.xml" "$e/permissions.p7s"
 }
