@@ -19,7 +19,7 @@ use std::time::Instant;
 use formation_core::Poly;
 
 use crate::basis::SymMatPoly;
-use crate::lifted::{build_lifted_margin, MeanLift};
+use crate::lifted::{build_lifted_margin, lifted_dims, MeanLift};
 use crate::memory;
 use crate::monomials::{half_degree, power_vector_len};
 use crate::problems::{build_margin, Sparsity};
@@ -135,20 +135,21 @@ impl MarginProgram<'_> {
                 self.max_dense_gram
             ));
         }
-        // The structured layouts' cliques, before building (module `memory`).
-        if self.tree.is_some() {
-            return None;
-        }
-        let dims = memory::margin_dims(self.lhat, l, rung.layout);
+        // The blocks before building (module `memory`).
+        let dims = match self.tree {
+            Some(tree) => lifted_dims(self.lhat, tree, self.constraints, rung.half_r),
+            None => memory::margin_dims(self.lhat, l, rung.layout),
+        };
         memory::check(&dims, memory::available_bytes(), self.advice(rung)).err()
     }
 
     /// What a memory refusal suggests at this rung.
     fn advice(&self, rung: &Rung) -> memory::Advice {
+        let d_r = rung.half_r;
         if rung.structured || self.tree.is_some() {
-            memory::Advice::Structured
+            memory::Advice::Structured { d_r }
         } else {
-            memory::Advice::Paper
+            memory::Advice::Paper { d_p: 0, d_r }
         }
     }
 

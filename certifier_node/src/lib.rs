@@ -1155,7 +1155,7 @@ fn solve_level0(
         let main_rounding = rounding_of(scenario, options.basis, &lhat_main);
         let m = solve_built(
             build_theorem1_in(&lhat_main, constraints, d_p, d_r, options.c_space),
-            (&options.solver, memory::Advice::Paper),
+            (&options.solver, memory::Advice::Paper { d_p, d_r }),
             options.certify_tol,
             &|b, x| {
                 verify_theorem1(
@@ -1177,7 +1177,7 @@ fn solve_level0(
         };
         let g = solve_built(
             build_margin(&lhat_orth, constraints, d_r, Sparsity::Dense, false),
-            (&options.solver, memory::Advice::Paper),
+            (&options.solver, memory::Advice::Paper { d_p, d_r }),
             options.certify_tol,
             &|b, x| verify_margin(b, x, constraints, bounds, orth_rounding.as_ref()),
         )?;
@@ -1207,7 +1207,7 @@ fn solve_level0(
     memory::check(
         &grounded_level0_dims(&lhat_main, scenario, options, d_r),
         memory::available_bytes(),
-        memory::Advice::Structured,
+        memory::Advice::Structured { d_r },
     )
     .map_err(|why| CertifyError::bad("scenario", why))?;
     let rounding = rounding_of(scenario, kind, &lhat_main);
@@ -1218,7 +1218,7 @@ fn solve_level0(
         options.sparsity,
         options.term_sparsity,
     );
-    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
+    let m = solve_margin(built, scenario, options, d_r, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
@@ -1253,10 +1253,11 @@ fn solve_margin(
     built: Built,
     scenario: &Scenario,
     options: &CertifyOptions,
+    d_r: u32,
     rounding: Option<&DataRounding>,
 ) -> Result<Solved, CertifyError> {
     let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    let settings = (&options.solver, memory::Advice::Structured);
+    let settings = (&options.solver, memory::Advice::Structured { d_r });
     solve_built(built, settings, options.certify_tol, &|b, x| {
         verify_margin(b, x, constraints, bounds, rounding)
     })
@@ -1297,12 +1298,20 @@ fn solve_lifted_level0(
     let laplacian = basis::laplacian_poly(scenario);
     let order: Vec<usize> = (0..n).collect();
     let tree = lifted::MeanLift::balanced(&order);
+    // Refused before it is built (K70 with two parameters: 132.8 GiB estimated only after
+    // 2.5 s and 174 MB of building).
+    memory::check(
+        &lifted::lifted_dims(&laplacian, &tree, constraints, d_r),
+        memory::available_bytes(),
+        memory::Advice::Structured { d_r },
+    )
+    .map_err(|why| CertifyError::bad("scenario", why))?;
     let built =
         lifted::build_lifted_margin(&laplacian, &tree, constraints, d_r, options.term_sparsity);
     // L itself: M = I, whose rows are exact.
     let rows: Vec<Vec<(usize, f64)>> = (0..n).map(|v| vec![(v, 1.0)]).collect();
     let rounding = rounding::data_rounding(scenario, &rows, &laplacian, false).ok();
-    let m = solve_margin(built, scenario, options, rounding.as_ref())?;
+    let m = solve_margin(built, scenario, options, d_r, rounding.as_ref())?;
     Ok(Level0 {
         main: m,
         margin: None,
@@ -1695,7 +1704,9 @@ mod tests {
             let r = &built.problem.blocks[built.r_blocks[0]];
             assert!(r.implied && r.dim == n - 1, "N = {n}");
             assert!(memory::estimated_bytes(&dims) < 1 << 30, "N = {n}");
-            assert!(memory_check(&built, Some(1 << 30), memory::Advice::Structured).is_ok());
+            assert!(
+                memory_check(&built, Some(1 << 30), memory::Advice::Structured { d_r: 0 }).is_ok()
+            );
             // The estimate before building counts the cliques of 4 nodes x 4 monomials
             // before term sparsity splits them: larger (about 1 GiB at N = 1,000), still small.
             let lg = reduced_laplacian(
@@ -1705,7 +1716,12 @@ mod tests {
             let before = memory::margin_dims(&lg, 4, Sparsity::Cliques);
             assert!(before.iter().all(|&d| d <= 16), "N = {n}: {before:?}");
             assert!(memory::estimated_bytes(&before) < 5 << 29, "N = {n}");
-            assert!(memory::check(&before, Some(2 << 30), memory::Advice::Structured).is_ok());
+            assert!(memory::check(
+                &before,
+                Some(2 << 30),
+                memory::Advice::Structured { d_r: 0 }
+            )
+            .is_ok());
         }
     }
 

@@ -45,8 +45,10 @@ use std::collections::BTreeSet;
 use formation_core::Poly;
 
 use crate::basis::SymMatPoly;
-use crate::monomials::{half_degree, power_vector};
-use crate::problems::{add_multipliers, mark_implied_multipliers, pattern_of, Built};
+use crate::monomials::{power_vector, power_vector_len};
+use crate::problems::{
+    add_multipliers, margin_half_degree, mark_implied_multipliers, pattern_of, Built,
+};
 use crate::sdp::{LinExpr, SdpProblem};
 use crate::sos::{chordal_extension, gram_constraint, AffMat, GramLayout};
 
@@ -153,6 +155,23 @@ impl MeanLift {
     }
 }
 
+/// The PSD block sizes of [`build_lifted_margin`] before it is built (module `memory`): the
+/// maximal cliques of the chordal extension of the lifted pattern times the monomials per
+/// variable. Term sparsity may split a block further, so this bounds what is built.
+pub fn lifted_dims(
+    laplacian: &SymMatPoly,
+    tree: &MeanLift,
+    constraints: &[Poly],
+    d_r: u32,
+) -> Vec<usize> {
+    let l = power_vector_len(
+        laplacian.nvars,
+        margin_half_degree(laplacian, constraints, d_r),
+    );
+    let (_, cliques) = chordal_extension(tree.vars(), &lifted_pattern(laplacian, tree));
+    cliques.iter().map(|c| c.len() * l).collect()
+}
+
 /// The lifted program: maximise gamma s.t. the identity of the module docs with S >= 0
 /// and R_i >= 0. `laplacian` is L(theta), N x N.
 pub fn build_lifted_margin(
@@ -178,12 +197,7 @@ pub fn build_lifted_margin(
         add_var_at(&mut target, (a, a), &constant, gamma, -1.0);
     }
     add_var_at(&mut target, (tree.root, tree.root), &constant, beta, 1.0);
-    let d_h = half_degree(
-        constraints
-            .iter()
-            .map(|s| 2 * d_r + s.degree())
-            .fold(laplacian.degree(), u32::max),
-    );
+    let d_h = margin_half_degree(laplacian, constraints, d_r);
     // Lambda of degree 2 d_h - 1, not 2 d_h: the top-degree coefficients of the target are
     // then R's alone, so S >= 0 implies R >= 0 (`mark_implied_multipliers`); with them R was
     // a (2N - 1)-row cone of its own and the bound no better (ring N = 50).

@@ -42,24 +42,41 @@ fn parse_mem_available(meminfo: &str) -> Option<u64> {
     Some(kb.saturating_mul(1024))
 }
 
-/// What to suggest when an SDP is refused: never the option already in use.
+/// What to suggest when an SDP is refused: never the option already in use, and never a
+/// degree to lower that is already 0. The degrees are the halves d_P, d_R of --p-degree and
+/// --r-degree (the multipliers P, R_i have degree 2 d_P, 2 d_R).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Advice {
     /// The paper formulation (dense Gram matrix): the structured one scales.
-    Paper,
+    Paper { d_p: u32, d_r: u32 },
     /// The structured formulation (or the lifted program) is already in use: its blocks are
     /// the cliques of a chordal extension of the graph, times the monomials per node.
-    Structured,
+    Structured { d_r: u32 },
 }
 
 impl Advice {
-    fn text(self) -> &'static str {
+    fn text(self) -> String {
         match self {
-            Advice::Paper => {
-                "use the structured formulation (--formulation structured) or lower --p-degree / --r-degree"
+            Advice::Paper { d_p, d_r } => {
+                let lower: Vec<&str> = [(d_p, "--p-degree"), (d_r, "--r-degree")]
+                    .into_iter()
+                    .filter(|&(d, _)| d > 0)
+                    .map(|(_, flag)| flag)
+                    .collect();
+                let mut text =
+                    "use the structured formulation (--formulation structured)".to_string();
+                if !lower.is_empty() {
+                    text += &format!(" or lower {}", lower.join(" / "));
+                }
+                text
             }
-            Advice::Structured => {
-                "the structured formulation is already in use and its blocks are the graph's cliques (a chordal extension of L_g) times the monomials per node: lower --r-degree, use fewer parameters, or a sparser graph"
+            Advice::Structured { d_r } => {
+                let lower = if d_r > 0 { "lower --r-degree, " } else { "" };
+                format!(
+                    "the structured formulation is already in use and its blocks are the graph's \
+                     cliques (a chordal extension of L_g) times the monomials per node: {lower}use \
+                     fewer parameters, or a sparser graph"
+                )
             }
         }
     }
@@ -146,16 +163,19 @@ mod tests {
     #[test]
     fn an_sdp_larger_than_the_machine_is_refused_with_the_figures() {
         let dims = [796, 5, 5];
-        let err = check(&dims, Some(8 << 30), Advice::Paper).unwrap_err();
+        let err = check(&dims, Some(8 << 30), Advice::Paper { d_p: 1, d_r: 1 }).unwrap_err();
         assert!(
             err.starts_with("the SDP (3 PSD blocks, the largest 796 x 796) needs about"),
             "{err}"
         );
         assert!(err.contains("this machine has 8.0 GiB available"), "{err}");
         assert!(err.ends_with("(--formulation structured) or lower --p-degree / --r-degree"));
-        assert!(check(&[76, 3, 3], Some(8 << 30), Advice::Paper).is_ok());
+        let zero = Advice::Paper { d_p: 0, d_r: 0 };
+        let err = check(&dims, Some(8 << 30), zero).unwrap_err();
+        assert!(err.ends_with("(--formulation structured)"), "{err}");
+        assert!(check(&[76, 3, 3], Some(8 << 30), zero).is_ok());
         assert!(
-            check(&dims, None, Advice::Paper).is_ok(),
+            check(&dims, None, zero).is_ok(),
             "unknown memory refuses nothing"
         );
     }
@@ -165,15 +185,23 @@ mod tests {
     #[test]
     fn the_advice_never_names_the_option_in_use_and_a_margin_is_kept() {
         let dims = [796, 5, 5];
-        let err = check(&dims, Some(8 << 30), Advice::Structured).unwrap_err();
+        let err = check(&dims, Some(8 << 30), Advice::Structured { d_r: 1 }).unwrap_err();
         assert!(!err.contains("--formulation structured"), "{err}");
         assert!(
-            err.contains("already in use") && err.contains("--r-degree"),
+            err.contains("already in use") && err.contains("lower --r-degree"),
+            "{err}"
+        );
+        // --r-degree 0 (the default) cannot be lowered: not suggested.
+        let structured = Advice::Structured { d_r: 0 };
+        let err = check(&dims, Some(8 << 30), structured).unwrap_err();
+        assert!(!err.contains("--r-degree"), "{err}");
+        assert!(
+            err.contains("use fewer parameters, or a sparser graph"),
             "{err}"
         );
         let need = estimated_bytes(&[207]);
-        assert!(check(&[207], Some(need + need / 50), Advice::Structured).is_err());
-        assert!(check(&[207], Some(need * 2), Advice::Structured).is_ok());
+        assert!(check(&[207], Some(need + need / 50), structured).is_err());
+        assert!(check(&[207], Some(need * 2), structured).is_ok());
     }
 
     #[test]

@@ -11,7 +11,7 @@ use std::fmt::Write;
 use certifier_node::basis::SymMatPoly;
 use certifier_node::memory::{self, Advice};
 use certifier_node::problems::{build_margin, Sparsity};
-use certifier_node::{certify, CertifyError, CertifyOptions, Formulation};
+use certifier_node::{certify, CertifyError, CertifyOptions, Formulation, StructuredMargin};
 use formation_core::{Poly, Scenario};
 
 /// The machine of the reports: 22.9 GiB available (24,000,000 kB of MemAvailable).
@@ -77,10 +77,13 @@ fn ring_with_chords(n: usize, chords: usize) -> Vec<(usize, usize)> {
     edges
 }
 
+/// Refused under the structured formulation (or the lifted program) at --r-degree 0: neither
+/// the option in use nor a degree already 0 is suggested.
 fn assert_structured_refusal(err: &str) {
     assert!(err.starts_with("the SDP ("), "{err}");
     assert!(!err.contains("--formulation structured"), "{err}");
     assert!(err.contains("already in use"), "{err}");
+    assert!(!err.contains("--r-degree"), "{err}");
 }
 
 /// K70, two parameters (3 monomials per node): one clique of 69 nodes, 207 rows before term
@@ -91,14 +94,15 @@ fn k70_structured_is_refused_and_never_told_to_use_structured() {
     let lg = grounded(70, &complete(70), 2);
     let dims = memory::margin_dims(&lg, 3, Sparsity::Cliques);
     assert_eq!(dims, vec![207]);
-    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured { d_r: 0 }).unwrap_err();
     assert_structured_refusal(&err);
     let names = names(2);
     let disc = Poly::parse("1 - t1^2 - t2^2", &names).unwrap();
     let built = build_margin(&lg, &[disc], 0, Sparsity::Cliques, true);
     let built_dims = built.problem.solver_psd_dims();
     assert!(built_dims.iter().all(|&d| d <= 207), "{built_dims:?}");
-    let err = memory::check(&built_dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    let err =
+        memory::check(&built_dims, Some(AVAILABLE), Advice::Structured { d_r: 0 }).unwrap_err();
     assert_structured_refusal(&err);
 }
 
@@ -109,7 +113,7 @@ fn k70_structured_is_refused_and_never_told_to_use_structured() {
 fn k70_with_one_parameter_runs_level0_but_not_the_r_degree_2_rung() {
     let lg = grounded(70, &complete(70), 1);
     let level0 = memory::margin_dims(&lg, 2, Sparsity::Cliques);
-    assert!(memory::check(&level0, Some(AVAILABLE), Advice::Structured).is_ok());
+    assert!(memory::check(&level0, Some(AVAILABLE), Advice::Structured { d_r: 0 }).is_ok());
     let need = memory::estimated_bytes(&level0) as f64 / (1u64 << 30) as f64;
     assert!((4.0..5.0).contains(&need), "{need} GiB");
     let rung = memory::margin_dims(&lg, 3, Sparsity::Cliques);
@@ -117,7 +121,7 @@ fn k70_with_one_parameter_runs_level0_but_not_the_r_degree_2_rung() {
         memory::estimated_bytes(&rung) < AVAILABLE,
         "below all of it ..."
     );
-    let err = memory::check(&rung, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    let err = memory::check(&rung, Some(AVAILABLE), Advice::Structured { d_r: 0 }).unwrap_err();
     assert_structured_refusal(&err);
 }
 
@@ -132,7 +136,7 @@ fn ring401_with_400_chords_is_refused_from_its_cliques() {
     let dims = memory::margin_dims(&lg, 3, Sparsity::Cliques);
     let need = memory::estimated_bytes(&dims);
     assert!(need > 10 * AVAILABLE, "{need}");
-    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured).unwrap_err();
+    let err = memory::check(&dims, Some(AVAILABLE), Advice::Structured { d_r: 0 }).unwrap_err();
     assert_structured_refusal(&err);
 }
 
@@ -159,6 +163,56 @@ fn certify_refuses_a_k70_scenario_under_structured() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// The lifted lambda_2 program (`--margin lambda2 --no-cells`) on K70 is refused before it is
+/// built too (it was estimated only after 2.5 s and 174 MB of building), and the estimate
+/// from the lifted pattern bounds the blocks actually built.
+#[test]
+fn the_lifted_program_is_estimated_before_it_is_built() {
+    use certifier_node::basis::laplacian_poly;
+    use certifier_node::lifted::{build_lifted_margin, lifted_dims, MeanLift};
+    let s = complete_scenario(70, |e| format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2));
+    let laplacian = laplacian_poly(&s);
+    let order: Vec<usize> = (0..70).collect();
+    let tree = MeanLift::balanced(&order);
+    let dims = lifted_dims(&laplacian, &tree, &s.constraints, 0);
+    let need = memory::estimated_bytes(&dims);
+    if memory::available_bytes().is_none_or(|b| (b as f64) * memory::USABLE_SHARE > need as f64) {
+        eprintln!(
+            "skipped: this machine could hold {} for the lifted K70",
+            memory::human(need)
+        );
+        return;
+    }
+    let options = CertifyOptions {
+        structured_margin: StructuredMargin::Lambda2,
+        lambda2_cells: false,
+        ..CertifyOptions::default()
+    };
+    let started = std::time::Instant::now();
+    match certify(&s, &options) {
+        Err(CertifyError::BadInput { field, reason }) => {
+            assert_eq!(field, "scenario");
+            assert_structured_refusal(&reason);
+        }
+        other => panic!("{other:?}"),
+    }
+    eprintln!("refused in {:.2} s", started.elapsed().as_secs_f64());
+    // A smaller team, to build: the estimate is an upper bound on every built block.
+    let small = complete_scenario(12, |e| format!("1 + 0.{}*t{}", 1 + e % 5, 1 + e % 2));
+    let laplacian = laplacian_poly(&small);
+    let order: Vec<usize> = (0..12).collect();
+    let tree = MeanLift::balanced(&order);
+    let estimated = lifted_dims(&laplacian, &tree, &small.constraints, 0);
+    let built = build_lifted_margin(&laplacian, &tree, &small.constraints, 0, true);
+    let largest = estimated.iter().max().copied().unwrap_or(0);
+    let built_dims = built.problem.solver_psd_dims();
+    assert!(
+        built_dims.iter().all(|&d| d <= largest),
+        "{built_dims:?} vs {estimated:?}"
+    );
+    assert!(memory::estimated_bytes(&built_dims) <= memory::estimated_bytes(&estimated));
 }
 
 /// A complete graph in R^n: agents at 5.62 e_k, every pair 7.95 apart (within r_s = 8), each
