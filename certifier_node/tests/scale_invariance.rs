@@ -171,10 +171,9 @@ fn assert_same(what: &str, reference: &CertificateReport, r: &CertificateReport,
 }
 
 /// The copies of one scenario: every 10^k of [`EXPONENTS`], and Omega moved and shrunk to
-/// each of `places` (centre, half width). The validation of a scenario evaluates the
-/// realised theta's constraint in f64 on the expanded text, which cancels like c^2 / h^2:
-/// the places keep that below 1e12 (a certifier reads the texts exactly and is not
-/// limited so).
+/// each of `places` (centre, half width). Omega at 300 of half width 1e-9 cancels like
+/// c^2 / h^2 ~ 1e23 in f64: the scenario's validation (the realised theta in Omega) and the
+/// certifier both read the texts exactly.
 fn check_family(name: &str, places: &[(&[&str], &str)]) {
     let toml = load(name);
     let original = Scenario::from_toml_str(&toml).unwrap();
@@ -210,7 +209,11 @@ fn check_family(name: &str, places: &[(&[&str], &str)]) {
 fn example2_is_scale_invariant() {
     check_family(
         "example2",
-        &[(&["300", "-40"], "0.001"), (&["3", "-4"], "0.00001")],
+        &[
+            (&["300", "-40"], "0.001"),
+            (&["3", "-4"], "0.00001"),
+            (&["47.98", "-300"], "0.000000001"),
+        ],
     );
 }
 

@@ -104,8 +104,7 @@ impl Scenario {
         theta_problem(
             theta,
             self.n_params(),
-            &self.constraints,
-            &self.constraint_texts,
+            (&self.parameters, &self.constraints, &self.constraint_texts),
         )
     }
 }

@@ -22,7 +22,11 @@ pub(super) fn build(raw: RawScenario) -> Result<Scenario, ScenarioError> {
     let bounds = check_bounds(&raw.uncertainty, parameters.len())?;
     let (constraints, constraint_texts) =
         box_if_unconstrained(constraints, constraint_texts, &parameters, &bounds)?;
-    let theta = check_theta(&raw.uncertainty, &bounds, &constraints, &constraint_texts)?;
+    let theta = check_theta(
+        &raw.uncertainty,
+        &bounds,
+        (&parameters, &constraints, &constraint_texts),
+    )?;
     let agents = check_agents(&raw.agents, dimension)?;
     // Every pair closer than r_s at t0 (d_s < r_z <= r_s - epsilon, so this holds all the
     // pairs the edge and separation rules look at), without comparing all pairs.
@@ -258,27 +262,30 @@ fn box_if_unconstrained(
 fn check_theta(
     u: &RawUncertainty,
     bounds: &[(f64, f64)],
-    constraints: &[Poly],
-    texts: &[String],
+    omega: (&[String], &[Poly], &[String]),
 ) -> Result<Vec<f64>, ScenarioError> {
     let theta = match &u.theta {
         Some(t) => t.clone(),
         None => bounds.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect(),
     };
-    match theta_problem(&theta, bounds.len(), constraints, texts) {
+    match theta_problem(&theta, bounds.len(), omega) {
         Some(reason) => err("uncertainty.theta", reason),
         None => Ok(theta),
     }
 }
 
-/// Why `theta` cannot be a realised theta of `n_params` parameters in the Omega of
-/// `constraints` (their `texts` name them in the message); `None` when it can. One rule for
-/// the scenario file's `uncertainty.theta` and a command line's `--theta`.
+/// Why `theta` cannot be a realised theta of `n_params` parameters in Omega (`names` the
+/// parameters, `constraints` and their `texts`); `None` when it can. One rule for the
+/// scenario file's `uncertainty.theta` and a command line's `--theta`.
+///
+/// Membership is decided in exact arithmetic on the texts (module `exact`): in `f64` the
+/// expanded constraint of a narrow Omega far from 0 cancels (a box [47.98, 47.98 + 1.6e-9]
+/// written (hi - t)(t - lo) evaluates to a negative number at its own midpoint), which refused
+/// valid scenarios, and a theta just outside Omega could pass.
 pub fn theta_problem(
     theta: &[f64],
     n_params: usize,
-    constraints: &[Poly],
-    texts: &[String],
+    (names, constraints, texts): (&[String], &[Poly], &[String]),
 ) -> Option<String> {
     if theta.len() != n_params {
         return Some(format!(
@@ -289,10 +296,18 @@ pub fn theta_problem(
     if let Some(v) = theta.iter().find(|v| !v.is_finite()) {
         return Some(format!("values must be finite, got {v}"));
     }
+    let outside = |text: &str, value: String| {
+        format!("{theta:?} is outside Omega: constraint '{text}' evaluates to {value}")
+    };
     constraints.iter().zip(texts).find_map(|(c, text)| {
-        let v = c.eval(theta);
-        (v < 0.0)
-            .then(|| format!("{theta:?} is outside Omega: constraint '{text}' evaluates to {v}"))
+        match crate::exact::value_at(text, names, theta) {
+            Ok(v) => crate::exact::negative(&v).then(|| outside(text, crate::exact::show(&v))),
+            // A text beyond the exact parser's limits: its f64 value decides.
+            Err(_) => {
+                let v = c.eval(theta);
+                (v < 0.0).then(|| outside(text, v.to_string()))
+            }
+        }
     })
 }
 
