@@ -29,7 +29,9 @@
 #   samples             [{t, name, pid, rss_kb, fds}]
 #   growth              per long-lived process (alive for more than 90 s): rss and fds growth
 #                       after its first minute, as fractions
-#   passed              exit 0, equal (lockstep), no orphans, every growth under 10%
+#   interrupted         stopped from outside (SIGINT or SIGTERM): the run was shut down early
+#   passed              not interrupted, exit 0, equal (lockstep), no orphans, every growth
+#                       under 10%
 # and exits 0 when `passed`, 1 otherwise.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -67,14 +69,26 @@ LOG="$OUT/chaos"
 
 START=$(date +%s%N)
 now() { awk -v a="$START" -v b="$(date +%s%N)" 'BEGIN { printf "%.3f", (b - a) / 1e9 }'; }
-rows() { local r; r=$(wc -l <"$OUT/trajectory.csv" 2>/dev/null || echo 1); echo $(( r > 1 ? r - 2 : 0 )); }
+rows() { # rows of trajectory.csv after the header (0 before the world wrote it)
+  local r=0; [[ -f "$OUT/trajectory.csv" ]] && r=$( { wc -l <"$OUT/trajectory.csv"; } 2>/dev/null || echo 0)
+  echo $(( r > 1 ? r - 2 : 0 ))
+}
 # A uniform draw in [lo, hi) seconds, from the seeded $RANDOM.
 draw() { awk -v lo="$1" -v hi="$2" -v r="$RANDOM" 'BEGIN { printf "%.2f", lo + (hi - lo) * r / 32768 }'; }
 
-"$ROOT/launch_scripts/launch.sh" --isolated --scenario "$SCENARIO" --out "$OUT" "${PASS[@]}" \
-  >"$LOG.launch.log" 2>&1 &
+# SIGINT back to its default: started in the background of a non-interactive shell, this
+# script inherited it ignored, and so would launch.sh.
+env --default-signal=INT "$ROOT/launch_scripts/launch.sh" --isolated --scenario "$SCENARIO" \
+  --out "$OUT" "${PASS[@]}" >"$LOG.launch.log" 2>&1 &
 L=$!
 running() { kill -0 "$L" 2>/dev/null; }
+# Stopped from outside (Ctrl-C, SIGTERM, a timeout): no more faults, the run is shut down as
+# launch.sh does on that signal, and chaos.json is still written (interrupted, not passed).
+# The same signal goes on to launch.sh (which a Ctrl-C also reaches directly): its first
+# signal names its exit code, 130 or 143.
+INTERRUPTED=0
+trap 'INTERRUPTED=1; kill -INT "$L" 2>/dev/null || true' INT
+trap 'INTERRUPTED=1; kill -TERM "$L" 2>/dev/null || true' TERM
 
 # The run's namespace (launch.sh --isolated writes netns.pid), and its node processes.
 for _ in $(seq 1 600); do [[ -s "$OUT/netns.pid" ]] && break; running || break; sleep 0.05; done
@@ -155,18 +169,25 @@ for _ in $(seq 1 1200); do [[ $(rows) -gt 10 || -e "$OUT/certificate.json" ]] &&
 next_after() { awk -v n="$1" -v d="$(draw "$(awk -v e="$EVERY" 'BEGIN { print e / 2 }')" "$(awk -v e="$EVERY" 'BEGIN { print 1.5 * e }')")" 'BEGIN { print n + d }'; }
 next="$(next_after "$(now)")"
 last_sample=0
+# Without -e while the run goes on: a Ctrl-C reaches the whole process group, so a command
+# substitution of this script's (a subshell, without the trap) may die of it, and its
+# failure must not end the script before chaos.json is written.
+set +e
 while running; do
   t="$(now)"
   if awk -v t="$t" -v s="$last_sample" 'BEGIN { exit !(t - s >= 3) }'; then sample; last_sample="$t"; fi
-  if [[ $done_faults -lt $FAULTS ]] && awk -v t="$t" -v n="$next" 'BEGIN { exit !(t >= n) }'; then
+  if [[ $INTERRUPTED -eq 0 && $done_faults -lt $FAULTS ]] && awk -v t="$t" -v n="$next" 'BEGIN { exit !(t >= n) }'; then
     inject "$done_faults" || true
     done_faults=$((done_faults + 1))
     next="$(next_after "$t")"
   fi
   sleep 0.2
 done
-code=0; wait "$L" || code=$?
+# launch.sh's exit code (a wait cut short by a trapped signal returns above 128 while it runs).
+code=0
+while :; do wait "$L" && code=0 || code=$?; running || break; done
 wait  # the CONT and iptables helpers
+set -e
 # Orphans: node processes seen during the run (in the samples) still alive after launch.sh
 # ended (a left node is no longer under launch.sh, so descendants cannot find it).
 orphans=""
@@ -182,9 +203,9 @@ if [[ "$MODE" == lockstep ]]; then
   equal=false; cmp -s "$OUT/trajectory.csv" "$sim/trajectory.csv" && equal=true
 fi
 
-python3 - "$OUT" "$code" "$equal" "$orphans" "$SEED" "$MODE" <<'PY'
+python3 - "$OUT" "$code" "$equal" "$orphans" "$SEED" "$MODE" "$INTERRUPTED" <<'PY'
 import json, sys
-out, code, equal, orphans, seed, mode = sys.argv[1:]
+out, code, equal, orphans, seed, mode, interrupted = sys.argv[1:]
 faults = []
 for line in open(out + "/chaos.faults"):
     t, step, kind, target = line.split()
@@ -207,9 +228,9 @@ eq = None if equal == "null" else equal == "true"
 report = {
     "seed": int(seed), "mode": mode, "faults": faults, "exit_code": int(code),
     "equal_to_simulate": eq, "orphans": [int(p) for p in orphans.split()],
-    "samples": samples, "growth": growth,
+    "samples": samples, "growth": growth, "interrupted": interrupted == "1",
 }
-report["passed"] = (report["exit_code"] == 0 and eq is not False and not report["orphans"]
+report["passed"] = (not report["interrupted"] and report["exit_code"] == 0 and eq is not False and not report["orphans"]
                     and all(g["rss"] < 0.1 and g["fds"] < 0.1 for g in growth))
 with open(out + "/chaos.json.tmp", "w") as f:
     json.dump(report, f, indent=1)

@@ -213,3 +213,73 @@ fn a_short_chaos_schedule_passes() {
         "no memory samples"
     );
 }
+
+/// chaos.sh stopped from outside stops injecting, shuts the run down as launch.sh does on the
+/// signal and still writes chaos.json: interrupted, not passed, launch.sh's code, and no node
+/// left. SIGTERM to its pid (a timeout), and Ctrl-C: SIGINT to its whole process group, its
+/// own subshells and launch.sh among them.
+#[test]
+fn an_interrupted_chaos_run_still_reports() {
+    ensure_built();
+    require_root();
+    for (signal, group, code) in [("TERM", false, 143), ("INT", true, 130)] {
+        let out = out_dir(&format!("chaos_interrupted_{signal}"));
+        let args = ["--seed", "2", "--faults", "100", "--t-final", "600"];
+        let child = start_chaos_in_own_group(&args, &out);
+        // Mid-schedule: once its first fault is done.
+        let faults = out.join("chaos.faults");
+        let until = Instant::now() + Duration::from_secs(120);
+        while std::fs::metadata(&faults).map_or(0, |m| m.len()) == 0 {
+            assert!(Instant::now() < until, "no fault was injected");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let target = if group {
+            format!("-{}", child.id())
+        } else {
+            child.id().to_string()
+        };
+        assert!(Command::new("kill")
+            .args([&format!("-{signal}"), "--", &target])
+            .status()
+            .unwrap()
+            .success());
+        let o = wait_with_timeout(child, Duration::from_secs(120), "chaos.sh after a signal");
+        let ctx = format!(
+            "SIG{signal}\nstderr:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(o.status.code(), Some(1), "{ctx}");
+        let report = read_json(&out.join("chaos.json"));
+        assert_eq!(report["interrupted"], true, "{ctx}");
+        assert_eq!(report["passed"], false, "{ctx}");
+        assert_eq!(report["exit_code"], code, "{ctx}");
+        assert_eq!(report["orphans"].as_array().map(Vec::len), Some(0), "{ctx}");
+        let injected = report["faults"].as_array().map_or(0, Vec::len);
+        assert!((1..100).contains(&injected), "{injected} faults\n{ctx}");
+        assert!(
+            !String::from_utf8_lossy(&o.stderr).contains("No such file"),
+            "{ctx}"
+        );
+    }
+}
+
+/// chaos.sh on Example 2 as [`start_on_example2`] starts a script, but as the leader of a
+/// process group of its own, as a terminal's foreground job is (Ctrl-C signals the group).
+fn start_chaos_in_own_group(args: &[&str], out: &std::path::Path) -> std::process::Child {
+    use std::os::unix::process::CommandExt;
+    Command::new("env")
+        .arg("--default-signal=INT")
+        .arg(root().join("launch_scripts/chaos.sh"))
+        .args(args)
+        .arg("--no-build")
+        .arg("--scenario")
+        .arg(root().join("scenarios/example2.toml"))
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap_or_else(|e| panic!("start chaos.sh: {e}"))
+}
