@@ -14,7 +14,15 @@ use common::*;
 /// (`cargo test &`) inherits SIGINT ignored, and bash can neither trap nor reset a signal
 /// ignored at its start, so the Ctrl-C cases would test the harness, not the launch.
 fn start_on_example2(script: &str, args: &[&str], out: &std::path::Path) -> std::process::Child {
-    Command::new("env")
+    on_example2(script, args, out)
+        .spawn()
+        .unwrap_or_else(|e| panic!("start {script}: {e}"))
+}
+
+/// The command of [`start_on_example2`].
+fn on_example2(script: &str, args: &[&str], out: &std::path::Path) -> Command {
+    let mut command = Command::new("env");
+    command
         .arg("--default-signal=INT")
         .arg(root().join("launch_scripts").join(script))
         .args(args)
@@ -25,9 +33,8 @@ fn start_on_example2(script: &str, args: &[&str], out: &std::path::Path) -> std:
         .arg(out)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("start {script}: {e}"))
+        .stderr(Stdio::piped());
+    command
 }
 
 /// No node outlives its supervisor: launch.sh SIGKILLed mid-run (an OOM kill, a stray
@@ -267,18 +274,7 @@ fn an_interrupted_chaos_run_still_reports() {
 /// process group of its own, as a terminal's foreground job is (Ctrl-C signals the group).
 fn start_chaos_in_own_group(args: &[&str], out: &std::path::Path) -> std::process::Child {
     use std::os::unix::process::CommandExt;
-    Command::new("env")
-        .arg("--default-signal=INT")
-        .arg(root().join("launch_scripts/chaos.sh"))
-        .args(args)
-        .arg("--no-build")
-        .arg("--scenario")
-        .arg(root().join("scenarios/example2.toml"))
-        .arg("--out")
-        .arg(out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+    on_example2("chaos.sh", args, out)
         .process_group(0)
         .spawn()
         .unwrap_or_else(|e| panic!("start chaos.sh: {e}"))
