@@ -16,8 +16,13 @@
 //! | `edges` 2 | edges added after t0 (weight 1) | lines | orange |
 //! | `ghost` | the desired formation x_i = c + tau_i - mean(tau), c the centroid | translucent discs | lavender |
 //! | `ghost_edges` | E^f of the ghost | translucent lines | lavender |
+//! | `labels` | agent I's id `I` (as in `agent_I`), on top of its disc | text facing the viewer | white |
 //!
 //! Positions use the first three coordinates (z = 0 in 2-D, y = z = 0 in 1-D).
+//!
+//! Size: the labels add one TEXT_VIEW_FACING marker per agent, 232 bytes of CDR each: an
+//! array of Example 2 at t0 grows from 5,593 to 6,985 bytes, Example 3's from 40,537 to
+//! 52,137 (`labels_cost_a_few_hundred_bytes_per_agent` prints them).
 
 use formation_core::Scenario;
 use formation_msgs::builtin_interfaces::Time;
@@ -57,6 +62,8 @@ pub const AGENT_COLOR: ColorRGBA = rgba(0.15, 0.35, 1.0, 1.0);
 pub const SAFETY_COLOR: ColorRGBA = rgba(1.0, 0.2, 0.2, 0.25);
 pub const SENSING_COLOR: ColorRGBA = rgba(0.5, 0.5, 0.5, 0.06);
 pub const GHOST_COLOR: ColorRGBA = rgba(0.6, 0.55, 1.0, 0.35);
+/// White on the blue disc: readable on RViz2's dark grey and on Foxglove's light and dark themes.
+pub const LABEL_COLOR: ColorRGBA = rgba(1.0, 1.0, 1.0, 1.0);
 
 const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
     ColorRGBA { r, g, b, a }
@@ -65,6 +72,8 @@ const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
 /// Thickness of the discs in 2-D (m) and width of the lines, as fractions of r_a.
 const DISC_HEIGHT: f64 = 0.05;
 const LINE_WIDTH: f64 = 0.08;
+/// Height of a label's capital letters, as a fraction of r_a: two digits fit in the disc.
+const LABEL_HEIGHT: f64 = 0.9;
 
 /// What the markers need of the scenario besides the world: radii, E(t0), what to draw.
 #[derive(Clone, Debug)]
@@ -126,7 +135,7 @@ pub fn markers(world: &World, scene: &MarkerScene, first: bool) -> MarkerArray {
         },
         ..Marker::default()
     };
-    let mut out = Vec::with_capacity(4 * world.n_agents() + 5);
+    let mut out = Vec::with_capacity(5 * world.n_agents() + 5);
     if first {
         out.push(Marker {
             action: Marker::DELETEALL,
@@ -174,7 +183,32 @@ pub fn markers(world: &World, scene: &MarkerScene, first: bool) -> MarkerArray {
     }
     edges(&mut out, &base, world, scene, &points);
     ghost(&mut out, &base, world, scene);
+    labels(&mut out, &base, scene, &points, h);
     MarkerArray { markers: out }
+}
+
+/// Agent I's id as text, id I of `labels`: in 2-D just above the disc's top face (drawn over
+/// it), in 3-D above the sphere (which would hide it).
+fn labels(out: &mut Vec<Marker>, base: &Marker, scene: &MarkerScene, at: &[Point], h: f64) {
+    let lift = if scene.dimension <= 2 {
+        h
+    } else {
+        scene.r_a * (1.0 + LABEL_HEIGHT)
+    };
+    for (i, p) in at.iter().enumerate() {
+        let mut m = base.clone();
+        m.ns = "labels".to_string();
+        m.id = (i + 1) as i32;
+        m.r#type = Marker::TEXT_VIEW_FACING;
+        m.pose.position = Point {
+            z: p.z + lift,
+            ..*p
+        };
+        m.scale.z = LABEL_HEIGHT * scene.r_a;
+        m.color = LABEL_COLOR;
+        m.text = (i + 1).to_string();
+        out.push(m);
+    }
 }
 
 /// The first three coordinates of `x` (missing ones 0).
@@ -305,9 +339,13 @@ fn ghost(out: &mut Vec<Marker>, base: &Marker, world: &World, scene: &MarkerScen
 mod tests {
     use super::*;
 
+    fn scenario(name: &str) -> Scenario {
+        let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        Scenario::load(std::path::Path::new(&path)).unwrap()
+    }
+
     fn example2() -> Scenario {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/example2.toml");
-        Scenario::load(std::path::Path::new(path)).unwrap()
+        scenario("example2")
     }
 
     fn world(s: &Scenario) -> World {
@@ -326,8 +364,8 @@ mod tests {
         let s = example2();
         let w = world(&s);
         let a = markers(&w, &MarkerScene::new(&s, false), false);
-        // 6 agents, 6 safety regions, 3 edge kinds, 6 ghosts, 1 ghost edge list.
-        assert_eq!(a.markers.len(), 6 + 6 + 3 + 6 + 1);
+        // 6 agents, 6 safety regions, 3 edge kinds, 6 ghosts, 1 ghost edge list, 6 labels.
+        assert_eq!(a.markers.len(), 6 + 6 + 3 + 6 + 1 + 6);
         assert!(a.markers.iter().all(|m| m.header.frame_id == "world"));
         assert!(a.markers.iter().all(|m| m.pose.orientation.w == 1.0));
         for i in 1..=6 {
@@ -405,5 +443,64 @@ mod tests {
         let d = (g[0].x - g[1].x) - (w.offset(0)[0] - w.offset(1)[0]);
         assert!(d.abs() < 1e-12);
         assert!(g.iter().all(|p| p.z == 0.0));
+    }
+
+    /// One text per agent, its 1-based id, on top of its disc; stable ids (RViz replaces).
+    #[test]
+    fn every_agent_has_a_label_with_its_id() {
+        let s = example2();
+        let w = world(&s);
+        let a = markers(&w, &MarkerScene::new(&s, false), false);
+        let labels: Vec<&Marker> = a.markers.iter().filter(|m| m.ns == "labels").collect();
+        assert_eq!(labels.len(), 6);
+        for (i, m) in labels.iter().enumerate() {
+            assert_eq!(
+                (m.id, m.text.as_str()),
+                ((i + 1) as i32, &*(i + 1).to_string())
+            );
+            assert_eq!(
+                (m.r#type, m.action),
+                (Marker::TEXT_VIEW_FACING, Marker::ADD)
+            );
+            let disc = find(&a, "agents", m.id);
+            assert_eq!(m.pose.position.x, disc.pose.position.x);
+            assert_eq!(m.pose.position.y, disc.pose.position.y);
+            // Above the disc's top face (z = h / 2), so it is drawn over it.
+            assert!(m.pose.position.z > disc.pose.position.z + disc.scale.z / 2.0);
+            assert!(m.scale.z > 0.0 && m.scale.z < 2.0 * s.radii.r_a);
+        }
+        let mut s3 = s.clone();
+        s3.dimension = 3;
+        let scene3 = MarkerScene::new(&s3, false);
+        let m = markers(&w, &scene3, false);
+        assert!(
+            find(&m, "labels", 1).pose.position.z > s.radii.r_a,
+            "above the sphere"
+        );
+    }
+
+    /// CDR bytes of one array with and without the labels (what `world_run.json` reports as
+    /// `final_bytes`), printed for Examples 2 and 3; the labels cost at most 320 bytes each.
+    #[test]
+    fn labels_cost_a_few_hundred_bytes_per_agent() {
+        for name in ["example2", "example3"] {
+            let s = scenario(name);
+            let a = markers(&world(&s), &MarkerScene::new(&s, false), false);
+            let size = |a: &MarkerArray| formation_record::encode_cdr(a).unwrap().len() - 4;
+            let without = MarkerArray {
+                markers: a
+                    .markers
+                    .iter()
+                    .filter(|m| m.ns != "labels")
+                    .cloned()
+                    .collect(),
+            };
+            let (before, after) = (size(&without), size(&a));
+            let per_label = (after - before) as f64 / s.n_agents() as f64;
+            println!(
+                "{name}: {before} bytes without labels, {after} with ({per_label:.0} a label)"
+            );
+            assert!(after > before && per_label < 320.0, "{name}: {per_label}");
+        }
     }
 }
