@@ -2,7 +2,8 @@
 //! as `report.txt` by `launch.sh`), from the run's machine-readable files: `processes.json`
 //! (launch.sh), `summary.json` and `world_run.json` (the world), `certificate_report.json`
 //! (the certifier). A missing or partial file leaves its lines out or says `n/a`; nothing in
-//! them can make the report fail but an unreadable `processes.json`.
+//! them can make the report fail but an unreadable `processes.json`. [`launch_tables`] gives
+//! the same files' facts as tables for `report.html` (`plot::html`).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -25,7 +26,7 @@ pub fn run_report(dir: &Path) -> Result<String, String> {
     ))
 }
 
-fn read_json(path: &Path) -> Option<Value> {
+pub fn read_json(path: &Path) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
     serde_json::from_str(&text).ok()
 }
@@ -262,19 +263,377 @@ fn scientific(v: &Value, decimals: usize) -> String {
 
 /// Four significant digits, fixed or scientific by magnitude (like C's `%.4g`).
 fn general(x: f64) -> String {
+    significant(x, 4)
+}
+
+/// `digits` significant digits, fixed or scientific by magnitude (like C's `%.{digits}g`;
+/// trailing zeros of a fixed number dropped): for people; the JSON keeps full precision.
+pub fn significant(x: f64, digits: usize) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
+    let digits = digits.max(1);
     let exponent = x.abs().log10().floor() as i32;
-    if !(-4..4).contains(&exponent) {
-        return format!("{x:.3e}");
+    if !(-4..digits as i32).contains(&exponent) {
+        return format!("{x:.prec$e}", prec = digits - 1);
     }
-    let decimals = (3 - exponent).max(0) as usize;
+    let decimals = (digits as i32 - 1 - exponent).max(0) as usize;
     let s = format!("{x:.decimals$}");
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         s
+    }
+}
+
+/// Significant digits of the numbers in `report.html` (the JSON files keep full precision).
+pub const HTML_DIGITS: usize = 5;
+
+/// A table of `report.html`: its title, the column names (none: name-value rows), and rows
+/// of cells as text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    pub title: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn pairs(title: &str, rows: Vec<(&str, String)>) -> Table {
+        Table {
+            title: title.into(),
+            header: Vec::new(),
+            rows: rows
+                .into_iter()
+                .map(|(k, v)| vec![k.to_string(), v])
+                .collect(),
+        }
+    }
+}
+
+/// The launch's files of a run folder, parsed; `None` without `processes.json` (a run of
+/// `world_node simulate`).
+pub struct LaunchFiles {
+    pub processes: Value,
+    pub summary: Option<Value>,
+    pub world: Option<Value>,
+    pub certificate: Option<Value>,
+}
+
+impl LaunchFiles {
+    pub fn read(dir: &Path) -> Option<LaunchFiles> {
+        Some(LaunchFiles {
+            processes: read_json(&dir.join("processes.json"))?,
+            summary: read_json(&dir.join("summary.json")),
+            world: read_json(&dir.join("world_run.json")),
+            certificate: read_json(&dir.join("certificate_report.json")),
+        })
+    }
+
+    /// What the launch knows, as tables: the certificate and its margin, the processes with
+    /// their exit codes, every restart with its cause, the commands the world rejected.
+    pub fn tables(&self) -> Vec<Table> {
+        let mut tables = Vec::new();
+        if let Some(c) = &self.certificate {
+            tables.push(certificate_table(c, self.summary.as_ref()));
+        }
+        tables.push(launch_table(&self.processes, self.world.as_ref()));
+        tables.push(process_table(&self.processes));
+        if let Some(t) = restart_table(&self.processes["restarts"]) {
+            tables.push(t);
+        }
+        tables.push(command_table(self.summary.as_ref(), self.world.as_ref()));
+        tables
+    }
+}
+
+/// `x` at [`HTML_DIGITS`] significant digits, `n/a` when it is not a number.
+fn html_number(v: &Value) -> String {
+    v.as_f64()
+        .map_or("n/a".to_string(), |x| significant(x, HTML_DIGITS))
+}
+
+fn html_vector(v: &Value) -> String {
+    match v.as_array() {
+        Some(items) => {
+            let parts: Vec<String> = items.iter().map(html_number).collect();
+            format!("[{}]", parts.join(", "))
+        }
+        None => "n/a".into(),
+    }
+}
+
+/// What an exit code means (`formation_core::Exit`), or the signal that killed the process.
+pub fn exit_meaning(code: Option<i64>) -> String {
+    let Some(code) = code else {
+        return "never reaped".into();
+    };
+    let known = i32::try_from(code)
+        .ok()
+        .and_then(formation_core::Exit::from_code);
+    match known {
+        Some(e) => e.meaning().to_string(),
+        None if code > 128 => format!("killed by signal {}", code - 128),
+        None => "not a code of the exit table".into(),
+    }
+}
+
+fn certificate_table(c: &Value, summary: Option<&Value>) -> Table {
+    let verdict = text(&c["verdict"]).to_uppercase();
+    let method = format!(
+        "{} ({} formulation)",
+        text(&c["certified_by"]),
+        text(&c["formulation"])
+    );
+    let bound = format!(
+        "c* = {} (verified {})",
+        html_number(&c["c_star"]),
+        html_number(&c["c_star_verified"])
+    );
+    let margin = format!(
+        "{} >= {} (upper bound {}, gap {})",
+        text(&c["margin_quantity"]),
+        html_number(&c["lambda_lower_bound"]),
+        html_number(&c["lambda_upper_bound"]),
+        html_number(&c["gap"])
+    );
+    let lambda2 = format!(
+        "[{}, {}] ({})",
+        html_number(&c["lambda2_lower_bound"]),
+        html_number(&c["lambda2_upper_bound"]),
+        text(&c["lambda2_source"])
+    );
+    let mut rows = vec![
+        ("verdict", verdict),
+        ("method", method),
+        ("bound", bound),
+        ("margin", margin),
+        ("lambda_2 over Omega at t0", lambda2),
+    ];
+    if c["witness_theta"].is_array() {
+        let witness = format!(
+            "theta = {}, lambda_2 = {}",
+            html_vector(&c["witness_theta"]),
+            html_number(&c["witness_lambda"])
+        );
+        rows.push(("witness", witness));
+    }
+    if let Some(s) = summary {
+        let run = format!(
+            "{} at t = {} s, theta = {}",
+            html_number(&s["min_algebraic_connectivity"]),
+            html_number(&s["min_algebraic_connectivity_time"]),
+            html_vector(&s["theta"])
+        );
+        rows.push(("smallest lambda_2 of the run", run));
+        if s["robust_margin_min"].is_number() {
+            let robust = format!(
+                "{} at t = {} s",
+                html_number(&s["robust_margin_min"]),
+                html_number(&s["robust_margin_min_time"])
+            );
+            rows.push(("smallest certified margin of the run", robust));
+        }
+    }
+    let solve = format!(
+        "{} s ({}, {} iterations)",
+        html_number(&c["solve_seconds"]),
+        text(&c["solver_status"]),
+        c["iterations"]
+    );
+    rows.push(("solve", solve));
+    Table::pairs("Certificate", rows)
+}
+
+fn launch_table(p: &Value, world: Option<&Value>) -> Table {
+    let flags: Vec<&str> = ["isolated", "hosts", "secure"]
+        .into_iter()
+        .filter(|k| p[*k].as_bool() == Some(true))
+        .collect();
+    let mut options = if flags.is_empty() {
+        "none".to_string()
+    } else {
+        flags.join(", ")
+    };
+    if let Some(impair) = p["impair"].as_str().filter(|i| !i.is_empty()) {
+        let _ = write!(options, "; impair {impair}");
+    }
+    let code = p["exit_code"].as_i64();
+    let mut rows = vec![
+        ("mode", text(&p["mode"])),
+        (
+            "agents, processes",
+            format!("{}, {}", p["agents"], p["processes"]),
+        ),
+        ("options", options),
+        (
+            "wall time",
+            format!("{} s", html_number(&p["wall_seconds"])),
+        ),
+        (
+            "launch exit code",
+            format!("{} ({})", p["exit_code"], exit_meaning(code)),
+        ),
+    ];
+    if let Some(w) = world {
+        let speed = format!(
+            "{} steps/s over {} s of stepping",
+            html_number(&w["steps_per_second"]),
+            html_number(&w["run_wall_seconds"])
+        );
+        rows.push(("world", speed));
+        if let Some(step) = w["resumed_at_step"].as_u64() {
+            let resumed = format!("incarnation {} resumed at step {step}", w["incarnation"]);
+            rows.push(("world restarts", resumed));
+        }
+    }
+    Table::pairs("Launch", rows)
+}
+
+/// One row per process in start order (exit code, its meaning, restarts); consecutive agents
+/// that ended alike without a restart share a row.
+fn process_table(p: &Value) -> Table {
+    let empty = serde_json::Map::new();
+    let mut codes: Vec<(&String, Option<i64>)> = p["exit_codes"]
+        .as_object()
+        .unwrap_or(&empty)
+        .iter()
+        .map(|(name, code)| (name, code.as_i64()))
+        .collect();
+    // The parsed object is sorted by name: the certifier and the world first (as launched),
+    // then the agents by id.
+    codes.sort_by_key(|(name, _)| launch_order(name));
+    let restarts = |name: &str| {
+        p["restarts"]
+            .as_array()
+            .map_or(0, |l| l.iter().filter(|r| r["name"] == name).count())
+    };
+    let alike = |k: usize, code| {
+        codes[k].0.starts_with("agent_") && codes[k].1 == code && restarts(codes[k].0) == 0
+    };
+    let mut rows = Vec::new();
+    let mut k = 0;
+    while k < codes.len() {
+        let (name, code) = codes[k];
+        let mut end = k + 1;
+        if alike(k, code) {
+            while end < codes.len() && alike(end, code) {
+                end += 1;
+            }
+        }
+        let label = match end - k {
+            1 => name.clone(),
+            count => format!("{name} to {} ({count})", codes[end - 1].0),
+        };
+        rows.push(process_row(label, code, restarts(name)));
+        k = end;
+    }
+    Table {
+        title: "Processes".into(),
+        header: ["process", "exit code", "meaning", "restarts"]
+            .map(String::from)
+            .into(),
+        rows,
+    }
+}
+
+/// Sort key of a process name: certifier, world, other processes, then agent_1, agent_2, ...
+fn launch_order(name: &str) -> (u8, u64, String) {
+    match name {
+        "certifier" => (0, 0, String::new()),
+        "world" => (1, 0, String::new()),
+        _ => match name
+            .strip_prefix("agent_")
+            .and_then(|id| id.parse::<u64>().ok())
+        {
+            Some(id) => (3, id, String::new()),
+            None => (2, 0, name.to_string()),
+        },
+    }
+}
+
+fn process_row(name: String, code: Option<i64>, restarts: usize) -> Vec<String> {
+    let shown = code.map_or("none".to_string(), |c| c.to_string());
+    let meaning = if code == Some(0) {
+        "ok".to_string()
+    } else {
+        exit_meaning(code)
+    };
+    vec![name, shown, meaning, restarts.to_string()]
+}
+
+/// Every restart launch.sh made: the process, the exit code of the incarnation that ended,
+/// when (since the launch) and why (`crashed`, or `frozen`: the watchdog killed it).
+fn restart_table(restarts: &Value) -> Option<Table> {
+    let list = restarts.as_array().filter(|l| !l.is_empty())?;
+    let rows = list
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let code = r["exit_code"].as_i64();
+            let cause = r["cause"].as_str().unwrap_or("n/a");
+            vec![
+                (k + 1).to_string(),
+                text(&r["name"]),
+                format!("{} ({})", r["exit_code"], exit_meaning(code)),
+                html_number(&r["at_seconds"]),
+                cause.to_string(),
+            ]
+        })
+        .collect();
+    Some(Table {
+        title: format!("Restarts ({})", list.len()),
+        header: ["#", "process", "exit code", "at (s)", "cause"]
+            .map(String::from)
+            .into(),
+        rows,
+    })
+}
+
+/// The commands the world rejected, per agent and reason (summary.json), and in real time
+/// what the world did with late commands (world_run.json `realtime`, summary.json
+/// `braked_steps`).
+fn command_table(summary: Option<&Value>, world: Option<&Value>) -> Table {
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let rejected = summary.and_then(|s| s["rejected_commands"].as_object());
+    for (agent, reasons) in rejected.into_iter().flatten() {
+        for (reason, count) in reasons.as_object().into_iter().flatten() {
+            rows.push(vec![
+                agent.clone(),
+                format!("rejected: {reason}"),
+                count.to_string(),
+            ]);
+        }
+    }
+    if rows.is_empty() {
+        let none = if rejected.is_some() { "0" } else { "n/a" };
+        rows.push(vec!["all".into(), "rejected".into(), none.into()]);
+    }
+    let braked = summary.and_then(|s| s["braked_steps"].as_object());
+    for (agent, steps) in braked.into_iter().flatten() {
+        rows.push(vec![
+            agent.clone(),
+            "steps braked (command overdue)".into(),
+            steps.to_string(),
+        ]);
+    }
+    if let Some(rt) = world.map(|w| &w["realtime"]).filter(|r| r.is_object()) {
+        for (key, what) in [
+            (
+                "stale_agent_steps",
+                "agent-steps on a command older than the step",
+            ),
+            ("late_steps", "steps behind real time"),
+            ("stalls", "stalls"),
+            ("skipped_seconds", "seconds skipped"),
+        ] {
+            rows.push(vec!["all".into(), what.into(), html_number(&rt[key])]);
+        }
+    }
+    Table {
+        title: "Commands".into(),
+        header: ["agent", "what", "count"].map(String::from).into(),
+        rows,
     }
 }
 
@@ -299,6 +658,10 @@ mod tests {
         assert_eq!(general(-0.0021), "-0.0021");
         assert_eq!(general(9.2e6), "9.200e6");
         assert_eq!(general(1.0), "1");
+        assert_eq!(significant(0.00000000000004568942077156486, 4), "4.569e-14");
+        assert_eq!(significant(3.444_123_456, 6), "3.44412");
+        assert_eq!(significant(60.0, 4), "60");
+        assert_eq!(significant(f64::NAN, 4), "NaN");
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! `world_node plot` on a real run: every figure of the paper as SVG and PNG (read back:
-//! right size, not blank), report.html listing every figure with the summary's numbers, and
-//! bad input refused without writing anything.
+//! right size, not blank), report.html listing every figure with the summary's numbers (at
+//! 5 significant digits), and bad input refused without writing anything.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use formation_core::Scenario;
 use world_node::plot::{plot_run, PlotOptions, FIGURES};
+use world_node::report::{significant, HTML_DIGITS};
 use world_node::sim::{simulate, SimOptions, Summary};
 
 fn example2_run(name: &str, t_final: f64) -> (PathBuf, Summary) {
@@ -92,7 +93,9 @@ fn report_html_shows_every_figure_and_the_summarys_key_numbers() {
         summary.max_input_norm,
         summary.lyapunov_initial,
     ] {
-        assert!(page.contains(&number.to_string()), "{number} missing");
+        // At 5 significant digits; summary.json keeps full precision.
+        let shown = significant(number, HTML_DIGITS);
+        assert!(page.contains(&shown), "{shown} ({number}) missing");
     }
     assert!(
         page.contains(&format!("<td>{}</td>", summary.steps))

@@ -9,18 +9,22 @@
 pub mod charts;
 pub mod data;
 pub mod html;
+pub mod palette;
 pub mod raster;
 pub mod snapshots;
 
 use std::path::{Path, PathBuf};
 
 pub use charts::sweep_scatter;
-use charts::{agent_color, line_chart, paths_chart, thinned_rows, Curve, LineChart};
+use charts::{
+    action_horizon, agent_color, line_chart, paths_chart, thinned_rows, Curve, LineChart,
+};
 pub use data::{EdgeLog, MetricsLog, Trajectory};
 use plotters::style::{Color, RGBAColor, BLUE, RED};
 use snapshots::{default_times, row_at, snapshots_chart, Snapshot};
 
 use crate::recorder::{EDGES_FILE, METRICS_FILE, TRAJECTORY_FILE};
+use crate::report;
 use crate::sim::{ModelRadii, Summary};
 
 /// A run that cannot be plotted: the flag (or file) at fault and why.
@@ -58,7 +62,7 @@ pub struct PlotOptions {
 /// The most snapshot panels of one figure.
 pub const MAX_SNAPSHOTS: usize = 12;
 
-/// Points per curve at most: longer series keep each window's worst value ([`worst_of`]).
+/// Points of a path at most (rows thinned evenly beyond).
 pub const CURVE_POINTS: usize = 4000;
 
 /// Pair distances the distance and disagreement curves may cost (O(N^2) a row): rows beyond
@@ -137,6 +141,12 @@ impl RunRecords {
         })
     }
 
+    /// The time of the last recorded row (a run that stopped early ends before t_final).
+    pub fn last_time(&self) -> f64 {
+        let t = &self.trajectory.times;
+        t[t.len() - 1]
+    }
+
     /// The snapshot panels at `times` (checked: finite, within the run, at most
     /// [`MAX_SNAPSHOTS`]); the same row twice is shown once.
     pub fn snapshots(&self, times: &[f64]) -> Result<Vec<Snapshot>, PlotError> {
@@ -188,24 +198,8 @@ pub fn parse_times(text: &str) -> Result<Vec<f64>, PlotError> {
         .collect()
 }
 
-/// Reduces a long series to at most `budget` points, each the lowest (`low`) or highest
-/// value of its window at that value's time: the worst case stays visible.
-pub fn worst_of(times: &[f64], values: &[f64], budget: usize, low: bool) -> Vec<(f64, f64)> {
-    let window = values.len().div_ceil(budget.max(1)).max(1);
-    let better = |a: f64, b: f64| if low { a < b } else { a > b };
-    (0..values.len())
-        .step_by(window)
-        .map(|start| {
-            let end = (start + window).min(values.len());
-            let best = (start..end)
-                .reduce(|a, b| if better(values[b], values[a]) { b } else { a })
-                .unwrap_or(start);
-            (times[best], values[best])
-        })
-        .collect()
-}
-
-/// The SVG of each of [`FIGURES`].
+/// The SVG of each of [`FIGURES`]. The time charts share one zoom ([`action_horizon`] of
+/// the largest |u_i|): the first seconds beside the whole run.
 pub fn draw_figures(
     r: &RunRecords,
     shots: &[Snapshot],
@@ -216,58 +210,62 @@ pub fn draw_figures(
     let t_end = t.times[t.times.len() - 1];
     let rows = thinned_rows(t.times.len(), PAIR_BUDGET / (t.n * t.n / 2).max(1));
     let times: Vec<f64> = rows.iter().map(|&k| t.times[k]).collect();
-    let single = |label: &str, values: &[f64], times: &[f64], low: bool| Curve {
+    let norms = input_norms(t);
+    let zoom = action_horizon(&t.times, &over_agents(&norms, max_of), t_end);
+    let single = |label: &str, values: &[f64], times: &[f64]| Curve {
         label: label.into(),
-        points: worst_of(times, values, CURVE_POINTS, low),
+        points: times.iter().copied().zip(values.iter().copied()).collect(),
         color: BLUE.to_rgba(),
     };
-    let chart = |title: &str, y_label: &'static str, curves: Vec<Curve>, level, log_y| LineChart {
+    let chart = |title: &str, y_label: &str, curves: Vec<Curve>, level, log_y| LineChart {
         title: format!("{name}: {title}"),
-        y_label,
+        y_label: y_label.into(),
         curves,
         level,
         log_y,
+        zoom,
     };
     let min_distance = chart(
         "minimum pairwise distance",
-        "min |x_i - x_j|",
-        vec![single(
-            "min distance",
-            &t.min_distances(&rows),
-            &times,
-            true,
-        )],
-        Some((format!("d_s = {}", s.d_s), s.d_s)),
+        "min |x_i - x_j| (m)",
+        vec![single("min |x_i - x_j|", &t.min_distances(&rows), &times)],
+        Some((format!("d_s = {} m", s.d_s), s.d_s)),
         false,
     );
     let spread = chart(
-        "velocity disagreement",
-        "max |rho_i - rho_j|",
+        "velocity disagreement (log scale)",
+        "max |rho_i - rho_j| (m/s)",
         vec![single(
             "max |rho_i - rho_j|",
             &t.velocity_disagreements(&rows),
             &times,
-            false,
         )],
         None,
         true,
     );
     let m = &r.metrics;
     let lambda2 = chart(
-        "lambda_2 of the current graph",
+        "lambda_2 of the current weighted graph",
         "lambda_2",
-        vec![single("lambda_2", &m.connectivity, &m.times, true)],
+        vec![single("lambda_2", &m.connectivity, &m.times)],
         None,
         false,
     );
     let lyapunov = chart(
-        "W of (17)",
+        "W of (17) (log scale)",
         "W",
-        vec![single("W", &m.lyapunov, &m.times, false)],
-        s.mu_max.map(|mu| (format!("mu_max = {mu:.4}"), mu)),
+        vec![single("W", &m.lyapunov, &m.times)],
+        s.mu_max
+            .map(|mu| (format!("mu_max = {}", report::significant(mu, 4)), mu)),
         true,
     );
-    let inputs = chart("|u_i| over time", "|u_i|", input_curves(t), None, false);
+    let inputs = chart(
+        "input norms |u_i|",
+        "|u_i| (m/s^2)",
+        input_curves(t, &norms),
+        None,
+        false,
+    );
     let path_rows = thinned_rows(t.times.len(), CURVE_POINTS);
     Ok(vec![
         ("snapshots", snapshots_chart(t, shots, &r.radii, name)?),
@@ -280,36 +278,58 @@ pub fn draw_figures(
     ])
 }
 
-/// |u_i| per agent up to 12 agents; above, the max and the mean over the agents.
-fn input_curves(t: &Trajectory) -> Vec<Curve> {
+/// |u_i| of every agent at every row: `norms[i][row]`.
+fn input_norms(t: &Trajectory) -> Vec<Vec<f64>> {
     let all: Vec<usize> = (0..t.times.len()).collect();
-    let norms: Vec<Vec<f64>> = (0..t.n).map(|i| t.input_norms(i, &all)).collect();
+    (0..t.n).map(|i| t.input_norms(i, &all)).collect()
+}
+
+fn max_of(v: &[f64]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
+}
+
+fn mean_of(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// `f` over the agents at each row.
+fn over_agents(norms: &[Vec<f64>], f: fn(&[f64]) -> f64) -> Vec<f64> {
+    let rows = norms.first().map_or(0, Vec::len);
+    (0..rows)
+        .map(|k| f(&norms.iter().map(|v| v[k]).collect::<Vec<_>>()))
+        .collect()
+}
+
+/// |u_i| per agent up to 12 agents; above, the max and the mean over the agents.
+fn input_curves(t: &Trajectory, norms: &[Vec<f64>]) -> Vec<Curve> {
+    let curve = |label: String, values: &[f64], color: RGBAColor| Curve {
+        label,
+        points: t
+            .times
+            .iter()
+            .copied()
+            .zip(values.iter().copied())
+            .collect(),
+        color,
+    };
     if t.n <= 12 {
         return norms
             .iter()
             .enumerate()
-            .map(|(i, v)| Curve {
-                label: format!("agent {}", i + 1),
-                points: worst_of(&t.times, v, CURVE_POINTS, false),
-                color: agent_color(i),
-            })
+            .map(|(i, v)| curve(format!("agent {}", i + 1), v, agent_color(i, t.n)))
             .collect();
     }
-    let over_agents = |f: fn(&[f64]) -> f64| -> Vec<f64> {
-        (0..t.times.len())
-            .map(|k| f(&norms.iter().map(|v| v[k]).collect::<Vec<_>>()))
-            .collect()
-    };
-    let max = over_agents(|v| v.iter().copied().fold(0.0, f64::max));
-    let mean = over_agents(|v| v.iter().sum::<f64>() / v.len() as f64);
-    let curve = |label: &str, values: &[f64], color: RGBAColor| Curve {
-        label: label.into(),
-        points: worst_of(&t.times, values, CURVE_POINTS, false),
-        color,
-    };
     vec![
-        curve("max over agents", &max, RED.to_rgba()),
-        curve("mean over agents", &mean, BLUE.to_rgba()),
+        curve(
+            "max over agents".into(),
+            &over_agents(norms, max_of),
+            RED.to_rgba(),
+        ),
+        curve(
+            "mean over agents".into(),
+            &over_agents(norms, mean_of),
+            BLUE.to_rgba(),
+        ),
     ]
 }
 
@@ -327,7 +347,7 @@ pub fn plot_run(dir: &Path, options: &PlotOptions) -> Result<PlotOutcome, PlotEr
     let times = options
         .snapshot_times
         .clone()
-        .unwrap_or_else(|| default_times(records.summary.t_final));
+        .unwrap_or_else(|| default_times(records.last_time()));
     let shots = records.snapshots(&times)?;
     let drawing = |e: String| PlotError::flag("--run", format!("drawing: {e}"));
     let svgs = draw_figures(&records, &shots).map_err(drawing)?;
@@ -344,7 +364,8 @@ pub fn plot_run(dir: &Path, options: &PlotOptions) -> Result<PlotOutcome, PlotEr
         .iter()
         .map(|&(stem, caption)| html::FigureEntry { stem, caption })
         .collect();
-    let page = html::report_html(&records.summary, &entries);
+    let launch = report::LaunchFiles::read(dir).map_or_else(Vec::new, |l| l.tables());
+    let page = html::report_html(&records.summary, &entries, &launch);
     outputs.push(("report.html".into(), page.into_bytes()));
     let files = write_all(dir, &outputs)?;
     Ok(PlotOutcome {

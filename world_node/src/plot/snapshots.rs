@@ -4,9 +4,11 @@
 //! dashed orange. The graph of each time comes from `edges.csv` (initial set plus events).
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::charts::{agent_color, bounds, svg_of, DrawResult};
+use super::charts::{agent_color, centred_ranges, equal_scale, svg_of, DrawResult};
 use super::data::{Graph, GraphEdge, Trajectory};
+use crate::report::significant;
 use crate::sim::ModelRadii;
 
 /// One panel: a recorded row, its step, and the graph then.
@@ -34,10 +36,12 @@ pub fn row_at(times: &[f64], t: f64) -> Option<usize> {
 
 const PANEL: u32 = 460;
 const MARGIN: u32 = 12;
-const X_LABELS: u32 = 30;
-const Y_LABELS: u32 = 45;
+const X_LABELS: u32 = 45;
+const Y_LABELS: u32 = 60;
+/// Height of a panel's caption (16 px text and its spacing, as plotters lays it out).
+const CAPTION: u32 = 26;
 
-/// The SVG of all panels, three to a row.
+/// The SVG of all panels, three to a row, at one scale (a disc has the same size in each).
 pub fn snapshots_chart(
     t: &Trajectory,
     shots: &[Snapshot],
@@ -47,16 +51,22 @@ pub fn snapshots_chart(
     let cols = shots.len().clamp(1, 3);
     let rows = shots.len().div_ceil(cols);
     let size = (PANEL * cols as u32, PANEL * rows as u32 + 50);
+    let pad = 1.5 * radii.r_c.max(radii.r_a);
     svg_of(size, |root| {
         let legend = format!(
-            "{title}: agents (discs r_a = {}, rings r_c = {}) and edges: thick blue E^f, \
-             grey other edges of G(t0), dashed orange added after t0",
+            "{title}: agents (discs r_a = {} m, rings r_c = {} m; colour by id) and edges: \
+             thick blue E^f, grey other edges of G(t0), dashed orange added after t0",
             radii.r_a, radii.r_c
         );
         let body = root.titled(&legend, ("sans-serif", 15))?;
         let panels = body.split_evenly((rows, cols));
+        let pixels = panels.first().map_or((1.0, 1.0), plot_pixels);
+        let scale = shots
+            .iter()
+            .map(|s| equal_scale(&positions(t, s.row), pad, pixels))
+            .fold(0.0, f64::max);
         for (shot, panel) in shots.iter().zip(panels.iter()) {
-            draw_panel(panel, t, shot, radii)?;
+            draw_panel(panel, t, shot, radii, scale)?;
         }
         Ok(())
     })
@@ -68,21 +78,17 @@ fn plane(t: &Trajectory, row: usize, i: usize) -> (f64, f64) {
     (p[0], p.get(1).copied().unwrap_or(0.0))
 }
 
-/// Data ranges with one scale on both axes for a plotting area of `pixels`, covering the
-/// agents and their rings; the data length of one pixel.
-fn equal_ranges(
-    points: &[(f64, f64)],
-    ring: f64,
-    pixels: (f64, f64),
-) -> ((f64, f64), (f64, f64), f64) {
-    let (x0, x1, y0, y1) = bounds(points.iter().copied());
-    let pad = 1.5 * ring;
-    let scale = ((x1 - x0 + 2.0 * pad) / pixels.0)
-        .max((y1 - y0 + 2.0 * pad) / pixels.1)
-        .max(1e-9);
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let (hx, hy) = (scale * pixels.0 / 2.0, scale * pixels.1 / 2.0);
-    ((cx - hx, cx + hx), (cy - hy, cy + hy), scale)
+fn positions(t: &Trajectory, row: usize) -> Vec<(f64, f64)> {
+    (0..t.n).map(|i| plane(t, row, i)).collect()
+}
+
+/// The plotting area of a panel in pixels (inside its caption, margins and axis labels).
+fn plot_pixels(panel: &DrawingArea<SVGBackend, plotters::coord::Shift>) -> (f64, f64) {
+    let (w, h) = panel.dim_in_pixel();
+    (
+        f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(10)),
+        f64::from(h.saturating_sub(2 * MARGIN + X_LABELS + CAPTION).max(10)),
+    )
 }
 
 fn draw_panel(
@@ -90,27 +96,34 @@ fn draw_panel(
     t: &Trajectory,
     shot: &Snapshot,
     radii: &ModelRadii,
+    scale: f64,
 ) -> DrawResult {
     let caption = format!(
-        "t = {:.3} (step {}), |E| = {}",
-        t.times[shot.row],
+        "t = {} s (step {}), |E| = {}",
+        significant(t.times[shot.row], 4),
         shot.step,
         shot.graph.len()
     );
     let area = panel.titled(&caption, ("sans-serif", 16))?;
-    let (w, h) = area.dim_in_pixel();
-    let pixels = (
-        f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(10)),
-        f64::from(h.saturating_sub(2 * MARGIN + X_LABELS).max(10)),
-    );
-    let points: Vec<(f64, f64)> = (0..t.n).map(|i| plane(t, shot.row, i)).collect();
-    let ((x0, x1), (y0, y1), scale) = equal_ranges(&points, radii.r_c.max(radii.r_a), pixels);
-    let mut chart = ChartBuilder::on(&area)
-        .margin(MARGIN)
-        .x_label_area_size(X_LABELS)
-        .y_label_area_size(Y_LABELS)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart.configure_mesh().x_labels(5).y_labels(5).draw()?;
+    let points = positions(t, shot.row);
+    let frame = |x: std::ops::Range<f64>, y: std::ops::Range<f64>| {
+        ChartBuilder::on(&area)
+            .margin(MARGIN)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS)
+            .build_cartesian_2d(x, y)
+    };
+    // The plotting area as plotters lays it out, so that the scale is exact.
+    let (w, h) = frame(0.0..1.0, 0.0..1.0)?.plotting_area().dim_in_pixel();
+    let ((x0, x1), (y0, y1)) = centred_ranges(&points, scale, (f64::from(w), f64::from(h)));
+    let mut chart = frame(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_labels(5)
+        .y_labels(5)
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()?;
     for (&(i, j), edge) in &shot.graph {
         let ends = [points[i], points[j]];
         let (color, width) = edge_style(edge);
@@ -121,8 +134,11 @@ fn draw_panel(
         }
     }
     let px = |r: f64| ((r / scale).round() as i32).max(1);
+    let label_style = TextStyle::from(("sans-serif", 13).into_font())
+        .color(&WHITE)
+        .pos(Pos::new(HPos::Center, VPos::Center));
     for (i, &p) in points.iter().enumerate() {
-        let color = agent_color(i);
+        let color = agent_color(i, t.n);
         chart.draw_series(std::iter::once(Circle::new(
             p,
             px(radii.r_c),
@@ -133,8 +149,9 @@ fn draw_panel(
             px(radii.r_a),
             color.filled(),
         )))?;
-        if t.n <= 20 {
-            let label = Text::new(format!("{}", i + 1), p, ("sans-serif", 13).into_font());
+        // An id fits in the disc when the disc is at least about two digits wide.
+        if px(radii.r_a) >= 9 {
+            let label = Text::new(format!("{}", i + 1), p, label_style.clone());
             chart.draw_series(std::iter::once(label))?;
         }
     }
@@ -169,11 +186,51 @@ mod tests {
         assert_eq!(default_times(60.0), vec![0.0, 1.0, 3.0, 10.0, 30.0, 60.0]);
     }
 
+    /// A spread-out and a tight team: the discs have one size in both panels, r_a at the
+    /// panels' common scale.
     #[test]
-    fn equal_ranges_keep_one_scale_on_both_axes() {
-        let ((x0, x1), (y0, y1), s) = equal_ranges(&[(0.0, 0.0), (10.0, 2.0)], 1.0, (400.0, 200.0));
-        assert!(((x1 - x0) / 400.0 - s).abs() < 1e-12);
-        assert!(((y1 - y0) / 200.0 - s).abs() < 1e-12);
-        assert!(x0 <= -1.5 && x1 >= 11.5 && y0 <= -1.5 && y1 >= 3.5);
+    fn every_panel_has_the_same_scale() {
+        let t = Trajectory {
+            n: 2,
+            dim: 2,
+            times: vec![0.0, 1.0],
+            positions: vec![vec![0.0, 0.0, 40.0, 0.0], vec![0.0, 0.0, 3.0, 0.0]],
+            velocities: vec![vec![0.0; 4]; 2],
+            inputs: vec![vec![0.0; 4]; 2],
+        };
+        let radii = ModelRadii {
+            r_a: 0.75,
+            r_c: 0.9375,
+            r_z: 1.0,
+            r_s: 10.0,
+            epsilon: 0.1,
+        };
+        let shot = |row| Snapshot {
+            row,
+            step: row as u64,
+            graph: Graph::new(),
+        };
+        let svg = snapshots_chart(&t, &[shot(0), shot(1)], &radii, "x").unwrap();
+        let discs: Vec<(f64, f64)> = svg
+            .split("<circle")
+            .skip(1)
+            .filter(|e| e.contains("stroke=\"none\""))
+            .map(|e| {
+                let attr = |name: &str| -> f64 {
+                    let v = e.split(&format!(" {name}=\"")).nth(1).unwrap();
+                    v.split('"').next().unwrap().parse().unwrap()
+                };
+                (attr("cx"), attr("r"))
+            })
+            .collect();
+        assert_eq!(discs.len(), 4);
+        assert!(discs.iter().all(|d| d.1 == discs[0].1), "{discs:?}");
+        // 40 m apart in the first panel, 3 m in the second, at the same scale.
+        let (gap0, gap1) = (discs[1].0 - discs[0].0, discs[3].0 - discs[2].0);
+        assert!((gap0 / gap1 - 40.0 / 3.0).abs() < 0.2, "{gap0} {gap1}");
+        assert!(
+            (gap0 / 40.0 * radii.r_a - discs[0].1).abs() <= 1.0,
+            "r_a at scale"
+        );
     }
 }
