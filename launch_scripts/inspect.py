@@ -484,6 +484,7 @@ def plain_marker(m):
         "scale": xyz(m.scale),
         "color": [m.color.r, m.color.g, m.color.b, m.color.a],
         "points": [xyz(p) for p in m.points],
+        "text": m.text,
     }
 
 

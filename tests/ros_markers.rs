@@ -3,8 +3,9 @@
 //! `inspect.py markers` subscribed to the markers, every agent's state and the graph before
 //! it publishes the certificate itself (`--no-certifier`), so no step is missed by design.
 //! Asserts the frame, one disc per agent at the agent's published position (the states of the
-//! same stamp, and summary.json's final positions for the final array), the edge count of the
-//! graph, the colours by kind, and that the run still equals `world_node simulate`.
+//! same stamp, and summary.json's final positions for the final array) labelled with its id,
+//! the edge count of the graph, the colours by kind, and that the run still equals
+//! `world_node simulate`.
 
 mod common;
 
@@ -16,6 +17,7 @@ use common::*;
 use serde_json::Value;
 
 const CYLINDER: i64 = 3;
+const TEXT_VIEW_FACING: i64 = 9;
 const LINE_LIST: i64 = 5;
 const DELETE: i64 = 2;
 const DELETEALL: i64 = 3;
@@ -155,6 +157,18 @@ wait $L; echo $? >"$O/launch.rc"
                 "agent {} at {stamp}",
                 i + 1
             );
+        }
+        // Each disc carries its agent's id as text, just above it.
+        let labels = of_ns(array, "labels");
+        assert_eq!(labels.len(), 6, "labels at {stamp}");
+        for l in labels {
+            let id = l["id"].as_i64().expect("id");
+            assert_eq!(
+                (l["type"].as_i64(), l["text"].as_str()),
+                (Some(TEXT_VIEW_FACING), Some(&*id.to_string()))
+            );
+            let (at, disc) = (numbers(&l["position"]), &d[&id]);
+            assert!(at[0] == disc[0] && at[1] == disc[1] && at[2] > 0.0, "{l}");
         }
         if let Some(&edges) = graphs.get(&stamp.parse().unwrap()) {
             let drawn: usize = edge_lists(array).iter().map(|e| e.2).sum();
