@@ -10,8 +10,9 @@ use std::process::{Command, Stdio};
 use formation_core::Scenario;
 
 use crate::basis::{default_ground_node, reduced_laplacian, BasisKind};
+use crate::certify::certify;
+use crate::options::{CertifyOptions, Formulation, StructuredMargin};
 use crate::ring::ring_scenario_toml;
-use crate::{certify, CertifyOptions, Formulation, StructuredMargin};
 
 /// Peak resident memory of this process in MiB (VmHWM), if /proc is there.
 pub fn peak_memory_mib() -> Option<f64> {

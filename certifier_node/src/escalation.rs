@@ -22,11 +22,13 @@ use crate::basis::SymMatPoly;
 use crate::lifted::{build_lifted_margin, lifted_dims, MeanLift};
 use crate::memory;
 use crate::monomials::{half_degree, power_vector_len};
+use crate::options::MAX_BASIS_LEN;
 use crate::problems::{build_margin, Sparsity};
+use crate::report::CertifyError;
 use crate::rounding::DataRounding;
 use crate::sdp::SolveSettings;
+use crate::solve::{solve_built, Solved};
 use crate::verify::verify_margin;
-use crate::{solve_built, CertifyError, Solved, MAX_BASIS_LEN};
 
 /// A margin program's restriction: multipliers R_i of degree 2 `half_r`, term sparsity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -28,7 +28,7 @@
 //! coefficient is, the parameters when the bounds are already [-1, 1]^r. The tolerances
 //! therefore mean what they always did for weights of order 1.
 //!
-//! The report is mapped back by [`crate::certify`]: bounds times 2^e (a lower bound rounded
+//! The report is mapped back by [`crate::certify()`]: bounds times 2^e (a lower bound rounded
 //! down where that product is not exact), thetas by theta = c + h phi, and a witness proven
 //! again (module [`crate::proof`]) on the scenario's own texts at the point it is reported at.
 

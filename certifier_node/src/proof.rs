@@ -204,7 +204,7 @@ mod tests {
         let s = case("box_collapse_cycle30");
         let theta = [47.98 + 1e-12];
         let p = prove_witness(&s, &theta).unwrap();
-        let computed = crate::restricted_lambda(&s, &theta);
+        let computed = crate::report::restricted_lambda(&s, &theta);
         assert!(!p.disconnected && p.lambda_bound < 0.0, "{p:?}");
         // The f64 weight 1 + 4969252.7 (t1 - 47.98...) cancels to about 3e-8; exactly it does not.
         let close = (p.lambda_bound - computed).abs() <= 1e-6 * computed.abs();

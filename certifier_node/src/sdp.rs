@@ -280,7 +280,7 @@ pub struct SolveSettings {
     pub verbose: bool,
     /// Iterative refinement of the KKT solves. Off by default: it cost a third of the
     /// solve time on the ring family and the a-posteriori verification is what the verdict
-    /// relies on. [`crate::certify`] retries with it on when a solve does not end `Solved`.
+    /// relies on. [`crate::certify()`] retries with it on when a solve does not end `Solved`.
     pub refinement: bool,
 }
 
