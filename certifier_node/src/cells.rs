@@ -158,7 +158,7 @@ impl AffineCase {
         })
     }
 
-    fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
+    pub(crate) fn weights_at(&self, theta: &[f64]) -> Vec<(usize, usize, f64)> {
         self.edges
             .iter()
             .map(|(i, j, w0, a)| (*i, *j, w0 + dot(a, theta)))
@@ -166,7 +166,7 @@ impl AffineCase {
     }
 
     /// kappa = max_e rho |a_e| / w_e_min on the ball (delta = (1 - t_min) kappa).
-    fn kappa(&self, center: &[f64], map: &[Vec<f64>]) -> f64 {
+    pub(crate) fn kappa(&self, center: &[f64], map: &[Vec<f64>]) -> f64 {
         self.edges
             .iter()
             .map(|(_, _, w0, a)| norm(&map_t(map, a)) / weight_min_on_ball(*w0, a, center, map))
@@ -174,7 +174,7 @@ impl AffineCase {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
@@ -250,14 +250,14 @@ fn shape_of(constraints: &[ExactPoly], r: usize) -> Result<Shape, String> {
 }
 
 /// Approximate values (for steering) and verified ones (for the bound).
-struct Evaluator<'a> {
+pub(crate) struct Evaluator<'a> {
     case: &'a AffineCase,
     plan: Option<GroundedPlan>,
     haar: Option<Haar>,
 }
 
 impl<'a> Evaluator<'a> {
-    fn new(case: &'a AffineCase) -> Self {
+    pub(crate) fn new(case: &'a AffineCase) -> Self {
         let plan = (case.n >= crate::sampling::SPARSE_SAMPLING_MIN_N).then(|| {
             let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
             let mut degree = vec![0usize; case.n];
@@ -276,7 +276,7 @@ impl<'a> Evaluator<'a> {
     }
 
     /// f(theta) up to rounding (never below it in exact arithmetic: a Ritz value).
-    fn approx(&self, theta: &[f64]) -> f64 {
+    pub(crate) fn approx(&self, theta: &[f64]) -> f64 {
         let w = self.case.weights_at(theta);
         if let Some(f) = self.plan.as_ref().and_then(|p| p.factor(&w)) {
             return f.restricted_min_block(BLOCK, MAX_ROUNDS);
@@ -293,7 +293,7 @@ impl<'a> Evaluator<'a> {
     /// A verified lower bound on f(theta) near `guess` (mu = guess (1 - 1e-9)): the Haar
     /// check of [`crate::haar`] where there is one, else [`Self::verified_dense`].
     /// Returns (bound, payment = mu - bound).
-    fn verified(&self, theta: &[f64], guess: f64) -> (f64, f64) {
+    pub(crate) fn verified(&self, theta: &[f64], guess: f64) -> (f64, f64) {
         let mu = guess * (1.0 - 1e-9);
         let w = self.case.weights_at(theta);
         if let Some(haar) = &self.haar {
@@ -350,7 +350,7 @@ impl<'a> Evaluator<'a> {
 }
 
 /// |w0| + sum |a_k theta_k|: a weight's evaluation error is at most a few u times this.
-fn weight_size(edge: &(usize, usize, f64, Vec<f64>), theta: &[f64]) -> f64 {
+pub(crate) fn weight_size(edge: &(usize, usize, f64, Vec<f64>), theta: &[f64]) -> f64 {
     let (_, _, w0, a) = edge;
     w0.abs() + a.iter().zip(theta).map(|(x, t)| (x * t).abs()).sum::<f64>()
 }
@@ -491,7 +491,7 @@ fn ball_bound(
 /// vertex off the sphere by epsilon moves the points of its cells by at most epsilon |R^T a_e|
 /// per weight, so each cell's delta pays epsilon kappa more (a tiny ball far from the origin,
 /// radius 2^-13 at (300, 10): epsilon about 1e-9).
-fn vertex_slack(center: &[f64], map: &[Vec<f64>]) -> f64 {
+pub(crate) fn vertex_slack(center: &[f64], map: &[Vec<f64>]) -> f64 {
     let r = center.len();
     let u = f64::EPSILON / 2.0;
     let coordinate = center
@@ -593,7 +593,7 @@ fn finish(
 
 /// Unit directions and cells covering the sphere S^(r-1): r = 2, 8 arcs; r = 3, the
 /// icosahedron's 20 triangles.
-fn initial_mesh(r: usize) -> (Vec<Vec<f64>>, Vec<Vec<usize>>) {
+pub(crate) fn initial_mesh(r: usize) -> (Vec<Vec<f64>>, Vec<Vec<usize>>) {
     if r == 2 {
         let dirs = (0..8)
             .map(|k| {
@@ -651,7 +651,7 @@ fn unit(v: &[f64]) -> Vec<f64> {
 }
 
 /// The children of a cell at its normalised edge midpoints (2 for an arc, 4 for a triangle).
-fn split(
+pub(crate) fn split(
     cell: &[usize],
     dirs: &mut Vec<Vec<f64>>,
     midpoints: &mut HashMap<(usize, usize), usize>,
@@ -683,7 +683,7 @@ fn split(
 
 /// A lower bound on the distance from the origin to the flat simplex of the unit directions
 /// `vs` (the distance to its affine hull, less a rounding margin).
-fn flat_distance(vs: &[usize], dirs: &[Vec<f64>]) -> f64 {
+pub(crate) fn flat_distance(vs: &[usize], dirs: &[Vec<f64>]) -> f64 {
     let d = match *vs {
         [a, b] => {
             let m: Vec<f64> = dirs[a]

@@ -31,6 +31,7 @@ pub mod cells;
 pub mod escalation;
 pub mod haar;
 pub mod lifted;
+pub mod margin;
 pub mod memory;
 pub mod monomials;
 pub mod normalise;
@@ -45,6 +46,7 @@ pub mod sos;
 pub mod sparse_chol;
 pub mod sparse_eig;
 pub mod verify;
+pub mod warm;
 
 use std::time::Instant;
 

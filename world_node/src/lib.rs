@@ -9,6 +9,7 @@ pub mod dynamics;
 pub mod edges;
 pub mod generate;
 pub mod grid;
+pub mod margin;
 pub mod markers;
 pub mod mcap;
 pub mod messages;

@@ -14,6 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use formation_msgs::GraphState;
 
+use crate::edges::EdgeChanges;
+use crate::margin::MarginSeries;
 use crate::mcap::McapLog;
 use crate::metrics::{connectivity_every, RunMetrics};
 use crate::progress::{Progress, ProgressMode, TICK_EVERY};
@@ -36,6 +38,9 @@ pub struct SimOptions {
     /// Also record the run as the messages a distributed run carries, in `OUT/run.mcap`
     /// ([`crate::mcap`]; needs `out_dir`).
     pub mcap: bool,
+    /// Certify the current graph's robust margin at t0 and after every edge event
+    /// ([`crate::margin`]): `OUT/margin.csv` and the summary's `robust_margin_*` fields.
+    pub margin: bool,
 }
 
 /// The largest `trajectory.csv` a run writes without `--force`: 10 GB.
@@ -136,6 +141,7 @@ impl Overrides {
             force: self.force,
             progress: ProgressMode::Quiet,
             mcap: false,
+            margin: false,
         }
     }
 }
@@ -295,6 +301,17 @@ pub struct Summary {
     /// (`world_node::realtime`); absent when none was (always in lockstep and `simulate`).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub braked_steps: BTreeMap<String, u64>,
+    /// `simulate --margin` ([`crate::margin`]): the smallest certified lower bound on
+    /// min over Omega of lambda_2 of the current graph over the run's edge events, and its
+    /// time; absent without `--margin` (or when no event's bound was proven).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_margin_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_margin_min_time: Option<f64>,
+    /// `--margin`: true when some event's margin was not proven positive (a certified
+    /// bound <= 0, or none); absent without `--margin`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_margin_not_positive: Option<bool>,
     pub wall_seconds: f64,
 }
 
@@ -388,6 +405,14 @@ impl Summary {
             "collision barrier on   {} times",
             self.collision_barrier_activations
         ));
+        if let Some(alarm) = self.robust_margin_not_positive {
+            let min = match (self.robust_margin_min, self.robust_margin_min_time) {
+                (Some(m), Some(t)) => format!("{m:.6} at t = {t:.3}"),
+                _ => "none proven".to_string(),
+            };
+            let flag = if alarm { "  NOT PROVEN POSITIVE" } else { "" };
+            line(format!("robust margin min      {min}{flag}"));
+        }
         r
     }
 
@@ -510,6 +535,9 @@ pub fn summarize(
         final_velocities: per_agent(world.velocities()),
         rejected_commands: BTreeMap::new(),
         braked_steps: BTreeMap::new(),
+        robust_margin_min: None,
+        robust_margin_min_time: None,
+        robust_margin_not_positive: None,
         wall_seconds: wall,
     }
 }
@@ -559,6 +587,16 @@ pub fn advance(
     recorder: &mut Recorder,
     metrics: &mut RunMetrics,
 ) -> Result<(), StepError> {
+    advance_observed(world, inputs, recorder, metrics).map(|_| ())
+}
+
+/// [`advance`], returning the step's edge changes.
+pub fn advance_observed(
+    world: &mut World,
+    inputs: &[f64],
+    recorder: &mut Recorder,
+    metrics: &mut RunMetrics,
+) -> Result<EdgeChanges, StepError> {
     let dim = world.dimension();
     recorder.observe(metrics);
     if let Some(k) = inputs.iter().position(|u| !u.is_finite()) {
@@ -578,7 +616,7 @@ pub fn advance(
         .map_err(StepError::Output)?;
     // For the next row, and for the last one a run records without a step.
     recorder.observe(metrics);
-    Ok(())
+    Ok(changes)
 }
 
 /// Wall seconds a run must still need, by the first steps' rate, for [`long_run_notice`] to
@@ -637,6 +675,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
         }
         _ => None,
     };
+    let mut margins = o.margin.then(|| MarginSeries::start(s, &world));
     let mut stop = None;
     let mut noticed = false;
     let progress = Progress::new(o.progress, "simulate", "steps", settings.steps);
@@ -670,8 +709,12 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
             recorder.record(&world, &inputs, true).map_err(io)?;
             break;
         }
-        match advance(&mut world, &inputs, &mut recorder, &mut metrics) {
-            Ok(()) => {}
+        match advance_observed(&mut world, &inputs, &mut recorder, &mut metrics) {
+            Ok(changes) => {
+                if let Some(series) = margins.as_mut() {
+                    series.observe(&world, &changes);
+                }
+            }
             Err(StepError::NonFinite { agent }) => {
                 stop = Some(format!(
                     "agent {agent} computed a non-finite input at step {} (t = {})",
@@ -693,7 +736,7 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
         log.graph(&world, status, reason)?;
         log.finish()?;
     }
-    let summary = summarize(
+    let mut summary = summarize(
         s,
         &settings,
         &world,
@@ -701,6 +744,15 @@ pub fn simulate(s: &Scenario, o: &SimOptions) -> Result<Summary, SimError> {
         stop,
         started.elapsed().as_secs_f64(),
     );
+    if let Some(series) = &margins {
+        let min = series.minimum();
+        summary.robust_margin_min = min.map(|m| m.0);
+        summary.robust_margin_min_time = min.map(|m| m.1);
+        summary.robust_margin_not_positive = Some(series.alarming());
+        if let Some(dir) = &o.out_dir {
+            series.write(dir)?;
+        }
+    }
     if let Some(dir) = &o.out_dir {
         write_summary(dir, &summary)?;
     }

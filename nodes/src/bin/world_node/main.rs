@@ -160,6 +160,11 @@ struct SimulateArgs {
     /// (states, neighbour sets, commands, graph, status, /clock), as launch.sh --record does.
     #[arg(long)]
     mcap: bool,
+    /// Also certify the robust margin of the current uncertain graph (min over Omega of
+    /// lambda_2) at t0 and after every edge event: OUT/margin.csv and summary.json's
+    /// robust_margin_min (docs/margin.md).
+    #[arg(long)]
+    margin: bool,
 }
 
 fn main() -> ExitCode {
@@ -388,14 +393,21 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     let options = SimOptions {
         progress: ProgressMode::for_stderr(args.quiet),
         mcap: args.mcap,
+        margin: args.margin,
         ..args.overrides.options(Some(args.out.clone()))
     };
     match simulate(&scenario, &options) {
         Ok(summary) => {
+            if summary.robust_margin_not_positive == Some(true) {
+                eprintln!(
+                    "warning: the robust margin of the current graph was not proven positive at some edge event (margin.csv): the graph may be disconnected for some theta in Omega"
+                );
+            }
             print!("{}", summary.report());
             let mcap = if args.mcap { ", run.mcap" } else { "" };
+            let margin = if args.margin { ", margin.csv" } else { "" };
             println!(
-                "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}",
+                "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}{margin}",
                 args.out.display()
             );
             summary.exit().into()
