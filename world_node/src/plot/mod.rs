@@ -9,6 +9,7 @@
 pub mod charts;
 pub mod data;
 pub mod html;
+pub mod margin_chart;
 pub mod raster;
 pub mod snapshots;
 
@@ -330,7 +331,19 @@ pub fn plot_run(dir: &Path, options: &PlotOptions) -> Result<PlotOutcome, PlotEr
         .unwrap_or_else(|| default_times(records.summary.t_final));
     let shots = records.snapshots(&times)?;
     let drawing = |e: String| PlotError::flag("--run", format!("drawing: {e}"));
-    let svgs = draw_figures(&records, &shots).map_err(drawing)?;
+    let mut svgs = draw_figures(&records, &shots).map_err(drawing)?;
+    let margin = margin_chart::MarginLog::load(dir)?;
+    if let Some(log) = &margin {
+        let t = &records.trajectory.times;
+        let svg = margin_chart::margin_chart(
+            &records.summary.scenario,
+            log,
+            &records.metrics,
+            t[t.len() - 1],
+        )
+        .map_err(drawing)?;
+        svgs.push((margin_chart::MARGIN_FIGURE.0, svg));
+    }
     let raster = raster::Rasterizer::with_system_fonts();
     let mut outputs: Vec<(String, Vec<u8>)> = Vec::new();
     for (stem, svg) in svgs {
@@ -342,6 +355,7 @@ pub fn plot_run(dir: &Path, options: &PlotOptions) -> Result<PlotOutcome, PlotEr
     }
     let entries: Vec<html::FigureEntry> = FIGURES
         .iter()
+        .chain(margin.as_ref().map(|_| &margin_chart::MARGIN_FIGURE))
         .map(|&(stem, caption)| html::FigureEntry { stem, caption })
         .collect();
     let page = html::report_html(&records.summary, &entries);
