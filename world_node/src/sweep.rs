@@ -40,6 +40,9 @@ pub struct SweepOptions {
     pub seed: u64,
     pub jobs: usize,
     pub extra: Vec<NamedPoint>,
+    /// Certify each run's robust margin at every edge event (`simulate --margin`): each
+    /// point's smallest certified bound, and the worst point.
+    pub margin: bool,
 }
 
 /// Bad input (exit 2, naming the flag or field) or an output file that could not be written.
@@ -79,6 +82,10 @@ pub struct SweepPoint {
     pub final_velocity_disagreement: f64,
     pub max_input_norm: f64,
     pub stop_reason: Option<String>,
+    /// `--margin`: the smallest certified lower bound on min over Omega of lambda_2 of the
+    /// current graph over this run's edge events (summary.json's `robust_margin_min`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_margin_min: Option<f64>,
 }
 
 /// The worst point for one objective.
@@ -187,7 +194,7 @@ pub fn sweep(
             .par_iter()
             .enumerate()
             .map(|(index, p)| {
-                let point = run_point(s, index, p);
+                let point = run_point(s, index, p, o.margin);
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 point
             })
@@ -209,9 +216,15 @@ pub fn sweep(
     })
 }
 
-fn run_point(s: &Scenario, index: usize, p: &NamedPoint) -> Result<SweepPoint, SweepError> {
+fn run_point(
+    s: &Scenario,
+    index: usize,
+    p: &NamedPoint,
+    margin: bool,
+) -> Result<SweepPoint, SweepError> {
     let options = SimOptions {
         theta: Some(p.theta.clone()),
+        margin,
         ..SimOptions::default()
     };
     let summary: Summary = simulate(s, &options).map_err(|e| bad(&p.source, e.to_string()))?;
@@ -231,6 +244,7 @@ fn run_point(s: &Scenario, index: usize, p: &NamedPoint) -> Result<SweepPoint, S
         final_velocity_disagreement: summary.final_velocity_disagreement,
         max_input_norm: summary.max_input_norm,
         stop_reason: summary.stop_reason,
+        robust_margin_min: summary.robust_margin_min,
     })
 }
 
@@ -299,8 +313,17 @@ fn worst_cases(s: &Scenario, points: &[SweepPoint]) -> Vec<WorstCase> {
             s.u_max.unwrap_or(f64::INFINITY),
         ),
     ];
+    let margin: Objective = (
+        "robust margin (min certified bound)",
+        "> 0".into(),
+        |p| p.robust_margin_min.unwrap_or(f64::NAN),
+        true,
+        0.0,
+    );
+    let with_margin = points.iter().any(|p| p.robust_margin_min.is_some());
     objectives
         .into_iter()
+        .chain(with_margin.then_some(margin))
         .map(|(name, goal, value, lower_worse, threshold)| {
             let worse = |a: f64, b: f64| if lower_worse { a < b } else { a > b };
             let mut w = &points[0];
@@ -409,7 +432,46 @@ mod tests {
             seed: 3,
             jobs: 2,
             extra: Vec::new(),
+            margin: false,
         }
+    }
+
+    /// `--margin`: every point carries its run's smallest certified margin (Example 2's is
+    /// its t0 graph's, a tree whose margin only grows as edges are added), and the worst
+    /// case names the smallest of them.
+    #[test]
+    fn a_sweep_with_margin_reports_each_points_margin_and_the_worst() {
+        let s = Scenario::from_toml_str(
+            &include_str!("../../scenarios/example2.toml")
+                .replace("t_final = 60.0", "t_final = 2.0"),
+        )
+        .unwrap();
+        let report = sweep(
+            &s,
+            &SweepOptions {
+                margin: true,
+                ..options(6)
+            },
+            &|_, _| {},
+        )
+        .unwrap();
+        let margins: Vec<f64> = report
+            .points
+            .iter()
+            .map(|p| p.robust_margin_min.unwrap())
+            .collect();
+        // G(t0, theta) does not depend on the point: the same t0 bound everywhere.
+        assert!(margins.iter().all(|&m| m > 0.0 && m <= margins[0] + 1e-12));
+        let worst = report.worst.last().unwrap();
+        assert!(worst.objective.starts_with("robust margin"));
+        let smallest = margins.iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!((worst.value, worst.met), (smallest, true));
+        assert_eq!(report.points[worst.index].robust_margin_min, Some(smallest));
+        let plain = sweep(&s, &options(2), &|_, _| {}).unwrap();
+        assert!(plain
+            .worst
+            .iter()
+            .all(|w| !w.objective.starts_with("robust")));
     }
 
     #[test]

@@ -79,6 +79,10 @@ struct SweepArgs {
     /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
     #[arg(long)]
     quiet: bool,
+    /// Also certify each run's robust margin at every edge event (as simulate --margin):
+    /// each point's smallest certified margin, and the worst point.
+    #[arg(long)]
+    margin: bool,
 }
 
 #[derive(clap::Args)]
@@ -277,6 +281,7 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
         } else {
             worst_margin_point(&scenario).into_iter().collect()
         },
+        margin: args.margin,
     };
     let mode = ProgressMode::for_stderr(args.quiet);
     let bar = std::sync::OnceLock::new();
