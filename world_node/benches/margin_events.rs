@@ -10,7 +10,7 @@
 //! weight 1 between agents two apart on the ring or removing an edge that is not a bridge
 //! (the graph stays connected, so every event runs the cells). The lattice's events are
 //! its own run's, from t0 (`MARGIN_BENCH_EVENTS`, default 40). The first row (t0) is cold
-//! in both modes and not counted.
+//! in both modes and not counted. `MARGIN_BENCH_GAP` sets the cells' refinement target.
 
 use std::time::Instant;
 
@@ -82,6 +82,7 @@ fn run_events(s: &Scenario, count: usize) -> Vec<Event> {
 fn per_event(s: &Scenario, events: &[Event], warm: bool) -> (f64, Vec<f64>, Vec<f64>) {
     let options = MarginOptions {
         warm_from_agents: if warm { 0 } else { usize::MAX },
+        rel_gap: rel_gap(),
         ..MarginOptions::default()
     };
     let mut m = MarginMonitor::new(s, options);
@@ -98,6 +99,14 @@ fn per_event(s: &Scenario, events: &[Event], warm: bool) -> (f64, Vec<f64>, Vec<
         lowers.push(margin.lower.unwrap_or(f64::NAN));
     }
     (t0, seconds, lowers)
+}
+
+/// The cells' refinement target (`MARGIN_BENCH_GAP`, default the monitor's).
+fn rel_gap() -> f64 {
+    std::env::var("MARGIN_BENCH_GAP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(MarginOptions::default().rel_gap)
 }
 
 fn quantile(v: &[f64], q: f64) -> f64 {
@@ -149,6 +158,7 @@ fn report(label: &str, s: &Scenario, events: &[Event], cold_events: usize) {
 }
 
 fn main() {
+    println!("cells' rel_gap {:e}", rel_gap());
     let ex3 = example3();
     let events = synthetic_events(&ex3, 200);
     report("example3 (synthetic events)", &ex3, &events, 200);
@@ -158,6 +168,8 @@ fn main() {
         .unwrap_or(20);
     let swarm =
         Scenario::from_toml_str(&swarm_toml(&SwarmSpec::new(1000)).expect("spec")).expect("swarm");
-    let events = run_events(&swarm, count);
-    report("swarm1000 (its run's events)", &swarm, &events, 5);
+    if count > 0 {
+        let events = run_events(&swarm, count);
+        report("swarm1000 (its run's events)", &swarm, &events, 5);
+    }
 }
