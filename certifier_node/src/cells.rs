@@ -258,7 +258,13 @@ pub(crate) struct Evaluator<'a> {
 
 impl<'a> Evaluator<'a> {
     pub(crate) fn new(case: &'a AffineCase) -> Self {
-        let plan = (case.n >= crate::sampling::SPARSE_SAMPLING_MIN_N).then(|| {
+        Self::with_sparse_from(case, crate::sampling::SPARSE_SAMPLING_MIN_N)
+    }
+
+    /// [`Self::new`], with the sparse factor's approximate values from `sparse_min_n`
+    /// agents on (dense eigenvalues below).
+    pub(crate) fn with_sparse_from(case: &'a AffineCase, sparse_min_n: usize) -> Self {
+        let plan = (case.n >= sparse_min_n).then(|| {
             let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
             let mut degree = vec![0usize; case.n];
             for &(i, j) in &pairs {

@@ -34,6 +34,14 @@ use crate::cells::{
     AffineCase, CellsBound, Evaluator, Shape, MAX_VERTICES,
 };
 
+/// Agents from which a vertex's approximate value (which only steers the refinement and
+/// sets the level each check is made at) comes from the sparse factor's block iteration
+/// rather than a dense eigen-decomposition: at every size here. Measured on Example 3 (200
+/// seeded events, load 3.4-3.5): cold median 8.1 ms per event against 23.8 ms with the
+/// dense values below 64 agents (the certifier's threshold, `sampling::SPARSE_SAMPLING_MIN_N`,
+/// kept for `certify`).
+pub const SPARSE_FROM_AGENTS: usize = 0;
+
 /// Vertices beyond which the next event starts from the coarse mesh again (the mesh only
 /// grows: a minimiser that wanders leaves refined cells behind).
 pub const WARM_MAX_VERTICES: usize = 4_000;
@@ -257,7 +265,7 @@ fn refine(case: &AffineCase, m: &mut WarmMesh, rel_gap: f64) -> Option<CellsBoun
         return None;
     }
     let mut st = Refinement {
-        eval: Evaluator::new(case),
+        eval: Evaluator::with_sparse_from(case, SPARSE_FROM_AGENTS),
         kappa,
         slack: vertex_slack(&m.center, &m.map),
         value: m.checked.clone(),
