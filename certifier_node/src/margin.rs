@@ -88,9 +88,9 @@ impl Margin {
 }
 
 /// Agents from which the monitor warm-starts by default. Measured on a loaded machine
-/// (docs/margin.md): at N = 1,000 (a lattice's own events, all additions) warm 3.1 s
-/// against cold 10 s per event; at N = 50 (Example 3, seeded additions) warm 46 ms against
-/// cold 27 ms, since a check costs little there and the warm mesh is larger than the one
+/// (docs/margin.md): at N = 1,000 (a lattice's own events, all additions) warm 1.8 s
+/// against cold 3.8 s per event; at N = 50 (Example 3, seeded events) warm 9.5 ms against
+/// cold 8.8 ms, since a check costs little there and the warm mesh is larger than the one
 /// the cold refinement builds. The crossover was not measured; 400 is where the cells'
 /// checks turn to the sparse Haar basis (`cells::HAAR_MIN_N`), each one far dearer.
 pub const WARM_FROM_AGENTS: usize = 400;
