@@ -510,6 +510,16 @@ pub enum BridgeKind {
     Sampled,
 }
 
+impl BridgeKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            BridgeKind::Certain => "certain",
+            BridgeKind::Certified => "certified",
+            BridgeKind::Sampled => "sampled",
+        }
+    }
+}
+
 /// The team's critical links at the monitor's current graph.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CriticalLinks {

@@ -8,7 +8,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use certifier_node::margin::{Margin, MarginMonitor, MarginOptions};
+use certifier_node::margin::{critical_links, CriticalLinks, Margin, MarginMonitor, MarginOptions};
 use formation_core::Scenario;
 
 use crate::edges::EdgeChanges;
@@ -17,6 +17,11 @@ use crate::world::World;
 
 pub const MARGIN_FILE: &str = "margin.csv";
 pub const MARGIN_HEADER: &str = "t,step,lower,upper,method,edges,compute_seconds\n";
+pub const CRITICAL_FILE: &str = "critical_links.csv";
+pub const CRITICAL_HEADER: &str = "t,step,kind,rank,i,j,lower,upper,bridge\n";
+
+/// How many of the most critical links each row lists besides the bridges.
+pub const CRITICAL_TOP: usize = 3;
 
 /// One row of `margin.csv`.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,6 +29,7 @@ pub struct MarginRow {
     pub t: f64,
     pub step: u64,
     pub margin: Margin,
+    pub critical: CriticalLinks,
 }
 
 /// The margin series of a run.
@@ -37,12 +43,14 @@ impl MarginSeries {
     pub fn start(s: &Scenario, world: &World) -> Self {
         let mut monitor = MarginMonitor::new(s, MarginOptions::default());
         let margin = monitor.certify_current();
+        let critical = critical_links(&monitor, &margin, CRITICAL_TOP);
         MarginSeries {
             monitor,
             rows: vec![MarginRow {
                 t: world.time(),
                 step: world.step_index(),
                 margin,
+                critical,
             }],
         }
     }
@@ -53,10 +61,12 @@ impl MarginSeries {
             return;
         }
         let margin = self.monitor.apply(&changes.added, &changes.removed);
+        let critical = critical_links(&self.monitor, &margin, CRITICAL_TOP);
         self.rows.push(MarginRow {
             t: world.time(),
             step: world.step_index(),
             margin,
+            critical,
         });
     }
 
@@ -97,12 +107,45 @@ impl MarginSeries {
         text
     }
 
-    /// Writes `margin.csv` into `dir`.
+    /// `critical_links.csv`: per row of `margin.csv`, every bridge (`kind` bridge, rank 0)
+    /// and the [`CRITICAL_TOP`] links whose loss drops the certified margin most (`kind`
+    /// top, rank 1, 2, ...), 1-based ids, the margin without the link (`lower` empty when not
+    /// proven) and how it is known to be a bridge (`certain`, `certified`, `sampled`, or
+    /// empty).
+    pub fn critical_csv(&self) -> String {
+        let mut text = CRITICAL_HEADER.to_string();
+        for r in &self.rows {
+            let listed = r.critical.bridges.iter().map(|c| ("bridge", 0, c));
+            let top = (1..).zip(&r.critical.top).map(|(k, c)| ("top", k, c));
+            for (kind, rank, c) in listed.chain(top) {
+                let lower = c.lower.map_or(String::new(), |l| l.to_string());
+                let bridge = c.bridge.map_or("", |b| b.as_str());
+                let _ = writeln!(
+                    text,
+                    "{},{},{kind},{rank},{},{},{lower},{},{bridge}",
+                    r.t,
+                    r.step,
+                    c.i + 1,
+                    c.j + 1,
+                    c.upper
+                );
+            }
+        }
+        text
+    }
+
+    /// Writes `margin.csv` and `critical_links.csv` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), SimError> {
-        let path = dir.join(MARGIN_FILE);
-        write_atomically(&path, &self.csv()).map_err(|source| SimError::Output {
-            path: path.display().to_string(),
-            source,
-        })
+        for (name, text) in [
+            (MARGIN_FILE, self.csv()),
+            (CRITICAL_FILE, self.critical_csv()),
+        ] {
+            let path = dir.join(name);
+            write_atomically(&path, &text).map_err(|source| SimError::Output {
+                path: path.display().to_string(),
+                source,
+            })?;
+        }
+        Ok(())
     }
 }

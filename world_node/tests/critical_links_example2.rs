@@ -29,11 +29,32 @@ fn example2_tree_edges_are_all_bridges_until_new_edges_close_cycles() {
     let options = SimOptions {
         t_final: Some(2.0),
         out_dir: Some(dir.clone()),
+        margin: true,
         ..SimOptions::default()
     };
     simulate(&s, &options).unwrap();
     let edges_csv = std::fs::read_to_string(dir.join("edges.csv")).unwrap();
+    let critical_csv = std::fs::read_to_string(dir.join("critical_links.csv")).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
+    // The run's file at t0: the tree's 5 edges as certain bridges (1-based), then the top 3.
+    let t0: Vec<&str> = critical_csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("0,0,"))
+        .collect();
+    assert_eq!(t0.len(), 8, "{t0:?}");
+    assert_eq!(t0[0], "0,0,bridge,0,1,2,0,0,certain");
+    assert_eq!(t0[4], "0,0,bridge,0,5,6,0,0,certain");
+    assert!(t0[5..]
+        .iter()
+        .all(|l| l.contains(",top,") && l.ends_with(",certain")));
+    // step -> the file's top rows as "i,j,lower" (1-based).
+    let mut file_tops: BTreeMap<u64, Vec<String>> = BTreeMap::new();
+    for l in critical_csv.lines().skip(1).filter(|l| l.contains(",top,")) {
+        let f: Vec<&str> = l.split(',').collect();
+        let entry = file_tops.entry(f[1].parse().unwrap()).or_default();
+        entry.push(format!("{},{},{}", f[4], f[5], f[6]));
+    }
 
     let mut monitor = MarginMonitor::new(&s, MarginOptions::default());
     let margin = monitor.certify_current();
@@ -90,6 +111,14 @@ fn example2_tree_edges_are_all_bridges_until_new_edges_close_cycles() {
                 assert!(lower > 0.0 && without - lower <= 1e-3 * without, "{c:?}");
             }
         }
+        // The run's file lists the same top links with the same margins, in the same order.
+        let step: u64 = f[1].parse().unwrap();
+        let from_library: Vec<String> = links
+            .top
+            .iter()
+            .map(|c| format!("{},{},{}", c.i + 1, c.j + 1, c.lower.unwrap()))
+            .collect();
+        assert_eq!(file_tops.get(&step), Some(&from_library), "step {step}");
         // Ranked by their certified margin, lowest first.
         let lows: Vec<f64> = links.top.iter().map(|c| c.lower.unwrap()).collect();
         assert!(lows.windows(2).all(|w| w[0] <= w[1]), "{lows:?}");
