@@ -410,7 +410,11 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
             }
             print!("{}", summary.report());
             let mcap = if args.mcap { ", run.mcap" } else { "" };
-            let margin = if args.margin { ", margin.csv" } else { "" };
+            let margin = if args.margin {
+                ", margin.csv, critical_links.csv"
+            } else {
+                ""
+            };
             println!(
                 "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}{margin}",
                 args.out.display()
