@@ -35,6 +35,7 @@ pub mod cells;
 pub mod escalation;
 pub mod haar;
 pub mod lifted;
+pub mod margin;
 pub mod memory;
 pub mod monomials;
 pub mod normalise;
@@ -49,6 +50,7 @@ pub mod sos;
 pub mod sparse_chol;
 pub mod sparse_eig;
 pub mod verify;
+pub mod warm;
 
 mod certify;
 mod options;

@@ -79,6 +79,10 @@ struct SweepArgs {
     /// No progress on stderr (default: a bar on a terminal, else a line every 5 s).
     #[arg(long)]
     quiet: bool,
+    /// Also certify each run's robust margin at every edge event (as simulate --margin):
+    /// each point's smallest certified margin, and the worst point.
+    #[arg(long)]
+    margin: bool,
 }
 
 #[derive(clap::Args)]
@@ -160,6 +164,11 @@ struct SimulateArgs {
     /// (states, neighbour sets, commands, graph, status, /clock), as launch.sh --record does.
     #[arg(long)]
     mcap: bool,
+    /// Also certify the robust margin of the current uncertain graph (min over Omega of
+    /// lambda_2) at t0 and after every edge event: OUT/margin.csv and summary.json's
+    /// robust_margin_min (docs/margin.md).
+    #[arg(long)]
+    margin: bool,
 }
 
 fn main() -> ExitCode {
@@ -272,6 +281,7 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
         } else {
             worst_margin_point(&scenario).into_iter().collect()
         },
+        margin: args.margin,
     };
     let mode = ProgressMode::for_stderr(args.quiet);
     let bar = std::sync::OnceLock::new();
@@ -388,14 +398,25 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
     let options = SimOptions {
         progress: ProgressMode::for_stderr(args.quiet),
         mcap: args.mcap,
+        margin: args.margin,
         ..args.overrides.options(Some(args.out.clone()))
     };
     match simulate(&scenario, &options) {
         Ok(summary) => {
+            if summary.robust_margin_not_positive == Some(true) {
+                eprintln!(
+                    "warning: the robust margin of the current graph was not proven positive at some edge event (margin.csv): the graph may be disconnected for some theta in Omega"
+                );
+            }
             print!("{}", summary.report());
             let mcap = if args.mcap { ", run.mcap" } else { "" };
+            let margin = if args.margin {
+                ", margin.csv, critical_links.csv"
+            } else {
+                ""
+            };
             println!(
-                "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}",
+                "  wrote {}/summary.json, trajectory.csv, metrics.csv, edges.csv{mcap}{margin}",
                 args.out.display()
             );
             summary.exit().into()
