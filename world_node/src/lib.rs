@@ -13,6 +13,7 @@ pub mod markers;
 pub mod mcap;
 pub mod messages;
 pub mod metrics;
+pub mod node;
 pub mod plot;
 pub mod progress;
 pub mod realtime;
