@@ -241,23 +241,8 @@ impl CurrentGraph {
 
     /// Whether E(t) connects every agent (ignoring weights).
     pub fn is_connected(&self) -> bool {
-        let mut parent: Vec<usize> = (0..self.n).collect();
-        fn root(p: &mut [usize], mut v: usize) -> usize {
-            while p[v] != v {
-                p[v] = p[p[v]];
-                v = p[v];
-            }
-            v
-        }
-        let mut parts = self.n;
-        for &(i, j) in self.edges.keys() {
-            let (a, b) = (root(&mut parent, i), root(&mut parent, j));
-            if a != b {
-                parent[a] = b;
-                parts -= 1;
-            }
-        }
-        parts <= 1
+        let edges = self.edges.keys().copied();
+        formation_core::graph::is_connected(self.n, edges, &mut Vec::new())
     }
 
     /// The bridges of E(t) (Tarjan's low-link, iterative), sorted.

@@ -91,24 +91,13 @@ fn exactly_disconnected(s: &Scenario, weights: &[BigRational]) -> bool {
     if weights.iter().any(Signed::is_negative) {
         return false;
     }
-    let n = s.n_agents();
-    let mut root: Vec<usize> = (0..n).collect();
-    fn find(root: &mut [usize], mut a: usize) -> usize {
-        while root[a] != a {
-            root[a] = root[root[a]];
-            a = root[a];
-        }
-        a
-    }
-    let mut components = n;
-    for (e, w) in s.edges.iter().zip(weights) {
-        let (a, b) = (find(&mut root, e.i), find(&mut root, e.j));
-        if w.is_positive() && a != b {
-            root[a] = b;
-            components -= 1;
-        }
-    }
-    components > 1
+    let positive = s
+        .edges
+        .iter()
+        .zip(weights)
+        .filter(|(_, w)| w.is_positive())
+        .map(|(e, _)| (e.i, e.j));
+    !formation_core::graph::is_connected(s.n_agents(), positive, &mut Vec::new())
 }
 
 /// An x with x^T L x < 0 among the computed eigenvectors, and the bound it gives (rounded

@@ -3,6 +3,33 @@
 
 use nalgebra::DMatrix;
 
+/// Whether `edges` join all `n` vertices (union-find, O(n + |E|)); `parent` is scratch space,
+/// so a caller that asks every step allocates nothing.
+pub fn is_connected(
+    n: usize,
+    edges: impl IntoIterator<Item = (usize, usize)>,
+    parent: &mut Vec<usize>,
+) -> bool {
+    parent.clear();
+    parent.extend(0..n);
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut components = n;
+    for (i, j) in edges {
+        let (a, b) = (root(parent, i), root(parent, j));
+        if a != b {
+            parent[a] = b;
+            components -= 1;
+        }
+    }
+    components <= 1
+}
+
 /// L = Delta - G for undirected weighted edges (i, j, w).
 pub fn laplacian(n: usize, edges: impl IntoIterator<Item = (usize, usize, f64)>) -> DMatrix<f64> {
     let mut l = DMatrix::zeros(n, n);

@@ -297,27 +297,10 @@ pub fn velocity_disagreement(world: &World) -> f64 {
     spread
 }
 
-/// Whether the current edge set joins every agent (union-find, O(N + |E|), in `parent`).
+/// Whether the current edge set joins every agent (in `parent`, no allocation).
 fn edges_connected(world: &World, parent: &mut Vec<usize>) -> bool {
-    let n = world.n_agents();
-    parent.clear();
-    parent.extend(0..n);
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    let mut components = n;
-    for (i, j, _) in world.edges().edges() {
-        let (a, b) = (root(parent, i), root(parent, j));
-        if a != b {
-            parent[a] = b;
-            components -= 1;
-        }
-    }
-    components <= 1
+    let edges = world.edges().edges().map(|(i, j, _)| (i, j));
+    formation_core::graph::is_connected(world.n_agents(), edges, parent)
 }
 
 fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
