@@ -21,7 +21,7 @@ use formation_core::heartbeat::Heartbeat;
 use formation_core::Exit;
 use formation_launch::progress::latest_progress;
 use formation_launch::record::Processes;
-use formation_launch::rules::signal_code;
+use formation_launch::rules::{look, signal_code};
 use formation_launch::{Action, Event, Files, Plan, ProcessSpec, Sig, Supervisor};
 
 /// How often the supervisor looks at its processes and files.
@@ -134,19 +134,15 @@ impl Run {
     /// the run's files.
     fn events(&mut self) -> Vec<Event> {
         let now = self.now();
-        let mut events = Vec::new();
-        if let Some(exit) = received_signal() {
-            events.push(Event::Signal { exit, now });
-        }
-        events.extend(self.new_beats(now));
-        events.extend(self.exits(now));
+        let signal = received_signal();
+        let beats = self.new_beats(now);
+        let exits = self.exits(now);
         let out = &self.plan.out;
         let files = Files {
             certificate: out.join("certificate.json").exists(),
             world_run: out.join("world_run.json").exists(),
         };
-        events.push(Event::Tick { now, files });
-        events
+        look(now, signal, beats, files, exits)
     }
 
     /// The heartbeats that changed since the last look.

@@ -94,8 +94,10 @@ pub struct Files {
 /// What happened.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Event {
-    /// The clock, with the run's files as they are now.
-    Tick { now: f64, files: Files },
+    /// The run's files as they are now (see [`look`] for when).
+    Files(Files),
+    /// The clock.
+    Tick { now: f64 },
     /// A process ended with `code` (128 + n for signal n).
     Exited { name: String, code: i32, now: f64 },
     /// A heartbeat the supervisor had not seen yet.
@@ -106,6 +108,28 @@ pub enum Event {
     },
     /// SIGINT or SIGTERM reached the supervisor.
     Signal { exit: Exit, now: f64 },
+}
+
+/// One look at the run as the rules must see it: the signal, the new heartbeats, the run's
+/// files, the exits, the clock. The files are read after the exits were reaped and come
+/// before them: the certificate the world wrote just before the certifier was killed is then
+/// known when that death is judged (a certifier dead after its verdict is not restarted).
+pub fn look(
+    now: f64,
+    signal: Option<Exit>,
+    beats: Vec<Event>,
+    files: Files,
+    exits: Vec<Event>,
+) -> Vec<Event> {
+    let mut events: Vec<Event> = signal
+        .map(|exit| Event::Signal { exit, now })
+        .into_iter()
+        .collect();
+    events.extend(beats);
+    events.push(Event::Files(files));
+    events.extend(exits);
+    events.push(Event::Tick { now });
+    events
 }
 
 /// What to do, in order.
@@ -268,10 +292,8 @@ impl Supervisor {
         }
         let mut out = Vec::new();
         match event {
-            Event::Tick { now, files } => {
-                self.files = files;
-                self.tick(now, &mut out);
-            }
+            Event::Files(files) => self.files = files,
+            Event::Tick { now } => self.tick(now, &mut out),
             Event::Exited { name, code, now } => self.exited(&name, code, now, &mut out),
             Event::Beat { name, beat, now } => self.beat(&name, &beat, now, &mut out),
             Event::Signal { exit, now } => self.signalled(exit, now, &mut out),

@@ -42,7 +42,9 @@ fn tick(s: &mut Supervisor, now: f64) -> Vec<Action> {
 }
 
 fn tick_with(s: &mut Supervisor, now: f64, files: Files) -> Vec<Action> {
-    s.handle(Event::Tick { now, files })
+    let mut actions = s.handle(Event::Files(files));
+    actions.extend(s.handle(Event::Tick { now }));
+    actions
 }
 
 fn beat(s: &mut Supervisor, name: &str, now: f64, b: Heartbeat) -> Vec<Action> {
@@ -244,6 +246,29 @@ fn the_certifier_is_restarted_only_before_its_verdict() {
         finish(&a).is_none() && signals(&a).is_empty(),
         "the run goes on"
     );
+}
+
+#[test]
+fn a_certifier_killed_just_after_the_worlds_certificate_is_not_restarted() {
+    // Between two looks the world wrote certificate.json and the certifier was killed.
+    let mut s = sup(1);
+    tick(&mut s, 1.0);
+    let died = vec![Event::Exited {
+        name: "certifier".into(),
+        code: SIGKILL,
+        now: 1.1,
+    }];
+    let files = Files {
+        certificate: true,
+        world_run: false,
+    };
+    let mut actions = Vec::new();
+    for event in look(1.1, None, Vec::new(), files, died) {
+        actions.extend(s.handle(event));
+    }
+    assert!(spawns(&actions).is_empty(), "{actions:?}");
+    assert!(s.restarts().is_empty());
+    assert!(finish(&actions).is_none(), "the run goes on");
 }
 
 #[test]
