@@ -13,6 +13,7 @@ and the built formation_msgs), in the same network namespace as the system:
     .venv/bin/python launch_scripts/inspect.py inject-commands [--agent I] [--count N]
     .venv/bin/python launch_scripts/inspect.py steer --agent I --u X,Y
     .venv/bin/python launch_scripts/inspect.py markers --agents N [--certify --scenario-file F]
+    .venv/bin/python launch_scripts/inspect.py params NODE [--set NAME=VALUE]
 
 `list` prints the nodes and the topics with their types (rclpy's graph API: there is no
 ros2cli in the wheels). `echo` prints N typed messages of one topic (its type is looked up in
@@ -32,6 +33,10 @@ wrong id, a step 10^9 ahead) on agent I's cmd topic and waits until they are ack
 and id, finite, in bounds) until the world's final status, and prints how many it published
 and how many readers its writer matched (0 against a `--secure` run: the tests of issue 10).
 `publish-certificate` prints the matched readers too.
+`params` reads a node's parameters as `ros2 param list` and `ros2 param get` do (its
+rcl_interfaces services ListParameters and GetParameters: the world and the certifier serve
+them with --parameter-services) and prints them as JSON; with --set it also asks the node to
+set one (SetParameters) and prints the answer.
 `markers` records /formation/markers (visualization_msgs/MarkerArray), every agent's state and
 /formation/graph until the world's final status and its final markers, and prints them as
 JSON (stamps in nanoseconds); with --certify it first waits until the world publishes them
@@ -533,6 +538,55 @@ def numbers(text):
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'") from None
 
 
+def call(node, client, request, deadline):
+    """One service call, or None at the deadline."""
+    future = client.call_async(request)
+    while not future.done() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return future.result() if future.done() else None
+
+
+def parameter_value(v):
+    """rcl_interfaces/msg/ParameterValue as a plain value, by its type."""
+    field = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
+             5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
+             8: "double_array_value", 9: "string_array_value"}.get(v.type)
+    return None if field is None else to_plain(getattr(v, field))
+
+
+def cmd_params(node, args):
+    from rcl_interfaces.msg import Parameter, ParameterValue
+    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+    deadline = time.monotonic() + args.timeout
+    lister = node.create_client(ListParameters, f"{args.node}/list_parameters")
+    getter = node.create_client(GetParameters, f"{args.node}/get_parameters")
+    if not lister.wait_for_service(timeout_sec=args.timeout) or not getter.wait_for_service(
+            timeout_sec=max(0.1, deadline - time.monotonic())):
+        print(f"params: {args.node} serves no parameters", file=sys.stderr)
+        return 1
+    listed = call(node, lister, ListParameters.Request(), deadline)
+    if listed is None:
+        print("params: no answer to ListParameters", file=sys.stderr)
+        return 1
+    names = list(listed.result.names)
+    got = call(node, getter, GetParameters.Request(names=names), deadline)
+    if got is None:
+        print("params: no answer to GetParameters", file=sys.stderr)
+        return 1
+    out = {"names": names, "values": {n: parameter_value(v) for n, v in zip(names, got.values)},
+           "types": {n: v.type for n, v in zip(names, got.values)}}
+    if args.set:
+        name, _, text = args.set.partition("=")
+        setter = node.create_client(SetParameters, f"{args.node}/set_parameters")
+        setter.wait_for_service(timeout_sec=max(0.1, deadline - time.monotonic()))
+        value = ParameterValue(type=4, string_value=text)
+        answer = call(node, setter, SetParameters.Request(parameters=[Parameter(name=name, value=value)]), deadline)
+        out["set"] = None if answer is None else [
+            {"successful": r.successful, "reason": r.reason} for r in answer.results]
+    print(json.dumps(out))
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait (default 30)")
@@ -577,6 +631,9 @@ def main():
     pi = sub.add_parser("inject-commands", help="publish forged commands on an agent's cmd topic")
     pi.add_argument("--agent", type=int, default=1)
     pi.add_argument("--count", type=int, default=10, help="samples of each kind (default 10)")
+    pp = sub.add_parser("params", help="ros2 param list/get: a node's parameters as JSON")
+    pp.add_argument("node", help="the node's fully qualified name, e.g. /formation/world")
+    pp.add_argument("--set", metavar="NAME=VALUE", help="also ask the node to set NAME (a string)")
     args = p.parse_args()
     if args.timeout <= 0 or not math.isfinite(args.timeout):
         p.error("--timeout: must be a positive number")
@@ -602,6 +659,7 @@ def main():
             "inject-commands": cmd_inject_commands,
             "steer": cmd_steer,
             "markers": cmd_markers,
+            "params": cmd_params,
         }[args.command](node, args)
     except KeyboardInterrupt:
         code = 130

@@ -16,7 +16,7 @@
 #       [--no-respawn] [--max-restarts K] [--restart-window S] [--watchdog S]
 #       [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
-#       [--rt-priority P [--pin]]
+#       [--rt-priority P [--pin]] [--namespace NS] [--parameter-services]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -41,6 +41,12 @@
 #                recorder keep the normal policy.
 #   --pin        with --rt-priority: the world on the last CPU, the agents on the others
 #                (every node's `--cpus`).
+#   --namespace NS  run the team under the ROS namespace NS (e.g. /team2) instead of
+#                /formation: every node gets `--ros-args -r __ns:=NS -r /tf:=tf
+#                -r /tf_static:=tf_static -r /clock:=clock`, so two teams share a domain
+#                without hearing each other (their nodes, topics, frames and clocks apart).
+#   --parameter-services  the world and the certifier serve their settings read-only as ROS 2
+#                parameters (`ros2 param list`, `inspect.py params /formation/world`).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
 #   --quiet      no progress on stderr (default: the world's latest progress line, steps, rate
 #                and ETA, redrawn in place on a terminal, else printed every 5 s).
@@ -90,8 +96,8 @@ netns_files_rm() { [[ -z "${OUT:-}" ]] || rm -f "$OUT/netns.pid" "$OUT/netns.dom
 
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 RESPAWN=1 MAX_RESTARTS=3 RESTART_WINDOW=600 WATCHDOG=5 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
-RT_PRIORITY="" PIN=0
-WORLD_EXTRA=()
+RT_PRIORITY="" PIN=0 NAMESPACE=""
+WORLD_EXTRA=() CERTIFIER_EXTRA=()
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -108,6 +114,8 @@ while [[ $# -gt 0 ]]; do
     --rclpy-agents) RCLPY_AGENTS=1; shift ;;
     --rt-priority) [[ $# -ge 2 ]] || die "--rt-priority needs a priority (1-99)"; RT_PRIORITY="$2"; shift 2 ;;
     --pin) PIN=1; shift ;;
+    --parameter-services) WORLD_EXTRA+=(--parameter-services); CERTIFIER_EXTRA+=(--parameter-services); shift ;;
+    --namespace) [[ $# -ge 2 ]] || die "--namespace needs a ROS namespace such as /team2"; NAMESPACE="$2"; shift 2 ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
     --build) BUILD=1; shift ;;
     --no-build) shift ;;
@@ -151,6 +159,15 @@ if [[ -n "$RT_PRIORITY" ]]; then
   [[ $RCLPY_AGENTS -eq 0 ]] || die "--rt-priority: not for --rclpy-agents (the Python agents have no --rt-priority)"
 fi
 [[ $PIN -eq 0 || -n "$RT_PRIORITY" ]] || die "--pin needs --rt-priority"
+if [[ -n "$NAMESPACE" ]]; then
+  # rcl's rule for a namespace: absolute, tokens of letters, digits and underscores, none
+  # starting with a digit.
+  [[ "$NAMESPACE" =~ ^(/[A-Za-z_][A-Za-z0-9_]*)+$ && "$NAMESPACE" != *__* ]] \
+    || die "--namespace: expected an absolute ROS namespace such as /team2 (letters, digits, _; no token starting with a digit), got '$NAMESPACE'"
+  # The keystore's permissions grant the topics of /formation (keystore.sh).
+  [[ $SECURE -eq 0 ]] || die "--namespace: not available with --secure (the keystore's permissions grant the topics of /formation)"
+  [[ $RCLPY_AGENTS -eq 0 ]] || die "--namespace: not available with --rclpy-agents (rclpy_agent.py uses the /formation topics)"
+fi
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
 [[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
@@ -244,6 +261,9 @@ if [[ -n "$RT_PRIORITY" ]]; then
 fi
 ALLOW_FLAG=()
 [[ $ALLOW -eq 1 ]] && ALLOW_FLAG=(--allow-uncertified)
+# --namespace: every node's ROS arguments (formation_ros::ros_args), last on its command line.
+ROS_ARGS=()
+[[ -n "$NAMESPACE" ]] && ROS_ARGS=(--ros-args -r "__ns:=$NAMESPACE" -r /tf:=tf -r /tf_static:=tf_static -r /clock:=clock)
 
 # The plan formation_launch runs: every process's command line (wrapped for --hosts), its
 # log and heartbeat, and the supervision policy (launch/src/plan.rs reads and checks it).
@@ -283,27 +303,30 @@ WHERE=""
 [[ -n "${FORMATION_NETNS:-}" ]] && WHERE=", isolated network namespace"
 [[ $HOSTS -eq 1 ]] && WHERE+=", one host per process on bridge $HOSTS_BRIDGE"
 [[ -n "$IMPAIR" ]] && WHERE+=", links impaired: $IMPAIR"
+[[ -n "$NAMESPACE" ]] && WHERE+=", namespace $NAMESPACE"
 echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs in $OUT/logs" >&2
 # The recorder first: its readers exist before the first samples (the world's gate makes
 # the recording complete in lockstep anyway).
 if [[ $RECORD -eq 1 ]]; then
-  start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap"
+  start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap" "${ROS_ARGS[@]}"
   WORLD_EXTRA+=(--record)
 fi
 if [[ $CERTIFIER -eq 1 ]]; then
   enclave certifier
   start certifier "$BIN/certifier_node" run --scenario "$SCENARIO" --json-out "$OUT/certificate_report.json" \
-    --heartbeat "$OUT/certifier_heartbeat.json" "${ENCLAVE[@]}"
+    --heartbeat "$OUT/certifier_heartbeat.json" "${CERTIFIER_EXTRA[@]}" "${ENCLAVE[@]}" "${ROS_ARGS[@]}"
 fi
 GRACE=()
 [[ $RESPAWN -eq 1 ]] && GRACE=(--stall-grace "$MAX_RESTARTS")
 enclave world
 start world "$BIN/world_node" run --scenario "$SCENARIO" --out "$OUT" "${COMMON[@]}" "${ALLOW_FLAG[@]}" \
-  "${GRACE[@]}" --heartbeat "$OUT/heartbeat.json" "${WORLD_EXTRA[@]}" "${WORLD_SCHED[@]}" "${ENCLAVE[@]}"
+  "${GRACE[@]}" --heartbeat "$OUT/heartbeat.json" "${WORLD_EXTRA[@]}" "${WORLD_SCHED[@]}" "${ENCLAVE[@]}" \
+  "${ROS_ARGS[@]}"
 for ((i = 1; i <= N; i++)); do
   [[ $i -eq $WITHOUT ]] && continue
   enclave "agent_$i"
-  start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${AGENT_SCHED[@]}" "${ENCLAVE[@]}"
+  start "agent_$i" "${AGENT[@]}" --id "$i" "${COMMON[@]}" "${ALLOW_FLAG[@]}" "${AGENT_SCHED[@]}" "${ENCLAVE[@]}" \
+    "${ROS_ARGS[@]}"
 done
 
 REMOVE_AT_END=("$OUT/heartbeat.json" "$OUT/certifier_heartbeat.json")

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Stress count of every DDS test (tests/ros_*.rs; not part of CI): runs them all RUNS times in
-# a row, as CI does (each test binary in turn, its tests in parallel), and prints, per test,
+# Stress count of every DDS test (tests/ros/; not part of CI): runs them all RUNS times in
+# a row, as CI does (the `ros` suite, two tests at a time), and prints, per test,
 # how many runs passed, then one line with the totals. Every run's output stays in
 # target/ros-tests/stress_dds/run_K.log.
 #
@@ -20,11 +20,11 @@ done
 [[ "$RUNS" =~ ^[1-9][0-9]*$ ]] || { echo "--runs: expected a positive integer, got '$RUNS'" >&2; exit 2; }
 cd "$ROOT"
 export FORMATION_REQUIRE_RCLPY=1
-cargo test --release -p formation_system --test 'ros_*' --no-run -q || exit 1
+cargo test --release -p formation_system --test ros --no-run -q || exit 1
 LOG_DIR="$ROOT/target/ros-tests/stress_dds"
 rm -rf "$LOG_DIR" && mkdir -p "$LOG_DIR"
 for ((k = 1; k <= RUNS; k++)); do
-  cargo test --release -p formation_system --test 'ros_*' --no-fail-fast >"$LOG_DIR/run_$k.log" 2>&1
+  cargo test --release -p formation_system --test ros --no-fail-fast >"$LOG_DIR/run_$k.log" 2>&1
   echo "run $k of $RUNS: $(grep -c '^test .* ok$' "$LOG_DIR/run_$k.log") passed, $(grep -c '^test .* FAILED$' "$LOG_DIR/run_$k.log") failed" >&2
 done
 # Per test: runs passed of runs made.

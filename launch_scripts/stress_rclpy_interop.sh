@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Stress check of the rclpy interoperability tests (not part of CI): runs the whole test
-# binary tests/ros_rclpy_interop.rs RUNS times in a row, optionally beside LOAD busy loops
+# Stress check of the rclpy interoperability tests (not part of CI): runs the tests of
+# tests/ros/rclpy_interop.rs (the `ros` suite filtered to them) RUNS times in a row, optionally beside LOAD busy loops
 # that compete for the CPU, and prints the pass count. Stops at the first failure unless
 # --keep-going, leaving that run's output in target/ros-tests/stress/run_K.log.
 #
@@ -23,7 +23,7 @@ done
 [[ "$LOAD" =~ ^[0-9]+$ ]] || { echo "--load: expected a non-negative integer, got '$LOAD'" >&2; exit 2; }
 cd "$ROOT"
 export FORMATION_REQUIRE_RCLPY=1
-cargo test --release --test ros_rclpy_interop --no-run -q || exit 1
+cargo test --release --test ros rclpy_interop:: --no-run -q || exit 1
 LOG_DIR="$ROOT/target/ros-tests/stress"
 mkdir -p "$LOG_DIR"
 
@@ -39,7 +39,7 @@ passed=0 failed=0
 for ((k = 1; k <= RUNS; k++)); do
   log="$LOG_DIR/run_$k.log"
   start=$(date +%s)
-  if cargo test --release --test ros_rclpy_interop -q >"$log" 2>&1; then
+  if cargo test --release --test ros rclpy_interop:: -q >"$log" 2>&1; then
     passed=$((passed + 1))
     echo "run $k: passed ($(($(date +%s) - start)) s)"
   else

@@ -378,13 +378,13 @@ fn start(spec: &ProcessSpec, resume: bool, append_log: bool) -> std::io::Result<
         .write(true)
         .truncate(!append_log)
         .open(&spec.log)?;
-    let mut cmd = Command::new(&spec.argv[0]);
-    cmd.args(&spec.argv[1..])
-        .stdout(log.try_clone()?)
-        .stderr(log);
-    if resume && !spec.argv.iter().any(|a| a == "--resume") {
-        cmd.arg("--resume");
-    }
+    let argv = if resume {
+        spec.argv_resuming()
+    } else {
+        spec.argv.clone()
+    };
+    let mut cmd = Command::new(&argv[0]);
+    cmd.args(&argv[1..]).stdout(log.try_clone()?).stderr(log);
     // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
     unsafe {
         cmd.pre_exec(|| {

@@ -123,9 +123,54 @@ impl Policy {
     }
 }
 
+impl ProcessSpec {
+    /// The command line of the world's next incarnation: `--resume` added (once), before
+    /// its `--ros-args` if it has them (everything after `--ros-args` is ROS's).
+    pub fn argv_resuming(&self) -> Vec<String> {
+        let mut argv = self.argv.clone();
+        if !argv.iter().any(|a| a == "--resume") {
+            let at = argv
+                .iter()
+                .position(|a| a == "--ros-args")
+                .unwrap_or(argv.len());
+            argv.insert(at, "--resume".to_string());
+        }
+        argv
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_resumed_world_gets_resume_before_its_ros_args() {
+        let spec = |argv: &[&str]| ProcessSpec {
+            name: "world".into(),
+            argv: argv.iter().map(|a| a.to_string()).collect(),
+            log: "/o/logs/world.log".into(),
+            heartbeat: None,
+        };
+        let plain = spec(&["world_node", "run", "--out", "/o"]);
+        assert_eq!(
+            plain.argv_resuming(),
+            ["world_node", "run", "--out", "/o", "--resume"]
+        );
+        let ros = spec(&["world_node", "run", "--ros-args", "-r", "__ns:=/t2"]);
+        assert_eq!(
+            ros.argv_resuming(),
+            [
+                "world_node",
+                "run",
+                "--resume",
+                "--ros-args",
+                "-r",
+                "__ns:=/t2"
+            ]
+        );
+        let again = spec(&["world_node", "run", "--resume"]);
+        assert_eq!(again.argv_resuming(), again.argv);
+    }
 
     fn text(processes: &str, policy: &str) -> String {
         format!(

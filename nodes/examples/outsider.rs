@@ -1,5 +1,5 @@
 //! `outsider`: a ROS 2 participant that tries to steer a run from outside, for the security
-//! tests (issue 10, `tests/ros_secure_outsiders.rs`). Not a node of the system.
+//! tests (issue 10, `tests/ros/secure_outsiders.rs`). Not a node of the system.
 //!
 //! - `outsider certificate --scenario FILE`: publishes a forged `/formation/certificate` with
 //!   `certified = true` and FILE's digest (what the world and the agents would accept from

@@ -32,6 +32,8 @@ use formation_msgs::RosMessage;
 pub mod cli;
 pub mod log;
 pub mod matching;
+pub mod params;
+pub mod ros_args;
 pub mod sched;
 pub mod security;
 pub mod wire;
@@ -162,6 +164,17 @@ pub enum Peers {
 }
 
 impl Peers {
+    /// The same filter for a node whose namespace `--ros-args` moved to `namespace`.
+    fn in_namespace(self, namespace: &str) -> Peers {
+        match self {
+            Peers::NotAgentsIn(ns) if ns != namespace => {
+                // One small string for the process's one node.
+                Peers::NotAgentsIn(Box::leak(namespace.to_string().into_boxed_str()))
+            }
+            other => other,
+        }
+    }
+
     /// Whether a remote participant announcing `name` is ignored. (Ignoring only ever stops
     /// a match: a participant that claims an agent's name to be ignored harms itself.)
     pub fn ignores(self, name: &str) -> bool {
@@ -182,6 +195,8 @@ pub struct RosNode {
     pub node: Node,
     matched: Arc<Mutex<MatchedReaders>>,
     discovery: tokio::task::JoinHandle<()>,
+    /// The parameter services' task, when they were asked for ([`params`]).
+    parameters: Option<tokio::task::JoinHandle<()>>,
     // Dropped last: the participant announces its departure.
     _context: Context,
 }
@@ -241,7 +256,13 @@ impl RosNode {
         peers: Peers,
     ) -> Result<RosNode, RosError> {
         let domain = domain_id()?;
-        let node_name = NodeName::new(namespace, name).map_err(|e| ros_err("node name", e))?;
+        // `--ros-args -r __ns:=... -r __node:=...` ([`ros_args`]); the agents a namespace's
+        // agents ignore are those of the namespace they are in.
+        let ros = ros_args::current();
+        let namespace = ros.namespace_or(namespace).to_string();
+        let name = ros.node_name_or(name).to_string();
+        let peers = peers.in_namespace(&namespace);
+        let node_name = NodeName::new(&namespace, &name).map_err(|e| ros_err("node name", e))?;
         let participant = security::participant_builder(domain, security)
             .name(node_name.fully_qualified_name())
             .participant_lease(PARTICIPANT_LEASE, PARTICIPANT_ANNOUNCEMENT)
@@ -260,6 +281,7 @@ impl RosNode {
             node,
             matched,
             discovery,
+            parameters: None,
             _context: context,
         })
     }
@@ -276,8 +298,13 @@ impl RosNode {
         &self,
         topic: &Topic<M>,
     ) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
-        let name =
-            Name::new(&topic.namespace, &topic.name).map_err(|e| ros_err("topic name", e))?;
+        let resolved = topic.resolved_name();
+        let (namespace, base) = match resolved.rsplit_once('/') {
+            Some(("", base)) => ("/", base),
+            Some((namespace, base)) => (namespace, base),
+            None => ("/", resolved.as_str()),
+        };
+        let name = Name::new(namespace, base).map_err(|e| ros_err("topic name", e))?;
         self.node
             .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &topic.qos)
             .map_err(|e| ros_err(&format!("topic {topic}"), e))
@@ -308,18 +335,31 @@ impl RosNode {
             .map_err(|e| ros_err(&format!("subscription {topic}"), e))
     }
 
+    /// Serves the node's parameters read-only ([`params`]: `--parameter-services`).
+    pub fn serve_parameters(&mut self) -> Result<(), RosError> {
+        if self.parameters.is_none() {
+            self.parameters = Some(params::serve(&mut self.node)?);
+        }
+        Ok(())
+    }
+
     /// Stops the discovery task, drops the node, then the context, in that order, so that
     /// RustDDS can announce the departure cleanly.
     pub async fn shutdown(self) {
         let RosNode {
             node,
             discovery,
+            parameters,
             _context,
             ..
         } = self;
         log::detach();
         discovery.abort();
         let _ = discovery.await;
+        if let Some(task) = parameters {
+            task.abort();
+            let _ = task.await;
+        }
         drop(node);
         drop(_context);
     }
@@ -582,9 +622,18 @@ pub mod topics {
         }
     }
 
+    impl<M> Topic<M> {
+        /// The topic's fully qualified name on this node: the table's, moved by the node's
+        /// `--ros-args` (its namespace, the remaps; [`crate::ros_args`]).
+        pub fn resolved_name(&self) -> String {
+            let table = names::full(&self.namespace, &self.name);
+            crate::ros_args::current().topic_name(NAMESPACE, &table)
+        }
+    }
+
     impl<M> fmt::Display for Topic<M> {
         fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-            f.write_str(&names::full(&self.namespace, &self.name))
+            f.write_str(&self.resolved_name())
         }
     }
 

@@ -1,15 +1,77 @@
-//! Helpers of the ROS 2 tests (`tests/ros_*.rs`): they drive `launch_scripts/launch.sh` and
-//! the node binaries under `target/release/` as a user would, always inside a network
-//! namespace of their own (`--isolated`, `launch_scripts/netns.sh`), and wait on exit codes
-//! and files with timeouts, never on sleeps.
+//! Helpers of the test suites (`tests/ros/`, `tests/cli/`, `tests/repo/`): they drive
+//! `launch_scripts/launch.sh` and the node binaries under `target/release/` as a user would,
+//! always inside a network namespace of their own (`--isolated`, `launch_scripts/netns.sh`),
+//! and wait on exit codes and files with timeouts, never on sleeps.
 #![allow(dead_code)]
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::Once;
+use std::sync::{Once, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+
+/// The machine, shared by the tests of a suite: cargo runs two at a time (a test thread a
+/// core). Every run a test starts ([`launch`], [`in_netns`]) takes a share of it; a test that
+/// needs it whole (real time at its pace, 50 agents, DDS Security's handshakes) holds
+/// [`whole_machine`] for its length, so it never runs beside another run.
+static MACHINE: RwLock<()> = RwLock::new(());
+
+thread_local! {
+    /// This test's thread already holds the machine (whole or a share): a run it starts
+    /// must not ask again (a read request behind a waiting writer would never be granted).
+    static HOLDS_MACHINE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// A hold on [`MACHINE`], released when dropped.
+pub struct MachineHold {
+    _whole: Option<RwLockWriteGuard<'static, ()>>,
+    _share: Option<RwLockReadGuard<'static, ()>>,
+    outermost: bool,
+}
+
+impl Drop for MachineHold {
+    fn drop(&mut self) {
+        if self.outermost {
+            HOLDS_MACHINE.with(|h| h.set(false));
+        }
+    }
+}
+
+/// Holds the whole machine until dropped: no other test's run goes on meanwhile. (A test
+/// that failed poisons the lock; the next one runs all the same.)
+pub fn whole_machine() -> MachineHold {
+    assert!(
+        !HOLDS_MACHINE.with(Cell::get),
+        "whole_machine() is taken once, first thing in a test"
+    );
+    let guard = MACHINE.write().unwrap_or_else(PoisonError::into_inner);
+    HOLDS_MACHINE.with(|h| h.set(true));
+    MachineHold {
+        _whole: Some(guard),
+        _share: None,
+        outermost: true,
+    }
+}
+
+/// A share of the machine for one run (nothing more if this thread holds it already).
+fn machine_share() -> MachineHold {
+    if HOLDS_MACHINE.with(Cell::get) {
+        return MachineHold {
+            _whole: None,
+            _share: None,
+            outermost: false,
+        };
+    }
+    let guard = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
+    HOLDS_MACHINE.with(|h| h.set(true));
+    MachineHold {
+        _whole: None,
+        _share: Some(guard),
+        outermost: true,
+    }
+}
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -215,6 +277,7 @@ pub fn launch_with_env(
 ) -> Launch {
     ensure_built();
     require_root();
+    let _machine = machine_share();
     let child = Command::new(root().join("launch_scripts/launch.sh"))
         .envs(env.iter().map(|(k, v)| (*k, *v)))
         .arg("--isolated")
@@ -244,6 +307,7 @@ pub fn launch_with_env(
 pub fn in_netns(script: &str, timeout: Duration) -> Output {
     ensure_built();
     require_root();
+    let _machine = machine_share();
     let child = Command::new(root().join("launch_scripts/netns.sh"))
         .args(["bash", "-c", script])
         .env("ROOT", root())

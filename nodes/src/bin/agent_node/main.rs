@@ -84,7 +84,10 @@ const LINGER: Duration = Duration::from_millis(200);
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let args = Args::parse();
+    let args: Args = cli::node_args(|m| match m.try_get_one::<i64>("id").ok().flatten() {
+        Some(&id) => format!("agent_{id}"),
+        None => "agent".to_string(),
+    });
     match check(&args) {
         Ok((scenario, me, security)) => {
             if args.allow_uncertified {
@@ -111,7 +114,8 @@ fn check(args: &Args) -> Result<(Scenario, usize, Security), BadInput> {
     cli::positive("--certificate-timeout", args.certificate_timeout)?;
     // Before the runtime's threads exist, so that they inherit it (formation_ros::sched).
     args.sched.apply(args.mode == Mode::Realtime)?;
-    let name = format!("{NAMESPACE}/{}", ros::agent_node_name(args.id as usize));
+    let name =
+        ros::ros_args::current().node_fqn(NAMESPACE, &ros::agent_node_name(args.id as usize));
     let security = cli::security(args.enclave.as_deref(), &name)?;
     Ok((scenario, args.id as usize - 1, security))
 }

@@ -27,6 +27,11 @@ use tokio::sync::mpsc;
 /// `certifier_node run` flags.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
+    /// Serve the node's settings read-only as ROS 2 parameters (rcl_interfaces' list, get,
+    /// types and describe services, for `ros2 param list` and rclpy clients). Off by default:
+    /// they are twelve more endpoints for every participant to discover.
+    #[arg(long)]
+    parameter_services: bool,
     /// Scenario file (TOML, see scenarios/).
     #[arg(long)]
     scenario: PathBuf,
@@ -106,7 +111,10 @@ pub fn main(args: RunArgs) -> ExitCode {
         if let Some(t) = args.exit_after {
             cli::non_negative("--exit-after", t)?;
         }
-        let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/certifier"))?;
+        let security = cli::security(
+            args.enclave.as_deref(),
+            &ros::ros_args::current().node_fqn(NAMESPACE, "certifier"),
+        )?;
         Ok((s, security))
     });
     match checked {
@@ -117,7 +125,13 @@ pub fn main(args: RunArgs) -> ExitCode {
 
 async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     let pulse = Pulse::start(args.heartbeat.clone(), "certifying");
-    let mut node = match RosNode::start_secured(NAMESPACE, "certifier", &security) {
+    let started = RosNode::start_secured(NAMESPACE, "certifier", &security).and_then(|mut n| {
+        if args.parameter_services {
+            n.serve_parameters()?;
+        }
+        Ok(n)
+    });
+    let mut node = match started {
         Ok(n) => n,
         Err(e) => {
             tracing::error!("certifier: {e}");
@@ -212,7 +226,10 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
         tracing::error!("certifier: cannot publish the certificate: {e}");
         return Exit::Failure;
     }
-    tracing::info!("certifier: published on {NAMESPACE}/certificate (transient-local)");
+    tracing::info!(
+        "certifier: published on {} (transient-local)",
+        topics::certificate()
+    );
     let mut code = report.exit();
     let mut run_finished = false;
     let deadline = args

@@ -83,7 +83,7 @@ const DRAIN: Duration = Duration::from_secs(3);
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let args = Args::parse();
+    let args: Args = cli::node_args(|_| "recorder".to_string());
     match check(&args) {
         Ok((n, security)) => cli::run_node(run(args, n, security)),
         Err(e) => e.report(),
@@ -104,7 +104,10 @@ fn check(args: &Args) -> Result<(usize, Security), BadInput> {
             format!("{}: no such folder", folder.display()),
         ));
     }
-    let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/recorder"))?;
+    let security = cli::security(
+        args.enclave.as_deref(),
+        &ros::ros_args::current().node_fqn(NAMESPACE, "recorder"),
+    )?;
     Ok((scenario.n_agents(), security))
 }
 

@@ -60,6 +60,11 @@ pub use agent_node::Mode;
 /// `world_node run` flags.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
+    /// Serve the node's settings read-only as ROS 2 parameters (rcl_interfaces' list, get,
+    /// types and describe services, for `ros2 param list` and rclpy clients). Off by default:
+    /// they are twelve more endpoints for every participant to discover.
+    #[arg(long)]
+    parameter_services: bool,
     /// Scenario file (TOML, see scenarios/).
     #[arg(long)]
     scenario: PathBuf,
@@ -195,7 +200,10 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resumed>, Secu
         ));
     }
     // Before --out is created: a refused enclave leaves nothing behind.
-    let security = cli::security(args.enclave.as_deref(), &format!("{NAMESPACE}/world"))?;
+    let security = cli::security(
+        args.enclave.as_deref(),
+        &ros::ros_args::current().node_fqn(NAMESPACE, "world"),
+    )?;
     // Before the runtime's threads exist, so that they inherit it (formation_ros::sched).
     args.sched.apply(args.mode == Mode::Realtime)?;
     std::fs::create_dir_all(&args.out)
@@ -239,7 +247,12 @@ async fn run(
 ) -> Exit {
     let started = Instant::now();
     let record = args.record && args.mode == Mode::Lockstep;
-    let io = match Io::start(scenario.n_agents(), &security, record) {
+    let io = match Io::start(
+        scenario.n_agents(),
+        &security,
+        record,
+        args.parameter_services,
+    ) {
         Ok(io) => io,
         Err(e) => {
             tracing::error!("{e}");
@@ -297,7 +310,7 @@ fn node_config(args: &RunArgs, scenario: &Scenario, record: bool) -> Config {
         markers_every: args.markers_every,
         checkpoint_every: args.checkpoint_every,
         record,
-        certificate_topic: format!("{NAMESPACE}/certificate"),
+        certificate_topic: ros::topics::certificate().resolved_name(),
         out: args.out.clone(),
     }
 }

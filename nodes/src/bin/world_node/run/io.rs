@@ -43,8 +43,16 @@ pub(super) struct Io {
 }
 
 impl Io {
-    pub(super) fn start(n: usize, security: &Security, record: bool) -> Result<Io, ros::RosError> {
+    pub(super) fn start(
+        n: usize,
+        security: &Security,
+        record: bool,
+        parameter_services: bool,
+    ) -> Result<Io, ros::RosError> {
         let mut ros = RosNode::start_secured(NAMESPACE, "world", security)?;
+        if parameter_services {
+            ros.serve_parameters()?;
+        }
         let (tx, rx) = mpsc::unbounded_channel();
         let mut states = Vec::with_capacity(n);
         let mut neighbors = Vec::with_capacity(n);

@@ -1,0 +1,161 @@
+//! DDS Security (issue 10): Example 2 in lockstep with `launch.sh --secure` (every node
+//! authenticated with its own enclave, access control per topic, ENCRYPT governance) equals
+//! `world_node simulate` bit for bit; a tampered enclave (a flipped byte in permissions.p7s,
+//! an identity or permissions signed by another CA) is refused at start, exit 2, naming the
+//! file, by the node itself and by launch.sh, with nothing started.
+
+use std::path::Path;
+use std::time::Duration;
+
+use crate::common::*;
+
+const T_FINAL: &str = "1.0";
+
+/// Example 2 lockstep under `--secure` equals `simulate`, and every node leaves on the
+/// world's final `/formation/status` (exit 0, not launch.sh's SIGTERM). It used to stall at
+/// start-up with no certificate delivered in about half the launches, and the status never
+/// arrived: one RustDDS bug, an encrypted payload whose length is not a multiple of 4 never
+/// decrypted (third_party/rustdds/PATCHES.md section 7).
+#[test]
+fn secure_lockstep_equals_simulate() {
+    let _machine = whole_machine();
+    let out = out_dir("secure_lockstep");
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--secure", "--t-final", T_FINAL, "--timeout", "120"],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    let procs = l.json("processes.json");
+    assert_eq!(procs["secure"], true, "{}", l.describe());
+    // The final status reached everyone: each node ended on it, none was stopped by launch.sh.
+    for name in [
+        "world",
+        "certifier",
+        "agent_1",
+        "agent_2",
+        "agent_3",
+        "agent_4",
+        "agent_5",
+        "agent_6",
+    ] {
+        assert_eq!(procs["exit_codes"][name], 0, "{name}: {}", l.describe());
+    }
+    // The keystore was created beside the run, one enclave per node.
+    for name in ["certifier", "world", "agent_1", "agent_6"] {
+        let e = out.join("keystore/enclaves/formation").join(name);
+        assert!(e.join("permissions.p7s").is_file(), "no enclave {name}");
+    }
+    let commands = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
+    assert_eq!(commands.matches("--enclave").count(), 8, "{commands}");
+    assert_eq!(l.json("certificate_report.json")["certified"], true);
+    let summary = assert_equals_simulate(&out, "secure_lockstep_simulate", &["--t-final", T_FINAL]);
+    assert_eq!(summary["steps"], 100);
+    // Nothing the nodes create was denied by their permissions.
+    for name in ["world", "certifier", "agent_1", "agent_6"] {
+        let log = l.log(name);
+        assert!(
+            !log.contains("not allowed by security"),
+            "{name}:\n{}",
+            tail(&log, 20)
+        );
+    }
+}
+
+fn flip_byte_in(file: &Path, near: &str) {
+    let mut bytes = std::fs::read(file).expect("read");
+    let at = String::from_utf8_lossy(&bytes).find(near).expect("marker");
+    bytes[at] ^= 0x01;
+    std::fs::write(file, bytes).expect("write");
+}
+
+#[test]
+fn tampered_enclaves_refuse_to_start() {
+    let out = out_dir("secure_tampered");
+    let ks = out.join("keystore");
+    keystore(&ks, "scenarios/example2.toml");
+    let other = out.join("other_keystore");
+    keystore(&other, "scenarios/example2.toml");
+    let agent1 = ks.join("enclaves/formation/agent_1");
+    flip_byte_in(&agent1.join("permissions.p7s"), "rt/formation/agent_1/cmd");
+    // The world's identity from another keystore: signed by a different identity CA.
+    let world = ks.join("enclaves/formation/world");
+    for f in ["cert.pem", "key.pem"] {
+        let from = other.join("enclaves/formation/world").join(f);
+        std::fs::copy(from, world.join(f)).expect("copy");
+    }
+    // The certifier's permissions from another keystore: signed by a different permissions
+    // CA (the same grant, validly signed there).
+    let certifier = ks.join("enclaves/formation/certifier");
+    let from = other.join("enclaves/formation/certifier/permissions.p7s");
+    std::fs::copy(from, certifier.join("permissions.p7s")).expect("copy");
+
+    // Each node refuses its enclave before it joins the domain (in a namespace all the same,
+    // should it not). The world's --out is not even created.
+    let script = format!(
+        "target/release/agent_node --scenario scenarios/example2.toml --id 1 --enclave {a}; \
+         echo \"agent rc=$?\"; \
+         target/release/world_node run --scenario scenarios/example2.toml --out {o} \
+           --enclave {w}; echo \"world rc=$?\"; \
+         target/release/certifier_node run --scenario scenarios/example2.toml --enclave {c}; \
+         echo \"certifier rc=$?\"",
+        a = agent1.display(),
+        w = world.display(),
+        c = certifier.display(),
+        o = out.join("world_out").display()
+    );
+    let r = in_netns(&script, Duration::from_secs(60));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(stdout.contains("agent rc=2"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("world rc=2"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("certifier rc=2"), "{stdout}\n{stderr}");
+    let foreign = certifier.join("permissions.p7s").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {foreign}: its signature does not verify against \
+             permissions_ca.cert.pem"
+        )),
+        "{stderr}"
+    );
+    let p7s = agent1.join("permissions.p7s").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {p7s}: its signature does not verify"
+        )),
+        "{stderr}"
+    );
+    let cert = world.join("cert.pem").display().to_string();
+    assert!(
+        stderr.contains(&format!(
+            "error: --enclave: {cert}: not signed by the identity CA"
+        )),
+        "{stderr}"
+    );
+    assert!(
+        !out.join("world_out").exists(),
+        "the refused world created --out"
+    );
+
+    // launch.sh --secure on that keystore: refused before any node starts (keystore.sh checks
+    // the certifier's enclave first).
+    let run = out.join("run");
+    let l = launch(
+        "scenarios/example2.toml",
+        &run,
+        &["--secure", "--keystore", &ks.display().to_string()],
+        Duration::from_secs(60),
+    );
+    assert_eq!(l.code, 2, "{}", l.describe());
+    assert!(
+        l.stderr
+            .contains(&format!("{foreign}: its signature does not verify")),
+        "{}",
+        l.describe()
+    );
+    assert!(
+        !run.join("processes.json").exists(),
+        "launch.sh started nodes"
+    );
+}
