@@ -142,6 +142,9 @@ pub fn certify(
 
 /// [`certify`], telling `stage` what it starts (sampling, level 0, the hierarchy) for a
 /// progress display (`certifier_node certify` draws it; the node logs it).
+///
+/// The checks (sizes, Omega inside the bounds), then the certificate on the normalised data
+/// when the scenario can be normalised, else on the data as given.
 pub fn certify_observed(
     scenario: &Scenario,
     options: &CertifyOptions,
@@ -149,26 +152,47 @@ pub fn certify_observed(
 ) -> Result<CertificateReport, CertifyError> {
     check_input(scenario, options)?;
     let mut notes: Vec<String> = omega_in_bounds(scenario)?.into_iter().collect();
-    let normalised = normalise::Normalised::of(scenario).unwrap_or_else(|why| {
+    match normalised_or_note(scenario, &mut notes) {
+        None => certify_as_given(scenario, options, stage, notes),
+        Some(norm) => certify_normalised(scenario, &norm, options, stage, notes),
+    }
+}
+
+/// The scenario rewritten exactly (module [`normalise`]: bounds onto [-1, 1]^r, weights and
+/// constraints by powers of two), so that the absolute tolerances meet every scenario at the
+/// same scale; None when it needs no rewriting, or, with a note, when it cannot be rewritten
+/// (the tolerances are then absolute).
+fn normalised_or_note(
+    scenario: &Scenario,
+    notes: &mut Vec<String>,
+) -> Option<normalise::Normalised> {
+    normalise::Normalised::of(scenario).unwrap_or_else(|why| {
         notes.push(format!(
             "the data could not be normalised ({why}): the tolerances are absolute"
         ));
         None
-    });
-    match normalised {
-        None => certify_as_given(scenario, options, stage, notes),
-        Some(norm) => {
-            let scaled = 2f64.powi(norm.tolerance_exponent);
-            let relative = CertifyOptions {
-                certify_tol: options.certify_tol * scaled,
-                witness_tol: options.witness_tol * scaled,
-                ..options.clone()
-            };
-            let mut report = certify_as_given(&norm.scenario, &relative, stage, notes)?;
-            report.tolerances = Tolerances::of(options);
-            Ok(in_scenario_units(scenario, &norm, report))
-        }
-    }
+    })
+}
+
+/// [`certify_as_given`] on the normalised data, with `certify_tol` and `witness_tol` scaled
+/// by its 2^e (relative to the smallest weight's size), reported in the scenario's units
+/// ([`in_scenario_units`]) with the tolerances as asked.
+fn certify_normalised(
+    scenario: &Scenario,
+    norm: &normalise::Normalised,
+    options: &CertifyOptions,
+    stage: &dyn Fn(&str),
+    notes: Vec<String>,
+) -> Result<CertificateReport, CertifyError> {
+    let scaled = 2f64.powi(norm.tolerance_exponent);
+    let relative = CertifyOptions {
+        certify_tol: options.certify_tol * scaled,
+        witness_tol: options.witness_tol * scaled,
+        ..options.clone()
+    };
+    let mut report = certify_as_given(&norm.scenario, &relative, stage, notes)?;
+    report.tolerances = Tolerances::of(options);
+    Ok(in_scenario_units(scenario, norm, report))
 }
 
 /// The report of the normalised scenario in the scenario's own units (module
@@ -220,121 +244,280 @@ pub(crate) fn in_scenario_units(
     r
 }
 
-/// [`certify_observed`] on the data as it is (normalised or not), after the checks.
+/// [`certify_observed`] on the data as it is (normalised or not), after the checks: plan the
+/// formulation, let the concavity cells answer where they decide alone, sample Omega for a
+/// witness, solve level 0 (Theorem 1's eq. 12 and/or the margin program, Lemma 3 with
+/// P = I/2), climb the hierarchy while the answer is open, decide, report.
 pub(crate) fn certify_as_given(
     scenario: &Scenario,
     options: &CertifyOptions,
     stage: &dyn Fn(&str),
     mut notes: Vec<String>,
 ) -> Result<CertificateReport, CertifyError> {
-    let InputPlan {
-        formulation,
-        d_p,
-        d_r,
-        lhat_deg,
-        basis_len,
-    } = check_input(scenario, options)?;
-    let (n, r) = (scenario.n_agents(), scenario.n_params());
-    let dense_gram = (n - 1) * basis_len;
-    let (constraints, bounds) = (&scenario.constraints, &scenario.bounds);
-    let top_from_p = lhat_deg + 2 * d_p;
+    let plan = check_input(scenario, options)?;
+    notes.extend(odd_degree_note(scenario, options, &plan));
+    let ground = options
+        .ground_node
+        .unwrap_or_else(|| default_ground_node(scenario));
+    let setup = Setup {
+        scenario,
+        options,
+        plan,
+        ground,
+    };
+    if let Some(report) = cells_instead_of_sdp(&setup, stage, &mut notes) {
+        return Ok(report);
+    }
+    let sampled = sample_for_witness(&setup, stage, &mut notes);
+    let clock = Clock::start();
+    stage(&format!("level 0: the {} SDPs", plan.formulation.name()));
+    let (d_p, d_r) = (plan.d_p, plan.d_r);
+    let level0 = solve_level0(scenario, options, plan.formulation, ground, d_p, d_r)?;
+    let (hierarchy, ladder) =
+        climb_hierarchy(&setup, &level0, &sampled, clock.wall, stage, &mut notes)?;
+    let beside = (setup.grounded() && options.lambda2_cells && sampled.witness.is_none())
+        .then(|| lambda2_beside(scenario, &mut notes))
+        .flatten();
+    let seconds = clock.elapsed();
+    let decision = decide_verdict(&setup, &level0, &ladder, &sampled, beside, &mut notes);
+    explain_verdict(&setup, &sampled, &decision, &mut notes);
+    Ok(report_of(
+        &setup, &level0, sampled, hierarchy, decision, seconds, notes,
+    ))
+}
+
+/// What every stage of [`certify_as_given`] reads: the input, its plan, the ground node.
+struct Setup<'a> {
+    scenario: &'a Scenario,
+    options: &'a CertifyOptions,
+    plan: InputPlan,
+    /// The node the grounded Laplacian L_g drops (0-based).
+    ground: usize,
+}
+
+impl Setup<'_> {
+    /// The structured formulation on L_g: M^T L M > 0 (eq. 5-6 with P = I/2) holds iff the
+    /// grounded Laplacian is positive definite, which keeps the graph's sparsity.
+    fn grounded(&self) -> bool {
+        self.plan.formulation == Formulation::Structured
+            && self.options.structured_margin == StructuredMargin::Grounded
+    }
+
+    fn tol(&self) -> f64 {
+        self.options.certify_tol
+    }
+}
+
+/// Theorem 1 in Gram space (eq. 12) subtracts c phi^T phi I: when deg H (eq. 9) is odd and
+/// comes from P L_hat alone, H's top-degree diagonal Gram entries are forced to 0, so c*
+/// cannot exceed 0 whatever the graph. A note says which r_degree lifts that.
+fn odd_degree_note(
+    scenario: &Scenario,
+    options: &CertifyOptions,
+    plan: &InputPlan,
+) -> Option<String> {
+    let constraints = &scenario.constraints;
+    let top_from_p = plan.lhat_deg + 2 * plan.d_p;
     let top_from_r = constraints
         .iter()
-        .map(|s| 2 * d_r + s.degree())
+        .map(|s| 2 * plan.d_r + s.degree())
         .max()
         .unwrap_or(0);
-    if formulation == Formulation::Paper
+    let forced = plan.formulation == Formulation::Paper
         && options.c_space == CSpace::Gram
         && top_from_p % 2 == 1
-        && top_from_p > top_from_r
-    {
-        notes.push(format!(
+        && top_from_p > top_from_r;
+    forced.then(|| {
+        format!(
             "deg H = {top_from_p} is odd and comes from P L_hat alone: its degree-{} Gram diagonal \
              is forced to 0, so the Gram-space c* cannot exceed 0; raise r_degree to {}",
             top_from_p + 1,
             top_from_p + 1 - constraints.iter().map(|s| s.degree()).min().unwrap_or(0)
-        ));
-    }
-    let tol = options.certify_tol;
-    if formulation == Formulation::Structured
+        )
+    })
+}
+
+/// The concavity cells (module [`cells`]) answer before any SDP where they apply: for
+/// `--margin lambda2` always (a verified bound on lambda_2 itself, Lemma 1), for the
+/// grounded margin when its level-0 SDP would need more than [`CELLS_FIRST_BYTES`]. Their
+/// report when they certify; else why not joins `notes` and the SDPs run.
+fn cells_instead_of_sdp(
+    setup: &Setup,
+    stage: &dyn Fn(&str),
+    notes: &mut Vec<String>,
+) -> Option<CertificateReport> {
+    let Setup {
+        scenario, options, ..
+    } = *setup;
+    if setup.plan.formulation == Formulation::Structured
         && options.structured_margin == StructuredMargin::Lambda2
         && options.lambda2_cells
     {
-        match cells_first(scenario, options, stage, &notes) {
-            Ok(report) => return Ok(report),
+        match cells_first(scenario, options, stage, notes) {
+            Ok(report) => return Some(report),
             Err(why) => notes.push(why),
         }
     }
-    let ground = options
-        .ground_node
-        .unwrap_or_else(|| default_ground_node(scenario));
-    let grounded = formulation == Formulation::Structured
-        && options.structured_margin == StructuredMargin::Grounded;
-    if grounded && options.lambda2_cells {
-        let lg = reduced_laplacian(scenario, BasisKind::Grounded { node: ground });
-        let need = memory::estimated_bytes(&grounded_level0_dims(&lg, scenario, options, d_r));
-        if need > CELLS_FIRST_BYTES {
-            match cells_first(scenario, options, stage, &notes) {
-                Ok(mut report) => {
-                    report.notes.push(format!(
-                        "the grounded margin SDP would need about {} (estimate, module memory): lambda_2 by concavity answered first, no SDP",
-                        memory::human(need)
-                    ));
-                    return Ok(report);
-                }
-                Err(why) => notes.push(format!(
-                    "the grounded margin SDP, estimated at {}, runs: {why}",
-                    memory::human(need)
-                )),
-            }
+    if !(setup.grounded() && options.lambda2_cells) {
+        return None;
+    }
+    let lg = reduced_laplacian(scenario, BasisKind::Grounded { node: setup.ground });
+    let dims = grounded_level0_dims(&lg, scenario, options, setup.plan.d_r);
+    let need = memory::estimated_bytes(&dims);
+    if need <= CELLS_FIRST_BYTES {
+        return None;
+    }
+    match cells_first(scenario, options, stage, notes) {
+        Ok(mut report) => {
+            report.notes.push(format!(
+                "the grounded margin SDP would need about {} (estimate, module memory): lambda_2 by concavity answered first, no SDP",
+                memory::human(need)
+            ));
+            Some(report)
+        }
+        Err(why) => {
+            notes.push(format!(
+                "the grounded margin SDP, estimated at {}, runs: {why}",
+                memory::human(need)
+            ));
+            None
         }
     }
+}
 
-    // ---- Sampling first: the hierarchy below runs only when no witness exists.
+/// What sampling Omega found (module [`sampling`]).
+struct Sampled {
+    /// The smallest sampled value of the margin's quantity: an upper bound on the margin.
+    upper: sampling::Minimum,
+    /// A theta in Omega where L(theta) is proven not positive on the complement of 1.
+    witness: Option<Witness>,
+    seconds: f64,
+}
+
+/// Samples Omega before any SDP: a proven witness refutes (Lemma 1: lambda_2 <= 0 there) and
+/// spares the hierarchy; the smallest sampled margin is the upper bound that the certified
+/// lower bound meets or not.
+fn sample_for_witness(setup: &Setup, stage: &dyn Fn(&str), notes: &mut Vec<String>) -> Sampled {
+    let Setup {
+        scenario,
+        options,
+        ground,
+        ..
+    } = *setup;
     let t_sample = Instant::now();
-    let lhat_grounded =
-        grounded.then(|| reduced_laplacian(scenario, BasisKind::Grounded { node: ground }));
-    let budget = options.search.unwrap_or_else(|| SearchBudget::for_size(n));
+    let lhat_grounded = setup
+        .grounded()
+        .then(|| reduced_laplacian(scenario, BasisKind::Grounded { node: ground }));
+    let budget = options
+        .search
+        .unwrap_or_else(|| SearchBudget::for_size(scenario.n_agents()));
     stage(&format!(
         "sampling Omega ({} points, {} refined)",
         budget.samples, budget.starts
     ));
     let (verdict_min, upper) = sample_omega(scenario, budget, lhat_grounded.as_ref(), ground);
-    let sampling_seconds = t_sample.elapsed().as_secs_f64();
-    let witness = witness_of(scenario, &verdict_min, options.witness_tol, &mut notes);
+    let seconds = t_sample.elapsed().as_secs_f64();
+    let witness = witness_of(scenario, &verdict_min, options.witness_tol, notes);
+    Sampled {
+        upper,
+        witness,
+        seconds,
+    }
+}
 
-    // ---- Level 0: the SDPs as configured.
-    let start = Instant::now();
-    let cpu_start = sdp::thread_cpu_seconds();
-    stage(&format!("level 0: the {} SDPs", formulation.name()));
-    let level0 = solve_level0(scenario, options, formulation, ground, d_p, d_r)?;
-    let theorem1 =
-        formulation == Formulation::Paper && accepted(&level0.main.sol, &level0.main.ver, tol);
-    let margin0 = level0.margin.as_ref().unwrap_or(&level0.main);
+/// Wall clock and the thread's CPU time from level 0 on (`solve_seconds`,
+/// `solve_cpu_seconds`).
+struct Clock {
+    wall: Instant,
+    cpu: f64,
+}
 
-    // ---- The hierarchy (module `escalation`): only while the answer is open.
-    let term0 = formulation == Formulation::Structured && options.term_sparsity;
-    let certified0 = theorem1 || accepted(&margin0.sol, &margin0.ver, tol);
-    let loose = gap_is_loose(margin_bound(margin0, &mut Vec::new()), upper.value);
-    let rung0 = escalation::Rung {
-        half_r: d_r,
-        term_sparsity: term0,
-        structured: formulation == Formulation::Structured,
-        layout: match formulation {
+impl Clock {
+    fn start() -> Self {
+        let wall = Instant::now();
+        let cpu = sdp::thread_cpu_seconds();
+        Clock { wall, cpu }
+    }
+
+    /// (wall seconds, CPU seconds) since [`Clock::start`].
+    fn elapsed(&self) -> (f64, f64) {
+        let wall = self.wall.elapsed().as_secs_f64();
+        (wall, sdp::thread_cpu_seconds() - self.cpu)
+    }
+}
+
+/// Theorem 1's verified c* > tol (eq. 12), in the paper formulation.
+fn theorem1_certified(setup: &Setup, level0: &Level0) -> bool {
+    setup.plan.formulation == Formulation::Paper
+        && accepted(&level0.main.sol, &level0.main.ver, setup.tol())
+}
+
+/// Level 0's margin program: the paper formulation's separate one, else the main SDP.
+fn level0_margin(level0: &Level0) -> &Solved {
+    level0.margin.as_ref().unwrap_or(&level0.main)
+}
+
+/// Level 0's restriction of the margin program, where the hierarchy starts.
+fn level0_rung(setup: &Setup) -> escalation::Rung {
+    let structured = setup.plan.formulation == Formulation::Structured;
+    escalation::Rung {
+        half_r: setup.plan.d_r,
+        term_sparsity: structured && setup.options.term_sparsity,
+        structured,
+        layout: match setup.plan.formulation {
             Formulation::Paper => Sparsity::Dense,
-            _ => options.sparsity,
+            _ => setup.options.sparsity,
         },
-    };
+    }
+}
+
+/// The hierarchy's rungs (module [`escalation`]): none after a witness or without a time
+/// budget; when level 0 decided, or no certificate can exist (the sampled value is <= tol),
+/// only the same-degree rungs, and only while the bound may be a sparsity restriction's loss.
+fn rungs_to_try(
+    setup: &Setup,
+    level0: &Level0,
+    sampled: &Sampled,
+    rung0: escalation::Rung,
+) -> Vec<escalation::Rung> {
+    let (options, tol, d_r) = (setup.options, setup.tol(), setup.plan.d_r);
+    let margin0 = level0_margin(level0);
+    let certified0 = theorem1_certified(setup, level0) || accepted(&margin0.sol, &margin0.ver, tol);
+    let loose = gap_is_loose(margin_bound(margin0, &mut Vec::new()), sampled.upper.value);
     // The lifted program has one layout (cliques).
+    let dense_gram = (setup.scenario.n_agents() - 1) * setup.plan.basis_len;
     let dense_ok = dense_gram <= options.auto_dense_limit && level0.tree.is_none();
     let mut rungs = escalation::rungs(rung0, dense_ok);
-    if witness.is_some() || options.escalation_seconds <= 0.0 {
+    if sampled.witness.is_some() || options.escalation_seconds <= 0.0 {
         rungs.clear();
-    } else if certified0 || upper.value <= tol {
-        // Decided, or no certificate can exist (the bound is below the sampled value): only
-        // the same-degree rungs, and only when the bound may be a sparsity restriction's loss.
+    } else if certified0 || sampled.upper.value <= tol {
         rungs.retain(|r| r.half_r == d_r && loose);
     }
+    rungs
+}
+
+/// Level 0's rung and the rungs above it that the hierarchy solved, in order.
+struct Ladder {
+    rung0: escalation::Rung,
+    rungs: Vec<escalation::Rung>,
+    solved: Vec<Solved>,
+}
+
+/// The hierarchy while the answer is open: margin programs (Lemma 3 with P = I/2) with fewer
+/// restrictions or multipliers R_i of higher degree, within `escalation_seconds` of
+/// `started`. Stops at a certificate whose bound meets the sampled value, or at the last rung
+/// of level 0's degree (raising it for a tighter bound alone is not worth the time).
+fn climb_hierarchy(
+    setup: &Setup,
+    level0: &Level0,
+    sampled: &Sampled,
+    started: Instant,
+    stage: &dyn Fn(&str),
+    notes: &mut Vec<String>,
+) -> Result<(Vec<escalation::RungReport>, Ladder), CertifyError> {
+    let (options, tol, d_r) = (setup.options, setup.tol(), setup.plan.d_r);
+    let rung0 = level0_rung(setup);
+    let rungs = rungs_to_try(setup, level0, sampled, rung0);
     if !rungs.is_empty() {
         stage(&format!(
             "hierarchy: up to {} more margin programs within {} s",
@@ -346,109 +529,181 @@ pub(crate) fn certify_as_given(
         lhat: &level0.margin_lhat,
         rounding: level0.margin_rounding.as_ref(),
         tree: level0.tree.as_ref(),
-        constraints,
-        bounds,
+        constraints: &setup.scenario.constraints,
+        bounds: &setup.scenario.bounds,
         solver: &options.solver,
         tol,
         max_dense_gram: options.max_dense_gram,
     };
-    let (hierarchy, climbed) = escalation::climb(
-        &program,
-        &rungs,
-        (margin0.sol.seconds, rung0),
-        start,
-        options.escalation_seconds,
-        // Stop at a certificate whose bound meets the sampled value, or at the last rung of
-        // level 0's degree (raising it for a tighter bound alone is not worth the time).
-        |k, s| {
+    let upper = sampled.upper.value;
+    let last = (level0_margin(level0).sol.seconds, rung0);
+    let budget = options.escalation_seconds;
+    let (hierarchy, solved) =
+        escalation::climb(&program, &rungs, last, started, budget, |k, s| {
             accepted(&s.sol, &s.ver, tol)
-                && (!gap_is_loose(margin_bound(s, &mut Vec::new()), upper.value)
+                && (!gap_is_loose(margin_bound(s, &mut Vec::new()), upper)
                     || rungs.get(k + 1).is_none_or(|next| next.half_r > d_r))
-        },
-    )?;
+        })?;
     if !hierarchy.is_empty() {
         notes.push(hierarchy_note(rung0, &rungs, &hierarchy));
     }
-    // ---- lambda_2 itself beside a grounded margin, where the concavity cells apply.
-    let beside = (grounded && options.lambda2_cells && witness.is_none())
-        .then(|| lambda2_beside(scenario, &mut notes))
-        .flatten();
-    let solve_seconds = start.elapsed().as_secs_f64();
-    let solve_cpu_seconds = sdp::thread_cpu_seconds() - cpu_start;
+    let ladder = Ladder {
+        rung0,
+        rungs,
+        solved,
+    };
+    Ok((hierarchy, ladder))
+}
 
-    // ---- The best margin program (every one is a valid bound) and the verdict.
-    let mut candidates: Vec<(&Solved, escalation::Rung)> = vec![(margin0, rung0)];
-    candidates.extend(climbed.iter().zip(&rungs).map(|(s, r)| (s, *r)));
+/// The verdict and the bounds it reports.
+struct Decision<'a> {
+    /// The margin program with the largest verified bound (every one is a valid bound).
+    best: &'a Solved,
+    best_rung: escalation::Rung,
+    /// The deciding SDP: Theorem 1 in the paper formulation, `best` otherwise.
+    main: &'a Solved,
+    /// Which verified program certified (empty: none did).
+    certified_by: String,
+    certified: bool,
+    verdict: Verdict,
+    lambda_lower_bound: Option<f64>,
+    lambda2_lower_bound: Option<f64>,
+    lambda2_source: &'static str,
+    /// lambda_2 by concavity beside a grounded margin.
+    beside: Option<cells::CellsBound>,
+}
+
+/// The verdict: certified by Theorem 1 (eq. 12), by the best margin program (Lemma 3 with
+/// P = I/2: lambda_min(M^T L M) > 0 on Omega is (6)) or by lambda_2's concavity cells; refuted
+/// by a proven witness; both at once is a contradiction (inconclusive).
+fn decide_verdict<'a>(
+    setup: &Setup,
+    level0: &'a Level0,
+    ladder: &'a Ladder,
+    sampled: &Sampled,
+    beside: Option<cells::CellsBound>,
+    notes: &mut Vec<String>,
+) -> Decision<'a> {
+    let mut candidates = vec![(level0_margin(level0), ladder.rung0)];
+    candidates.extend(
+        ladder
+            .solved
+            .iter()
+            .zip(&ladder.rungs)
+            .map(|(s, r)| (s, *r)),
+    );
     let (best, best_rung) = best_margin(&candidates);
-    // Name the best bound's program when it certifies, else the first that does.
-    let best_pair = (best, best_rung);
-    let by_margin = std::iter::once(&best_pair)
-        .chain(&candidates)
-        .find(|(s, _)| accepted(&s.sol, &s.ver, tol));
-    let certified_by =
-        match (theorem1, by_margin) {
-            (true, _) => "Theorem 1 (eq. 12): verified c* > tol".to_string(),
-            (false, Some((_, rung))) => {
-                format!(
-            "the margin program (Lemma 3 with P = I/2): verified lower bound on {} > tol, {}{}",
-            level0.margin_symbol,
-            rung.describe(),
-            if *rung == rung0 { "" } else { " (raised by the hierarchy)" }
-        )
-            }
-            (false, None) => match &beside {
-                Some(b) if b.lower > tol => {
-                    "lambda_2 by concavity (module cells): verified lower bound on lambda_2 > tol, beside a grounded margin that did not certify".to_string()
-                }
-                _ => String::new(),
-            },
-        };
+    let theorem1 = theorem1_certified(setup, level0);
+    let certified_by = certified_by_text(
+        (setup.tol(), theorem1),
+        level0.margin_symbol,
+        (best, best_rung),
+        &candidates,
+        beside.as_ref(),
+    );
     let certified_sdp = !certified_by.is_empty();
-    if formulation == Formulation::Paper && !theorem1 && certified_sdp {
+    if setup.plan.formulation == Formulation::Paper && !theorem1 && certified_sdp {
         notes.push(
             "Theorem 1's c* did not certify, the verified margin did: lambda_min(M^T L M) > 0 on Omega is (6) with P = I/2 (Lemma 3)"
                 .to_string(),
         );
     }
-    let (certified, verdict) = decide(certified_sdp, &witness, &mut notes);
-    let lambda_lower_bound = margin_bound(best, &mut notes);
-    // Cauchy interlacing: lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0.
+    let (certified, verdict) = decide(certified_sdp, &sampled.witness, notes);
+    let lambda_lower_bound = margin_bound(best, notes);
+    let (lambda2_lower_bound, lambda2_source) =
+        lambda2_bound(setup.grounded(), lambda_lower_bound, beside.as_ref());
+    let main = match setup.plan.formulation {
+        Formulation::Paper => &level0.main,
+        _ => best,
+    };
+    Decision {
+        best,
+        best_rung,
+        main,
+        certified_by,
+        certified,
+        verdict,
+        lambda_lower_bound,
+        lambda2_lower_bound,
+        lambda2_source,
+        beside,
+    }
+}
+
+/// `certified_by`: Theorem 1 when its c* certifies; else the best bound's margin program when
+/// it certifies, else the first that does (`candidates[0]` is level 0's); else lambda_2 by
+/// concavity beside a grounded margin; else empty.
+fn certified_by_text(
+    (tol, theorem1): (f64, bool),
+    margin_symbol: &str,
+    best: (&Solved, escalation::Rung),
+    candidates: &[(&Solved, escalation::Rung)],
+    beside: Option<&cells::CellsBound>,
+) -> String {
+    if theorem1 {
+        return "Theorem 1 (eq. 12): verified c* > tol".to_string();
+    }
+    let rung0 = candidates[0].1;
+    let by_margin = std::iter::once(&best)
+        .chain(candidates)
+        .find(|(s, _)| accepted(&s.sol, &s.ver, tol));
+    match (by_margin, beside) {
+        (Some((_, rung)), _) => format!(
+            "the margin program (Lemma 3 with P = I/2): verified lower bound on {} > tol, {}{}",
+            margin_symbol,
+            rung.describe(),
+            if *rung == rung0 { "" } else { " (raised by the hierarchy)" }
+        ),
+        (None, Some(b)) if b.lower > tol => {
+            "lambda_2 by concavity (module cells): verified lower bound on lambda_2 > tol, beside a grounded margin that did not certify".to_string()
+        }
+        _ => String::new(),
+    }
+}
+
+/// `lambda2_lower_bound` and its source: the concavity cells when at least as good, else
+/// Cauchy interlacing (lambda_1(L_g) <= lambda_2(L) whenever lambda_2 >= 0) from a positive
+/// grounded margin, else the margin itself when it bounds lambda_2 (not grounded).
+fn lambda2_bound(
+    grounded: bool,
+    lambda_lower_bound: Option<f64>,
+    beside: Option<&cells::CellsBound>,
+) -> (Option<f64>, &'static str) {
     let interlaced = lambda_lower_bound.filter(|v| grounded && *v > 0.0);
-    let (lambda2_lower_bound, lambda2_source) = match (&beside, interlaced) {
+    match (beside, interlaced) {
         (Some(b), i) if i.is_none_or(|i| b.lower >= i) => {
             (Some(b.lower), "concavity cells (module cells)")
         }
         (_, Some(i)) => (Some(i), "interlacing: lambda_min(L_g) <= lambda_2"),
         _ if grounded => (None, "none (the grounded margin is not positive)"),
         _ => (lambda_lower_bound, "the margin itself"),
-    };
-    if let Some(lb) = lambda_lower_bound {
-        if lb > upper.value + BOUND_CONSISTENCY_RTOL * (1.0 + upper.value.abs()) {
+    }
+}
+
+/// The notes that explain the verdict's numbers: a certified bound above the sampled value
+/// (numerical trouble), why the deciding SDP did not certify, interlacing, removed Gram rows.
+fn explain_verdict(setup: &Setup, sampled: &Sampled, d: &Decision, notes: &mut Vec<String>) {
+    let (tol, upper) = (setup.tol(), sampled.upper.value);
+    if let Some(lb) = d.lambda_lower_bound {
+        if lb > upper + BOUND_CONSISTENCY_RTOL * (1.0 + upper.abs()) {
             notes.push(format!(
-                "inconsistent: certified lower bound {lb} exceeds sampled value {} (numerical trouble)",
-                upper.value
+                "inconsistent: certified lower bound {lb} exceeds sampled value {upper} (numerical trouble)"
             ));
         }
     }
-    // The deciding SDP: Theorem 1 in the paper formulation, the best margin program otherwise.
-    let main = match formulation {
-        Formulation::Paper => &level0.main,
-        _ => best,
-    };
+    let main = d.main;
     if !main.sol.has_point() {
         notes.push(format!("deciding SDP returned {:?}", main.sol.status));
-    } else if !certified_sdp {
+    } else if d.certified_by.is_empty() {
         if let Some(v) = &main.ver {
             notes.push(format!(
                 "not certified: verified c* = {:.3e} <= {:e} (status {:?})",
                 v.verified, tol, main.sol.status
             ));
-            if let Some(why) = rounding_note(v, tol) {
-                notes.push(why);
-            }
+            notes.extend(rounding_note(v, tol));
         }
     }
-    if grounded && lambda_lower_bound.is_some_and(|v| v > 0.0) {
+    if setup.grounded() && d.lambda_lower_bound.is_some_and(|v| v > 0.0) {
         notes.push(
             "lambda_min(L_g) <= lambda_2(L) by interlacing, so the grounded margin also bounds lambda_2 from below"
                 .to_string(),
@@ -460,31 +715,49 @@ pub(crate) fn certify_as_given(
             main.built.gram.removed_rows
         ));
     }
-    let structure = structure_text(formulation, options, &level0.main.built.gram);
-    let margin_report = level0.margin.is_some().then_some(best);
+}
 
-    Ok(CertificateReport {
+/// The report: the verdict, the deciding SDP's and the best margin program's figures, the
+/// sampled upper bound and witness, the hierarchy, timings and notes.
+fn report_of(
+    setup: &Setup,
+    level0: &Level0,
+    sampled: Sampled,
+    hierarchy: Vec<escalation::RungReport>,
+    d: Decision,
+    (solve_seconds, solve_cpu_seconds): (f64, f64),
+    notes: Vec<String>,
+) -> CertificateReport {
+    let Setup {
+        scenario,
+        options,
+        plan,
+        ground,
+    } = *setup;
+    let (main, best, upper, witness) = (d.main, d.best, sampled.upper, sampled.witness);
+    let margin_report = level0.margin.is_some().then_some(best);
+    CertificateReport {
         scenario: scenario.name.clone(),
-        n_agents: n,
-        n_params: r,
-        certified,
-        verdict,
-        certified_by,
-        formulation: formulation.name().to_string(),
-        basis: level0.basis_text,
-        c_subtracted: level0.c_text,
-        structure,
-        ground_node: grounded.then_some(ground + 1),
+        n_agents: scenario.n_agents(),
+        n_params: scenario.n_params(),
+        certified: d.certified,
+        verdict: d.verdict,
+        certified_by: d.certified_by,
+        formulation: plan.formulation.name().to_string(),
+        basis: level0.basis_text.clone(),
+        c_subtracted: level0.c_text.clone(),
+        structure: structure_text(plan.formulation, options, &level0.main.built.gram),
+        ground_node: setup.grounded().then_some(ground + 1),
         c_star: main.ver.as_ref().map(|v| v.raw),
         c_star_verified: main.ver.as_ref().map(|v| v.verified),
-        lambda_lower_bound,
+        lambda_lower_bound: d.lambda_lower_bound,
         lambda_upper_bound: upper.value,
-        gap: lambda_lower_bound.map(|lb| upper.value - lb),
-        lambda_upper_theta: upper.theta.clone(),
-        margin_quantity: level0.margin_quantity,
-        lambda2_lower_bound,
-        lambda2_upper_bound: beside.as_ref().map(|b| b.upper),
-        lambda2_source: lambda2_source.to_string(),
+        gap: d.lambda_lower_bound.map(|lb| upper.value - lb),
+        lambda_upper_theta: upper.theta,
+        margin_quantity: level0.margin_quantity.clone(),
+        lambda2_lower_bound: d.lambda2_lower_bound,
+        lambda2_upper_bound: d.beside.as_ref().map(|b| b.upper),
+        lambda2_source: d.lambda2_source.to_string(),
         witness_theta: witness.as_ref().map(|w| w.min.theta.clone()),
         witness_lambda: witness.as_ref().map(|w| w.min.value),
         witness_lambda_bound: witness.as_ref().map(|w| w.proof.lambda_bound),
@@ -494,11 +767,11 @@ pub(crate) fn certify_as_given(
         margin_sdp_size: margin_report.map(|g| g.sol.size.clone()),
         solve_seconds,
         solve_cpu_seconds,
-        sampling_seconds,
+        sampling_seconds: sampled.seconds,
         iterations: main.sol.iterations,
-        p_degree: 2 * d_p,
-        r_degree: 2 * d_r,
-        margin_r_degree: 2 * best_rung.half_r,
+        p_degree: 2 * plan.d_p,
+        r_degree: 2 * plan.d_r,
+        margin_r_degree: 2 * d.best_rung.half_r,
         gram_half_degree: main.built.d_h,
         verification: main.ver.clone(),
         margin_verification: margin_report.and_then(|g| g.ver.clone()),
@@ -506,7 +779,7 @@ pub(crate) fn certify_as_given(
         tolerances: Tolerances::of(options),
         normalisation: None,
         notes,
-    })
+    }
 }
 
 /// Every check of the certifier (the sampling, the SDP verification's bounds on the box,

@@ -226,6 +226,11 @@ pub enum GramLayout<'a> {
 /// `identity_var` is the Gram-space c of Theorem 1 (eq. 12): c I_{(N-1) l} subtracted from
 /// the Gram matrix, which in polynomial space is c * phi^T phi * I = c (1 + |theta|^2 + ...) I.
 /// It needs a single block (Dense or Sparse layout).
+///
+/// The steps: group the Gram entries by the coefficient equation of eq. (11) they enter,
+/// remove the identically zero rows, drop the vanishing equations (term sparsity), lay out
+/// the PSD block(s), keep a chordal extension's fill at 0, solve every equation by a chained
+/// split of its right-hand side (the deltas of D(delta)), then send the blocks.
 pub fn gram_constraint(
     problem: &mut SdpProblem,
     name: &str,
@@ -235,153 +240,24 @@ pub fn gram_constraint(
     identity_var: Option<usize>,
     term_sparse: bool,
 ) -> GramInfo {
-    let s = target.dim;
-    let l = monos.len();
-    let g = |a: usize, i: usize| a * l + i;
-    let pattern = match &layout {
-        GramLayout::Dense => None,
-        GramLayout::Sparse(p) => Some(*p),
-        GramLayout::Cliques { pattern, .. } => Some(*pattern),
-        GramLayout::Chordal(p) => Some(*p),
-    };
     assert!(
         identity_var.is_none()
             || !matches!(layout, GramLayout::Cliques { .. } | GramLayout::Chordal(_)),
         "Gram-space identity needs a single block"
     );
-    type Key = (usize, usize, Monomial);
-    // Group the Gram entries by the coefficient equation they enter.
-    let mut groups: BTreeMap<Key, Vec<GramEntry>> = BTreeMap::new();
-    for (a, i, b, j, mult) in gram_entries(s, l, pattern) {
-        groups
-            .entry((a, b, mono_add(&monos[i], &monos[j])))
-            .or_default()
-            .push(((g(a, i), g(b, j)), mult));
-    }
-    let zero = LinExpr::zero();
-    let rhs_of = |key: &Key| -> LinExpr {
-        let mut e = target
-            .entries
-            .get(&(key.0, key.1))
-            .and_then(|p| p.get(&key.2))
-            .cloned()
-            .unwrap_or_else(|| zero.clone());
-        e.normalize();
-        e
-    };
+    let (l, full_dim) = (monos.len(), target.dim * monos.len());
+    let mut groups = coefficient_groups(target.dim, monos, layout_pattern(&layout));
     // Identically zero rows (only when nothing is subtracted from the diagonal).
-    let mut removed: BTreeSet<usize> = BTreeSet::new();
-    if identity_var.is_none() {
-        loop {
-            let mut changed = false;
-            for (key, entries) in &groups {
-                if key.0 != key.1 {
-                    continue;
-                }
-                let live: Vec<_> = entries
-                    .iter()
-                    .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
-                    .collect();
-                if live.len() == 1 {
-                    let ((r, c), _) = live[0];
-                    if r == c && rhs_of(key).is_zero() {
-                        removed.insert(*r);
-                        changed = true;
-                    }
-                }
-            }
-            if !changed {
-                break;
-            }
-        }
-    }
-    // Term sparsity: a coefficient that must vanish gets no free Gram entries (all of its
-    // entries are 0). A restriction, so the certificate stays valid; it removes the
-    // cross-monomial blocks (theta_k, theta_l) between nodes, so that S splits into much
-    // smaller cliques.
-    if term_sparse {
-        groups.retain(|key, _| !rhs_of(key).is_zero());
-    }
-    // Containers: row sets of the PSD blocks.
-    let full_dim = s * l;
-    let mut fill: Vec<(usize, usize)> = Vec::new();
-    let row_sets: Vec<Vec<usize>> = match &layout {
-        GramLayout::Cliques { cliques, .. } => {
-            let node_rows: Vec<Vec<usize>> = cliques
-                .iter()
-                .map(|c| {
-                    let mut rows: Vec<usize> = c
-                        .iter()
-                        .flat_map(|&a| (0..l).map(move |i| g(a, i)))
-                        .collect();
-                    rows.retain(|r| !removed.contains(r));
-                    rows.sort_unstable();
-                    rows
-                })
-                .collect();
-            let live = live_entries(&groups, &removed);
-            let (sub, sub_fill) = split_clique_blocks(&node_rows, &live);
-            fill = sub_fill;
-            sub
-        }
-        GramLayout::Chordal(_) => {
-            let mut edges: BTreeSet<(usize, usize)> = BTreeSet::new();
-            for entries in groups.values() {
-                for &((r, c), _) in entries {
-                    if r != c && !removed.contains(&r) && !removed.contains(&c) {
-                        edges.insert((r.min(c), r.max(c)));
-                    }
-                }
-            }
-            let (ext, cliques) = chordal_extension(full_dim, &edges);
-            fill = ext.difference(&edges).copied().collect();
-            cliques
-                .into_iter()
-                .map(|mut c| {
-                    c.retain(|r| !removed.contains(r));
-                    c
-                })
-                .filter(|c| !c.is_empty())
-                .collect()
-        }
-        _ => vec![(0..full_dim).filter(|r| !removed.contains(r)).collect()],
+    let removed = match identity_var {
+        None => identically_zero_rows(&groups, target),
+        Some(_) => BTreeSet::new(),
     };
-    let mut local: Vec<Vec<usize>> = Vec::new();
-    let mut blocks: Vec<PsdBlock> = Vec::new();
-    // For each Gram row, the containers holding it.
-    let mut holders: Vec<Vec<usize>> = vec![Vec::new(); full_dim];
-    for (k, rows) in row_sets.iter().enumerate() {
-        let mut idx = vec![usize::MAX; full_dim];
-        for (next, &r) in rows.iter().enumerate() {
-            holders[r].push(k);
-            idx[r] = next;
-        }
-        let block_name = if row_sets.len() == 1 {
-            name.to_string()
-        } else {
-            format!("{name}.C{k}")
-        };
-        let mut block = PsdBlock::new(block_name, rows.len());
-        block.presplit = matches!(layout, GramLayout::Cliques { .. });
-        blocks.push(block);
-        local.push(idx);
+    if term_sparse {
+        drop_vanishing_coefficients(&mut groups, target);
     }
-    // Agler: fill entries of a chordal extension are 0 in S, split freely across cliques.
-    for &(r, c) in &fill {
-        let ks: Vec<usize> = holders[r]
-            .iter()
-            .copied()
-            .filter(|k| holders[c].contains(k))
-            .collect();
-        if ks.len() > 1 {
-            let ones = vec![1.0; ks.len()];
-            let parts = chained_split(problem, &format!("{name}.fill[{r},{c}]"), &zero, &ones);
-            for (&k, e) in ks.iter().zip(parts) {
-                let (lr, lc) = (local[k][r], local[k][c]);
-                blocks[k].entries.insert((lr.min(lc), lr.max(lc)), e);
-            }
-        }
-    }
+    let (row_sets, fill) = container_rows(&layout, &groups, &removed, full_dim, l);
+    let mut containers = Containers::new(name, &layout, &row_sets, full_dim);
+    containers.keep_fill_at_zero(problem, name, &fill);
     let mut info = GramInfo {
         blocks: Vec::new(),
         full_dim,
@@ -390,26 +266,236 @@ pub fn gram_constraint(
         deltas: 0,
         unmatched: 0,
         clique_dims: Vec::new(),
-        block_rows: row_sets.clone(),
+        block_rows: row_sets,
     };
-    let mut seen_keys: BTreeSet<(usize, usize, Monomial)> = BTreeSet::new();
-    for (key, entries) in &groups {
-        seen_keys.insert(key.clone());
-        let rhs = rhs_of(key);
-        // Expand to container entries: (container, local row, local col, multiplicity).
-        let mut live: Vec<(usize, usize, usize, f64)> = Vec::new();
-        for &((r, c), m) in entries {
-            if removed.contains(&r) || removed.contains(&c) {
+    let equations = (&groups, &removed);
+    match_coefficients(problem, name, target, equations, &mut containers, &mut info);
+    require_unproducible_to_vanish(problem, target, &groups, &mut info);
+    push_blocks(problem, containers.blocks, identity_var, &mut info);
+    info
+}
+
+/// A coefficient equation of eq. (11): entry (a, b), a <= b, of the target at monomial alpha.
+type CoefficientKey = (usize, usize, Monomial);
+
+/// The coefficient equations and the Gram entries each one sums.
+type Equations = BTreeMap<CoefficientKey, Vec<GramEntry>>;
+
+/// The off-diagonal node pairs a layout allows (None: all of them).
+fn layout_pattern<'a>(layout: &GramLayout<'a>) -> Option<&'a BTreeSet<(usize, usize)>> {
+    match layout {
+        GramLayout::Dense => None,
+        GramLayout::Sparse(p) | GramLayout::Chordal(p) => Some(*p),
+        GramLayout::Cliques { pattern, .. } => Some(*pattern),
+    }
+}
+
+/// The index layout: every Gram entry S[(a, i), (b, j)] that `pattern` allows, at row
+/// (a, i) -> a l + i (node-major, module docs), grouped by the equation phi_i phi_j =
+/// theta^alpha of entry (a, b) it enters (eq. 11), with its multiplicity.
+fn coefficient_groups(
+    s: usize,
+    monos: &[Monomial],
+    pattern: Option<&BTreeSet<(usize, usize)>>,
+) -> Equations {
+    let l = monos.len();
+    let mut groups = Equations::new();
+    for (a, i, b, j, mult) in gram_entries(s, l, pattern) {
+        groups
+            .entry((a, b, mono_add(&monos[i], &monos[j])))
+            .or_default()
+            .push(((a * l + i, b * l + j), mult));
+    }
+    groups
+}
+
+/// An equation's right-hand side: the target's coefficient, normalised (0 when absent).
+fn coefficient_rhs(target: &AffMat, key: &CoefficientKey) -> LinExpr {
+    let mut e = target
+        .entries
+        .get(&(key.0, key.1))
+        .and_then(|p| p.get(&key.2))
+        .cloned()
+        .unwrap_or_else(LinExpr::zero);
+    e.normalize();
+    e
+}
+
+/// The identically zero rows (module docs): a diagonal entry alone in its equation with a
+/// zero right-hand side is 0 in every feasible S, and so is its row (S >= 0); each removal
+/// can leave another entry alone, hence the repetition.
+fn identically_zero_rows(groups: &Equations, target: &AffMat) -> BTreeSet<usize> {
+    let mut removed: BTreeSet<usize> = BTreeSet::new();
+    loop {
+        let mut changed = false;
+        for (key, entries) in groups {
+            if key.0 != key.1 {
                 continue;
             }
-            for &k in &holders[r] {
-                if r != c && !holders[c].contains(&k) {
-                    continue;
+            let live: Vec<_> = entries
+                .iter()
+                .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
+                .collect();
+            if live.len() == 1 {
+                let ((r, c), _) = live[0];
+                if r == c && coefficient_rhs(target, key).is_zero() {
+                    removed.insert(*r);
+                    changed = true;
                 }
-                let (lr, lc) = (local[k][r], local[k][c]);
-                live.push((k, lr.min(lc), lr.max(lc), m));
             }
         }
+        if !changed {
+            return removed;
+        }
+    }
+}
+
+/// Term sparsity: a coefficient that must vanish gets no free Gram entries (all of its
+/// entries are 0). A restriction, so the certificate stays valid; it removes the
+/// cross-monomial blocks (theta_k, theta_l) between nodes, so that S splits into much
+/// smaller cliques.
+fn drop_vanishing_coefficients(groups: &mut Equations, target: &AffMat) {
+    groups.retain(|key, _| !coefficient_rhs(target, key).is_zero());
+}
+
+/// The Gram block(s): the rows of S each PSD block holds, and the fill pairs of a chordal
+/// extension, which stay 0 in S (Agler's theorem). One block of the live rows (Dense and
+/// Sparse layouts); the node cliques' blocks split by the entries they use
+/// ([`split_clique_blocks`]); or the cliques of a chordal extension of the Gram rows' graph.
+fn container_rows(
+    layout: &GramLayout<'_>,
+    groups: &Equations,
+    removed: &BTreeSet<usize>,
+    full_dim: usize,
+    l: usize,
+) -> (Vec<Vec<usize>>, Vec<(usize, usize)>) {
+    match layout {
+        GramLayout::Cliques { cliques, .. } => {
+            let node_rows: Vec<Vec<usize>> = cliques
+                .iter()
+                .map(|c| {
+                    let mut rows: Vec<usize> = c
+                        .iter()
+                        .flat_map(|&a| (0..l).map(move |i| a * l + i))
+                        .collect();
+                    rows.retain(|r| !removed.contains(r));
+                    rows.sort_unstable();
+                    rows
+                })
+                .collect();
+            split_clique_blocks(&node_rows, &live_entries(groups, removed))
+        }
+        GramLayout::Chordal(_) => {
+            let edges = live_entries(groups, removed);
+            let (ext, cliques) = chordal_extension(full_dim, &edges);
+            let fill = ext.difference(&edges).copied().collect();
+            let rows = cliques
+                .into_iter()
+                .map(|mut c| {
+                    c.retain(|r| !removed.contains(r));
+                    c
+                })
+                .filter(|c| !c.is_empty())
+                .collect();
+            (rows, fill)
+        }
+        _ => {
+            let rows = (0..full_dim).filter(|r| !removed.contains(r)).collect();
+            (vec![rows], Vec::new())
+        }
+    }
+}
+
+/// The PSD blocks being filled, and where each Gram row sits in them.
+struct Containers {
+    blocks: Vec<PsdBlock>,
+    /// `local[k][r]`: Gram row r's index in block k (`usize::MAX` where it is not held).
+    local: Vec<Vec<usize>>,
+    /// `holders[r]`: the blocks holding Gram row r.
+    holders: Vec<Vec<usize>>,
+}
+
+impl Containers {
+    /// Empty blocks with the rows `row_sets` (named `name`, or `name.C<k>` when several).
+    fn new(name: &str, layout: &GramLayout<'_>, row_sets: &[Vec<usize>], full_dim: usize) -> Self {
+        let mut out = Containers {
+            blocks: Vec::new(),
+            local: Vec::new(),
+            holders: vec![Vec::new(); full_dim],
+        };
+        for (k, rows) in row_sets.iter().enumerate() {
+            let mut idx = vec![usize::MAX; full_dim];
+            for (next, &r) in rows.iter().enumerate() {
+                out.holders[r].push(k);
+                idx[r] = next;
+            }
+            let block_name = if row_sets.len() == 1 {
+                name.to_string()
+            } else {
+                format!("{name}.C{k}")
+            };
+            let mut block = PsdBlock::new(block_name, rows.len());
+            block.presplit = matches!(layout, GramLayout::Cliques { .. });
+            out.blocks.push(block);
+            out.local.push(idx);
+        }
+        out
+    }
+
+    /// Gram entry (r, c) in every block holding both rows: (block, (local row, local col)),
+    /// upper triangle.
+    fn places(&self, r: usize, c: usize) -> impl Iterator<Item = (usize, (usize, usize))> + '_ {
+        self.holders[r]
+            .iter()
+            .copied()
+            .filter(move |k| r == c || self.holders[c].contains(k))
+            .map(move |k| {
+                let (lr, lc) = (self.local[k][r], self.local[k][c]);
+                (k, (lr.min(lc), lr.max(lc)))
+            })
+    }
+
+    /// Agler: a fill entry of a chordal extension is 0 in S, split freely across the blocks
+    /// that hold it.
+    fn keep_fill_at_zero(&mut self, problem: &mut SdpProblem, name: &str, fill: &[(usize, usize)]) {
+        for &(r, c) in fill {
+            let places: Vec<_> = self.places(r, c).collect();
+            if places.len() > 1 {
+                let ones = vec![1.0; places.len()];
+                let label = format!("{name}.fill[{r},{c}]");
+                let parts = chained_split(problem, &label, &LinExpr::zero(), &ones);
+                for (&(k, at), e) in places.iter().zip(parts) {
+                    self.blocks[k].entries.insert(at, e);
+                }
+            }
+        }
+    }
+}
+
+/// The coefficient-matching equalities (eq. 11), solved by construction: the entries of
+/// each equation in the live rows of the blocks become a chained split of its right-hand
+/// side ([`chained_split`]: k entries, k - 1 deltas of D(delta)); an equation with no such
+/// entry and a non-zero right-hand side is an equality row.
+fn match_coefficients(
+    problem: &mut SdpProblem,
+    name: &str,
+    target: &AffMat,
+    (groups, removed): (&Equations, &BTreeSet<usize>),
+    containers: &mut Containers,
+    info: &mut GramInfo,
+) {
+    for (key, entries) in groups {
+        let rhs = coefficient_rhs(target, key);
+        // Expand to container entries: (container, local row, local col, multiplicity).
+        let live: Vec<(usize, usize, usize, f64)> = entries
+            .iter()
+            .filter(|((r, c), _)| !removed.contains(r) && !removed.contains(c))
+            .flat_map(|&((r, c), m)| {
+                containers
+                    .places(r, c)
+                    .map(move |(k, (lr, lc))| (k, lr, lc, m))
+            })
+            .collect();
         if live.is_empty() {
             if !rhs.is_zero() {
                 problem.equalities.push(rhs);
@@ -426,14 +512,23 @@ pub fn gram_constraint(
             .zip(chained_split(problem, &label, &rhs, &mults))
         {
             if !e.is_zero() {
-                blocks[k].entries.insert((r, c), e);
+                containers.blocks[k].entries.insert((r, c), e);
             }
         }
     }
-    // Target coefficients no Gram entry can produce must vanish.
+}
+
+/// Target coefficients that no Gram entry can produce (no equation in `groups`) must
+/// vanish: an equality row each, unless identically 0.
+fn require_unproducible_to_vanish(
+    problem: &mut SdpProblem,
+    target: &AffMat,
+    groups: &Equations,
+    info: &mut GramInfo,
+) {
     for (&(a, b), p) in &target.entries {
         for (m, e) in p {
-            if !seen_keys.contains(&(a, b, m.clone())) {
+            if !groups.contains_key(&(a, b, m.clone())) {
                 let mut e = e.clone();
                 e.normalize();
                 if !e.is_zero() {
@@ -443,7 +538,18 @@ pub fn gram_constraint(
             }
         }
     }
-    let decomposed = row_sets.len() > 1;
+}
+
+/// Sends the blocks to `problem`: the Gram-space c of eq. (12) subtracted from every
+/// diagonal, entries normalised and exact zeros dropped; a decomposition's block sizes go
+/// into `clique_dims`.
+fn push_blocks(
+    problem: &mut SdpProblem,
+    blocks: Vec<PsdBlock>,
+    identity_var: Option<usize>,
+    info: &mut GramInfo,
+) {
+    let decomposed = blocks.len() > 1;
     for mut block in blocks {
         if let Some(c) = identity_var {
             for k in 0..block.dim {
@@ -460,7 +566,6 @@ pub fn gram_constraint(
         problem.blocks.push(block);
         info.blocks.push(problem.blocks.len() - 1);
     }
-    info
 }
 
 /// The entries e_0 .. e_(k-1) of one equation sum_i m_i e_i = rhs (a coefficient equation
