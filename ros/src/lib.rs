@@ -245,6 +245,10 @@ impl RosNode {
         let participant = security::participant_builder(domain, security)
             .name(node_name.fully_qualified_name())
             .participant_lease(PARTICIPANT_LEASE, PARTICIPANT_ANNOUNCEMENT)
+            .nack_response_delay(NACK_RESPONSE_DELAY)
+            .repair_heartbeat(REPAIR_HEARTBEAT_FIRST, REPAIR_HEARTBEAT_MAX, LOSS_MEMORY)
+            .coalesce_datagrams(COALESCED_PASSES, DATAGRAM_LIMIT)
+            .sedp_sample_retention(SEDP_SAMPLE_RETENTION)
             .ignore_participants_named(move |remote| peers.ignores(remote))
             .build()
             .map_err(|e| ros_err("DDS participant", e))?;
@@ -492,6 +496,45 @@ pub const PARTICIPANT_LEASE: Duration = Duration::from_secs(3);
 /// How often every node's participant announces itself (SPDP): three announcements per
 /// lease, so that two lost ones do not end it.
 pub const PARTICIPANT_ANNOUNCEMENT: Duration = Duration::from_secs(1);
+
+/// How long a reliable writer waits after a NACK before it repairs (RustDDS patches 4 and
+/// 21; RustDDS's default is 5 ms): none. A reliable reader holds back every later sample until
+/// the missing one arrives, and lockstep waits for it; the repair round that serves several
+/// NACKs at once saves nothing when each step carries one small sample per topic.
+pub const NACK_RESPONSE_DELAY: Duration = Duration::ZERO;
+
+/// The first repair heartbeat after a reliable write (RustDDS patches 4, 9 and 21; RustDDS
+/// sends none and a DATA lost on the wire waits for the periodic heartbeat, up to 1 s): 1 ms,
+/// a few round trips on a LAN. Lockstep Example 2 under 5% loss ran at 3 steps/s without it
+/// and about 200 with it.
+pub const REPAIR_HEARTBEAT_FIRST: Duration = Duration::from_millis(1);
+
+/// The longest delay the repair heartbeats reach, doubling while a reader stays behind, and
+/// the cap of the first one when it follows the measured acknowledgement latency.
+pub const REPAIR_HEARTBEAT_MAX: Duration = Duration::from_millis(100);
+
+/// How long a NACK keeps the first repair heartbeat at [`REPAIR_HEARTBEAT_FIRST`] instead of
+/// the acknowledgement latency (RustDDS patch 9): on a lossy link the next loss is likely,
+/// while on a loaded lossless one a 1 ms heartbeat only races the acknowledgement (Example 3
+/// sent 238 heartbeat-only datagrams per step before).
+pub const LOSS_MEMORY: Duration = Duration::from_millis(200);
+
+/// How many busy event-loop passes a datagram waits for other messages to the same
+/// destination to join it (RustDDS patches 5 and 21; RustDDS sends each message at once):
+/// Example 2 lockstep sent 37.5 datagrams a step instead of 153, and ran 642 steps/s instead
+/// of 474.
+pub const COALESCED_PASSES: u32 = 4;
+
+/// The largest datagram coalescing makes: a 1500-byte Ethernet MTU less the IPv4 and UDP
+/// headers, so no joined datagram is fragmented on a LAN.
+pub const DATAGRAM_LIMIT: usize = 1472;
+
+/// How long the SEDP readers' caches keep discovery samples beyond their History depth
+/// (RustDDS patches 20 and 21; RustDDS keeps up to 4096 a topic): Discovery reads each within
+/// milliseconds, and a participant stopped for longer has lost every lease (3 s) by then.
+/// Without it every process grew with every endpoint that ever appeared (about 2 MB of the
+/// certifier's 7.8 MB heap after 158 restarts).
+pub const SEDP_SAMPLE_RETENTION: Duration = Duration::from_secs(60);
 
 /// How long [`publish`] keeps trying.
 pub const PUBLISH_PATIENCE: Duration = Duration::from_secs(10);
