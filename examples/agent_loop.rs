@@ -1,6 +1,6 @@
 //! Drive `AgentNode` in a custom loop: the six agents of Example 2 as the sans-IO state
 //! machines the `agent_node` binary wraps, fed the messages a world would publish, their
-//! commands applied to `world_node::World`. No DDS: the loop is the transport. The result is
+//! commands applied to `formation_world::World`. No DDS: the loop is the transport. The result is
 //! that of the world applying its own controller (what `simulate` does), bit for bit: the
 //! agents compute u_i (eq. 16) from what they are sent exactly as the world would.
 //!
@@ -8,10 +8,10 @@
 
 use std::collections::BTreeSet;
 
-use agent_node::{Action, AgentNode, Event, Mode};
+use formation_agent::{Action, AgentNode, Event, Mode};
 use formation_core::Scenario;
 use formation_msgs::Certificate;
-use world_node::{messages, World};
+use formation_world::{messages, World};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/example2.toml");

@@ -4,7 +4,7 @@
 //!
 //!     cargo run --release --example certify_a_graph
 
-use certifier_node::{certify, ring, CertifyOptions, StructuredMargin};
+use formation_certifier::{certify, ring, CertifyOptions, StructuredMargin};
 use formation_core::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

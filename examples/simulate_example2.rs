@@ -5,7 +5,7 @@
 //!     cargo run --release --example simulate_example2
 
 use formation_core::Scenario;
-use world_node::{simulate, SimOptions};
+use formation_world::{simulate, SimOptions};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/example2.toml");

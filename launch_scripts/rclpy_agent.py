@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """One agent of the formation as a plain rclpy node: the peer of `agent_node` (issue 11).
 
-The same agent protocol as agent_node (agent_node/src/node.rs), written the way a Python
+The same agent protocol as agent_node (agent/src/node.rs), written the way a Python
 ROS 2 user would write it, for the benchmark that compares the Rust agents with it
 (launch_scripts/bench_runtime.sh) and for `launch.sh --rclpy-agents`:
 
@@ -17,7 +17,7 @@ ROS 2 user would write it, for the benchmark that compares the Rust agents with 
 The design data (radii, mu_1, mu_2 of Remark 2, tau, E^f, the scenario digest, the exit
 codes) come from `world_node info --scenario FILE --design` (JSON), so nothing of the
 scenario format or of Remark 2 is re-implemented here. `control_input` evaluates (16) with
-the same floating-point operations in the same order as agent_node::control_input, so in
+the same floating-point operations in the same order as formation_agent::control_input, so in
 lockstep these agents drive the world to the same bits as the Rust ones.
 
 Usage (venv of launch_scripts/setup_venv.sh, in the system's network namespace and domain):
@@ -71,19 +71,19 @@ STATE_QOS = QoSProfile(
 
 
 def psi_e_gradient_factor(s, r_hat, mu1):
-    """agent_node::barrier::psi_e_gradient_factor (13), same operations."""
+    """formation_agent::barrier::psi_e_gradient_factor (13), same operations."""
     a = r_hat + r_hat * r_hat / mu1
     return (2.0 * a - s) / ((a - s) * (a - s))
 
 
 def psi_c_gradient_factor(d, t, d_s, mu2):
-    """agent_node::barrier::psi_c_gradient_factor (14), same operations."""
+    """formation_agent::barrier::psi_c_gradient_factor (14), same operations."""
     b = (d_s - t) * (d_s - t) / mu2 - d_s
     return (d - t) * (d + 2.0 * b + t) / ((d + b) * (d + b)) / d
 
 
 def control_input(p, x, v, tau, neighbors):
-    """u_i of (16), as agent_node::control_input: `neighbors` are (x_j, v_j, tau_j, G_ij,
+    """u_i of (16), as formation_agent::control_input: `neighbors` are (x_j, v_j, tau_j, G_ij,
     formation) in ascending id order; every sum in the Rust order, so the bits agree."""
     n = len(x)
     u = [0.0] * n

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Creates (or refreshes) the Python venv of the certifier's independent baseline
-# (`certifier_node bench`, certifier_node/bench/cvxpy_baseline.py: cvxpy + SCS), apart from
+# (`certifier_node bench`, certifier/bench/cvxpy_baseline.py: cvxpy + SCS), apart from
 # the rclpy venv so that cvxpy's NumPy never meets the Jazzy wheels'. Not needed by the tests.
 #
 # Usage: launch_scripts/setup_bench_venv.sh [VENV_DIR]      (default: .venv-bench at the root)

@@ -15,7 +15,7 @@ fn pages() -> Vec<PathBuf> {
     let mut pages: Vec<PathBuf> = [
         "README.md",
         "CHANGELOG.md",
-        "certifier_node/README.md",
+        "certifier/README.md",
         "launch_scripts/README.md",
         "msg/README.md",
     ]

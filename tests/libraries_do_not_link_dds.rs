@@ -32,9 +32,9 @@ fn node_libraries_and_messages_do_not_depend_on_dds() {
     for package in [
         "formation_core",
         "formation_msgs",
-        "agent_node",
-        "world_node",
-        "certifier_node",
+        "formation_agent",
+        "formation_world",
+        "formation_certifier",
         "formation_record",
     ] {
         let tree = normal_dependencies(package);

@@ -21,7 +21,7 @@ const TEXT_VIEW_FACING: i64 = 9;
 const LINE_LIST: i64 = 5;
 const DELETE: i64 = 2;
 const DELETEALL: i64 = 3;
-/// `world_node::markers` colours (f32 in the message).
+/// `formation_world::markers` colours (f32 in the message).
 const FORMATION_GREEN: [f64; 4] = [0.1, 0.75, 0.2, 1.0];
 const ADDED_ORANGE: [f64; 4] = [1.0, 0.55, 0.0, 1.0];
 

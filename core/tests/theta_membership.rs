@@ -6,7 +6,7 @@
 use formation_core::exact;
 use formation_core::Scenario;
 
-const BOX: &str = include_str!("../../certifier_node/tests/cases/box_falsewit_cycle30.toml");
+const BOX: &str = include_str!("../../certifier/tests/cases/box_falsewit_cycle30.toml");
 
 fn with_theta(theta: &str) -> Result<Scenario, String> {
     let line = "theta = [47.980000804949995]\n";

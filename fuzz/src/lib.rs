@@ -1,10 +1,10 @@
 //! What each AFL++ target does with one input; the same bodies replay the corpus in the
-//! workspace's tests (`core/tests/fuzz_corpus.rs`, `certifier_node/tests/fuzz_corpus.rs`).
+//! workspace's tests (`core/tests/fuzz_corpus.rs`, `certifier/tests/fuzz_corpus.rs`).
 //!
 //! A target passes when it returns: `Ok` or an error naming a field and a reason. A panic,
 //! an abort, more than 1 s or more than 500 MB is a finding (`launch_scripts/fuzz.sh`).
 
-use certifier_node::{check_input, CertifyOptions, Formulation};
+use formation_certifier::{check_input, CertifyOptions, Formulation};
 use formation_core::poly::Poly;
 use formation_core::Scenario;
 

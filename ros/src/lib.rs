@@ -623,7 +623,7 @@ pub mod topics {
     }
 
     /// `/formation/markers`, published by the world every `--markers-every` steps and at the
-    /// end: the live view (`world_node::markers`).
+    /// end: the live view (`formation_world::markers`).
     pub fn markers() -> Topic<MarkerArray> {
         Topic::new(NAMESPACE, names::MARKERS, qos::markers())
     }
@@ -757,7 +757,7 @@ mod tests {
     }
 
     /// What a recording says each topic's writers offer: the in-process recording
-    /// (`world_node::mcap`, no DDS) uses formation_record's constants, which must be the
+    /// (`formation_world::mcap`, no DDS) uses formation_record's constants, which must be the
     /// table's.
     #[test]
     fn recorded_qos_is_the_table_s() {

@@ -41,7 +41,7 @@ fn table() -> BTreeMap<String, Fields> {
     ])
 }
 
-/// The frame of every marker (`world_node::markers::FRAME`) and TF's root below `map`.
+/// The frame of every marker (`formation_world::markers::FRAME`) and TF's root below `map`.
 const FRAME: &str = "world";
 
 #[test]

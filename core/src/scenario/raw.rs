@@ -78,7 +78,7 @@ pub(super) struct RawAgent {
 pub(super) struct RawSimulation {
     pub(super) dt: f64,
     pub(super) t_final: f64,
-    /// None: the run's default (`world_node::sim::RunSettings`: 100 Hz of simulated time,
+    /// None: the run's default (`formation_world::sim::RunSettings`: 100 Hz of simulated time,
     /// fewer rows when trajectory.csv would exceed its default cap).
     #[serde(default)]
     pub(super) record_every: Option<i64>,

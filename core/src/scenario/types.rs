@@ -82,7 +82,7 @@ pub struct Scenario {
     pub mu1: f64,
     pub mu2: f64,
     /// A bound on |u_i| that no valid command exceeds (`model.u_max`); when absent the world
-    /// derives one from the controller (`agent_node::controller::input_bound`).
+    /// derives one from the controller (`formation_agent::controller::input_bound`).
     pub u_max: Option<f64>,
     pub mu_source: MuSource,
     pub parameters: Vec<String>,

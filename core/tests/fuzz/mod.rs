@@ -1,4 +1,4 @@
-//! Shared by the corpus replay and the mutation tests (also `certifier_node`'s, by path):
+//! Shared by the corpus replay and the mutation tests (also `formation_certifier`'s, by path):
 //! the corpus of `launch_scripts/fuzz.sh` and a seeded, structure-aware mutator.
 
 use std::path::{Path, PathBuf};

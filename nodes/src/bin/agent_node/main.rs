@@ -16,8 +16,8 @@
 //! - realtime: u_i on every new own state, from the latest neighbour states.
 //!
 //! No command is published before a certificate with `certified = true` has arrived (unless
-//! `--allow-uncertified`). All of that is `agent_node::AgentNode` (events in, actions out,
-//! unit-tested in `agent_node/src/node.rs`); this file only turns DDS samples into its events
+//! `--allow-uncertified`). All of that is `formation_agent::AgentNode` (events in, actions out,
+//! unit-tested in `agent/src/node.rs`); this file only turns DDS samples into its events
 //! and its actions into subscriptions, publications and the exit code
 //! ([`formation_core::exit::Process::Agent`], in `--help`).
 
@@ -26,8 +26,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use agent_node::{Action, AgentNode, Event, Mode, Outcome};
 use clap::Parser;
+use formation_agent::{Action, AgentNode, Event, Mode, Outcome};
 use formation_core::exit::{Exit, Process};
 use formation_core::Scenario;
 use formation_ros::cli::{self, BadInput};

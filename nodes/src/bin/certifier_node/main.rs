@@ -1,19 +1,19 @@
 //! `certifier_node`: the connectivity certificate from the command line (`certify`, `bench`,
-//! `generate-ring`: thin wrappers over the `certifier_node` library) and as the ROS 2 node
+//! `generate-ring`: thin wrappers over the `formation_certifier` library) and as the ROS 2 node
 //! `/formation/certifier` (`run`, in `run.rs`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use certifier_node::basis::BasisKind;
-use certifier_node::bench::{baseline_table, bench_one, has_cvxpy, run_bench, Case};
-use certifier_node::problems::{CSpace, Sparsity};
-use certifier_node::ring::ring_scenario_toml;
-use certifier_node::{certify_observed, CertifyOptions, Formulation, StructuredMargin};
 use clap::{Parser, Subcommand, ValueEnum};
+use formation_certifier::basis::BasisKind;
+use formation_certifier::bench::{baseline_table, bench_one, has_cvxpy, run_bench, Case};
+use formation_certifier::problems::{CSpace, Sparsity};
+use formation_certifier::ring::ring_scenario_toml;
+use formation_certifier::{certify_observed, CertifyOptions, Formulation, StructuredMargin};
 use formation_core::exit::Process;
 use formation_core::Scenario;
-use world_node::progress::{ProgressMode, Stages};
+use formation_world::progress::{ProgressMode, Stages};
 
 mod run;
 
@@ -111,7 +111,7 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "cliques")]
         sparsity: SparsityArg,
         /// Certified iff the verified c* exceeds this.
-        #[arg(long, default_value_t = certifier_node::DEFAULT_CERTIFY_TOL)]
+        #[arg(long, default_value_t = formation_certifier::DEFAULT_CERTIFY_TOL)]
         tol: f64,
         /// Print one JSON object instead of the summary.
         #[arg(long)]
@@ -130,7 +130,7 @@ enum Cmd {
         no_cells: bool,
         /// Seconds (from the start of the SDPs) the hierarchy may spend raising the multiplier
         /// degree and dropping term sparsity before answering inconclusive; 0 turns it off.
-        #[arg(long, default_value_t = certifier_node::DEFAULT_ESCALATION_SECONDS)]
+        #[arg(long, default_value_t = formation_certifier::DEFAULT_ESCALATION_SECONDS)]
         escalation_seconds: f64,
         /// Show Clarabel's iteration log.
         #[arg(long)]
@@ -161,7 +161,7 @@ enum Cmd {
         /// to this.
         #[arg(long, default_value_t = 50)]
         lifted_up_to: usize,
-        /// Run the cvxpy + SCS baseline (certifier_node/bench/cvxpy_baseline.py) for sizes up
+        /// Run the cvxpy + SCS baseline (certifier/bench/cvxpy_baseline.py) for sizes up
         /// to this (0: none).
         #[arg(long, default_value_t = 100)]
         baseline_up_to: usize,
@@ -281,10 +281,10 @@ fn main() -> ExitCode {
             stages.finish();
             let report = match outcome {
                 Ok(r) => r,
-                Err(certifier_node::CertifyError::BadInput { field, reason }) => {
+                Err(formation_certifier::CertifyError::BadInput { field, reason }) => {
                     return bad_input(&field, &reason)
                 }
-                Err(e @ certifier_node::CertifyError::Solver(_)) => {
+                Err(e @ formation_certifier::CertifyError::Solver(_)) => {
                     eprintln!("error: {e}");
                     return ExitCode::FAILURE;
                 }

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use certifier_node::{certify_observed, CertificateReport, CertifyOptions, Verdict};
+use formation_certifier::{certify_observed, CertificateReport, CertifyOptions, Verdict};
 use formation_core::heartbeat::Pulse;
 use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
@@ -172,7 +172,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     };
     let report = match report {
         Ok(Ok(r)) => r,
-        Ok(Err(e @ certifier_node::CertifyError::BadInput { .. })) => {
+        Ok(Err(e @ formation_certifier::CertifyError::BadInput { .. })) => {
             tracing::error!("certifier: {e}");
             return Exit::BadInput;
         }

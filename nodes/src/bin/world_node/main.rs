@@ -6,8 +6,8 @@
 //! - `world_node report --run DIR`: the one-screen report of a distributed run.
 //! - `world_node info --scenario FILE [--json]`: name, number of agents, dimension.
 //! - `world_node exit-codes [--shell]`: the system's exit-status table (`formation_core::exit`).
-//! - `world_node generate --agents N --out FILE`: a lattice team of N agents (`world_node::generate`).
-//! - `world_node sweep --scenario FILE --samples K`: K runs over Omega (`world_node::sweep`).
+//! - `world_node generate --agents N --out FILE`: a lattice team of N agents (`formation_world::generate`).
+//! - `world_node sweep --scenario FILE --samples K`: K runs over Omega (`formation_world::sweep`).
 //!
 //! Exit status of each subcommand: `formation_core::exit::Process` (in `--help`).
 
@@ -17,9 +17,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use formation_core::exit::{markdown_table, Exit, Process};
 use formation_core::Scenario;
-use world_node::progress::{Progress, ProgressMode};
-use world_node::sim::{Overrides, SimOptions};
-use world_node::simulate;
+use formation_world::progress::{Progress, ProgressMode};
+use formation_world::sim::{Overrides, SimOptions};
+use formation_world::simulate;
 
 mod run;
 
@@ -177,7 +177,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => run_simulate(args),
         Command::Run(args) => run::main(args),
         Command::Plot(args) => run_plot(args),
-        Command::Report(args) => match world_node::report::run_report(&args.run) {
+        Command::Report(args) => match formation_world::report::run_report(&args.run) {
             Ok(text) => {
                 print!("{text}");
                 ExitCode::SUCCESS
@@ -224,7 +224,7 @@ fn run_info(args: InfoArgs) -> ExitCode {
 /// `info --design`: agent ids 1-based as on the topics, f64 values exact (serde_json's
 /// float round trip), so a peer agent computes bit-identical inputs.
 fn design_json(s: &Scenario) -> serde_json::Value {
-    let p = agent_node::ControllerParams::from_scenario(s);
+    let p = formation_agent::ControllerParams::from_scenario(s);
     let formation: Vec<[usize; 2]> = s
         .formation_edges
         .iter()
@@ -247,21 +247,22 @@ fn design_json(s: &Scenario) -> serde_json::Value {
 /// The certifier's sampled minimiser of the restricted eigenvalue of G(t0, theta) over
 /// Omega (its refutation witness, or the worst-margin point), when the dense eigenvalue per
 /// sample is affordable.
-fn worst_margin_point(s: &Scenario) -> Option<world_node::sweep::NamedPoint> {
-    use certifier_node::sampling::{minimise_over_omega, SearchBudget};
-    if s.n_params() == 0 || s.n_agents() > world_node::metrics::DENSE_CONNECTIVITY_MAX {
+fn worst_margin_point(s: &Scenario) -> Option<formation_world::sweep::NamedPoint> {
+    use formation_certifier::sampling::{minimise_over_omega, SearchBudget};
+    if s.n_params() == 0 || s.n_agents() > formation_world::metrics::DENSE_CONNECTIVITY_MAX {
         return None;
     }
-    let f = |t: &[f64]| certifier_node::restricted_lambda(s, t);
+    let f = |t: &[f64]| formation_certifier::restricted_lambda(s, t);
     let m = minimise_over_omega(s, &f, SearchBudget::for_size(s.n_agents()));
-    s.in_omega(&m.theta).then(|| world_node::sweep::NamedPoint {
-        source: "worst_margin".into(),
-        theta: m.theta,
-    })
+    s.in_omega(&m.theta)
+        .then(|| formation_world::sweep::NamedPoint {
+            source: "worst_margin".into(),
+            theta: m.theta,
+        })
 }
 
 fn run_sweep(args: SweepArgs) -> ExitCode {
-    use world_node::sweep::{sweep, SweepError, SweepOptions};
+    use formation_world::sweep::{sweep, SweepError, SweepOptions};
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
@@ -323,7 +324,7 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
 }
 
 fn run_generate(args: GenerateArgs) -> ExitCode {
-    use world_node::generate::{swarm_toml, SwarmSpec};
+    use formation_world::generate::{swarm_toml, SwarmSpec};
     let spec = SwarmSpec {
         seed: args.seed,
         jitter: args.jitter,
@@ -360,7 +361,7 @@ fn run_generate(args: GenerateArgs) -> ExitCode {
 }
 
 fn run_plot(args: FigureArgs) -> ExitCode {
-    use world_node::plot::{parse_times, plot_run, PlotOptions};
+    use formation_world::plot::{parse_times, plot_run, PlotOptions};
     let outcome = args
         .snapshot_times
         .as_deref()
@@ -421,7 +422,7 @@ fn run_simulate(args: SimulateArgs) -> ExitCode {
             );
             summary.exit().into()
         }
-        Err(e @ (world_node::SimError::Output { .. } | world_node::SimError::Log(_))) => {
+        Err(e @ (formation_world::SimError::Output { .. } | formation_world::SimError::Log(_))) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }

@@ -1,12 +1,12 @@
 //! `world_node run`: the world as the ROS 2 node `/formation/world`, a thin shell around
-//! [`world_node::node::WorldNode`], where every rule of the run lives (certificate wait,
+//! [`formation_world::node::WorldNode`], where every rule of the run lives (certificate wait,
 //! lockstep collection with stall grace, real time, checkpoints and resume, the final status)
 //! and is unit-tested. This file sets up DDS, turns samples, signals and the timer into the
 //! node's events, and carries out its actions: publications, files, log lines, the heartbeat.
 //!
 //! The world publishes every agent's state and neighbour set (the sensing/link layer),
 //! `/clock`, `/formation/graph` and the live view `/formation/markers` with the agents' frames
-//! on `/tf` and `/tf_static` ([`world_node::markers`], [`world_node::tf`], every
+//! on `/tf` and `/tf_static` ([`formation_world::markers`], [`formation_world::tf`], every
 //! `--markers-every` steps and at the end; they only read the world, so the run is
 //! unchanged), and collects every agent's command.
 //!
@@ -24,7 +24,7 @@
 //! [`formation_core::exit::Process::WorldRun`].
 //!
 //! Every `--checkpoint-every` steps (and at step 0 once certified) the world writes a
-//! checkpoint, OUT/checkpoint.0 or .1 ([`world_node::checkpoint`]). `--resume` (launch.sh
+//! checkpoint, OUT/checkpoint.0 or .1 ([`formation_world::checkpoint`]). `--resume` (launch.sh
 //! passes it when it restarts a crashed world) goes on from it as the next incarnation: the
 //! states it publishes carry the new incarnation, so the agents answer its step even though
 //! they saw later ones, and in lockstep the run's files are those of an uninterrupted run.
@@ -41,21 +41,21 @@ use formation_ros::cli::{self, BadInput};
 use formation_ros::sched::Scheduling;
 use formation_ros::security::Security;
 use formation_ros::{self as ros, NAMESPACE};
-use world_node::checkpoint::DEFAULT_CHECKPOINT_EVERY;
-use world_node::checkpoint::{Checkpoint, CheckpointWriter};
-use world_node::markers::{markers, MarkerScene};
-use world_node::node::{Action, Config, Event, Finish, Level, Resumed, WorldNode};
-use world_node::realtime;
-use world_node::sim::{write_atomically, write_summary, Overrides, Recorder};
-use world_node::tf;
-use world_node::{RunSettings, World};
+use formation_world::checkpoint::DEFAULT_CHECKPOINT_EVERY;
+use formation_world::checkpoint::{Checkpoint, CheckpointWriter};
+use formation_world::markers::{markers, MarkerScene};
+use formation_world::node::{Action, Config, Event, Finish, Level, Resumed, WorldNode};
+use formation_world::realtime;
+use formation_world::sim::{write_atomically, write_summary, Overrides, Recorder};
+use formation_world::tf;
+use formation_world::{RunSettings, World};
 
 mod io;
 use io::Io;
 
 /// How the world advances: lockstep waits for every agent's command of step k before
 /// integrating (deterministic); real time integrates at a factor with the latest commands held.
-pub use agent_node::Mode;
+pub use formation_agent::Mode;
 
 /// `world_node run` flags.
 #[derive(clap::Args, Debug)]
@@ -101,7 +101,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 1.0)]
     realtime_factor: f64,
     /// Real time: a held command for a step more than this many steps behind the world's is
-    /// overdue, and the agent is braked instead (`world_node::realtime`); a world itself
+    /// overdue, and the agent is braked instead (`formation_world::realtime`); a world itself
     /// this many periods late does not catch up (it skips the lost time).
     #[arg(long, default_value_t = realtime::DEFAULT_COMMAND_DEADLINE)]
     command_deadline: u64,
@@ -174,8 +174,8 @@ fn check(args: &RunArgs) -> Result<(Scenario, RunSettings, Option<Resumed>, Secu
     let scenario = cli::scenario(&args.scenario)?;
     let options = args.overrides.options(Some(args.out.clone()));
     let settings = RunSettings::resolve(&scenario, &options).map_err(|e| match e {
-        world_node::SimError::Setting { flag, reason } => BadInput::new(flag, reason),
-        world_node::SimError::Theta(e) => BadInput::new("--theta", e.0),
+        formation_world::SimError::Setting { flag, reason } => BadInput::new(flag, reason),
+        formation_world::SimError::Theta(e) => BadInput::new("--theta", e.0),
         other => BadInput::new("--out", other),
     })?;
     cli::positive("--step-timeout", args.step_timeout)?;
@@ -308,9 +308,9 @@ fn open_outputs(
     scenario: &Scenario,
     settings: &RunSettings,
     resume: Option<&Resumed>,
-) -> Result<(Recorder, CheckpointWriter), world_node::SimError> {
+) -> Result<(Recorder, CheckpointWriter), formation_world::SimError> {
     let writer =
-        CheckpointWriter::open(&args.out).map_err(|source| world_node::SimError::Output {
+        CheckpointWriter::open(&args.out).map_err(|source| formation_world::SimError::Output {
             path: args.out.join("checkpoint.*").display().to_string(),
             source,
         })?;

@@ -13,9 +13,9 @@ use formation_msgs::{
 use formation_record::Progress;
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
+use formation_world::node::Event;
 use ros2_client::Publisher;
 use tokio::sync::mpsc;
-use world_node::node::Event;
 
 /// After the final status, how long the world waits for the agents to leave (so that reliable
 /// samples still in flight reach them) before its participant goes away.

@@ -1,0 +1,153 @@
+//! `simulate --margin`: the certified robust margin of the current uncertain graph G(t,
+//! theta) at t0 and after every edge event (`formation_certifier::margin`), written to
+//! `margin.csv`; the run's smallest certified bound goes into `summary.json`.
+//!
+//! The monitor only reads the edge changes the world reports: the trajectory is the same
+//! with and without it.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use formation_certifier::margin::{
+    critical_links, CriticalLinks, Margin, MarginMonitor, MarginOptions,
+};
+use formation_core::Scenario;
+
+use crate::edges::EdgeChanges;
+use crate::sim::{write_atomically, SimError};
+use crate::world::World;
+
+pub const MARGIN_FILE: &str = "margin.csv";
+pub const MARGIN_HEADER: &str = "t,step,lower,upper,method,edges,compute_seconds\n";
+pub const CRITICAL_FILE: &str = "critical_links.csv";
+pub const CRITICAL_HEADER: &str = "t,step,kind,rank,i,j,lower,upper,bridge\n";
+
+/// How many of the most critical links each row lists besides the bridges.
+pub const CRITICAL_TOP: usize = 3;
+
+/// One row of `margin.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarginRow {
+    pub t: f64,
+    pub step: u64,
+    pub margin: Margin,
+    pub critical: CriticalLinks,
+}
+
+/// The margin series of a run.
+pub struct MarginSeries {
+    monitor: MarginMonitor,
+    pub rows: Vec<MarginRow>,
+}
+
+impl MarginSeries {
+    /// The series of a run of `s`, its first row the margin of G(t0, theta).
+    pub fn start(s: &Scenario, world: &World) -> Self {
+        let mut monitor = MarginMonitor::new(s, MarginOptions::default());
+        let margin = monitor.certify_current();
+        let critical = critical_links(&monitor, &margin, CRITICAL_TOP);
+        MarginSeries {
+            monitor,
+            rows: vec![MarginRow {
+                t: world.time(),
+                step: world.step_index(),
+                margin,
+                critical,
+            }],
+        }
+    }
+
+    /// Certifies the graph after a step's edge changes (nothing when there were none).
+    pub fn observe(&mut self, world: &World, changes: &EdgeChanges) {
+        if changes.is_empty() {
+            return;
+        }
+        let margin = self.monitor.apply(&changes.added, &changes.removed);
+        let critical = critical_links(&self.monitor, &margin, CRITICAL_TOP);
+        self.rows.push(MarginRow {
+            t: world.time(),
+            step: world.step_index(),
+            margin,
+            critical,
+        });
+    }
+
+    pub fn monitor(&self) -> &MarginMonitor {
+        &self.monitor
+    }
+
+    /// The smallest certified lower bound and its time (`None` when no row proved one).
+    pub fn minimum(&self) -> Option<(f64, f64)> {
+        self.rows
+            .iter()
+            .filter_map(|r| r.margin.lower.map(|l| (l, r.t)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// True when some row's margin is not proven positive.
+    pub fn alarming(&self) -> bool {
+        self.rows.iter().any(|r| r.margin.is_alarming())
+    }
+
+    /// `margin.csv`: `lower` is empty where nothing was proven.
+    pub fn csv(&self) -> String {
+        let mut text = MARGIN_HEADER.to_string();
+        for r in &self.rows {
+            let m = &r.margin;
+            let lower = m.lower.map_or(String::new(), |l| l.to_string());
+            let _ = writeln!(
+                text,
+                "{},{},{lower},{},{},{},{:.6}",
+                r.t,
+                r.step,
+                m.upper,
+                m.method.as_str(),
+                m.edges,
+                m.compute_seconds
+            );
+        }
+        text
+    }
+
+    /// `critical_links.csv`: per row of `margin.csv`, every bridge (`kind` bridge, rank 0)
+    /// and the [`CRITICAL_TOP`] links whose loss drops the certified margin most (`kind`
+    /// top, rank 1, 2, ...), 1-based ids, the margin without the link (`lower` empty when not
+    /// proven) and how it is known to be a bridge (`certain`, `certified`, `sampled`, or
+    /// empty).
+    pub fn critical_csv(&self) -> String {
+        let mut text = CRITICAL_HEADER.to_string();
+        for r in &self.rows {
+            let listed = r.critical.bridges.iter().map(|c| ("bridge", 0, c));
+            let top = (1..).zip(&r.critical.top).map(|(k, c)| ("top", k, c));
+            for (kind, rank, c) in listed.chain(top) {
+                let lower = c.lower.map_or(String::new(), |l| l.to_string());
+                let bridge = c.bridge.map_or("", |b| b.as_str());
+                let _ = writeln!(
+                    text,
+                    "{},{},{kind},{rank},{},{},{lower},{},{bridge}",
+                    r.t,
+                    r.step,
+                    c.i + 1,
+                    c.j + 1,
+                    c.upper
+                );
+            }
+        }
+        text
+    }
+
+    /// Writes `margin.csv` and `critical_links.csv` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<(), SimError> {
+        for (name, text) in [
+            (MARGIN_FILE, self.csv()),
+            (CRITICAL_FILE, self.critical_csv()),
+        ] {
+            let path = dir.join(name);
+            write_atomically(&path, &text).map_err(|source| SimError::Output {
+                path: path.display().to_string(),
+                source,
+            })?;
+        }
+        Ok(())
+    }
+}
