@@ -17,7 +17,7 @@
 //! bounds |u_i|. It is loose (it only has to hold), and finite because the barriers are
 //! bounded: Psi^e(r_hat) = mu_1 and Psi^c(d_s) = mu_2 (errata notes in `barrier`).
 
-use formation_core::design::remark2_mu_max;
+use formation_core::scenario::design::remark2_mu_max;
 use formation_core::vector::norm;
 use formation_core::{MuSource, Scenario};
 

@@ -25,6 +25,8 @@ use crate::monomials::{half_degree, power_vector_len};
 use crate::options::MAX_BASIS_LEN;
 use crate::problems::{build_margin, Sparsity};
 use crate::report::CertifyError;
+/// The report of a rung is the certificate report's (`hierarchy`).
+pub use crate::report::RungReport;
 use crate::rounding::DataRounding;
 use crate::sdp::SolveSettings;
 use crate::solve::{solve_built, Solved};
@@ -56,18 +58,6 @@ impl Rung {
         };
         format!("r_degree {}{term}{layout}", 2 * self.half_r)
     }
-}
-
-/// What a rung gave, as reported (`hierarchy` in the JSON).
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct RungReport {
-    pub r_degree: u32,
-    pub term_sparsity: bool,
-    /// Clarabel's status, or why the rung was not run.
-    pub outcome: String,
-    /// Verified lower bound of this rung (null if unsolved or skipped).
-    pub verified: Option<f64>,
-    pub seconds: f64,
 }
 
 /// The rungs above `level0`: term sparsity off first (about 3x the cost on the ring), then,

@@ -6,10 +6,10 @@ use formation_core::Scenario;
 use nalgebra::DMatrix;
 
 use crate::basis::SymMatPoly;
+use crate::normalise;
 use crate::options::*;
 use crate::sdp::{min_symmetric_eigenvalue, SdpSize};
 use crate::verify::Verification;
-use crate::{escalation, normalise};
 use formation_core::Verdict;
 
 /// Why [`certify`] could not run.
@@ -128,13 +128,25 @@ pub struct CertificateReport {
     pub verification: Option<Verification>,
     pub margin_verification: Option<Verification>,
     /// The rungs the hierarchy tried after level 0 (empty when level 0 decided).
-    pub hierarchy: Vec<escalation::RungReport>,
+    pub hierarchy: Vec<RungReport>,
     pub tolerances: Tolerances,
     /// How the data was normalised before the certificate (module [`normalise`]): every
     /// bound and theta above is in the scenario's own units; the tolerances, `verification`,
     /// `margin_verification` and `hierarchy` are the normalised data's. Null: as written.
     pub normalisation: Option<normalise::NormalisationSummary>,
     pub notes: Vec<String>,
+}
+
+/// What a rung gave, as reported (`hierarchy` in the JSON).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RungReport {
+    pub r_degree: u32,
+    pub term_sparsity: bool,
+    /// Clarabel's status, or why the rung was not run.
+    pub outcome: String,
+    /// Verified lower bound of this rung (null if unsolved or skipped).
+    pub verified: Option<f64>,
+    pub seconds: f64,
 }
 
 impl CertificateReport {

@@ -8,7 +8,7 @@
 //! checked with `Scenario::in_omega`. None of this certifies anything: it gives the upper
 //! bound min_k f(theta_k) and, when f <= 0 somewhere, a witness.
 
-use formation_core::design::omega_samples;
+use formation_core::scenario::design::omega_samples;
 use formation_core::Scenario;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

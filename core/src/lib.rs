@@ -4,7 +4,6 @@
 //! Every node binary (agent, world, certifier) depends on this crate and on nothing of
 //! each other's I/O, so the math can be tested without ROS.
 
-pub mod design;
 pub mod exact;
 pub mod exit;
 pub mod graph;

@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use formation_core::{Exit, Scenario};
 
+use crate::security::{Security, SecurityEnv};
+
 /// A flag (or the scenario) that cannot be used, and why.
 #[derive(Debug, PartialEq)]
 pub struct BadInput {
@@ -34,11 +36,12 @@ pub fn scenario(path: &Path) -> Result<Scenario, BadInput> {
 }
 
 /// The node's DDS Security from `--enclave` or the `ROS_SECURITY_*` variables
-/// ([`crate::security::resolve`]; `node` is the fully qualified node name), its enclave's
-/// files checked: a bad one is refused here, before anything exists on the network.
-pub fn security(enclave: Option<&Path>, node: &str) -> Result<crate::security::Security, BadInput> {
-    let env = crate::security::SecurityEnv::from_process();
-    crate::security::resolve(enclave, &env, node)
+/// ([`crate::security::resolve`]; `node` is the fully qualified node name), its enclave's files
+/// checked: a bad one is refused here, before anything exists on the network, naming the
+/// setting.
+pub fn security(enclave: Option<&Path>, node: &str) -> Result<Security, BadInput> {
+    crate::security::resolve(enclave, &SecurityEnv::from_process(), node)
+        .map_err(|refusal| BadInput::new(refusal.setting, refusal.reason))
 }
 
 /// `v` when it is a finite number > 0.

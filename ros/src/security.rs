@@ -34,8 +34,6 @@ use openssl::x509::X509;
 
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
 
-use crate::cli::BadInput;
-
 /// The six files of an enclave (SROS2 / rmw_dds_common names, as RustDDS loads them).
 pub const IDENTITY_CA: &str = "identity_ca.cert.pem";
 pub const CERT: &str = "cert.pem";
@@ -51,6 +49,24 @@ pub enum Security {
     Off,
     /// DDS Security with the enclave in this directory (checked by [`check_enclave`]).
     Enclave(PathBuf),
+}
+
+/// An enclave that cannot be used, refused before the node starts: the setting that asked for
+/// it (`--enclave` or `ROS_SECURITY_KEYSTORE`) and why. The command line reports it like any
+/// bad flag (`cli::security`); this module knows nothing of the command line.
+#[derive(Debug, PartialEq)]
+pub struct Refusal {
+    pub setting: &'static str,
+    pub reason: String,
+}
+
+impl Refusal {
+    fn new(setting: &'static str, reason: impl std::fmt::Display) -> Refusal {
+        Refusal {
+            setting,
+            reason: reason.to_string(),
+        }
+    }
 }
 
 /// The `ROS_SECURITY_*` variables that matter (read once, so tests need no environment).
@@ -84,9 +100,9 @@ impl SecurityEnv {
 
 /// The node's security: from `--enclave` (`flag`), else from `env`, checked
 /// ([`check_enclave`]). `node` is the fully qualified node name (the default enclave).
-pub fn resolve(flag: Option<&Path>, env: &SecurityEnv, node: &str) -> Result<Security, BadInput> {
+pub fn resolve(flag: Option<&Path>, env: &SecurityEnv, node: &str) -> Result<Security, Refusal> {
     if let Some(dir) = flag {
-        check_enclave(dir).map_err(|e| BadInput::new("--enclave", e))?;
+        check_enclave(dir).map_err(|e| Refusal::new("--enclave", e))?;
         return Ok(Security::Enclave(dir.to_path_buf()));
     }
     if !env.enabled() {
@@ -95,18 +111,18 @@ pub fn resolve(flag: Option<&Path>, env: &SecurityEnv, node: &str) -> Result<Sec
     let Some(dir) = env_enclave_dir(env, node)? else {
         return Ok(Security::Off);
     };
-    check_enclave(&dir).map_err(|e| BadInput::new("ROS_SECURITY_KEYSTORE", e))?;
+    check_enclave(&dir).map_err(|e| Refusal::new("ROS_SECURITY_KEYSTORE", e))?;
     Ok(Security::Enclave(dir))
 }
 
 /// The enclave directory named by the environment; `None` when it is absent and the
 /// strategy is not Enforce (rcl's Permissive: unsecured, said on stderr).
-fn env_enclave_dir(env: &SecurityEnv, node: &str) -> Result<Option<PathBuf>, BadInput> {
+fn env_enclave_dir(env: &SecurityEnv, node: &str) -> Result<Option<PathBuf>, Refusal> {
     let flag = "ROS_SECURITY_KEYSTORE";
     let enclave = env.enclave_override.as_deref().unwrap_or(node);
-    let missing = |why: String| -> Result<Option<PathBuf>, BadInput> {
+    let missing = |why: String| -> Result<Option<PathBuf>, Refusal> {
         if env.enforce() {
-            Err(BadInput::new(
+            Err(Refusal::new(
                 flag,
                 format!("{why} (ROS_SECURITY_STRATEGY=Enforce)"),
             ))
@@ -366,7 +382,7 @@ mod tests {
             ..permissive.clone()
         };
         let e = resolve(None, &enforce, node).unwrap_err();
-        assert_eq!(e.flag, "ROS_SECURITY_KEYSTORE");
+        assert_eq!(e.setting, "ROS_SECURITY_KEYSTORE");
         assert!(
             e.reason.contains("/nonexistent/enclaves/formation/world"),
             "{e:?}"
@@ -379,7 +395,7 @@ mod tests {
         assert!(e.reason.contains("ROS_SECURITY_KEYSTORE is unset"), "{e:?}");
         // An explicit --enclave is always enforced.
         let e = resolve(Some(Path::new("/nonexistent")), &off, node).unwrap_err();
-        assert_eq!(e.flag, "--enclave");
+        assert_eq!(e.setting, "--enclave");
         assert!(e.reason.contains("/nonexistent: not a directory"), "{e:?}");
     }
 }

@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod commands;
 pub mod dynamics;
 pub mod edges;
+pub mod error;
 pub mod generate;
 pub mod grid;
 pub mod margin;
@@ -27,5 +28,6 @@ pub mod verlet;
 pub mod world;
 
 pub use edges::{EdgeChanges, EdgeSet, Link};
-pub use sim::{simulate, RunSettings, SimError, SimOptions, Summary};
+pub use error::SimError;
+pub use sim::{simulate, RunSettings, SimOptions, Summary};
 pub use world::{World, WorldSnapshot};

@@ -14,7 +14,8 @@ use formation_certifier::margin::{
 use formation_core::Scenario;
 
 use crate::edges::EdgeChanges;
-use crate::sim::{write_atomically, SimError};
+use crate::error::SimError;
+use crate::recorder::write_atomically;
 use crate::world::World;
 
 pub const MARGIN_FILE: &str = "margin.csv";

@@ -18,9 +18,9 @@ use formation_msgs::visualization_msgs::MarkerArray;
 use formation_msgs::{AgentState, ControlInput, GraphState, NeighborSet, RosMessage, RunStatus};
 use formation_record::{Channel, OfferedQos, RecordCounts, Recording};
 
+use crate::error::SimError;
 use crate::markers::{markers, MarkerScene};
 use crate::messages;
-use crate::sim::SimError;
 use crate::world::World;
 
 /// `/formation/graph` and `/clock` every this many steps (`world_node run`'s defaults).

@@ -3,8 +3,6 @@
 //! and `trajectory.csv` at the end. The distributed lockstep run produces the same files.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -15,10 +13,12 @@ use serde::{Deserialize, Serialize};
 use formation_msgs::GraphState;
 
 use crate::edges::EdgeChanges;
+use crate::error::SimError;
 use crate::margin::MarginSeries;
 use crate::mcap::McapLog;
 use crate::metrics::{connectivity_every, RunMetrics};
 use crate::progress::{Progress, ProgressMode, TICK_EVERY};
+use crate::recorder::write_atomically;
 pub use crate::recorder::Recorder;
 use crate::world::{check_theta, World};
 
@@ -144,24 +144,6 @@ impl Overrides {
             margin: false,
         }
     }
-}
-
-/// A run setting that cannot be used, naming the flag.
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    #[error("{0}")]
-    Theta(#[from] crate::world::ThetaError),
-    #[error("{flag}: {reason}")]
-    Setting { flag: &'static str, reason: String },
-    #[error("{path}: {source}")]
-    Output {
-        path: String,
-        source: std::io::Error,
-    },
-    /// A run log (trajectory.csv, metrics.csv, edges.csv) could not be written; the error
-    /// names the file and what it kept (`recorder`).
-    #[error("{0}")]
-    Log(std::io::Error),
 }
 
 /// The resolved settings of a run.
@@ -551,22 +533,6 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), SimError> {
     };
     let text = serde_json::to_string_pretty(summary).map_err(|e| output(e.into()))?;
     write_atomically(&path, &format!("{text}\n")).map_err(output)
-}
-
-/// Writes a file that is written once (a JSON report) so that it is either whole or absent,
-/// never empty or cut short: into a temporary name in the same directory, then renamed over
-/// `path`. On failure the temporary file is removed.
-pub fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    let written = File::create(&tmp)
-        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
 }
 
 /// Why [`advance`] took no step.

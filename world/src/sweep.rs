@@ -6,15 +6,15 @@
 //! adds the certifier's sampled minimiser of the restricted eigenvalue of G(t0, theta): the
 //! refutation witness when the graph is not robustly connected, else the worst-margin
 //! point), then K points of Omega from the deterministic sampler the certifier and Remark 2
-//! use (`formation_core::design::omega_samples`: uniform in `uncertainty.bounds`, rejection
-//! by the constraints, a ChaCha8 stream from the seed). Each point is a whole
+//! use (`formation_core::scenario::design::omega_samples`: uniform in `uncertainty.bounds`,
+//! rejection by the constraints, a ChaCha8 stream from the seed). Each point is a whole
 //! [`crate::simulate`] with no output files; the results are in point order whatever the
 //! number of threads, so the same seed gives the same `sweep.json` (no wall times in it).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use formation_core::design::{omega_samples, MAX_TRIES_PER_SAMPLE};
+use formation_core::scenario::design::{omega_samples, MAX_TRIES_PER_SAMPLE};
 use formation_core::Scenario;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -52,6 +52,14 @@ pub enum SweepError {
     BadInput { field: String, reason: String },
     #[error("{path}: {reason}")]
     Output { path: String, reason: String },
+}
+
+/// An output file of the sweep that could not be written, and why.
+pub fn output_error(path: &Path, reason: impl std::fmt::Display) -> SweepError {
+    SweepError::Output {
+        path: path.display().to_string(),
+        reason: reason.to_string(),
+    }
 }
 
 fn bad(field: &str, reason: impl Into<String>) -> SweepError {
@@ -398,23 +406,14 @@ impl SweepReport {
         t
     }
 
-    /// Writes `sweep.json` and, for 2 parameters, `sweep_scatter.svg` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, SweepError> {
-        let output = |path: &Path, reason: String| SweepError::Output {
-            path: path.display().to_string(),
-            reason,
-        };
-        std::fs::create_dir_all(dir).map_err(|e| output(dir, e.to_string()))?;
+    /// Writes `sweep.json` into `dir` (created if missing) and returns its path; the figure
+    /// beside it is the plot module's (`plot::write_sweep`).
+    pub fn write_json(&self, dir: &Path) -> Result<PathBuf, SweepError> {
+        std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
         let json = dir.join("sweep.json");
-        let text = serde_json::to_string_pretty(self).map_err(|e| output(&json, e.to_string()))?;
-        std::fs::write(&json, text + "\n").map_err(|e| output(&json, e.to_string()))?;
-        let mut files = vec![json];
-        if self.parameters.len() == 2 {
-            let svg = dir.join("sweep_scatter.svg");
-            crate::plot::sweep_scatter(&svg, self).map_err(|e| output(&svg, e.to_string()))?;
-            files.push(svg);
-        }
-        Ok(files)
+        let text = serde_json::to_string_pretty(self).map_err(|e| output_error(&json, e))?;
+        std::fs::write(&json, text + "\n").map_err(|e| output_error(&json, e))?;
+        Ok(json)
     }
 }
 

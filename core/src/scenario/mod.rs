@@ -19,11 +19,14 @@
 //!   connected (Theorem 2).
 //!
 //! Layout: [`types`] (the validated scenario), `raw` (the file as serde reads it), `validate`
-//! (raw -> validated, every rule of the format); the mu defaults of Remark 2 are resolved by
-//! [`crate::design`], which depends on the types, not the other way round.
+//! (raw -> validated, every rule of the format), [`design`] (Remark 2's mu defaults, which
+//! validation resolves last, and samples of Omega; it reads the types only), `exact_texts`
+//! (the polynomials as written, exactly).
 
 use std::path::Path;
 
+pub mod design;
+mod exact_texts;
 mod raw;
 mod types;
 mod validate;

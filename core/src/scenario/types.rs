@@ -49,7 +49,7 @@ pub struct Radii {
 pub enum MuSource {
     /// Both given in the scenario.
     Given,
-    /// Computed from our reading of Remark 2 (see [`crate::design::remark2_mu_max`]).
+    /// Computed from our reading of Remark 2 (see [`super::design::remark2_mu_max`]).
     Remark2 { mu_max: f64 },
 }
 

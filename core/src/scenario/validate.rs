@@ -3,9 +3,9 @@
 
 use std::collections::BTreeSet;
 
+use super::design;
 use super::raw::*;
 use super::types::*;
-use crate::design;
 use crate::poly::Poly;
 use crate::vector::{close_pairs, distance, norm, sub};
 

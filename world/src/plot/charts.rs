@@ -8,6 +8,7 @@ use plotters::prelude::*;
 
 use super::data::Trajectory;
 use crate::report::significant;
+use crate::sweep::SweepReport;
 
 /// A figure's pixel size.
 pub type Size = (u32, u32);
@@ -454,10 +455,7 @@ fn paths_ranges(t: &Trajectory, all: &[(f64, f64)], area: (u32, u32)) -> ((f64, 
 /// The sweep's points over Omega (2 parameters): green where every objective of Problem 1
 /// was met, red where one was not; a filled disc where G(t0, theta) is connected, a ring
 /// where it is not (the certificate's concern); a cross at each objective's worst case.
-pub fn sweep_scatter(
-    path: &Path,
-    r: &crate::sweep::SweepReport,
-) -> Result<(), Box<dyn std::error::Error>> {
+pub fn sweep_scatter(path: &Path, r: &SweepReport) -> Result<(), Box<dyn std::error::Error>> {
     let root = SVGBackend::new(path, (800, 800)).into_drawing_area();
     root.fill(&WHITE)?;
     let (x0, x1, y0, y1) = bounds(r.points.iter().map(|p| (p.theta[0], p.theta[1])));

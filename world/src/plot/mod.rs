@@ -5,6 +5,7 @@
 //! (log scale), lambda_2 of the current graph, |u_i| and W of (17) over time. Each figure
 //! is an SVG with a PNG beside it ([`raster`]); `report.html` shows them all with the
 //! summary table ([`html`]). Everything is drawn in memory first: bad input writes nothing.
+//! A sweep's points over Omega are drawn here too ([`write_sweep`]).
 
 pub mod charts;
 pub mod data;
@@ -27,6 +28,7 @@ use snapshots::{default_times, row_at, snapshots_chart, Snapshot};
 use crate::recorder::{EDGES_FILE, METRICS_FILE, TRAJECTORY_FILE};
 use crate::report;
 use crate::sim::{ModelRadii, Summary};
+use crate::sweep::{output_error, SweepError, SweepReport};
 
 /// A run that cannot be plotted: the flag (or file) at fault and why.
 #[derive(Debug, thiserror::Error)]
@@ -400,6 +402,18 @@ fn write_all(dir: &Path, outputs: &[(String, Vec<u8>)]) -> Result<Vec<PathBuf>, 
         let path = dir.join(name);
         std::fs::rename(temp(name), &path).map_err(|e| PlotError::file(&path, e))?;
         files.push(path);
+    }
+    Ok(files)
+}
+
+/// A sweep's files in `dir`: `sweep.json` ([`SweepReport::write_json`]) and, for 2
+/// parameters, the points over Omega beside it (`sweep_scatter.svg`, [`sweep_scatter`]).
+pub fn write_sweep(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>, SweepError> {
+    let mut files = vec![report.write_json(dir)?];
+    if report.parameters.len() == 2 {
+        let svg = dir.join("sweep_scatter.svg");
+        sweep_scatter(&svg, report).map_err(|e| output_error(&svg, e))?;
+        files.push(svg);
     }
     Ok(files)
 }

@@ -309,7 +309,7 @@ fn run_sweep(args: SweepArgs) -> ExitCode {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/sweep_{}", scenario.name)));
-    match report.write(&out) {
+    match formation_world::plot::write_sweep(&report, &out) {
         Ok(files) => {
             for f in files {
                 println!("  wrote {}", f.display());

@@ -46,7 +46,8 @@ use formation_world::checkpoint::{Checkpoint, CheckpointWriter};
 use formation_world::markers::{markers, MarkerScene};
 use formation_world::node::{Action, Config, Event, Finish, Level, Resumed, WorldNode};
 use formation_world::realtime;
-use formation_world::sim::{write_atomically, write_summary, Overrides, Recorder};
+use formation_world::recorder::write_atomically;
+use formation_world::sim::{write_summary, Overrides, Recorder};
 use formation_world::tf;
 use formation_world::{RunSettings, World};
 

@@ -20,7 +20,7 @@ use std::collections::HashMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::scenario::{MuSource, Scenario, ScenarioError};
+use super::types::{MuSource, Scenario, ScenarioError};
 use crate::vector::{distance, norm, sub};
 
 /// mu_1 = mu_2 = MU_MARGIN * mu_max when the scenario does not set them.
@@ -168,7 +168,6 @@ pub fn resolve_mu(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::MuSource;
 
     fn load(name: &str) -> Scenario {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
