@@ -88,48 +88,6 @@ pub fn run_node(node: impl std::future::Future<Output = Exit>) -> ExitCode {
     }
 }
 
-/// Prints `error: FLAG: REASON` and exits with 2 (bad input), before anything started.
-fn refuse(e: BadInput) -> ! {
-    eprintln!("error: {}: {}", e.flag, e.reason);
-    std::process::exit(i32::from(Exit::BadInput.code()))
-}
-
-/// A node binary's command line, as `T::parse()` would read it, with `--ros-args`
-/// ([`crate::ros_args`]): the parameters (params files, then `-p`) become flags before the
-/// user's own, and the node's ROS arguments are installed for [`crate::RosNode`].
-/// `default_name` gives the node's name from the flags read so far (an agent's from its
-/// `--id`). Bad input exits 2 with `error: FLAG: REASON`; clap's own errors and `--help` exit
-/// as clap does.
-pub fn node_args<T: clap::Parser>(default_name: impl Fn(&clap::ArgMatches) -> String) -> T {
-    use crate::ros_args;
-    let split = ros_args::split(std::env::args_os().collect()).unwrap_or_else(|e| refuse(e));
-    let cmd = ros_args::overriding(T::command());
-    // The node's name may depend on a flag set by `-p` (an agent's --id): read the flags
-    // with the node-independent `-p` first, leniently.
-    let global = ros_args::for_node(&split.ros, "").unwrap_or_else(|e| refuse(e));
-    let first = global
-        .cli_params()
-        .and_then(|p| ros_args::with_params(&cmd, &split.app_args, &p))
-        .unwrap_or_else(|_| split.app_args.clone());
-    let lenient = cmd.clone().ignore_errors(true).try_get_matches_from(&first);
-    let name = lenient
-        .map(|m| default_name(&m))
-        .unwrap_or_else(|_| cmd.get_name().to_string());
-    let ros = ros_args::for_node(&split.ros, &name).unwrap_or_else(|e| refuse(e));
-    let fqn = ros.node_fqn(crate::NAMESPACE, &name);
-    let argv = ros
-        .params_for(&fqn)
-        .and_then(|p| ros_args::with_params(&cmd, &split.app_args, &p))
-        .unwrap_or_else(|e| refuse(e));
-    let matches = cmd
-        .clone()
-        .try_get_matches_from(&argv)
-        .unwrap_or_else(|e| e.exit());
-    let args = T::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
-    ros_args::install(ros, ros_args::effective_parameters(&cmd, &matches));
-    args
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,6 +23,8 @@ use std::sync::OnceLock;
 
 use ros2args::{ParamAssignment, RemapRule, Ros2Args};
 
+use formation_core::Exit;
+
 use crate::cli::BadInput;
 
 /// The flag the errors of this module name.
@@ -342,7 +344,7 @@ pub fn overriding(cmd: clap::Command) -> clap::Command {
 }
 
 /// The ROS arguments of this process's node, as rcl keeps them in its context: set once by
-/// the binary's command-line parsing ([`crate::cli::node_args`]), read when the node starts
+/// the binary's command-line parsing ([`node_args`]), read when the node starts
 /// and names its topics.
 static CURRENT: OnceLock<Installed> = OnceLock::new();
 
@@ -437,6 +439,47 @@ pub fn effective_parameters(
         }
     }
     out
+}
+
+/// Prints `error: FLAG: REASON` and exits with 2 (bad input), before anything started.
+fn refuse(e: BadInput) -> ! {
+    eprintln!("error: {}: {}", e.flag, e.reason);
+    std::process::exit(i32::from(Exit::BadInput.code()))
+}
+
+/// A node binary's command line, as `T::parse()` would read it, with `--ros-args`
+/// (this module): the parameters (params files, then `-p`) become flags before the
+/// user's own, and the node's ROS arguments are installed for [`crate::RosNode`].
+/// `default_name` gives the node's name from the flags read so far (an agent's from its
+/// `--id`). Bad input exits 2 with `error: FLAG: REASON`; clap's own errors and `--help` exit
+/// as clap does.
+pub fn node_args<T: clap::Parser>(default_name: impl Fn(&clap::ArgMatches) -> String) -> T {
+    let split = split(std::env::args_os().collect()).unwrap_or_else(|e| refuse(e));
+    let cmd = overriding(T::command());
+    // The node's name may depend on a flag set by `-p` (an agent's --id): read the flags
+    // with the node-independent `-p` first, leniently.
+    let global = for_node(&split.ros, "").unwrap_or_else(|e| refuse(e));
+    let first = global
+        .cli_params()
+        .and_then(|p| with_params(&cmd, &split.app_args, &p))
+        .unwrap_or_else(|_| split.app_args.clone());
+    let lenient = cmd.clone().ignore_errors(true).try_get_matches_from(&first);
+    let name = lenient
+        .map(|m| default_name(&m))
+        .unwrap_or_else(|_| cmd.get_name().to_string());
+    let ros = for_node(&split.ros, &name).unwrap_or_else(|e| refuse(e));
+    let fqn = ros.node_fqn(crate::NAMESPACE, &name);
+    let argv = ros
+        .params_for(&fqn)
+        .and_then(|p| with_params(&cmd, &split.app_args, &p))
+        .unwrap_or_else(|e| refuse(e));
+    let matches = cmd
+        .clone()
+        .try_get_matches_from(&argv)
+        .unwrap_or_else(|e| e.exit());
+    let args = T::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    install(ros, effective_parameters(&cmd, &matches));
+    args
 }
 
 #[cfg(test)]

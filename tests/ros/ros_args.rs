@@ -1,8 +1,8 @@
 //! `--ros-args` as a ROS 2 user passes them, seen the way ROS tools see them:
 //! - two teams of Example 2 launched at once on the same domain and the same network, each
-//!   under its own namespace (`launch.sh --namespace`), do not hear each other: each run equals
-//!   `world_node simulate`, and rclpy's graph shows `/team1/...` and `/team2/...`, nothing
-//!   under `/formation`;
+//!   under its own namespace (`launch.sh --namespace`, each team's certifier started by hand
+//!   under it), do not hear each other: each run equals `world_node simulate`, and rclpy's
+//!   graph shows `/team1/...` and `/team2/...`, nothing under `/formation`;
 //! - with `--parameter-services` the world and the certifier answer rclpy's ListParameters and
 //!   GetParameters with their settings (and refuse SetParameters: read-only), while a node
 //!   without them serves none.
@@ -36,21 +36,30 @@ fn two_teams_under_their_namespaces_share_a_domain_without_hearing_each_other() 
     let _machine = whole_machine();
     let Some(py) = venv_python() else { return };
     let out = out_dir("two_teams");
-    // Both launches in this one network namespace, on one domain; rclpy lists the graph while
-    // they run (the worlds wait for it: lockstep runs only as fast as the agents answer).
+    // Both launches in this one network namespace, on one domain. They start without their
+    // certifiers, so their worlds wait at the gate until rclpy has seen both graphs; then each
+    // team's certifier starts under its namespace, and the runs go.
     let script = format!(
         r#"
 O={out}
 export ROS_DOMAIN_ID=42
 for t in 1 2; do
   "$ROOT/launch_scripts/launch.sh" --no-build --scenario "$ROOT/scenarios/example2.toml" \
-      --out "$O/team$t" --namespace /team$t --t-final 3 >"$O/team$t.log" 2>&1 &
+      --out "$O/team$t" --namespace /team$t --t-final 3 --no-certifier >"$O/team$t.log" 2>&1 &
   echo $! >"$O/team$t.pid"
 done
-{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 list --wait-for /team1/world --wait-for /team2/world \
-    --wait-for-topic /team1/agent_6/cmd --wait-for-topic /team2/agent_6/cmd --json \
-    >"$O/list.json" 2>"$O/list.err"; echo $? >"$O/list.rc"
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 list \
+    --wait-for /team1/world --wait-for /team2/world --wait-for /team1/agent_6 --wait-for /team2/agent_6 \
+    --wait-for-topic /team1/agent_6/cmd --wait-for-topic /team2/agent_6/cmd \
+    --wait-for-topic /team1/tf --wait-for-topic /team2/tf --json >"$O/list.json" 2>"$O/list.err"
+echo $? >"$O/list.rc"
+for t in 1 2; do
+  "$ROOT/target/release/certifier_node" run --scenario "$ROOT/scenarios/example2.toml" \
+      --ros-args -r __ns:=/team$t >"$O/certifier$t.log" 2>&1 &
+  echo $! >"$O/certifier$t.pid"
+done
 for t in 1 2; do wait $(cat "$O/team$t.pid"); echo $? >"$O/team$t.rc"; done
+for t in 1 2; do wait $(cat "$O/certifier$t.pid"); echo $? >"$O/certifier$t.rc"; done
 "#,
         out = out.display(),
         py = py.display(),
@@ -64,8 +73,10 @@ for t in 1 2; do wait $(cat "$O/team$t.pid"); echo $? >"$O/team$t.rc"; done
         read("team2.log"),
         read("list.err")
     );
-    for t in ["team1", "team2"] {
+    for (k, t) in ["team1", "team2"].iter().enumerate() {
         assert_eq!(rc(&out, t), "0", "{t}\n{ctx}");
+        let certifier = format!("certifier{}", k + 1);
+        assert_eq!(rc(&out, &certifier), "0", "{certifier}\n{ctx}");
         assert!(
             read(&format!("{t}.log")).contains(&format!("namespace /{t}")),
             "{ctx}"
@@ -81,7 +92,7 @@ for t in 1 2; do wait $(cat "$O/team$t.pid"); echo $? >"$O/team$t.rc"; done
     let nodes = names(&list, "nodes");
     let topics = names(&list, "topics");
     for t in ["team1", "team2"] {
-        for node in ["world", "certifier", "agent_1", "agent_6"] {
+        for node in ["world", "agent_1", "agent_6"] {
             assert!(nodes.contains(&format!("/{t}/{node}")), "{nodes:?}");
         }
         for topic in [

@@ -84,10 +84,11 @@ const LINGER: Duration = Duration::from_millis(200);
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let args: Args = cli::node_args(|m| match m.try_get_one::<i64>("id").ok().flatten() {
-        Some(&id) => format!("agent_{id}"),
-        None => "agent".to_string(),
-    });
+    let args: Args =
+        ros::ros_args::node_args(|m| match m.try_get_one::<i64>("id").ok().flatten() {
+            Some(&id) => format!("agent_{id}"),
+            None => "agent".to_string(),
+        });
     match check(&args) {
         Ok((scenario, me, security)) => {
             if args.allow_uncertified {

@@ -213,7 +213,7 @@ fn bad_input(field: &str, reason: &str) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let cli: Cli = formation_ros::cli::node_args(|_| "certifier".to_string());
+    let cli: Cli = formation_ros::ros_args::node_args(|_| "certifier".to_string());
     match cli.command {
         Cmd::Run(args) => run::main(args),
         Cmd::Certify {

@@ -50,7 +50,7 @@ const LAST: u64 = u64::MAX;
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let cli: Cli = formation_ros::cli::node_args(|_| "pingpong".to_string());
+    let cli: Cli = formation_ros::ros_args::node_args(|_| "pingpong".to_string());
     let outcome = ros::run_local(async move {
         match cli.role {
             Role::Ping {

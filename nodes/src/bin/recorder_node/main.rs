@@ -83,7 +83,7 @@ const DRAIN: Duration = Duration::from_secs(3);
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let args: Args = cli::node_args(|_| "recorder".to_string());
+    let args: Args = ros::ros_args::node_args(|_| "recorder".to_string());
     match check(&args) {
         Ok((n, security)) => cli::run_node(run(args, n, security)),
         Err(e) => e.report(),

@@ -90,7 +90,7 @@ const DISCOVERY_REPEAT: Duration = Duration::from_millis(200);
 
 fn main() -> ExitCode {
     ros::init_node_process();
-    let cli: Cli = formation_ros::cli::node_args(|_| "swarmbench".to_string());
+    let cli: Cli = formation_ros::ros_args::node_args(|_| "swarmbench".to_string());
     if cli.neighbors >= cli.spokes {
         eprintln!(
             "swarmbench: --neighbors: {} is not below --spokes ({})",

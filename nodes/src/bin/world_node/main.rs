@@ -172,7 +172,7 @@ struct SimulateArgs {
 }
 
 fn main() -> ExitCode {
-    let cli: Cli = formation_ros::cli::node_args(|_| "world".to_string());
+    let cli: Cli = formation_ros::ros_args::node_args(|_| "world".to_string());
     match cli.command {
         Command::Simulate(args) => run_simulate(args),
         Command::Run(args) => run::main(args),
