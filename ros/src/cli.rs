@@ -6,29 +6,8 @@ use std::process::ExitCode;
 
 use formation_core::{Exit, Scenario};
 
+pub use crate::bad_input::BadInput;
 use crate::security::{Security, SecurityEnv};
-
-/// A flag (or the scenario) that cannot be used, and why.
-#[derive(Debug, PartialEq)]
-pub struct BadInput {
-    pub flag: String,
-    pub reason: String,
-}
-
-impl BadInput {
-    pub fn new(flag: &str, reason: impl std::fmt::Display) -> BadInput {
-        BadInput {
-            flag: flag.to_string(),
-            reason: reason.to_string(),
-        }
-    }
-
-    /// Prints `error: FLAG: REASON` and gives the exit status (2).
-    pub fn report(self) -> ExitCode {
-        eprintln!("error: {}: {}", self.flag, self.reason);
-        Exit::BadInput.into()
-    }
-}
 
 /// The scenario of `--scenario`, validated (the reason names the field).
 pub fn scenario(path: &Path) -> Result<Scenario, BadInput> {
@@ -40,7 +19,9 @@ pub fn scenario(path: &Path) -> Result<Scenario, BadInput> {
 /// checked: a bad one is refused here, before anything exists on the network, naming the
 /// setting.
 pub fn security(enclave: Option<&Path>, node: &str) -> Result<Security, BadInput> {
-    crate::security::resolve(enclave, &SecurityEnv::from_process(), node)
+    let env =
+        SecurityEnv::from_process().with_enclave_arg(crate::ros_args::current().enclave.as_deref());
+    crate::security::resolve(enclave, &env, node)
         .map_err(|refusal| BadInput::new(refusal.setting, refusal.reason))
 }
 

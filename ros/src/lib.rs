@@ -29,6 +29,7 @@ use std::time::Duration;
 
 use formation_msgs::RosMessage;
 
+pub mod bad_input;
 pub mod cli;
 pub mod log;
 pub mod matching;

@@ -21,11 +21,11 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use ros2args::{ParamAssignment, RemapRule, Ros2Args};
+use ros2args::{ParamAssignment, Ros2Args};
 
 use formation_core::Exit;
 
-use crate::cli::BadInput;
+use crate::bad_input::BadInput;
 
 /// The flag the errors of this module name.
 const FLAG: &str = "--ros-args";
@@ -40,7 +40,8 @@ pub struct RosArgs {
     /// The topic remaps, `from` and `to` as written (relative ones are resolved against the
     /// node's namespace when used).
     pub remaps: Vec<(String, String)>,
-    /// `-e ENCLAVE`.
+    /// `-e ENCLAVE`: the enclave's name in `ROS_SECURITY_KEYSTORE` (as rcl's; the
+    /// `ROS_SECURITY_ENCLAVE_OVERRIDE` variable wins over it, `--enclave DIR` over both).
     pub enclave: Option<String>,
     params: Vec<ParamAssignment>,
     params_files: Vec<PathBuf>,
@@ -78,7 +79,11 @@ pub fn for_node(ros: &Ros2Args, default_name: &str) -> Result<RosArgs, BadInput>
         params_files: ros.param_files.clone(),
         ..RosArgs::default()
     };
-    for rule in ros.remap_rules.iter().filter(|r| applies(r, default_name)) {
+    for rule in ros
+        .remap_rules
+        .iter()
+        .filter(|r| r.applies_to_node(default_name))
+    {
         match rule.from.as_str() {
             "__ns" => {
                 ros2args::validate_namespace(&rule.to)
@@ -108,14 +113,10 @@ pub fn for_node(ros: &Ros2Args, default_name: &str) -> Result<RosArgs, BadInput>
     out.params = ros
         .param_assignments
         .iter()
-        .filter(|p| p.node_name.as_deref().is_none_or(|n| n == default_name))
+        .filter(|p| p.applies_to_node(default_name))
         .cloned()
         .collect();
     Ok(out)
-}
-
-fn applies(rule: &RemapRule, default_name: &str) -> bool {
-    rule.node_name.as_deref().is_none_or(|n| n == default_name)
 }
 
 impl RosArgs {

@@ -10,7 +10,7 @@
 //! inherits them: Linux threads inherit the creating thread's policy, priority and
 //! affinity, and Rust's threads are created with the default (inheriting) attributes.
 
-use crate::cli::BadInput;
+use crate::bad_input::BadInput;
 
 /// The scheduling flags every node binary accepts.
 #[derive(clap::Args, Clone, Debug, Default, PartialEq, Eq)]

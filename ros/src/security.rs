@@ -89,6 +89,15 @@ impl SecurityEnv {
         }
     }
 
+    /// The environment with `--ros-args -e ENCLAVE`: as in rcl, `ROS_SECURITY_ENCLAVE_OVERRIDE`
+    /// wins over the argument, which wins over the node's own name.
+    pub fn with_enclave_arg(mut self, enclave: Option<&str>) -> SecurityEnv {
+        if self.enclave_override.is_none() {
+            self.enclave_override = enclave.map(str::to_string);
+        }
+        self
+    }
+
     fn enabled(&self) -> bool {
         self.enable.as_deref().map(str::trim) == Some("true")
     }
@@ -328,6 +337,24 @@ pub fn participant_builder(domain: u16, security: &Security) -> DomainParticipan
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_enclave_override_wins_over_the_enclave_argument() {
+        let env = |over: Option<&str>| SecurityEnv {
+            enable: Some("true".into()),
+            keystore: Some("/ks".into()),
+            enclave_override: over.map(str::to_string),
+            strategy: None,
+        };
+        let from_arg = env(None).with_enclave_arg(Some("/formation/agent_1"));
+        assert_eq!(
+            from_arg.enclave_override.as_deref(),
+            Some("/formation/agent_1")
+        );
+        let over = env(Some("/formation/world")).with_enclave_arg(Some("/formation/agent_1"));
+        assert_eq!(over.enclave_override.as_deref(), Some("/formation/world"));
+        assert_eq!(env(None).with_enclave_arg(None).enclave_override, None);
+    }
 
     #[test]
     fn civil_dates() {
