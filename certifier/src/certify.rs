@@ -16,7 +16,9 @@ use crate::sampling::{minimise_over_omega, SearchBudget};
 use crate::sdp::SdpSize;
 use crate::solve::*;
 use crate::sparse_eig::GroundedPlan;
-use crate::{basis, cells, escalation, memory, normalise, omega, proof, sampling, sdp, sos};
+use crate::{
+    basis, cells, escalation, floors, lifted, memory, normalise, omega, proof, sampling, sdp, sos,
+};
 use formation_core::Verdict;
 
 /// What [`check_input`] decided: the formulation and the degrees the SDPs will have.
@@ -269,6 +271,9 @@ pub(crate) fn certify_as_given(
         return Ok(report);
     }
     let sampled = sample_for_witness(&setup, stage, &mut notes);
+    if let Some(report) = instead_of_a_large_level0(&setup, &sampled, stage, &mut notes) {
+        return Ok(report);
+    }
     let clock = Clock::start();
     stage(&format!("level 0: the {} SDPs", plan.formulation.name()));
     let (d_p, d_r) = (plan.d_p, plan.d_r);
@@ -355,7 +360,7 @@ fn cells_instead_of_sdp(
     {
         match cells_first(scenario, options, stage, notes) {
             Ok(report) => return Some(report),
-            Err(why) => notes.push(why),
+            Err(why) => notes.push(format!("{why}: the lifted program")),
         }
     }
     if !(setup.grounded() && options.lambda2_cells) {
@@ -377,7 +382,7 @@ fn cells_instead_of_sdp(
         }
         Err(why) => {
             notes.push(format!(
-                "the grounded margin SDP, estimated at {}, runs: {why}",
+                "the grounded margin SDP is estimated at {}: {why}",
                 memory::human(need)
             ));
             None
@@ -387,6 +392,9 @@ fn cells_instead_of_sdp(
 
 /// What sampling Omega found (module [`sampling`]).
 struct Sampled {
+    /// The smallest sampled lambda_2 (the verdict's quantity): an upper bound on its
+    /// minimum over Omega.
+    lambda2: sampling::Minimum,
     /// The smallest sampled value of the margin's quantity: an upper bound on the margin.
     upper: sampling::Minimum,
     /// A theta in Omega where L(theta) is proven not positive on the complement of 1.
@@ -419,6 +427,7 @@ fn sample_for_witness(setup: &Setup, stage: &dyn Fn(&str), notes: &mut Vec<Strin
     let seconds = t_sample.elapsed().as_secs_f64();
     let witness = witness_of(scenario, &verdict_min, options.witness_tol, notes);
     Sampled {
+        lambda2: verdict_min,
         upper,
         witness,
         seconds,
@@ -806,23 +815,26 @@ pub(crate) fn cells_first(
     stage: &dyn Fn(&str),
     notes: &[String],
 ) -> Result<CertificateReport, String> {
-    let case = cells::AffineCase::of(scenario).map_err(|why| {
-        format!("lambda_2 by concavity does not apply ({why}): the lifted program")
-    })?;
+    let case = cells::AffineCase::of(scenario)
+        .map_err(|why| format!("lambda_2 by concavity does not apply ({why})"))?;
     stage("lambda_2 by concavity over Omega's boundary cells");
     let start = Instant::now();
     let cpu_start = sdp::thread_cpu_seconds();
     let b = cells::lambda2_by_cells(&case, cells::DEFAULT_REL_GAP).ok_or_else(|| {
-        "lambda_2 by concavity: a vertex value is <= 0 (no positive margin): the lifted program and the witness search".to_string()
+        "lambda_2 by concavity: a vertex value is <= 0 (no positive margin)".to_string()
     })?;
     let tol = options.certify_tol;
     if !(b.converged && b.lower > tol) {
         return Err(format!(
-            "lambda_2 by concavity gave {:.6e} (upper {:.6e}, {} vertices{}): not a certificate, the lifted program",
+            "lambda_2 by concavity gave {:.6e} (upper {:.6e}, {} vertices{}): not a certificate",
             b.lower,
             b.upper,
             b.vertices,
-            if b.converged { "" } else { ", stopped at the vertex limit" }
+            if b.converged {
+                ""
+            } else {
+                ", stopped at the vertex limit"
+            }
         ));
     }
     let seconds = start.elapsed().as_secs_f64();
@@ -872,18 +884,12 @@ pub(crate) fn cells_report(
         b.vertices, b.max_check_slack, b.cells, b.max_delta
     )];
     CertificateReport {
-        scenario: scenario.name.clone(),
-        n_agents: scenario.n_agents(),
-        n_params: scenario.n_params(),
         certified: true,
         verdict: Verdict::Certified,
         certified_by: "lambda_2 by concavity (module cells): verified lower bound on lambda_2 > tol".to_string(),
         formulation: "cells".to_string(),
         basis: "none: L(theta) at the cells' vertices".to_string(),
-        c_subtracted: "none (no SDP)".to_string(),
         structure: b.description,
-        ground_node: None,
-        c_star: None,
         c_star_verified: Some(b.lower),
         lambda_lower_bound: Some(b.lower),
         lambda_upper_bound: b.upper,
@@ -891,8 +897,38 @@ pub(crate) fn cells_report(
         lambda_upper_theta: b.upper_theta,
         margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), by concavity".to_string(),
         lambda2_lower_bound: Some(b.lower),
-        lambda2_upper_bound: None,
         lambda2_source: "the margin itself (concavity cells)".to_string(),
+        solve_seconds: seconds,
+        solve_cpu_seconds: cpu,
+        notes,
+        ..report_without_sdp(scenario, options)
+    }
+}
+
+/// The fields of a report that no SDP answered (cells, floors, a refutation at scale).
+fn report_without_sdp(scenario: &Scenario, options: &CertifyOptions) -> CertificateReport {
+    CertificateReport {
+        scenario: scenario.name.clone(),
+        n_agents: scenario.n_agents(),
+        n_params: scenario.n_params(),
+        certified: false,
+        verdict: Verdict::Inconclusive,
+        certified_by: String::new(),
+        formulation: String::new(),
+        basis: String::new(),
+        c_subtracted: "none (no SDP)".to_string(),
+        structure: String::new(),
+        ground_node: None,
+        c_star: None,
+        c_star_verified: None,
+        lambda_lower_bound: None,
+        lambda_upper_bound: f64::NAN,
+        gap: None,
+        lambda_upper_theta: Vec::new(),
+        margin_quantity: String::new(),
+        lambda2_lower_bound: None,
+        lambda2_upper_bound: None,
+        lambda2_source: String::new(),
         witness_theta: None,
         witness_lambda: None,
         witness_lambda_bound: None,
@@ -900,8 +936,8 @@ pub(crate) fn cells_report(
         margin_solver_status: "none (no SDP)".to_string(),
         sdp_size: SdpSize::default(),
         margin_sdp_size: None,
-        solve_seconds: seconds,
-        solve_cpu_seconds: cpu,
+        solve_seconds: 0.0,
+        solve_cpu_seconds: 0.0,
         sampling_seconds: 0.0,
         iterations: 0,
         p_degree: 0,
@@ -913,8 +949,137 @@ pub(crate) fn cells_report(
         hierarchy: Vec::new(),
         tolerances: Tolerances::of(options),
         normalisation: None,
-        notes,
+        notes: Vec::new(),
     }
+}
+
+/// Level 0's estimated peak memory (module [`memory`]) for the plan of `setup`, before it
+/// is built: the dense Gram block of the paper formulation, the grounded margin's cliques,
+/// or the lifted lambda_2 program's blocks.
+fn level0_estimate(setup: &Setup) -> u64 {
+    let Setup {
+        scenario,
+        options,
+        plan,
+        ground,
+    } = *setup;
+    let dims = match (plan.formulation, options.structured_margin) {
+        (Formulation::Structured, StructuredMargin::Grounded) => {
+            let lg = reduced_laplacian(scenario, BasisKind::Grounded { node: ground });
+            grounded_level0_dims(&lg, scenario, options, plan.d_r)
+        }
+        (Formulation::Structured, StructuredMargin::Lambda2) => {
+            let laplacian = basis::laplacian_poly(scenario);
+            let order: Vec<usize> = (0..scenario.n_agents()).collect();
+            let tree = lifted::MeanLift::balanced(&order);
+            lifted::lifted_dims(&laplacian, &tree, &scenario.constraints, plan.d_r)
+        }
+        _ => vec![(scenario.n_agents() - 1) * plan.basis_len],
+    };
+    memory::estimated_bytes(&dims)
+}
+
+/// Where level 0 would need more than [`CELLS_FIRST_BYTES`], what answers without it: a
+/// proven witness refutes on its own (the SDP could only say how negative the margin is),
+/// and the weights' floors (module [`floors`]) certify when they suffice. `None`: level 0
+/// runs (its memory guard refuses what the machine cannot hold).
+fn instead_of_a_large_level0(
+    setup: &Setup,
+    sampled: &Sampled,
+    stage: &dyn Fn(&str),
+    notes: &mut Vec<String>,
+) -> Option<CertificateReport> {
+    let need = level0_estimate(setup);
+    if need <= CELLS_FIRST_BYTES {
+        return None;
+    }
+    let level0 = format!("level 0's SDP, estimated at {}", memory::human(need));
+    if let Some(w) = &sampled.witness {
+        notes.push(format!(
+            "{level0}, is not solved: the witness proves the refutation, the SDP would only bound how negative the margin is"
+        ));
+        return Some(refuted_without_sdp(setup, sampled, w, notes));
+    }
+    if !setup.options.lambda2_cells {
+        return None;
+    }
+    stage("lambda_2 from the weights' floors over the bounds");
+    match floors_report(setup, sampled, notes) {
+        Ok(report) => Some(report),
+        Err(why) => {
+            notes.push(format!("{why}; {level0}, runs"));
+            None
+        }
+    }
+}
+
+fn refuted_without_sdp(
+    setup: &Setup,
+    sampled: &Sampled,
+    w: &Witness,
+    notes: &[String],
+) -> CertificateReport {
+    CertificateReport {
+        verdict: Verdict::Refuted,
+        formulation: setup.plan.formulation.name().to_string(),
+        lambda_upper_bound: sampled.lambda2.value,
+        lambda_upper_theta: sampled.lambda2.theta.clone(),
+        margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), sampled".to_string(),
+        lambda2_source: "none (refuted: lambda_2 <= 0 at the witness)".to_string(),
+        witness_theta: Some(w.min.theta.clone()),
+        witness_lambda: Some(w.min.value),
+        witness_lambda_bound: Some(w.proof.lambda_bound),
+        sampling_seconds: sampled.seconds,
+        notes: notes.to_vec(),
+        ..report_without_sdp(setup.scenario, setup.options)
+    }
+}
+
+/// The floors' certificate (module [`floors`]) with the sampled upper bound, or why not.
+fn floors_report(
+    setup: &Setup,
+    sampled: &Sampled,
+    notes: &[String],
+) -> Result<CertificateReport, String> {
+    let (scenario, tol) = (setup.scenario, setup.tol());
+    let start = Instant::now();
+    let cpu_start = sdp::thread_cpu_seconds();
+    let (b, smallest) = floors::lambda2_by_floors(scenario)
+        .map_err(|why| format!("lambda_2 from the weights' floors does not apply ({why})"))?
+        .ok_or("lambda_2 from the weights' floors: L(floors) has no positive lambda_2")?;
+    if b.lower <= tol {
+        return Err(format!(
+            "lambda_2 from the weights' floors gave {:.6e} (smallest floor {smallest:.6e}): not a certificate",
+            b.lower
+        ));
+    }
+    let upper = &sampled.lambda2;
+    let mut all_notes = notes.to_vec();
+    all_notes.push(format!(
+        "no SDP: every weight is at least its interval floor over the bounds (exact rationals, smallest {smallest:.6e}), so L(theta) >= L(floors) on Omega and lambda_2(L(theta)) >= lambda_2(L(floors)), checked by a Cholesky factorisation (payment {:.1e})",
+        b.max_check_slack
+    ));
+    Ok(CertificateReport {
+        certified: true,
+        verdict: Verdict::Certified,
+        certified_by: "lambda_2 from the weights' floors (module floors): verified lower bound on lambda_2 > tol".to_string(),
+        formulation: "floors".to_string(),
+        basis: "none: L at the weights' floors".to_string(),
+        structure: "one fixed Laplacian, the weights at their floors over uncertainty.bounds".to_string(),
+        c_star_verified: Some(b.lower),
+        lambda_lower_bound: Some(b.lower),
+        lambda_upper_bound: upper.value,
+        gap: Some(upper.value - b.lower),
+        lambda_upper_theta: upper.theta.clone(),
+        margin_quantity: "min over Omega of the smallest eigenvalue of L on the complement of 1 (lambda_2), bounded by the weights' floors".to_string(),
+        lambda2_lower_bound: Some(b.lower),
+        lambda2_source: "the margin itself (the weights' floors)".to_string(),
+        solve_seconds: start.elapsed().as_secs_f64(),
+        solve_cpu_seconds: sdp::thread_cpu_seconds() - cpu_start,
+        sampling_seconds: sampled.seconds,
+        notes: all_notes,
+        ..report_without_sdp(scenario, setup.options)
+    })
 }
 
 /// Samples Omega twice when the margin is the grounded one: the witness search minimises the

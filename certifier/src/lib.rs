@@ -33,6 +33,7 @@ pub mod basis;
 pub mod bench;
 pub mod cells;
 pub mod escalation;
+pub mod floors;
 pub mod haar;
 pub mod lifted;
 pub mod margin;

@@ -79,9 +79,11 @@ pub struct CertifyOptions {
     /// the multiplier degree and drops term sparsity before answering `inconclusive`
     /// ([`escalation`]); 0 turns it off.
     pub escalation_seconds: f64,
-    /// The concavity cells (module [`cells`]) where they apply: `--margin lambda2` tries
-    /// them before the lifted program, and beside a grounded margin they give
-    /// `lambda2_lower_bound` (false: `--no-cells`).
+    /// The bounds without an SDP: the concavity cells (module [`cells`]) where they apply
+    /// (`--margin lambda2` tries them before the lifted program, and beside a grounded
+    /// margin they give `lambda2_lower_bound`), and the weights' floors (module
+    /// [`crate::floors`]) where level 0 would need more than [`CELLS_FIRST_BYTES`] (false:
+    /// `--no-cells`, the SDPs only).
     pub lambda2_cells: bool,
 }
 

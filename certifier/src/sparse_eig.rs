@@ -343,12 +343,14 @@ fn orthonormalise(basis: &mut Vec<Vec<f64>>) {
     for _ in 0..2 {
         let mut out: Vec<Vec<f64>> = Vec::with_capacity(basis.len());
         for mut v in basis.drain(..) {
+            let before = dot(&v, &v).sqrt();
             for q in &out {
                 let c = dot(q, &v);
                 v.iter_mut().zip(q).for_each(|(x, y)| *x -= c * y);
             }
             let norm = dot(&v, &v).sqrt();
-            if norm > 1e-300 {
+            // A vector that all but vanished is rounding noise, in any direction (1's too).
+            if norm > 1e-10 * before {
                 v.iter_mut().for_each(|x| *x /= norm);
                 out.push(v);
             }
@@ -399,6 +401,15 @@ fn lanczos_max(dim: usize, apply: &dyn Fn(&[f64], &mut [f64]), in_complement: bo
                 let c = dot(q, &w);
                 w.iter_mut().zip(q).for_each(|(x, y)| *x -= c * y);
             }
+        }
+        // The subtractions' rounding has a component along 1, and once w is small (a
+        // complete graph's L^+ has one eigenvalue on 1-perp, so w is rounding noise after a
+        // step) that component dominates the next basis vector: the Ritz value then saw
+        // L^+'s action off 1-perp and overshot (K70: lambda_2 65.06 "sampled" against a true
+        // 70.83). Keeping every basis vector in 1-perp keeps the Ritz value a Rayleigh
+        // quotient of L^+ there, so 1 / theta stays >= lambda_2.
+        if in_complement {
+            project(&mut w);
         }
         let theta = ritz_max(&alpha, &beta);
         let b = dot(&w, &w).sqrt();
@@ -488,6 +499,43 @@ mod tests {
                     (gr - dense_g).abs() <= 1e-9 * dense_g,
                     "N {n} g {g}: {gr} vs {dense_g}"
                 );
+            }
+        }
+    }
+
+    /// A complete graph's L^+ has (nearly) one eigenvalue on 1-perp, so Lanczos meets
+    /// rounding noise after a step or two: both iterations stay upper bounds (K70 with
+    /// weights 1 + c t^2 at theta = (0.3927, 0.1261) gave 65.06 against a true 70.83 before
+    /// the basis was kept in 1-perp), and close ones.
+    #[test]
+    #[allow(clippy::approx_constant)] // the sampler's point, not pi / 8
+    fn complete_graphs_keep_upper_bounds() {
+        let names = ["t1".to_string(), "t2".to_string()];
+        let theta = [0.3927, 0.1261];
+        for n in [10, 70, 120] {
+            let mut w = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let e = w.len();
+                    let text = format!("1 + 0.{}*t{}^2", 1 + e % 5, 1 + e % 2);
+                    let p = formation_core::Poly::parse(&text, &names).unwrap();
+                    w.push((i, j, p.eval(&theta)));
+                }
+            }
+            let pairs: Vec<(usize, usize)> = w.iter().map(|&(i, j, _)| (i, j)).collect();
+            let dense = restricted_min_eigenvalue(&laplacian(n, w.clone()));
+            for g in [0, n / 2, n - 1] {
+                let plan = GroundedPlan::new(n, &pairs, g);
+                let f = plan.factor(&w).expect("positive definite");
+                for (name, v) in [
+                    ("lanczos", f.restricted_min()),
+                    ("block", f.restricted_min_block(4, 200)),
+                ] {
+                    assert!(
+                        v >= dense * (1.0 - 1e-12) && v <= dense * (1.0 + 1e-2),
+                        "K{n} g {g} {name}: {v} vs {dense}"
+                    );
+                }
             }
         }
     }

@@ -291,3 +291,76 @@ fn k70_is_certified_by_the_cells_without_building_its_sdp() {
         assert!(why.is_some_and(|n| n.contains("GiB")), "{:?}", r.notes);
     }
 }
+
+/// K70 with quadratic weights 1 + c t_k^2 (c in 0.1..0.5): the concavity cells do not apply
+/// and the grounded SDP would need 22.5 GiB, which used to end in a refusal. The weights'
+/// floors (module `floors`) answer without an SDP: every weight is >= 1 on the box, so
+/// lambda_2 >= lambda_2(K70) = 70, which is also the exact minimum (theta = 0, every weight 1).
+#[test]
+fn a_k70_with_quadratic_weights_is_certified_by_its_weights_floors() {
+    let s = complete_scenario(70, |e| format!("1 + 0.{}*t{}^2", 1 + e % 5, 1 + e % 2));
+    let r = certify(&s, &CertifyOptions::default()).unwrap();
+    assert_eq!(
+        r.verdict,
+        formation_core::Verdict::Certified,
+        "{:?}",
+        r.notes
+    );
+    assert_eq!(r.formulation, "floors");
+    let lower = r.lambda2_lower_bound.unwrap();
+    assert!((70.0 * (1.0 - 1e-8)..=70.0).contains(&lower), "{lower}");
+    // The sampled upper bound is a value of lambda_2 at a point of Omega (it was 64.2, below
+    // the true minimum, before the sparse Lanczos kept its basis in 1-perp).
+    assert!(r.lambda_upper_bound >= lower, "{}", r.lambda_upper_bound);
+    assert_eq!(r.sdp_size.psd_dims, Vec::<usize>::new());
+}
+
+/// The same K70 with agent 70's edges weighted 0.5 t1 + 0.1 t2^2 (< 0 for t1 < 0): the
+/// sampled witness proves the refutation, and level 0's 22.5 GiB SDP is not attempted (it
+/// used to be refused by the memory guard: exit 2 where the answer is exit 4).
+#[test]
+fn a_k70_refuted_by_its_witness_solves_no_sdp() {
+    let s = complete_scenario(70, |e| {
+        if complete(70)[e].1 == 69 {
+            "0.5*t1 + 0.1*t2^2".to_string()
+        } else {
+            format!("1 + 0.{}*t{}^2", 1 + e % 5, 1 + e % 2)
+        }
+    });
+    let r = certify(&s, &CertifyOptions::default()).unwrap();
+    assert_eq!(r.verdict, formation_core::Verdict::Refuted, "{:?}", r.notes);
+    let w = r.witness_theta.clone().unwrap();
+    assert!(s.in_omega(&w) && w[0] < 0.0, "{w:?}");
+    assert!(r.witness_lambda_bound.unwrap() < 0.0);
+    assert_eq!(r.solver_status, "none (no SDP)");
+    assert!(
+        r.notes.iter().any(|n| n.contains("is not solved")),
+        "{:?}",
+        r.notes
+    );
+}
+
+/// Floors that prove nothing certify nothing: agent 70's weights 1 + 2 t1 t2 are >= 0 on the
+/// unit disc but their floor over the box is -1, so L(floors) has no positive lambda_2 and
+/// the SDP is next, which the guard refuses on this machine (skipped above 28 GiB free).
+#[test]
+fn floors_that_prove_nothing_leave_it_to_the_sdp() {
+    if memory::available_bytes().is_none_or(|b| b > 28 << 30) {
+        eprintln!("skipped: more than 28 GiB available, the guard would let it run");
+        return;
+    }
+    let s = complete_scenario(70, |e| {
+        if complete(70)[e].1 == 69 {
+            "1 + 2*t1*t2".to_string()
+        } else {
+            format!("1 + 0.{}*t{}^2", 1 + e % 5, 1 + e % 2)
+        }
+    });
+    match certify(&s, &CertifyOptions::default()) {
+        Err(CertifyError::BadInput { field, reason }) => {
+            assert_eq!(field, "scenario");
+            assert_structured_refusal(&reason);
+        }
+        other => panic!("{other:?}"),
+    }
+}

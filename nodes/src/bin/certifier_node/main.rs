@@ -123,9 +123,11 @@ enum Cmd {
         /// term sparsity: they get none, a restriction that shrinks the cliques).
         #[arg(long)]
         no_term_sparsity: bool,
-        /// No concavity cells (module cells, used when every weight is affine and Omega a
-        /// ball or a box): `--margin lambda2` is then the lifted SDP only, and beside a
-        /// grounded margin lambda2_lower_bound comes from interlacing.
+        /// No bound without an SDP: neither the concavity cells (module cells, used when
+        /// every weight is affine and Omega a ball or a box) nor the weights' floors (module
+        /// floors, used where level 0's SDP would need more than 1 GiB). `--margin lambda2`
+        /// is then the lifted SDP only, and beside a grounded margin lambda2_lower_bound
+        /// comes from interlacing.
         #[arg(long)]
         no_cells: bool,
         /// Seconds (from the start of the SDPs) the hierarchy may spend raising the multiplier
