@@ -16,7 +16,7 @@
 #       [--no-respawn] [--max-restarts K] [--restart-window S] [--watchdog S]
 #       [--force] [--hosts] [--impair TEXT]
 #       [--secure [--keystore DIR]] [--record] [--quiet] [--rclpy-agents]
-#       [--rt-priority P [--pin]] [--namespace NS] [--parameter-services]
+#       [--rt-priority P [--pin]] [--namespace NS] [--parameter-services] [--margin]
 #
 #   --isolated   run everything in a network namespace of its own with loopback multicast
 #                (needs root): nothing leaves the machine, parallel runs cannot hear each other.
@@ -45,6 +45,11 @@
 #                /formation: every node gets `--ros-args -r __ns:=NS -r /tf:=tf
 #                -r /tf_static:=tf_static -r /clock:=clock`, so two teams share a domain
 #                without hearing each other (their nodes, topics, frames and clocks apart).
+#   --margin     the robust margin of the current uncertain graph, live: the world publishes
+#                every edge event on /formation/edge_events, the certifier (after a certified
+#                verdict) re-certifies the graph at each one beside the team and publishes
+#                /formation/margin, and writes DIR/margin.csv and DIR/critical_links.csv (the
+#                columns of `world_node simulate --margin`).
 #   --parameter-services  the world and the certifier serve their settings read-only as ROS 2
 #                parameters (`ros2 param list`, `inspect.py params /formation/world`).
 #   --timeout S  wall-clock limit of the whole run (default 3600); then everything is stopped.
@@ -97,7 +102,7 @@ netns_files_rm() { [[ -z "${OUT:-}" ]] || rm -f "$OUT/netns.pid" "$OUT/netns.dom
 SCENARIO="" OUT="" MODE="lockstep" ISOLATED=0 ALLOW=0 BUILD=0 TIMEOUT=3600 CERTIFIER=1 WITHOUT=0
 RESPAWN=1 MAX_RESTARTS=3 RESTART_WINDOW=600 WATCHDOG=5 HOSTS=0 IMPAIR="" SECURE=0 KEYSTORE="" RECORD=0 QUIET=0 RCLPY_AGENTS=0
 RT_PRIORITY="" PIN=0 NAMESPACE=""
-WORLD_EXTRA=() CERTIFIER_EXTRA=()
+WORLD_EXTRA=() CERTIFIER_EXTRA=() MARGIN=0
 source "$ROOT/launch_scripts/hosts.sh"
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -114,6 +119,7 @@ while [[ $# -gt 0 ]]; do
     --rclpy-agents) RCLPY_AGENTS=1; shift ;;
     --rt-priority) [[ $# -ge 2 ]] || die "--rt-priority needs a priority (1-99)"; RT_PRIORITY="$2"; shift 2 ;;
     --pin) PIN=1; shift ;;
+    --margin) MARGIN=1; shift ;;
     --parameter-services) WORLD_EXTRA+=(--parameter-services); CERTIFIER_EXTRA+=(--parameter-services); shift ;;
     --namespace) [[ $# -ge 2 ]] || die "--namespace needs a ROS namespace such as /team2"; NAMESPACE="$2"; shift 2 ;;
     --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; KEYSTORE="$2"; shift 2 ;;
@@ -169,6 +175,8 @@ if [[ -n "$NAMESPACE" ]]; then
   [[ $RCLPY_AGENTS -eq 0 ]] || die "--namespace: not available with --rclpy-agents (rclpy_agent.py uses the /formation topics)"
 fi
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
+# The keystore's permissions do not grant the margin's two topics yet (keystore.sh).
+[[ $MARGIN -eq 0 || $SECURE -eq 0 ]] || die "--margin: not available with --secure yet (the keystore grants no /formation/edge_events or /formation/margin)"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
 [[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
 # The Jazzy wheels' Fast DDS has no DDS Security plugins (README, Security).
@@ -310,6 +318,10 @@ echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs
 if [[ $RECORD -eq 1 ]]; then
   start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap" "${ROS_ARGS[@]}"
   WORLD_EXTRA+=(--record)
+fi
+if [[ $MARGIN -eq 1 ]]; then
+  WORLD_EXTRA+=(--edge-events)
+  CERTIFIER_EXTRA+=(--margin --margin-out "$OUT")
 fi
 if [[ $CERTIFIER -eq 1 ]]; then
   enclave certifier

@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GraphState.msg"
   "msg/RunStatus.msg"
   "msg/RecorderProgress.msg"
+  "msg/RobustMargin.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -168,6 +168,20 @@ impl CurrentGraph {
         }
     }
 
+    /// Marks as certain (weight 1) the edges of `certain` that this graph holds as uncertain:
+    /// an edge of E(t0) that broke and came back between two graphs seen (a follower that
+    /// missed events, or joined late). True when one was.
+    fn make_certain(&mut self, certain: &[(usize, usize)]) -> bool {
+        let mut changed = false;
+        for &(i, j) in certain {
+            if let Some(w @ Weight::Uncertain(_)) = self.edges.get_mut(&key(i, j)) {
+                *w = Weight::Certain;
+                changed = true;
+            }
+        }
+        changed
+    }
+
     /// The event that turns this graph into `edges` (pairs in either order): (added, removed).
     pub fn diff(&self, edges: &[(usize, usize)]) -> (Pairs, Pairs) {
         let new: BTreeSet<(usize, usize)> = edges.iter().map(|&(i, j)| key(i, j)).collect();
@@ -368,6 +382,30 @@ impl MarginMonitor {
             return None;
         }
         Some(self.apply(&added, &removed))
+    }
+
+    /// Moves to the edge set of a graph message, each edge with whether it still carries its
+    /// uncertain weight (`GraphState::edge_uncertain`): the diff as [`Self::follow`], then the
+    /// edges the message says are certain but this graph holds as uncertain become certain
+    /// (an event missed in between; the warm state is dropped then). Following every event in
+    /// order gives exactly the margins of [`Self::apply`] on each event's changes.
+    pub fn follow_flagged(&mut self, edges: &[(usize, usize, bool)]) -> Option<Margin> {
+        let pairs: Pairs = edges.iter().map(|&(i, j, _)| (i, j)).collect();
+        let certain: Pairs = edges
+            .iter()
+            .filter(|e| !e.2)
+            .map(|&(i, j, _)| (i, j))
+            .collect();
+        let (added, removed) = self.graph.diff(&pairs);
+        self.graph.apply(&added, &removed);
+        let missed = self.graph.make_certain(&certain);
+        if missed {
+            self.warm = None;
+        }
+        if added.is_empty() && removed.is_empty() && !missed {
+            return None;
+        }
+        Some(self.certify_current())
     }
 
     /// The margin of `g` by the engine (no warm state is kept for a graph other than the

@@ -2,6 +2,8 @@
 std_msgs/Header header
 # Step index k.
 uint64 step
+# Simulated time t = k dt (exactly the world's, which the header's stamp rounds to ns).
+float64 t
 # Run status, one of the constants below.
 uint8 status
 uint8 STATUS_WAITING_FOR_CERTIFICATE = 0
@@ -17,6 +19,10 @@ uint32 n_agents
 uint32[] edge_i
 uint32[] edge_j
 float64[] edge_weight
+# Whether edge e keeps its uncertain weight G_ij(theta): an edge of E(t0) that has never broken
+# (edge_weight is its value at the realised theta). Every other edge was added after t0 and
+# weighs 1.
+bool[] edge_uncertain
 # Whether the current graph is connected.
 bool connected
 # Smallest inter-agent distance at step k.

@@ -121,6 +121,8 @@ pub mod topic_names {
     pub const GRAPH: &str = "graph";
     pub const STATUS: &str = "status";
     pub const MARKERS: &str = "markers";
+    pub const EDGE_EVENTS: &str = "edge_events";
+    pub const MARGIN: &str = "margin";
     /// Under `/` (the ROS convention).
     pub const CLOCK: &str = "clock";
     /// Under [`RECORDER_NAMESPACE`].
@@ -150,7 +152,8 @@ pub mod msg {
 }
 
 pub use msg::{
-    AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
+    AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RobustMargin,
+    RunStatus,
 };
 
 /// `builtin_interfaces/msg/*`: `Duration` generated, `Time` by hand.
@@ -291,7 +294,7 @@ mod tests {
     #[test]
     fn generated_types_match_the_msg_files() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
-        let cases: [(&str, &[(&str, &str)]); 7] = [
+        let cases: [(&str, &[(&str, &str)]); 8] = [
             ("AgentState", <AgentState as RosMessage>::FIELDS),
             ("ControlInput", <ControlInput as RosMessage>::FIELDS),
             ("NeighborSet", <NeighborSet as RosMessage>::FIELDS),
@@ -299,6 +302,7 @@ mod tests {
             ("GraphState", <GraphState as RosMessage>::FIELDS),
             ("RunStatus", <RunStatus as RosMessage>::FIELDS),
             ("RecorderProgress", <RecorderProgress as RosMessage>::FIELDS),
+            ("RobustMargin", <RobustMargin as RosMessage>::FIELDS),
         ];
         for (name, fields) in cases {
             let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();

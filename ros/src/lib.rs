@@ -107,6 +107,19 @@ pub mod qos {
     pub fn state() -> QosProfile {
         latched(1)
     }
+
+    /// How many edge events `/formation/edge_events` keeps for a reader that falls behind
+    /// (or joins late): Example 3 has a few hundred in a whole run.
+    pub const EDGE_EVENT_DEPTH: usize = 256;
+
+    /// `/formation/edge_events`: a stream, not a state (every event matters to the margin
+    /// monitor): reliable, transient-local, keep-last [`EDGE_EVENT_DEPTH`], and a full send
+    /// window fails at once (a slow monitor never holds the world back).
+    pub fn edge_events() -> QosProfile {
+        markers().history(History::KeepLast {
+            depth: EDGE_EVENT_DEPTH,
+        })
+    }
 }
 
 /// Sets `ROS_DISTRO=jazzy` when it is unset (ros2-client warns otherwise).
@@ -596,7 +609,8 @@ pub mod topics {
     use formation_msgs::topic_names as names;
     use formation_msgs::visualization_msgs::MarkerArray;
     use formation_msgs::{
-        AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress, RunStatus,
+        AgentState, Certificate, ControlInput, GraphState, NeighborSet, RecorderProgress,
+        RobustMargin, RunStatus,
     };
     use formation_record::OfferedQos;
     use ros2_client::qos::{Durability, History, Reliability};
@@ -707,6 +721,19 @@ pub mod topics {
     /// `/formation/graph`, published by the world: edges and run metrics, for tools.
     pub fn graph() -> Topic<GraphState> {
         Topic::new(NAMESPACE, names::GRAPH, qos::state())
+    }
+
+    /// `/formation/edge_events`, published by the world (`world_node run --edge-events`) at
+    /// its first step and after every step that changed E(t): the graph with each edge's
+    /// `edge_uncertain`, what the certifier's margin monitor follows.
+    pub fn edge_events() -> Topic<GraphState> {
+        Topic::new(NAMESPACE, names::EDGE_EVENTS, qos::edge_events())
+    }
+
+    /// `/formation/margin`, published by the certifier (`certifier_node run --margin`): the
+    /// certified robust margin of the current uncertain graph, latched.
+    pub fn margin() -> Topic<RobustMargin> {
+        Topic::new(NAMESPACE, names::MARGIN, qos::state())
     }
 
     /// `/formation/status`, published by the world when the run status changes: what agents

@@ -16,6 +16,7 @@ mod frozen_agent_past_the_timeout;
 mod impaired_links;
 mod late_joiners_get_certificate;
 mod lost_agent_is_named;
+mod margin;
 mod markers;
 mod pingpong;
 mod printed_example2_is_refused;

@@ -44,18 +44,44 @@ pub struct MarginSeries {
 impl MarginSeries {
     /// The series of a run of `s`, its first row the margin of G(t0, theta).
     pub fn start(s: &Scenario, world: &World) -> Self {
+        Self::start_at(s, world.time(), world.step_index())
+    }
+
+    /// [`Self::start`] at time `t` and step `step` (the certifier node's monitor, which
+    /// has no world: G(t0, theta) at t0).
+    pub fn start_at(s: &Scenario, t: f64, step: u64) -> Self {
         let mut monitor = MarginMonitor::new(s, MarginOptions::default());
         let margin = monitor.certify_current();
         let critical = critical_links(&monitor, &margin, CRITICAL_TOP);
         MarginSeries {
             monitor,
             rows: vec![MarginRow {
-                t: world.time(),
-                step: world.step_index(),
+                t,
+                step,
                 margin,
                 critical,
             }],
         }
+    }
+
+    /// Follows one `/formation/edge_events` graph at (t, step): its edges (0-based pairs)
+    /// with `edge_uncertain` ([`MarginMonitor::follow_flagged`]); the new row when E(t)
+    /// changed. Following every event gives the rows [`Self::observe`] gives in process.
+    pub fn follow(
+        &mut self,
+        t: f64,
+        step: u64,
+        edges: &[(usize, usize, bool)],
+    ) -> Option<&MarginRow> {
+        let margin = self.monitor.follow_flagged(edges)?;
+        let critical = critical_links(&self.monitor, &margin, CRITICAL_TOP);
+        self.rows.push(MarginRow {
+            t,
+            step,
+            margin,
+            critical,
+        });
+        self.rows.last()
     }
 
     /// Certifies the graph after a step's edge changes (nothing when there were none).

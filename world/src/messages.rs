@@ -78,6 +78,7 @@ pub fn graph_state(
     let mut g = GraphState {
         header: header(world.time()),
         step: world.step_index(),
+        t: world.time(),
         status,
         reason: reason.to_string(),
         n_agents: world.n_agents() as u32,
@@ -90,6 +91,7 @@ pub fn graph_state(
         g.edge_i.push((i + 1) as u32);
         g.edge_j.push((j + 1) as u32);
         g.edge_weight.push(w);
+        g.edge_uncertain.push(world.is_uncertain(i, j));
     }
     let n = world.n_agents();
     for i in 0..n {

@@ -37,7 +37,7 @@ use crate::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands}
 use crate::metrics::RunMetrics;
 use crate::progress::{plain_line, LINE_SECONDS};
 use crate::realtime::{brake, overdue, Lateness, Pace};
-use crate::sim::{advance, summarize, Recorder, StepError, Summary, OBJECTIVE_TOLERANCE};
+use crate::sim::{advance_observed, summarize, Recorder, StepError, Summary, OBJECTIVE_TOLERANCE};
 use crate::{messages, RunSettings, World};
 
 /// The run's flags, as the world's logic needs them (`world_node run --help`).
@@ -60,6 +60,9 @@ pub struct Config {
     /// Agents within this distance are in a neighbour set's prefetch list.
     pub prefetch_radius: f64,
     pub graph_every: u64,
+    /// Publish the graph on `/formation/edge_events` at the first step and after every
+    /// step that changed E(t) (the certifier's margin monitor follows it).
+    pub edge_events: bool,
     pub clock_every: u64,
     /// 0: no markers.
     pub markers_every: u64,
@@ -125,6 +128,9 @@ pub enum Action {
         status: Option<RunStatus>,
         graph: GraphState,
     },
+    /// `/formation/edge_events` (`Config::edge_events`): E(t) changed in the step before,
+    /// or the incarnation starts.
+    PublishEdgeEvent(GraphState),
     /// Relay the accepted certificate (latched); a failure ends the run when `required`,
     /// else it is a warning.
     RelayCertificate {
@@ -454,6 +460,7 @@ impl WorldNode {
         let resumed = self.limits.incarnation > 0;
         self.publish_step(out);
         self.publish_markers_if_due(out);
+        self.publish_edge_event(out);
         if resumed {
             self.publish_graph(GraphState::STATUS_RUNNING, "", out);
             return self.begin_run(now, out);
@@ -865,12 +872,28 @@ impl WorldNode {
         let (k, t) = (self.world.step_index(), self.world.time());
         self.set_beat(|b| b.step = k);
         let (world, recorder) = (&mut self.world, &mut self.recorder);
-        advance(world, &self.inputs, recorder, &mut self.metrics).map_err(|e| match e {
-            StepError::NonFinite { agent } => Stop::NonFinite(format!(
-                "agent {agent} {sender} a non-finite input at step {k} (t = {t})"
-            )),
-            StepError::Output(e) => Stop::Output(e.to_string()),
-        })
+        let changes = advance_observed(world, &self.inputs, recorder, &mut self.metrics).map_err(
+            |e| match e {
+                StepError::NonFinite { agent } => Stop::NonFinite(format!(
+                    "agent {agent} {sender} a non-finite input at step {k} (t = {t})"
+                )),
+                StepError::Output(e) => Stop::Output(e.to_string()),
+            },
+        )?;
+        if !changes.is_empty() {
+            self.publish_edge_event(out);
+        }
+        Ok(())
+    }
+
+    /// The current graph on `/formation/edge_events`, when asked for.
+    fn publish_edge_event(&self, out: &mut Vec<Action>) {
+        if self.config.edge_events {
+            let formation = &self.scenario.formation_edges;
+            let status = GraphState::STATUS_RUNNING;
+            let g = messages::graph_state(&self.world, status, "", formation);
+            out.push(Action::PublishEdgeEvent(g));
+        }
     }
 
     /// The last row: the final state and the input it would get next (as simulate).

@@ -1,6 +1,8 @@
 //! The simulated world: every agent's state, the switching edge set and the realised link
 //! weights. It integrates (1) and applies the hysteresis of Fig. 2 after each step.
 
+use std::collections::BTreeSet;
+
 use formation_agent::{control_input, ControllerParams, Neighbor, OwnState};
 use formation_core::Scenario;
 
@@ -33,6 +35,11 @@ pub struct WorldSnapshot {
     pub velocities: Vec<f64>,
     /// (i, j, G_ij) with i < j, 0-based.
     pub edges: Vec<(usize, usize, f64)>,
+    /// The edges of E(t0) that have never broken, (i, j) with i < j, sorted: the ones whose
+    /// weight is still G_ij(theta) (absent in a checkpoint of an older version: then every
+    /// current edge of E(t0) counts, as the world weighs them the same at that theta).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<Vec<(usize, usize)>>,
 }
 
 /// State of all agents plus the graph, agent-major flat storage (agent i at i*n..(i+1)*n).
@@ -50,6 +57,9 @@ pub struct World {
     /// E^f as (i, j) with i < j, sorted.
     formation_edges: Vec<(usize, usize)>,
     edges: EdgeSet,
+    /// The edges of E(t0) that have never broken (i < j): they keep G_ij(theta); every other
+    /// edge weighs 1 ([`crate::edges`]).
+    uncertain: BTreeSet<(usize, usize)>,
     params: ControllerParams,
     /// The pairs closer than r_s now, (i, j, |x_ij|) with i < j, in no particular order:
     /// the candidates of the hysteresis and of the minimum distance.
@@ -88,6 +98,11 @@ impl World {
             formation,
             formation_edges,
             edges: EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &s.weights_at(theta)),
+            uncertain: s
+                .edges
+                .iter()
+                .map(|e| (e.i.min(e.j), e.i.max(e.j)))
+                .collect(),
             params: ControllerParams::from_scenario(s),
             near: Vec::new(),
             near_search: NearPairs::default(),
@@ -109,6 +124,7 @@ impl World {
             positions: self.positions.clone(),
             velocities: self.velocities.clone(),
             edges: self.edges.edges().collect(),
+            uncertain: Some(self.uncertain.iter().copied().collect()),
         }
     }
 
@@ -144,6 +160,10 @@ impl World {
         world.positions.clone_from(&snap.positions);
         world.velocities.clone_from(&snap.velocities);
         world.edges = EdgeSet::new(n, s.radii.r_s, s.radii.epsilon, &snap.edges);
+        match &snap.uncertain {
+            Some(pairs) => world.uncertain = pairs.iter().copied().collect(),
+            None => world.uncertain.retain(|&(i, j)| world.edges.contains(i, j)),
+        }
         world.find_near_pairs();
         Ok(world)
     }
@@ -262,11 +282,21 @@ impl World {
         self.step_index += 1;
         self.find_near_pairs();
         let (positions, dim) = (&self.positions, self.dim);
-        self.edges.update_near(&self.near, |i, j| {
+        let changes = self.edges.update_near(&self.near, |i, j| {
             grid::distance(
                 &positions[i * dim..(i + 1) * dim],
                 &positions[j * dim..(j + 1) * dim],
             )
-        })
+        });
+        for e in &changes.removed {
+            self.uncertain.remove(e);
+        }
+        changes
+    }
+
+    /// Whether edge (i, j) (either order) is an edge of E(t0) that has never broken: its
+    /// weight is G_ij(theta), uncertain; any other edge weighs 1.
+    pub fn is_uncertain(&self, i: usize, j: usize) -> bool {
+        self.uncertain.contains(&(i.min(j), i.max(j)))
     }
 }

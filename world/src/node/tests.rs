@@ -31,6 +31,7 @@ fn config(mode: Mode) -> Config {
         brake_time: 0.1,
         prefetch_radius: 3.0,
         graph_every: 10,
+        edge_events: false,
         clock_every: 10,
         markers_every: 0,
         checkpoint_every: 0,
@@ -792,4 +793,69 @@ fn realtime_does_not_catch_up_after_a_stall() {
     let rt = f.record.realtime.expect("realtime record");
     assert_eq!(rt["stalls"], 1);
     assert_eq!(rt["late_steps"], 1);
+}
+
+/// `--edge-events`: the graph is published on `/formation/edge_events` at the first step and
+/// after exactly the steps whose edge set changed (simulate's rows of `edges.csv`, from its
+/// own `advance_observed`), and each edge says whether it still carries G_ij(theta): the
+/// initial edges that never broke do, edges added later do not.
+#[test]
+fn edge_events_follow_every_change_of_the_edge_set() {
+    const STEPS: u64 = 300;
+    let mut h = Harness::new(
+        STEPS,
+        Config {
+            edge_events: true,
+            ..config(Mode::Lockstep)
+        },
+    );
+    h.start_certified();
+    h.answer_to_the_end();
+    let events: Vec<&GraphState> = h
+        .actions
+        .iter()
+        .filter_map(|a| match a {
+            Action::PublishEdgeEvent(g) => Some(g),
+            _ => None,
+        })
+        .collect();
+    let s = h.scenario.clone();
+    let mut world = World::new(&s, &s.theta);
+    let (mut changed, mut uncertain) = (Vec::new(), std::collections::BTreeSet::new());
+    uncertain.extend(s.edges.iter().map(|e| (e.i.min(e.j), e.i.max(e.j))));
+    let mut inputs = vec![0.0; s.n_agents() * s.dimension];
+    let mut last = None;
+    for _ in 0..STEPS {
+        world.all_inputs(&mut inputs);
+        let c = world.step(&inputs);
+        c.removed.iter().for_each(|e| {
+            uncertain.remove(e);
+        });
+        if !c.is_empty() {
+            changed.push(world.step_index());
+            last = Some(uncertain.clone());
+        }
+    }
+    assert!(
+        changed.len() >= 3,
+        "Example 2 changes its edges by step 300"
+    );
+    let steps: Vec<u64> = events.iter().map(|g| g.step).collect();
+    assert_eq!(steps[0], 0, "the first step's graph");
+    assert_eq!(
+        &steps[1..],
+        &changed[..],
+        "one event per changed step, in order"
+    );
+    let g = events.last().unwrap();
+    assert_eq!(g.edge_uncertain.len(), g.edge_i.len());
+    let flagged: std::collections::BTreeSet<(usize, usize)> = (0..g.edge_i.len())
+        .filter(|&e| g.edge_uncertain[e])
+        .map(|e| (g.edge_i[e] as usize - 1, g.edge_j[e] as usize - 1))
+        .collect();
+    assert_eq!(Some(flagged), last);
+    assert!(
+        g.edge_uncertain.contains(&false),
+        "edges added after t0 weigh 1"
+    );
 }

@@ -15,6 +15,7 @@ use formation_core::exit::Process;
 use formation_core::Scenario;
 use formation_world::progress::{ProgressMode, Stages};
 
+mod margin;
 mod run;
 
 #[derive(Parser)]

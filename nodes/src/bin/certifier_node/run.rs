@@ -18,11 +18,15 @@ use formation_core::heartbeat::Pulse;
 use formation_core::{Exit, Scenario};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::std_msgs::Header;
-use formation_msgs::{Certificate, RunStatus};
+use formation_msgs::RobustMargin;
+use formation_msgs::{Certificate, GraphState, RunStatus};
 use formation_ros::cli;
 use formation_ros::security::Security;
 use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
+use formation_world::margin::MarginRow;
 use tokio::sync::mpsc;
+
+use crate::margin::{self, Followed, Follower};
 
 /// `certifier_node run` flags.
 #[derive(clap::Args, Debug)]
@@ -50,11 +54,27 @@ pub struct RunArgs {
     /// a thread the solver cannot block): the supervisor's watchdog.
     #[arg(long)]
     heartbeat: Option<PathBuf>,
+    /// After a certified verdict, follow E(t) on /formation/edge_events (world_node run
+    /// --edge-events) and publish the certified robust margin of the current uncertain graph
+    /// on /formation/margin (latched) at t0 and after every edge event, on a thread beside
+    /// the node (module margin).
+    #[arg(long)]
+    margin: bool,
+    /// With --margin: write margin.csv and critical_links.csv into this folder (rewritten
+    /// after every event; the columns of `world_node simulate --margin`).
+    #[arg(long, requires = "margin")]
+    margin_out: Option<PathBuf>,
 }
 
 enum Event {
     Status(RunStatus),
     Signal(Exit),
+    /// A graph of /formation/edge_events (--margin).
+    Edges(GraphState),
+    /// The world's step of a /formation/graph sample (--margin: the margins' lag).
+    WorldStep(u64),
+    /// --margin: the world's last graph is followed (the series is complete).
+    MarginComplete,
 }
 
 fn nan(v: Option<f64>) -> f64 {
@@ -104,6 +124,10 @@ pub fn to_message(r: &CertificateReport, scenario_digest: &str) -> Certificate {
 /// After leaving, how long the certifier stays for readers of its certificate still matched.
 const LINGER: Duration = Duration::from_secs(2);
 
+/// `--margin`: after the world's final status, how long the certifier waits for the world's
+/// last edge event and for the margins of the events before it.
+const MARGIN_DRAIN: Duration = Duration::from_secs(30);
+
 /// Entry point of `certifier_node run`.
 pub fn main(args: RunArgs) -> ExitCode {
     ros::init_node_process();
@@ -151,7 +175,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
             return Exit::Failure;
         }
     };
-    let status_task = ros::forward(status, tx.clone(), Event::Status);
+    let mut tasks = vec![ros::forward(status, tx.clone(), Event::Status)];
     {
         let tx = tx.clone();
         tokio::task::spawn_local(async move {
@@ -166,6 +190,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     let started = Instant::now();
     // The SDP is CPU-bound: off the event loop, so signals are still handled.
     let digest = scenario.digest.clone();
+    let scenario_for_margin = scenario.clone();
     let solve = tokio::task::spawn_blocking(move || {
         certify_observed(&scenario, &CertifyOptions::default(), &|stage| {
             tracing::info!("certifier: {stage}")
@@ -232,18 +257,74 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     );
     let mut code = report.exit();
     let mut run_finished = false;
+    let mut follower = None;
+    if args.margin && report.certified {
+        match follow_margin(&mut node, &tx, &args, &scenario_for_margin) {
+            Ok((f, publisher, more)) => {
+                tasks.extend(more);
+                follower = Some((f, publisher));
+            }
+            Err(e) => {
+                tracing::error!("certifier: --margin: {e}");
+                return Exit::Failure;
+            }
+        }
+    }
+    let mut latest_step = 0u64;
+    // --margin: the final status came (the run is over) and whether the series is complete.
+    let (mut run_over, mut margin_complete): (Option<tokio::time::Instant>, bool) = (None, false);
     let deadline = args
         .exit_after
         .map(|t| tokio::time::Instant::now() + Duration::from_secs_f64(t));
     loop {
+        let until = match (deadline, run_over) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
         let next = async {
-            match deadline {
+            match until {
                 Some(d) => tokio::time::timeout_at(d, rx.recv()).await.ok(),
                 None => Some(rx.recv().await),
             }
         };
+        let next = async {
+            match follower.as_mut() {
+                Some((f, publisher)) => tokio::select! {
+                    ev = next => ev,
+                    Some(followed) = f.out.recv() => match followed {
+                        Followed::Row(row) => {
+                            publish_margin(publisher, &row, latest_step).await;
+                            Some(Some(Event::WorldStep(latest_step)))
+                        }
+                        Followed::Final => Some(Some(Event::MarginComplete)),
+                    },
+                },
+                None => next.await,
+            }
+        };
         match next.await {
-            None => break, // --exit-after
+            Some(Some(Event::MarginComplete)) => {
+                margin_complete = true;
+                if run_over.is_some() {
+                    break;
+                }
+            }
+            Some(Some(Event::Edges(g))) => {
+                latest_step = latest_step.max(g.step);
+                if let Some((f, _)) = &follower {
+                    f.push(g);
+                }
+            }
+            Some(Some(Event::WorldStep(k))) => latest_step = latest_step.max(k),
+            None => {
+                if run_over.is_some() && !margin_complete {
+                    tracing::warn!(
+                        "certifier: the world's last edge event did not come within {} s: margin.csv may miss the last events",
+                        MARGIN_DRAIN.as_secs()
+                    );
+                }
+                break; // --exit-after, or the margin's drain
+            }
             Some(None) => break,
             Some(Some(Event::Signal(c))) => {
                 code = c;
@@ -264,7 +345,11 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
                     // Agents that ran steps had the certificate; after a refusal or an
                     // abort at step 0 some may still wait for it to learn why.
                     run_finished = g.status == RunStatus::STATUS_FINISHED;
-                    break;
+                    if follower.is_none() || margin_complete {
+                        break;
+                    }
+                    // The margin follows the world's last graph before leaving.
+                    run_over = Some(tokio::time::Instant::now() + MARGIN_DRAIN);
                 }
             }
         }
@@ -280,8 +365,63 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
         })
         .await;
     }
-    ros::stop_tasks([status_task]).await;
+    ros::stop_tasks(tasks).await;
+    drop(follower);
     drop(publisher);
     node.shutdown().await;
     code
+}
+
+/// The margin's endpoints and thread (`--margin`): /formation/edge_events and
+/// /formation/graph forwarded as events, /formation/margin's publisher.
+#[allow(clippy::type_complexity)]
+fn follow_margin(
+    node: &mut RosNode,
+    tx: &mpsc::UnboundedSender<Event>,
+    args: &RunArgs,
+    scenario: &Scenario,
+) -> Result<
+    (
+        Follower,
+        ros2_client::Publisher<RobustMargin>,
+        Vec<tokio::task::JoinHandle<()>>,
+    ),
+    ros::RosError,
+> {
+    let publisher = node.publisher(&topics::margin())?;
+    let events = node.subscription(&topics::edge_events())?;
+    let graph = node.subscription(&topics::graph())?;
+    let tasks = vec![
+        ros::forward(events, tx.clone(), Event::Edges),
+        ros::forward(graph, tx.clone(), |g: GraphState| Event::WorldStep(g.step)),
+    ];
+    tracing::info!(
+        "certifier: following {} for the robust margin on {}",
+        topics::edge_events(),
+        topics::margin()
+    );
+    let follower = Follower::start(scenario.clone(), args.margin_out.clone());
+    Ok((follower, publisher, tasks))
+}
+
+/// One margin on /formation/margin; a failure is a warning (the run goes on without it).
+async fn publish_margin(
+    publisher: &ros2_client::Publisher<RobustMargin>,
+    row: &MarginRow,
+    latest: u64,
+) {
+    let msg = margin::to_message(row, latest);
+    tracing::info!(
+        "certifier: robust margin at step {}: lower {} upper {} ({}, {} edges, {:.4} s, lag {} steps)",
+        msg.step,
+        msg.lower,
+        msg.upper,
+        msg.method,
+        msg.edges,
+        msg.compute_seconds,
+        msg.lag_steps
+    );
+    if let Err(e) = ros::publish(publisher, msg).await {
+        tracing::warn!("certifier: margin of step {} not published: {e}", row.step);
+    }
 }

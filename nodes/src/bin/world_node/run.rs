@@ -121,6 +121,11 @@ pub struct RunArgs {
     /// Publish /formation/graph every K steps.
     #[arg(long, default_value_t = 10)]
     graph_every: u64,
+    /// Publish the graph on /formation/edge_events at the first step and after every step
+    /// that changed E(t), with each edge's `edge_uncertain` (what `certifier_node run
+    /// --margin` follows; launch.sh --margin).
+    #[arg(long)]
+    edge_events: bool,
     /// Publish /clock every K steps (for ROS tools: no node of the system reads it; 10 gives
     /// 10 Hz of sim time at dt = 0.01).
     #[arg(long, default_value_t = 10)]
@@ -252,7 +257,7 @@ async fn run(
         scenario.n_agents(),
         &security,
         record,
-        args.parameter_services,
+        (args.parameter_services, args.edge_events),
     ) {
         Ok(io) => io,
         Err(e) => {
@@ -307,6 +312,7 @@ fn node_config(args: &RunArgs, scenario: &Scenario, record: bool) -> Config {
         brake_time: args.brake_time,
         prefetch_radius: scenario.radii.r_s + margin,
         graph_every: args.graph_every,
+        edge_events: args.edge_events,
         clock_every: args.clock_every,
         markers_every: args.markers_every,
         checkpoint_every: args.checkpoint_every,
@@ -377,6 +383,10 @@ impl Shell<'_> {
                 } => self.io.publish_step(sets, states, clock).await,
                 Action::PublishGraph { status, graph } => {
                     self.io.publish_graph(status, graph).await
+                }
+                Action::PublishEdgeEvent(graph) => {
+                    self.io.publish_edge_event(graph).await;
+                    Ok(())
                 }
                 Action::RelayCertificate {
                     certificate,
@@ -497,6 +507,8 @@ impl Shell<'_> {
             tracing::error!("world_run.json not written: {e}");
             code = Exit::Failure;
         }
+        // The margin monitor's end of the series, before the status that ends the run.
+        self.io.publish_edge_event(graph.clone()).await;
         if let Err(e) = self.io.publish_graph(status, graph).await {
             tracing::warn!("final graph status not published: {e}");
         }

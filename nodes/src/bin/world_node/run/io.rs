@@ -30,6 +30,8 @@ pub(super) struct Io {
     states: Vec<Publisher<AgentState>>,
     neighbors: Vec<Publisher<NeighborSet>>,
     graph: Publisher<GraphState>,
+    /// `/formation/edge_events` (`--edge-events`).
+    edge_events: Option<Publisher<GraphState>>,
     /// The certificate the world accepted, republished (latched): a process that starts or
     /// restarts after the certifier left still gets it.
     pub(super) certificate: Publisher<Certificate>,
@@ -47,7 +49,7 @@ impl Io {
         n: usize,
         security: &Security,
         record: bool,
-        parameter_services: bool,
+        (parameter_services, edge_events): (bool, bool),
     ) -> Result<Io, ros::RosError> {
         let mut ros = RosNode::start_secured(NAMESPACE, "world", security)?;
         if parameter_services {
@@ -72,6 +74,10 @@ impl Io {
             }));
         }
         let graph = ros.publisher(&topics::graph())?;
+        let edge_events = match edge_events {
+            true => Some(ros.publisher(&topics::edge_events())?),
+            false => None,
+        };
         let certificate = ros.publisher(&topics::certificate())?;
         let status = ros.publisher(&topics::run_status())?;
         let clock = ros.publisher(&topics::clock())?;
@@ -87,6 +93,7 @@ impl Io {
             states,
             neighbors,
             graph,
+            edge_events,
             certificate,
             status,
             clock,
@@ -141,6 +148,17 @@ impl Io {
         ros::publish(&self.graph, graph).await
     }
 
+    /// `/formation/edge_events`: a full send window loses the event (a warning), never
+    /// holds the world back (the margin monitor beside the team must not slow it).
+    pub(super) async fn publish_edge_event(&self, graph: GraphState) {
+        if let Some(p) = &self.edge_events {
+            let step = graph.step;
+            if let Err(e) = p.async_publish(graph).await {
+                tracing::warn!("world: edge event of step {step} not published: {e:?}");
+            }
+        }
+    }
+
     /// After the final status: lingers for the agents ([`FINAL_STATUS_LINGER`]), stops the
     /// forwarding tasks, drops the endpoints, then the node.
     pub(super) async fn shutdown(mut self) {
@@ -151,6 +169,7 @@ impl Io {
             states,
             neighbors,
             graph,
+            edge_events,
             certificate,
             status,
             clock,
@@ -160,7 +179,7 @@ impl Io {
             ..
         } = self;
         // The endpoints go before the node (a `..` field would only go at the end of scope).
-        drop((states, neighbors, graph, certificate));
+        drop((states, neighbors, graph, edge_events, certificate));
         drop((status, clock, markers, tf, tf_static));
         ros.shutdown().await;
     }
