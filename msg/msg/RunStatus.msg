@@ -17,3 +17,6 @@ string reason
 # The certificate's verdict once the world has one (certified, refuted, inconclusive; empty
 # before): a process that ends on REFUSED exits with its code (4 refuted, 6 inconclusive).
 string verdict
+# True once a robust margin on /formation/margin was not proven positive (launch.sh --margin):
+# the theory's assumptions failed somewhere (an uncertified start, a graph that broke apart).
+bool margin_not_positive

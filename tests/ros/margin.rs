@@ -58,3 +58,74 @@ fn lockstep_margin_series_equals_simulate() {
     assert!(!log.contains("did not come"), "{log}");
     assert!(!log.contains("not proven positive"), "{log}");
 }
+
+/// The printed Example 2 (refuted: lambda_2 <= 0 somewhere in Omega) run anyway with
+/// `--allow-uncertified --margin`: the certifier follows the run after its refutation and its
+/// series equals `simulate --margin`'s (negative until edges are added). The world reads the
+/// margins as they come, beside the run (it never waits for them): each negative one it read
+/// is a warning in its log, and its summary's `robust_margin_*` fields come from them. The horizon (3,000 steps, about 3 s) leaves the certifier time for many
+/// margins (about 0.1 s each) before the world's end.
+#[test]
+fn an_uncertified_run_has_its_margins_flagged_by_the_world() {
+    const T: &str = "30";
+    let out = out_dir("margin_uncertified");
+    let l = launch(
+        "scenarios/example2_printed.toml",
+        &out,
+        &["--margin", "--allow-uncertified", "--t-final", T],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    let sim = out_dir("margin_uncertified_simulate");
+    let reference = simulate(
+        "scenarios/example2_printed.toml",
+        &sim,
+        &["--t-final", T, "--margin"],
+    );
+    assert_eq!(reference["robust_margin_not_positive"], true);
+    let rows = std::fs::read_to_string(out.join("margin.csv")).expect("margin.csv");
+    let theirs = std::fs::read_to_string(sim.join("margin.csv")).expect("simulate's");
+    assert_eq!(without_compute_time(&rows), without_compute_time(&theirs));
+    // The rows the world warned about, by step, and their bounds.
+    let lower_at: std::collections::BTreeMap<u64, f64> = rows
+        .lines()
+        .skip(1)
+        .map(|r| {
+            let f: Vec<&str> = r.split(',').collect();
+            (f[1].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect();
+    // Negative until edges are added (the margin turns positive about 1 s in).
+    assert!(lower_at[&0] < 0.0, "{rows}");
+    let world = l.log("world");
+    let warned: Vec<(u64, f64)> = world
+        .lines()
+        .filter_map(|line| {
+            let rest = line.split("of the graph of step ").nth(1)?;
+            let step: u64 = rest.split(' ').next()?.parse().ok()?;
+            Some((
+                step,
+                *lower_at
+                    .get(&step)
+                    .expect("a warning for a row of margin.csv"),
+            ))
+        })
+        .collect();
+    assert!(warned.iter().all(|w| w.1 <= 0.0), "{warned:?}");
+    assert_eq!(
+        warned.first().map(|w| w.0),
+        Some(0),
+        "the first margin:\n{world}"
+    );
+    let summary = l.json("summary.json");
+    assert_eq!(summary["robust_margin_not_positive"], true, "{summary}");
+    // G(t0, theta)'s is the run's smallest margin, and the world read it.
+    let min = lower_at.values().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(min, lower_at[&0]);
+    assert_eq!(
+        summary["robust_margin_min"].as_f64(),
+        Some(min),
+        "{summary}"
+    );
+    assert_eq!(reference["robust_margin_min"].as_f64(), Some(min));
+}

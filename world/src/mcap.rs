@@ -119,7 +119,7 @@ impl McapLog {
         self.write(self.markers, &markers(world, &self.scene, first), t)?;
         let g = messages::graph_state(world, status, reason, &self.formation);
         if self.last_status != Some(status) {
-            self.write(self.status, &messages::run_status(&g, ""), t)?;
+            self.write(self.status, &messages::run_status(&g, "", false), t)?;
             self.last_status = Some(status);
         }
         self.write(self.graph, &g, t)

@@ -115,13 +115,14 @@ pub fn graph_state(
 }
 
 /// `/formation/status` with the graph message's step and status.
-pub fn run_status(g: &GraphState, verdict: &str) -> RunStatus {
+pub fn run_status(g: &GraphState, verdict: &str, margin_not_positive: bool) -> RunStatus {
     RunStatus {
         header: g.header.clone(),
         step: g.step,
         status: g.status,
         reason: g.reason.clone(),
         verdict: verdict.to_string(),
+        margin_not_positive,
     }
 }
 

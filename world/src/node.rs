@@ -29,7 +29,9 @@ use formation_agent::Mode;
 use formation_core::heartbeat::{Heartbeat, Stalled};
 use formation_core::{Exit, Scenario, Verdict};
 use formation_msgs::rosgraph_msgs::Clock;
-use formation_msgs::{AgentState, Certificate, ControlInput, GraphState, NeighborSet, RunStatus};
+use formation_msgs::{
+    AgentState, Certificate, ControlInput, GraphState, NeighborSet, RobustMargin, RunStatus,
+};
 use formation_record::Progress;
 
 use crate::checkpoint::{Checkpoint, CHECKPOINT_VERSION};
@@ -102,6 +104,8 @@ pub enum Event {
     Performed,
     /// A publication failed, or the network side is gone: the run ends, lost.
     Lost(String),
+    /// A robust margin of `/formation/margin` (the certifier's `--margin`).
+    Margin(RobustMargin),
     /// The checkpoint of the last [`Action::WriteCheckpoint`] could not be written.
     CheckpointNotWritten,
 }
@@ -253,6 +257,10 @@ pub struct WorldNode {
     /// The certificate's verdict once it arrived (RunStatus.verdict).
     verdict: String,
     last_status: Option<u8>,
+    /// The robust margins read on `/formation/margin` (`--edge-events`): the smallest
+    /// certified bound and its time, whether one was not proven positive, and whether the
+    /// status published says so.
+    margins: MarginWatch,
     /// The steps of the latest graph and status published, and the recorder's progress.
     graph_published: Option<u64>,
     status_published: Option<u64>,
@@ -353,6 +361,7 @@ impl WorldNode {
             relay,
             verdict: String::new(),
             last_status: None,
+            margins: MarginWatch::default(),
             graph_published: None,
             status_published: None,
             recorded: Progress::default(),
@@ -440,6 +449,10 @@ impl WorldNode {
                 _ => Ok(()),
             },
             Event::Command(i, m) => self.on_command(now, i, m, out),
+            Event::Margin(m) => {
+                self.on_margin(&m, out);
+                Ok(())
+            }
         }
     }
 
@@ -886,6 +899,25 @@ impl WorldNode {
         Ok(())
     }
 
+    /// A margin of `/formation/margin`: kept for the summary; one not proven positive is a
+    /// warning, and the first one flags the status (republished at once).
+    fn on_margin(&mut self, m: &RobustMargin, out: &mut Vec<Action>) {
+        if !self.margins.observe(m) {
+            return;
+        }
+        out.push(Action::Log(
+            Level::Warn,
+            format!(
+                "world: the robust margin of the graph of step {} (t = {}) is not proven positive (lower bound {}, {}): the theory's assumptions failed",
+                m.step, m.t, m.lower, m.method
+            ),
+        ));
+        if !self.margins.flagged {
+            let status = self.last_status.unwrap_or(GraphState::STATUS_RUNNING);
+            self.publish_graph(status, "", out);
+        }
+    }
+
     /// The current graph on `/formation/edge_events`, when asked for.
     fn publish_edge_event(&self, out: &mut Vec<Action>) {
         if self.config.edge_events {
@@ -1004,8 +1036,10 @@ impl WorldNode {
         let formation = &self.scenario.formation_edges;
         let g = messages::graph_state(&self.world, status, reason, formation);
         let mut run_status = None;
-        if self.last_status != Some(status) {
-            run_status = Some(messages::run_status(&g, &self.verdict));
+        let alarm = self.margins.not_positive;
+        if self.last_status != Some(status) || self.margins.flagged != alarm {
+            run_status = Some(messages::run_status(&g, &self.verdict, alarm));
+            self.margins.flagged = alarm;
             self.last_status = Some(status);
             self.status_published = Some(g.step);
         }
@@ -1054,6 +1088,9 @@ impl WorldNode {
         let mut summary = summarize(s, &self.settings, w, &self.metrics, stop, elapsed);
         summary.rejected_commands = self.rejections.by_agent();
         summary.braked_steps = self.realtime_log.braked_steps();
+        if self.config.edge_events {
+            self.margins.fill(&mut summary);
+        }
         // A completed run whose safety objectives failed has an exit status of its own.
         let code = match (code, summary.violation()) {
             (Exit::Ok, Some(violation)) => {
@@ -1231,3 +1268,34 @@ impl RealtimeLog {
 
 #[cfg(test)]
 mod tests;
+
+/// The margins a world read (`/formation/margin`).
+#[derive(Clone, Debug, Default)]
+struct MarginWatch {
+    /// The smallest certified lower bound and its time.
+    min: Option<(f64, f64)>,
+    /// Some margin was not proven positive.
+    not_positive: bool,
+    /// The status published says `margin_not_positive`.
+    flagged: bool,
+}
+
+impl MarginWatch {
+    /// Keeps `m`; true when it is not proven positive.
+    fn observe(&mut self, m: &RobustMargin) -> bool {
+        if m.lower.is_finite() && self.min.is_none_or(|(l, _)| m.lower < l) {
+            self.min = Some((m.lower, m.t));
+        }
+        let alarming = !m.certified;
+        self.not_positive |= alarming;
+        alarming
+    }
+
+    /// The summary's `robust_margin_*` fields, as `simulate --margin` writes them (from the
+    /// margins that arrived before the end).
+    fn fill(&self, summary: &mut Summary) {
+        summary.robust_margin_min = self.min.map(|m| m.0);
+        summary.robust_margin_min_time = self.min.map(|m| m.1);
+        summary.robust_margin_not_positive = Some(self.not_positive);
+    }
+}

@@ -859,3 +859,50 @@ fn edge_events_follow_every_change_of_the_edge_set() {
         "edges added after t0 weigh 1"
     );
 }
+
+/// A margin on `/formation/margin` that is not proven positive is a warning every time, flags
+/// the status once (republished at once with `margin_not_positive`), and reaches the
+/// summary's `robust_margin_*` fields; a certified one only counts for the minimum.
+#[test]
+fn a_margin_not_proven_positive_is_a_warning_and_flags_the_status() {
+    let mut h = Harness::new(
+        50,
+        Config {
+            edge_events: true,
+            ..config(Mode::Lockstep)
+        },
+    );
+    h.start_certified();
+    let margin = |step: u64, lower: f64| RobustMargin {
+        step,
+        t: step as f64 * 0.01,
+        certified: lower > 0.0,
+        lower,
+        method: "cells".into(),
+        ..RobustMargin::default()
+    };
+    let a = h.send(Event::Margin(margin(0, 0.45)));
+    assert!(logs(&a, Level::Warn).is_empty(), "{a:?}");
+    let flagged = |a: &[Action]| -> Vec<bool> {
+        a.iter()
+            .filter_map(|x| match x {
+                Action::PublishGraph {
+                    status: Some(s), ..
+                } => Some(s.margin_not_positive),
+                _ => None,
+            })
+            .collect()
+    };
+    assert_eq!(flagged(&a), Vec::<bool>::new());
+    let a = h.send(Event::Margin(margin(7, -0.2)));
+    assert_eq!(logs(&a, Level::Warn).len(), 1, "{a:?}");
+    assert_eq!(flagged(&a), vec![true]);
+    let a = h.send(Event::Margin(margin(9, f64::NAN)));
+    assert_eq!(logs(&a, Level::Warn).len(), 1, "{a:?}");
+    assert_eq!(flagged(&a), Vec::<bool>::new(), "flagged once");
+    let f = h.answer_to_the_end();
+    assert_eq!(f.summary.robust_margin_min, Some(-0.2));
+    assert_eq!(f.summary.robust_margin_min_time, Some(0.07));
+    assert_eq!(f.summary.robust_margin_not_positive, Some(true));
+    assert_eq!(f.status.map(|s| s.margin_not_positive), Some(true));
+}

@@ -54,7 +54,7 @@ pub struct RunArgs {
     /// a thread the solver cannot block): the supervisor's watchdog.
     #[arg(long)]
     heartbeat: Option<PathBuf>,
-    /// After a certified verdict, follow E(t) on /formation/edge_events (world_node run
+    /// After the verdict, follow E(t) on /formation/edge_events (world_node run
     /// --edge-events) and publish the certified robust margin of the current uncertain graph
     /// on /formation/margin (latched) at t0 and after every edge event, on a thread beside
     /// the node (module margin).
@@ -258,7 +258,7 @@ async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     let mut code = report.exit();
     let mut run_finished = false;
     let mut follower = None;
-    if args.margin && report.certified {
+    if args.margin {
         match follow_margin(&mut node, &tx, &args, &scenario_for_margin) {
             Ok((f, publisher, more)) => {
                 tasks.extend(more);

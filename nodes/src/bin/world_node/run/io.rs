@@ -75,7 +75,11 @@ impl Io {
         }
         let graph = ros.publisher(&topics::graph())?;
         let edge_events = match edge_events {
-            true => Some(ros.publisher(&topics::edge_events())?),
+            true => {
+                let sub = ros.subscription(&topics::margin())?;
+                cmd_subs.push(ros::forward(sub, tx.clone(), Event::Margin));
+                Some(ros.publisher(&topics::edge_events())?)
+            }
             false => None,
         };
         let certificate = ros.publisher(&topics::certificate())?;
