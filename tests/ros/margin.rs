@@ -87,14 +87,7 @@ fn an_uncertified_run_has_its_margins_flagged_by_the_world() {
     let theirs = std::fs::read_to_string(sim.join("margin.csv")).expect("simulate's");
     assert_eq!(without_compute_time(&rows), without_compute_time(&theirs));
     // The rows the world warned about, by step, and their bounds.
-    let lower_at: std::collections::BTreeMap<u64, f64> = rows
-        .lines()
-        .skip(1)
-        .map(|r| {
-            let f: Vec<&str> = r.split(',').collect();
-            (f[1].parse().unwrap(), f[2].parse().unwrap())
-        })
-        .collect();
+    let lower_at = lower_by_step(&rows);
     // Negative until edges are added (the margin turns positive about 1 s in).
     assert!(lower_at[&0] < 0.0, "{rows}");
     let world = l.log("world");
@@ -128,4 +121,80 @@ fn an_uncertified_run_has_its_margins_flagged_by_the_world() {
         "{summary}"
     );
     assert_eq!(reference["robust_margin_min"].as_f64(), Some(min));
+}
+
+/// The world SIGKILLed amid Example 2's edge events (steps 30-160; killed past about step 70)
+/// resumes from its checkpoint (every 10 steps), replays the steps since and publishes their
+/// edge events again: the certifier skips what it has followed, and the series still equals
+/// `simulate --margin`'s, 5,800 steps past the fault.
+#[test]
+fn a_world_restart_leaves_the_margin_series_equal_to_simulate() {
+    const T: &str = "60";
+    let kill = r#"grown_past 60000
+pkill -KILL -P $L -f -- "world_node run --scenario" && echo killed >"$O.killed""#;
+    let r = launch_with_fault(
+        "margin_world_killed",
+        &format!("--margin --t-final {T}"),
+        kill,
+        Duration::from_secs(300),
+    );
+    r.assert_one_restart_after_sigkill("world");
+    assert_equals_simulate(&r.out, "margin_world_killed_simulate", &["--t-final", T]);
+    let sim = out_dir("margin_world_killed_simulate_margin");
+    simulate(
+        "scenarios/example2.toml",
+        &sim,
+        &["--t-final", T, "--margin"],
+    );
+    let read = |dir: &std::path::Path| {
+        without_compute_time(&std::fs::read_to_string(dir.join("margin.csv")).unwrap())
+    };
+    assert_eq!(read(&r.out), read(&sim));
+}
+
+/// rclpy (the Jazzy wheels) decodes `/formation/margin` during a run: the latched margin,
+/// equal to its row of margin.csv. (Example 2's edge events are over by t = 1.6, before an
+/// rclpy process has started, so the reader gets the latched one.)
+#[test]
+fn rclpy_reads_the_margins() {
+    let Some(py) = venv_python() else { return };
+    let echo = format!(
+        r#"{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 echo /formation/margin -n 1 --json >"$O.margin.json" 2>"$O.margin.err""#,
+        py = py.display()
+    );
+    let r = launch_with_fault(
+        "margin_rclpy",
+        "--margin --t-final 60",
+        &echo,
+        Duration::from_secs(300),
+    );
+    let text =
+        std::fs::read_to_string(format!("{}.margin.json", r.out.display())).unwrap_or_default();
+    let err =
+        std::fs::read_to_string(format!("{}.margin.err", r.out.display())).unwrap_or_default();
+    let got: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}\n{err}"));
+    assert_eq!(got["type"], "formation_msgs/msg/RobustMargin", "{got}");
+    let rows = std::fs::read_to_string(r.out.join("margin.csv")).expect("margin.csv");
+    let lower_at = lower_by_step(&rows);
+    let messages = got["messages"].as_array().expect("messages");
+    assert_eq!(messages.len(), 1, "{got}\n{err}");
+    for m in messages {
+        let step = m["step"].as_u64().expect("step");
+        assert_eq!(m["lower"].as_f64(), lower_at.get(&step).copied(), "{m}");
+        assert_eq!(m["certified"], true, "{m}");
+        assert_eq!(m["method"], "cells", "{m}");
+    }
+}
+
+/// margin.csv's certified lower bound of each row, by step.
+fn lower_by_step(margin_csv: &str) -> std::collections::BTreeMap<u64, f64> {
+    margin_csv
+        .lines()
+        .skip(1)
+        .map(|r| {
+            let f: Vec<&str> = r.split(',').collect();
+            (f[1].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect()
 }

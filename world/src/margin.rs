@@ -39,6 +39,8 @@ pub struct MarginRow {
 pub struct MarginSeries {
     monitor: MarginMonitor,
     pub rows: Vec<MarginRow>,
+    /// The latest step followed ([`Self::follow`]).
+    followed: u64,
 }
 
 impl MarginSeries {
@@ -61,18 +63,25 @@ impl MarginSeries {
                 margin,
                 critical,
             }],
+            followed: step,
         }
     }
 
     /// Follows one `/formation/edge_events` graph at (t, step): its edges (0-based pairs)
     /// with `edge_uncertain` ([`MarginMonitor::follow_flagged`]); the new row when E(t)
     /// changed. Following every event gives the rows [`Self::observe`] gives in process.
+    /// A graph of a step not after the latest one followed is skipped: a world resumed from
+    /// its checkpoint replays the steps since, bit for bit, and publishes their events again.
     pub fn follow(
         &mut self,
         t: f64,
         step: u64,
         edges: &[(usize, usize, bool)],
     ) -> Option<&MarginRow> {
+        if step <= self.followed {
+            return None;
+        }
+        self.followed = step;
         let margin = self.monitor.follow_flagged(edges)?;
         let critical = critical_links(&self.monitor, &margin, CRITICAL_TOP);
         self.rows.push(MarginRow {
@@ -176,5 +185,67 @@ impl MarginSeries {
             })?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::graph_state;
+
+    fn edges_of(world: &World) -> Vec<(usize, usize, bool)> {
+        let g = graph_state(world, 1, "", &[]);
+        (0..g.edge_i.len())
+            .map(|e| {
+                let (i, j) = (g.edge_i[e] as usize - 1, g.edge_j[e] as usize - 1);
+                (i, j, g.edge_uncertain[e])
+            })
+            .collect()
+    }
+
+    /// Following the world's graph messages gives the in-process rows, also when the events
+    /// of a stretch of steps arrive twice (a world resumed from an older checkpoint replays
+    /// them) and when one event is missed (its row is lost, the next graph is still right).
+    #[test]
+    fn following_graph_messages_gives_the_in_process_series() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/example2.toml");
+        let s = Scenario::load(&path).unwrap();
+        let mut world = World::new(&s, &s.theta);
+        let mut in_process = MarginSeries::start(&s, &world);
+        let mut events = Vec::new();
+        let mut inputs = vec![0.0; s.n_agents() * s.dimension];
+        for _ in 0..300 {
+            world.all_inputs(&mut inputs);
+            let changes = world.step(&inputs);
+            in_process.observe(&world, &changes);
+            if !changes.is_empty() {
+                events.push((world.time(), world.step_index(), edges_of(&world)));
+            }
+        }
+        assert!(events.len() >= 4, "Example 2 changes its edges by step 300");
+        let rows = |series: &MarginSeries| -> Vec<(u64, Option<f64>, usize)> {
+            series
+                .rows
+                .iter()
+                .map(|r| (r.step, r.margin.lower, r.margin.edges))
+                .collect()
+        };
+        // Every event once, then the first three again (a replay) and the rest again.
+        let mut followed = MarginSeries::start_at(&s, 0.0, 0);
+        let replayed = events.iter().chain(&events[..3]).chain(&events[1..]);
+        for (t, step, edges) in replayed {
+            followed.follow(*t, *step, edges);
+        }
+        assert_eq!(rows(&followed), rows(&in_process));
+        // The second event missed: its row is lost, every later row is the same.
+        let mut missing = MarginSeries::start_at(&s, 0.0, 0);
+        for (k, (t, step, edges)) in events.iter().enumerate() {
+            if k != 1 {
+                missing.follow(*t, *step, edges);
+            }
+        }
+        let mut want = rows(&in_process);
+        want.remove(2);
+        assert_eq!(rows(&missing), want);
     }
 }
