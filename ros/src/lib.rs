@@ -266,7 +266,7 @@ impl RosNode {
         let node_name = NodeName::new(&namespace, &name).map_err(|e| ros_err("node name", e))?;
         let participant = security::participant_builder(domain, security)
             .name(node_name.fully_qualified_name())
-            .participant_lease(PARTICIPANT_LEASE, PARTICIPANT_ANNOUNCEMENT)
+            .participant_lease(participant_lease(security), PARTICIPANT_ANNOUNCEMENT)
             .nack_response_delay(NACK_RESPONSE_DELAY)
             .repair_heartbeat(REPAIR_HEARTBEAT_FIRST, REPAIR_HEARTBEAT_MAX, LOSS_MEMORY)
             .coalesce_datagrams(COALESCED_PASSES, DATAGRAM_LIMIT)
@@ -533,6 +533,22 @@ pub async fn publish<M: Serialize + Clone + std::fmt::Debug>(
 /// then its readers are still matched, which costs a reliable writer nothing (keep-last
 /// writers never wait for them, patch 15) but repair traffic.
 pub const PARTICIPANT_LEASE: Duration = Duration::from_secs(3);
+
+/// The lease of a participant with DDS Security (RustDDS's default is 50 s). A secured peer
+/// that lets a lease expire does not recover: the participant is authenticated again on its
+/// next announcement, but the other side keeps the handshake it finished and never answers,
+/// so the two exchange nothing from then on (RustDDS 0.15.1). A secured start-up keeps the
+/// machine busy for seconds (Example 3: 101 handshakes on 2 cores, every process starved at
+/// once), longer than [`PARTICIPANT_LEASE`]: 3 s leases expired in every such launch.
+pub const SECURE_PARTICIPANT_LEASE: Duration = Duration::from_secs(30);
+
+/// The lease this node's participant announces: [`SECURE_PARTICIPANT_LEASE`] with an enclave.
+pub fn participant_lease(security: &security::Security) -> Duration {
+    match security {
+        security::Security::Off => PARTICIPANT_LEASE,
+        security::Security::Enclave(_) => SECURE_PARTICIPANT_LEASE,
+    }
+}
 
 /// How often every node's participant announces itself (SPDP): three announcements per
 /// lease, so that two lost ones do not end it.
@@ -808,6 +824,14 @@ pub fn run_local<F: std::future::Future>(fut: F) -> std::io::Result<F::Output> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_secured_participant_announces_the_longer_lease() {
+        assert_eq!(participant_lease(&security::Security::Off), PARTICIPANT_LEASE);
+        let enclave = security::Security::Enclave("/ks/enclaves/formation/world".into());
+        assert_eq!(participant_lease(&enclave), SECURE_PARTICIPANT_LEASE);
+        assert!(SECURE_PARTICIPANT_LEASE > PARTICIPANT_LEASE);
+    }
 
     #[test]
     fn topic_table_names_and_types() {

@@ -247,6 +247,11 @@ async fn run(
     security: Security,
 ) -> Exit {
     let started = Instant::now();
+    // The heartbeat beats from the start, before DDS: under --secure, creating the world's
+    // endpoints while 51 participants authenticate with it took over 10 s at Example 3, and
+    // the supervisor's watchdog (5 s after its first-beat allowance) killed a world that had
+    // not beaten yet, mid-authentication.
+    let pulse = Pulse::start(args.heartbeat.clone(), "start");
     let record = args.record && args.mode == Mode::Lockstep;
     let io = match Io::start(
         scenario.n_agents(),
@@ -275,7 +280,7 @@ async fn run(
         checkpoints: CheckpointLog::new(writer),
         scene: MarkerScene::new(&scenario, args.markers_sensing),
         marker_log: MarkerLog::default(),
-        pulse: Pulse::start(args.heartbeat.clone(), "start"),
+        pulse,
     };
     let mut event = Event::Start;
     let finish = loop {
