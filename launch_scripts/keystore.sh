@@ -24,8 +24,8 @@
 # - Governance: join access control on; RTPS, discovery and liveliness protection ENCRYPT;
 #   unauthenticated participants (tools without DDS Security: rclpy's Jazzy wheels have none)
 #   allowed, but only as readers of the observation topics (OPEN_TOPICS below: the agents'
-#   states and neighbour sets, the graph, the status, the markers, /clock, the ROS graph and
-#   /rosout), which have no read access control and no data protection but write access
+#   states and neighbour sets, the graph and its edge events, the robust margins, the status,
+#   the markers, /clock, the ROS graph and /rosout), which have no read access control and no data protection but write access
 #   control; every other topic (the commands, the certificate, the parameter services) has
 #   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 10
 #   and 11 (third_party/rustdds/PATCHES.md); the README's Security section says what this
@@ -121,7 +121,8 @@ EOF
 # tools, the ROS graph and the logs. Everything else, the commands and the certificate among
 # it, is protected (the last rule, `*`; rules match in order, the first match counts).
 OPEN_TOPICS=('rt/formation/agent_*/state' 'rt/formation/agent_*/neighbors' rt/formation/graph
-  rt/formation/status rt/formation/markers rt/tf rt/tf_static rt/clock ros_discovery_info rt/rosout)
+  rt/formation/status rt/formation/markers rt/formation/edge_events rt/formation/margin rt/tf
+  rt/tf_static rt/clock ros_discovery_info rt/rosout)
 
 governance_xml() {
   cat <<'EOF'
@@ -201,18 +202,19 @@ EOF
 agent_topics() { local what="$1" i; for ((i = 1; i <= N; i++)); do printf 'rt/formation/agent_%d/%s ' "$i" "$what"; done; }
 pub_of() {
   case "$1" in
-    certifier) echo "rt/formation/certificate" ;;
+    # The certifier's robust margins (--margin), from the world's edge events.
+    certifier) echo "rt/formation/certificate rt/formation/margin" ;;
     # The world relays the certificate it accepted, latched (world_node run.rs), so it
     # publishes the certificate topic too; and the live markers (every run creates that
     # writer, whether or not anyone views them), with their transforms (/tf, /tf_static).
-    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers rt/tf rt/tf_static" ;;
+    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers rt/tf rt/tf_static rt/formation/edge_events" ;;
     agent_*) echo "rt/formation/$1/cmd" ;;
   esac
 }
 sub_of() {
   case "$1" in
-    certifier) echo "rt/formation/status" ;;
-    world) echo "$(agent_topics cmd)rt/formation/certificate" ;;
+    certifier) echo "rt/formation/status rt/formation/edge_events" ;;
+    world) echo "$(agent_topics cmd)rt/formation/certificate rt/formation/margin" ;;
     # An agent reads its own state and neighbour set and the states of the agents of its
     # prefetch list, which can be any agent as the team moves.
     agent_*) echo "$(agent_topics state)rt/formation/$1/neighbors rt/formation/certificate rt/formation/status" ;;

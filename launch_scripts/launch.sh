@@ -175,8 +175,6 @@ if [[ -n "$NAMESPACE" ]]; then
   [[ $RCLPY_AGENTS -eq 0 ]] || die "--namespace: not available with --rclpy-agents (rclpy_agent.py uses the /formation topics)"
 fi
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
-# The keystore's permissions do not grant the margin's two topics yet (keystore.sh).
-[[ $MARGIN -eq 0 || $SECURE -eq 0 ]] || die "--margin: not available with --secure yet (the keystore grants no /formation/edge_events or /formation/margin)"
 # The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
 [[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
 # The Jazzy wheels' Fast DDS has no DDS Security plugins (README, Security).

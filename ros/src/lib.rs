@@ -854,7 +854,10 @@ mod tests {
 
     #[test]
     fn a_secured_participant_announces_the_longer_lease() {
-        assert_eq!(participant_lease(&security::Security::Off), PARTICIPANT_LEASE);
+        assert_eq!(
+            participant_lease(&security::Security::Off),
+            PARTICIPANT_LEASE
+        );
         let enclave = security::Security::Enclave("/ks/enclaves/formation/world".into());
         assert_eq!(participant_lease(&enclave), SECURE_PARTICIPANT_LEASE);
         assert!(SECURE_PARTICIPANT_LEASE > PARTICIPANT_LEASE);

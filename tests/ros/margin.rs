@@ -152,38 +152,108 @@ pkill -KILL -P $L -f -- "world_node run --scenario" && echo killed >"$O.killed""
     assert_eq!(read(&r.out), read(&sim));
 }
 
-/// rclpy (the Jazzy wheels) decodes `/formation/margin` during a run: the latched margin,
-/// equal to its row of margin.csv. (Example 2's edge events are over by t = 1.6, before an
-/// rclpy process has started, so the reader gets the latched one.)
+/// rclpy (the Jazzy wheels) decodes `/formation/margin` during a run, and the world's
+/// markers highlight the critical links the certifier named: two readers join about 2,400
+/// steps in, long after Example 2's last edge event (step 160) and its margin. The latched
+/// margin equals margin.csv's last row; the markers of that moment draw its three weakest
+/// links (`critical` id 1; the graph has no bridge left: id 0 is deleted).
 #[test]
-fn rclpy_reads_the_margins() {
+fn rclpy_reads_the_margins_and_the_markers_highlight_the_critical_links() {
     let Some(py) = venv_python() else { return };
     let echo = format!(
-        r#"{py} "$ROOT/launch_scripts/inspect.py" --timeout 60 echo /formation/margin -n 1 --json >"$O.margin.json" 2>"$O.margin.err""#,
+        r#"grown_past 2000000
+readers=""
+for topic in margin markers; do
+  {py} "$ROOT/launch_scripts/inspect.py" --timeout 60 echo /formation/$topic -n 1 --json >"$O.$topic.json" 2>"$O.$topic.err" &
+  readers="$readers $!"
+done
+wait $readers"#,
         py = py.display()
     );
     let r = launch_with_fault(
         "margin_rclpy",
-        "--margin --t-final 60",
+        "--margin --t-final 120",
         &echo,
         Duration::from_secs(300),
     );
-    let text =
-        std::fs::read_to_string(format!("{}.margin.json", r.out.display())).unwrap_or_default();
-    let err =
-        std::fs::read_to_string(format!("{}.margin.err", r.out.display())).unwrap_or_default();
-    let got: serde_json::Value =
-        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}\n{err}"));
-    assert_eq!(got["type"], "formation_msgs/msg/RobustMargin", "{got}");
+    assert_eq!(r.rc, "0", "{}", r.ctx);
+    let read = |topic: &str| -> serde_json::Value {
+        let base = format!("{}.{topic}", r.out.display());
+        let text = std::fs::read_to_string(format!("{base}.json")).unwrap_or_default();
+        let err = std::fs::read_to_string(format!("{base}.err")).unwrap_or_default();
+        let got: serde_json::Value =
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{topic}: {e}: {text}\n{err}"));
+        let messages = got["messages"].as_array().expect("messages");
+        assert_eq!(messages.len(), 1, "{got}\n{err}");
+        messages[0].clone()
+    };
     let rows = std::fs::read_to_string(r.out.join("margin.csv")).expect("margin.csv");
     let lower_at = lower_by_step(&rows);
-    let messages = got["messages"].as_array().expect("messages");
-    assert_eq!(messages.len(), 1, "{got}\n{err}");
-    for m in messages {
-        let step = m["step"].as_u64().expect("step");
-        assert_eq!(m["lower"].as_f64(), lower_at.get(&step).copied(), "{m}");
-        assert_eq!(m["certified"], true, "{m}");
-        assert_eq!(m["method"], "cells", "{m}");
+    let (&last_step, &last_lower) = lower_at.last_key_value().expect("a row");
+    let m = read("margin");
+    assert_eq!(m["step"].as_u64(), Some(last_step), "{m}");
+    assert_eq!(m["lower"].as_f64(), Some(last_lower), "{m}");
+    assert_eq!(
+        (&m["certified"], &m["method"]),
+        (&true.into(), &"cells".into())
+    );
+    assert_eq!(m["bridge_i"], serde_json::json!([]), "{m}");
+    assert_eq!(m["critical_i"].as_array().map(Vec::len), Some(3), "{m}");
+    let array = read("markers");
+    let critical = |id: u64| {
+        array["markers"]
+            .as_array()
+            .expect("markers")
+            .iter()
+            .find(|k| k["ns"] == "critical" && k["id"].as_u64() == Some(id))
+            .unwrap_or_else(|| panic!("no critical/{id}: {array}"))
+            .clone()
+    };
+    // visualization_msgs/Marker: ADD = 0, DELETE = 2.
+    assert_eq!(critical(0)["action"], 2, "no bridge left");
+    let weakest = critical(1);
+    assert_eq!(weakest["action"], 0);
+    assert_eq!(
+        weakest["points"].as_array().map(Vec::len),
+        Some(6),
+        "{weakest}"
+    );
+}
+
+/// `launch.sh --secure --margin`: the keystore grants the world `/formation/edge_events` and
+/// the certifier `/formation/margin`; the secured series equals `simulate --margin`'s and
+/// nothing was denied.
+#[test]
+fn a_secured_runs_margin_series_equals_simulate() {
+    const T: &str = "3";
+    let _machine = whole_machine();
+    let out = out_dir("margin_secure");
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--secure", "--margin", "--t-final", T, "--timeout", "120"],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    assert_eq!(l.json("processes.json")["secure"], true);
+    assert_equals_simulate(&out, "margin_secure_simulate", &["--t-final", T]);
+    let sim = out_dir("margin_secure_simulate_margin");
+    simulate(
+        "scenarios/example2.toml",
+        &sim,
+        &["--t-final", T, "--margin"],
+    );
+    let read = |dir: &std::path::Path| {
+        without_compute_time(&std::fs::read_to_string(dir.join("margin.csv")).unwrap())
+    };
+    assert_eq!(read(&out), read(&sim));
+    for name in ["world", "certifier"] {
+        let log = l.log(name);
+        assert!(
+            !log.contains("not allowed by security"),
+            "{name}:\n{}",
+            tail(&log, 20)
+        );
     }
 }
 

@@ -17,8 +17,14 @@
 //! | `ghost` | the desired formation x_i = c + tau_i - mean(tau), c the centroid | translucent discs | lavender |
 //! | `ghost_edges` | E^f of the ghost | translucent lines | lavender |
 //! | `labels` | agent I's id `I` (as in `agent_I`), on top of its disc | text facing the viewer | white |
+//! | `critical` 0 | bridges under uncertainty of the latest robust margin (`--edge-events`) | wide lines under the edges | red |
+//! | `critical` 1 | its other links whose loss drops the certified margin most | wide lines under the edges | yellow |
 //!
 //! Positions use the first three coordinates (z = 0 in 2-D, y = z = 0 in 1-D).
+//!
+//! The `critical` lists are drawn only when the scene has a [`CriticalHighlight`] (a world
+//! that follows `/formation/margin`); a margin names the links of the graph it was certified
+//! for, which can lag E(t) by a few steps, so only those still in E(t) are drawn.
 //!
 //! Size: the labels add one TEXT_VIEW_FACING marker per agent, 232 bytes of CDR each: an
 //! array of Example 2 at t0 grows from 5,593 to 6,985 bytes, Example 3's from 40,537 to
@@ -29,6 +35,7 @@ use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::{Point, Pose, Quaternion, Vector3};
 use formation_msgs::std_msgs::{ColorRGBA, Header};
 use formation_msgs::visualization_msgs::{Marker, MarkerArray};
+use formation_msgs::RobustMargin;
 
 use crate::World;
 
@@ -62,6 +69,8 @@ pub const AGENT_COLOR: ColorRGBA = rgba(0.15, 0.35, 1.0, 1.0);
 pub const SAFETY_COLOR: ColorRGBA = rgba(1.0, 0.2, 0.2, 0.25);
 pub const SENSING_COLOR: ColorRGBA = rgba(0.5, 0.5, 0.5, 0.06);
 pub const GHOST_COLOR: ColorRGBA = rgba(0.6, 0.55, 1.0, 0.35);
+pub const BRIDGE_COLOR: ColorRGBA = rgba(0.9, 0.1, 0.1, 0.8);
+pub const WEAKEST_COLOR: ColorRGBA = rgba(1.0, 0.85, 0.0, 0.8);
 /// White on the blue disc: readable on RViz2's dark grey and on Foxglove's light and dark themes.
 pub const LABEL_COLOR: ColorRGBA = rgba(1.0, 1.0, 1.0, 1.0);
 
@@ -72,6 +81,8 @@ const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
 /// Thickness of the discs in 2-D (m) and width of the lines, as fractions of r_a.
 const DISC_HEIGHT: f64 = 0.05;
 const LINE_WIDTH: f64 = 0.08;
+/// Width of the `critical` lines, as a fraction of r_a: a halo around the edge's own line.
+const HALO_WIDTH: f64 = 0.3;
 /// Height of a label's capital letters, as a fraction of r_a: two digits fit in the disc.
 const LABEL_HEIGHT: f64 = 0.9;
 
@@ -86,6 +97,42 @@ pub struct MarkerScene {
     pub initial_edges: Vec<(usize, usize)>,
     /// Draw the sensing circles r_s.
     pub sensing: bool,
+    /// The critical links of the latest robust margin; `None`: the `critical` lists are not
+    /// drawn (a world that follows no margin).
+    pub critical: Option<CriticalHighlight>,
+}
+
+/// The critical links a robust margin named (module [`formation_certifier::margin`]), as
+/// 0-based pairs (i, j), i < j.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CriticalHighlight {
+    /// Edges whose loss disconnects the graph for some theta in Omega.
+    pub bridges: Vec<(usize, usize)>,
+    /// The other links among those whose loss drops the certified margin most.
+    pub weakest: Vec<(usize, usize)>,
+}
+
+impl CriticalHighlight {
+    /// From a `/formation/margin` message's 1-based id lists (`critical_*` lists the
+    /// bridges too). An id 0 or a pair of lists of unequal lengths (a malformed message)
+    /// costs only its pairs.
+    pub fn from_message(m: &RobustMargin) -> CriticalHighlight {
+        let pairs = |is: &[u32], js: &[u32]| -> Vec<(usize, usize)> {
+            is.iter()
+                .zip(js)
+                .filter_map(|(&i, &j)| {
+                    let (i, j) = ((i as usize).checked_sub(1)?, (j as usize).checked_sub(1)?);
+                    (i != j).then_some((i.min(j), i.max(j)))
+                })
+                .collect()
+        };
+        let bridges = pairs(&m.bridge_i, &m.bridge_j);
+        let weakest = pairs(&m.critical_i, &m.critical_j)
+            .into_iter()
+            .filter(|e| !bridges.contains(e))
+            .collect();
+        CriticalHighlight { bridges, weakest }
+    }
 }
 
 impl MarkerScene {
@@ -103,6 +150,7 @@ impl MarkerScene {
             dimension: s.dimension,
             initial_edges,
             sensing,
+            critical: None,
         }
     }
 
@@ -180,6 +228,9 @@ pub fn markers(world: &World, scene: &MarkerScene, first: bool) -> MarkerArray {
             h,
             SENSING_COLOR,
         );
+    }
+    if let Some(links) = &scene.critical {
+        critical(&mut out, &base, world, scene, links, &points);
     }
     edges(&mut out, &base, world, scene, &points);
     ghost(&mut out, &base, world, scene);
@@ -272,6 +323,33 @@ fn edges(out: &mut Vec<Marker>, base: &Marker, world: &World, scene: &MarkerScen
             kind.color(),
             scene,
         ));
+    }
+}
+
+/// The highlighted links still in E(t), ids 0 (bridges) and 1 (weakest) of `critical`, wider
+/// than the edges and drawn first so that each edge's own colour stays visible inside.
+fn critical(
+    out: &mut Vec<Marker>,
+    base: &Marker,
+    world: &World,
+    scene: &MarkerScene,
+    links: &CriticalHighlight,
+    at: &[Point],
+) {
+    let n = world.n_agents();
+    let current = |list: &[(usize, usize)]| -> Vec<Point> {
+        list.iter()
+            .filter(|&&(i, j)| i < n && j < n && world.edges().contains(i, j))
+            .flat_map(|&(i, j)| [at[i].clone(), at[j].clone()])
+            .collect()
+    };
+    for (id, list, color) in [
+        (0, &links.bridges, BRIDGE_COLOR),
+        (1, &links.weakest, WEAKEST_COLOR),
+    ] {
+        let mut m = line_list(base, "critical", id, current(list), color, scene);
+        m.scale.x = HALO_WIDTH * scene.r_a;
+        out.push(m);
     }
 }
 
@@ -429,6 +507,51 @@ mod tests {
         assert_eq!(added.color, EdgeKind::Added.color());
         let colors: Vec<ColorRGBA> = EdgeKind::ALL.iter().map(|k| k.color()).collect();
         assert!(colors[0] != colors[1] && colors[1] != colors[2] && colors[0] != colors[2]);
+    }
+
+    /// A margin's links are drawn under E(t) in `critical` (bridges id 0, the others id 1),
+    /// only those still in E(t); a malformed message loses its bad pairs, nothing else; a
+    /// scene without a highlight draws no `critical` list.
+    #[test]
+    fn critical_links_are_highlighted_while_they_are_edges() {
+        let s = example2();
+        let w = world(&s);
+        // Example 2's E(t0) is the tree 1-2, 2-3, 3-4, 3-5, 5-6: (1, 6) is not an edge.
+        let edges: Vec<(usize, usize)> = w.edges().edges().map(|(i, j, _)| (i, j)).collect();
+        let (a, b) = (edges[0], edges[1]);
+        let message = RobustMargin {
+            bridge_i: vec![a.0 as u32 + 1, 0],
+            bridge_j: vec![a.1 as u32 + 1, 3],
+            critical_i: vec![a.1 as u32 + 1, b.0 as u32 + 1, 1, 7],
+            critical_j: vec![a.0 as u32 + 1, b.1 as u32 + 1, 6],
+            ..RobustMargin::default()
+        };
+        let links = CriticalHighlight::from_message(&message);
+        assert_eq!(links.bridges, vec![a]);
+        assert_eq!(links.weakest, vec![b, (0, 5)]);
+        let mut scene = MarkerScene::new(&s, false);
+        let plain = markers(&w, &scene, false);
+        assert!(plain.markers.iter().all(|m| m.ns != "critical"));
+        scene.critical = Some(links);
+        let lit = markers(&w, &scene, false);
+        assert_eq!(lit.markers.len(), plain.markers.len() + 2);
+        let bridges = find(&lit, "critical", 0);
+        assert_eq!(bridges.action, Marker::ADD);
+        assert_eq!(
+            bridges.points,
+            vec![point(w.position(a.0)), point(w.position(a.1))]
+        );
+        assert_eq!(bridges.color, BRIDGE_COLOR);
+        assert!(bridges.scale.x > find(&lit, "edges", 0).scale.x);
+        // (1, 6) is not in E(t0): only b is drawn.
+        let weakest = find(&lit, "critical", 1);
+        assert_eq!(weakest.points.len(), 2);
+        assert_eq!(weakest.color, WEAKEST_COLOR);
+        // An empty highlight (no margin yet) deletes both lists.
+        scene.critical = Some(CriticalHighlight::default());
+        let none = markers(&w, &scene, false);
+        assert_eq!(find(&none, "critical", 0).action, Marker::DELETE);
+        assert_eq!(find(&none, "critical", 1).action, Marker::DELETE);
     }
 
     /// The ghost keeps the offsets tau_i and the agents' centroid.

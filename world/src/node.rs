@@ -36,6 +36,7 @@ use formation_record::Progress;
 
 use crate::checkpoint::{Checkpoint, CHECKPOINT_VERSION};
 use crate::commands::{HeldCommands, Limits, Rejection, Rejections, StepCommands};
+use crate::markers::CriticalHighlight;
 use crate::metrics::RunMetrics;
 use crate::progress::{plain_line, LINE_SECONDS};
 use crate::realtime::{brake, overdue, Lateness, Pace};
@@ -384,6 +385,11 @@ impl WorldNode {
     /// The world as it is now (what [`Action::PublishMarkers`] draws).
     pub fn world(&self) -> &World {
         &self.world
+    }
+
+    /// The critical links of the latest robust margin read (`/formation/margin`), if any.
+    pub fn critical_links(&self) -> Option<&CriticalHighlight> {
+        self.margins.latest.as_ref().map(|(_, links)| links)
     }
 
     /// The world's incarnation (0, one more after each resume).
@@ -1274,6 +1280,8 @@ mod tests;
 struct MarginWatch {
     /// The smallest certified lower bound and its time.
     min: Option<(f64, f64)>,
+    /// The critical links of the margin of the latest step (`critical` markers).
+    latest: Option<(u64, CriticalHighlight)>,
     /// Some margin was not proven positive.
     not_positive: bool,
     /// The status published says `margin_not_positive`.
@@ -1285,6 +1293,9 @@ impl MarginWatch {
     fn observe(&mut self, m: &RobustMargin) -> bool {
         if m.lower.is_finite() && self.min.is_none_or(|(l, _)| m.lower < l) {
             self.min = Some((m.lower, m.t));
+        }
+        if self.latest.as_ref().is_none_or(|(step, _)| m.step >= *step) {
+            self.latest = Some((m.step, CriticalHighlight::from_message(m)));
         }
         let alarming = !m.certified;
         self.not_positive |= alarming;

@@ -906,3 +906,34 @@ fn a_margin_not_proven_positive_is_a_warning_and_flags_the_status() {
     assert_eq!(f.summary.robust_margin_not_positive, Some(true));
     assert_eq!(f.status.map(|s| s.margin_not_positive), Some(true));
 }
+
+/// The critical links of the margin of the latest step are kept for the `critical` markers:
+/// none before the first margin, a margin of an earlier step (one delayed) does not replace
+/// them.
+#[test]
+fn the_latest_margins_critical_links_are_kept_for_the_markers() {
+    let mut h = Harness::new(
+        50,
+        Config {
+            edge_events: true,
+            ..config(Mode::Lockstep)
+        },
+    );
+    h.start_certified();
+    assert_eq!(h.node.critical_links(), None);
+    let margin = |step: u64, bridge: (u32, u32)| RobustMargin {
+        step,
+        certified: true,
+        lower: 0.4,
+        bridge_i: vec![bridge.0],
+        bridge_j: vec![bridge.1],
+        ..RobustMargin::default()
+    };
+    let bridges = |h: &Harness| h.node.critical_links().map(|c| c.bridges.clone());
+    h.send(Event::Margin(margin(5, (1, 2))));
+    assert_eq!(bridges(&h), Some(vec![(0, 1)]));
+    h.send(Event::Margin(margin(3, (2, 3))));
+    assert_eq!(bridges(&h), Some(vec![(0, 1)]), "an earlier step's margin");
+    h.send(Event::Margin(margin(8, (3, 2))));
+    assert_eq!(bridges(&h), Some(vec![(1, 2)]));
+}

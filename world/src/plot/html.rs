@@ -130,8 +130,9 @@ fn table_html(page: &mut String, t: &Table) {
     page.push_str("</table>\n");
 }
 
-/// The page: the launch's tables (none for `world_node simulate`), the summary, the figures.
-pub fn report_html(s: &Summary, figures: &[FigureEntry], launch: &[Table]) -> String {
+/// The page: the tables (the launch's, none for `world_node simulate`; the critical links of
+/// a run with margins), the summary, the figures.
+pub fn report_html(s: &Summary, figures: &[FigureEntry], tables: &[Table]) -> String {
     let title = escape(&format!("{}: run report", s.scenario));
     let mut page = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
@@ -141,7 +142,7 @@ pub fn report_html(s: &Summary, figures: &[FigureEntry], launch: &[Table]) -> St
          img {{ max-width: 100%; border: 1px solid #ddd; }}\n</style>\n</head>\n<body>\n\
          <h1>{title}</h1>\n"
     );
-    for t in launch {
+    for t in tables {
         table_html(&mut page, t);
     }
     let summary = Table {

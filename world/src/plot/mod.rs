@@ -380,8 +380,11 @@ pub fn plot_run(dir: &Path, options: &PlotOptions) -> Result<PlotOutcome, PlotEr
         .chain(margin.as_ref().map(|_| &margin_chart::MARGIN_FIGURE))
         .map(|&(stem, caption)| html::FigureEntry { stem, caption })
         .collect();
-    let launch = report::LaunchFiles::read(dir).map_or_else(Vec::new, |l| l.tables());
-    let page = html::report_html(&records.summary, &entries, &launch);
+    let mut tables = report::LaunchFiles::read(dir).map_or_else(Vec::new, |l| l.tables());
+    if let Some(log) = &margin {
+        tables.extend(margin_chart::critical_table(dir, log)?);
+    }
+    let page = html::report_html(&records.summary, &entries, &tables);
     outputs.push(("report.html".into(), page.into_bytes()));
     let files = write_all(dir, &outputs)?;
     Ok(PlotOutcome {

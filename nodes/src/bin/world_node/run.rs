@@ -408,6 +408,11 @@ impl Shell<'_> {
                     Ok(())
                 }
                 Action::PublishMarkers { last } => {
+                    if self.args.edge_events {
+                        // The latest margin's critical links (none drawn before it arrives).
+                        let links = node.critical_links().cloned().unwrap_or_default();
+                        self.scene.critical = Some(links);
+                    }
                     let array = self.publish_markers(node.world()).await;
                     if last {
                         self.marker_log.final_bytes =
