@@ -140,16 +140,7 @@ pkill -KILL -P $L -f -- "world_node run --scenario" && echo killed >"$O.killed""
     );
     r.assert_one_restart_after_sigkill("world");
     assert_equals_simulate(&r.out, "margin_world_killed_simulate", &["--t-final", T]);
-    let sim = out_dir("margin_world_killed_simulate_margin");
-    simulate(
-        "scenarios/example2.toml",
-        &sim,
-        &["--t-final", T, "--margin"],
-    );
-    let read = |dir: &std::path::Path| {
-        without_compute_time(&std::fs::read_to_string(dir.join("margin.csv")).unwrap())
-    };
-    assert_eq!(read(&r.out), read(&sim));
+    assert_margin_equals_simulate(&r.out, "margin_world_killed_simulate_margin", T);
 }
 
 /// rclpy (the Jazzy wheels) decodes `/formation/margin` during a run, and the world's
@@ -237,16 +228,7 @@ fn a_secured_runs_margin_series_equals_simulate() {
     assert_eq!(l.code, 0, "{}", l.describe());
     assert_eq!(l.json("processes.json")["secure"], true);
     assert_equals_simulate(&out, "margin_secure_simulate", &["--t-final", T]);
-    let sim = out_dir("margin_secure_simulate_margin");
-    simulate(
-        "scenarios/example2.toml",
-        &sim,
-        &["--t-final", T, "--margin"],
-    );
-    let read = |dir: &std::path::Path| {
-        without_compute_time(&std::fs::read_to_string(dir.join("margin.csv")).unwrap())
-    };
-    assert_eq!(read(&out), read(&sim));
+    assert_margin_equals_simulate(&out, "margin_secure_simulate_margin", T);
     for name in ["world", "certifier"] {
         let log = l.log(name);
         assert!(
@@ -255,6 +237,21 @@ fn a_secured_runs_margin_series_equals_simulate() {
             tail(&log, 20)
         );
     }
+}
+
+/// The run's margin.csv equals `simulate --margin`'s on Example 2 to `t_final` (every column
+/// but the compute time).
+fn assert_margin_equals_simulate(out: &std::path::Path, name: &str, t_final: &str) {
+    let sim = out_dir(name);
+    simulate(
+        "scenarios/example2.toml",
+        &sim,
+        &["--t-final", t_final, "--margin"],
+    );
+    let read = |dir: &std::path::Path| {
+        without_compute_time(&std::fs::read_to_string(dir.join("margin.csv")).unwrap())
+    };
+    assert_eq!(read(out), read(&sim));
 }
 
 /// margin.csv's certified lower bound of each row, by step.

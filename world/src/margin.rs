@@ -39,8 +39,6 @@ pub struct MarginRow {
 pub struct MarginSeries {
     monitor: MarginMonitor,
     pub rows: Vec<MarginRow>,
-    /// The latest step followed ([`Self::follow`]).
-    followed: u64,
 }
 
 impl MarginSeries {
@@ -63,25 +61,24 @@ impl MarginSeries {
                 margin,
                 critical,
             }],
-            followed: step,
         }
     }
 
     /// Follows one `/formation/edge_events` graph at (t, step): its edges (0-based pairs)
     /// with `edge_uncertain` ([`MarginMonitor::follow_flagged`]); the new row when E(t)
     /// changed. Following every event gives the rows [`Self::observe`] gives in process.
-    /// A graph of a step not after the latest one followed is skipped: a world resumed from
-    /// its checkpoint replays the steps since, bit for bit, and publishes their events again.
+    /// A graph of a step not after the latest row's is skipped: a world resumed from its
+    /// checkpoint replays the steps since, bit for bit, and publishes their events again (a
+    /// replayed event that gave no row holds the current graph and gives none again).
     pub fn follow(
         &mut self,
         t: f64,
         step: u64,
         edges: &[(usize, usize, bool)],
     ) -> Option<&MarginRow> {
-        if step <= self.followed {
+        if self.rows.last().is_some_and(|r| step <= r.step) {
             return None;
         }
-        self.followed = step;
         let margin = self.monitor.follow_flagged(edges)?;
         let critical = critical_links(&self.monitor, &margin, CRITICAL_TOP);
         self.rows.push(MarginRow {

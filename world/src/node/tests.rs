@@ -865,14 +865,7 @@ fn edge_events_follow_every_change_of_the_edge_set() {
 /// summary's `robust_margin_*` fields; a certified one only counts for the minimum.
 #[test]
 fn a_margin_not_proven_positive_is_a_warning_and_flags_the_status() {
-    let mut h = Harness::new(
-        50,
-        Config {
-            edge_events: true,
-            ..config(Mode::Lockstep)
-        },
-    );
-    h.start_certified();
+    let mut h = certified_with_edge_events();
     let margin = |step: u64, lower: f64| RobustMargin {
         step,
         t: step as f64 * 0.01,
@@ -912,14 +905,7 @@ fn a_margin_not_proven_positive_is_a_warning_and_flags_the_status() {
 /// them.
 #[test]
 fn the_latest_margins_critical_links_are_kept_for_the_markers() {
-    let mut h = Harness::new(
-        50,
-        Config {
-            edge_events: true,
-            ..config(Mode::Lockstep)
-        },
-    );
-    h.start_certified();
+    let mut h = certified_with_edge_events();
     assert_eq!(h.node.critical_links(), None);
     let margin = |step: u64, bridge: (u32, u32)| RobustMargin {
         step,
@@ -936,4 +922,17 @@ fn the_latest_margins_critical_links_are_kept_for_the_markers() {
     assert_eq!(bridges(&h), Some(vec![(0, 1)]), "an earlier step's margin");
     h.send(Event::Margin(margin(8, (3, 2))));
     assert_eq!(bridges(&h), Some(vec![(1, 2)]));
+}
+
+/// A lockstep world of 50 steps that follows margins (`--edge-events`), certified.
+fn certified_with_edge_events() -> Harness {
+    let mut h = Harness::new(
+        50,
+        Config {
+            edge_events: true,
+            ..config(Mode::Lockstep)
+        },
+    );
+    h.start_certified();
+    h
 }
