@@ -126,10 +126,11 @@ fn an_uncertified_run_has_its_margins_flagged_by_the_world() {
 /// The world SIGKILLed amid Example 2's edge events (steps 30-160; killed past about step 70)
 /// resumes from its checkpoint (every 10 steps), replays the steps since and publishes their
 /// edge events again: the certifier skips what it has followed, and the series still equals
-/// `simulate --margin`'s, 5,800 steps past the fault.
+/// `simulate --margin`'s, 11,900 steps past the fault (past RustDDS's 8,192 samples a writer
+/// and the killed participant's 3 s lease).
 #[test]
 fn a_world_restart_leaves_the_margin_series_equal_to_simulate() {
-    const T: &str = "60";
+    const T: &str = "120";
     let kill = r#"grown_past 60000
 pkill -KILL -P $L -f -- "world_node run --scenario" && echo killed >"$O.killed""#;
     let r = launch_with_fault(
