@@ -47,7 +47,7 @@ use formation_core::{ExactPoly, Scenario};
 use nalgebra::DMatrix;
 use num_traits::ToPrimitive;
 
-use crate::haar::Haar;
+use crate::haar::{Haar, HaarCheck};
 use crate::omega::{Ellipsoid, Univariate};
 use crate::sdp::psd_lower_bound;
 #[cfg(doc)]
@@ -253,7 +253,7 @@ fn shape_of(constraints: &[ExactPoly], r: usize) -> Result<Shape, String> {
 pub(crate) struct Evaluator<'a> {
     case: &'a AffineCase,
     plan: Option<GroundedPlan>,
-    haar: Option<Haar>,
+    haar: Option<HaarCheck>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -277,7 +277,10 @@ impl<'a> Evaluator<'a> {
         let haar = plan
             .as_ref()
             .filter(|_| case.n >= HAAR_MIN_N)
-            .map(|p| Haar::new(&p.order()));
+            .and_then(|p| {
+                let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
+                Haar::new(&p.order()).check(&pairs)
+            });
         Evaluator { case, plan, haar }
     }
 
@@ -310,7 +313,8 @@ impl<'a> Evaluator<'a> {
                 .map(|e| weight_size(e, theta))
                 .collect();
             let r = self.case.shape.params();
-            if let Some(bound) = haar.lambda2_at_least(&w, &sizes, 2 * r + 1, mu) {
+            let weights: Vec<f64> = w.iter().map(|e| e.2).collect();
+            if let Some(bound) = haar.lambda2_at_least(&weights, &sizes, 2 * r + 1, mu) {
                 return (bound, mu - bound);
             }
             if self.case.n > DENSE_CHECK_MAX_N {

@@ -13,7 +13,7 @@
 //! ancestor, so each edge adds a clique of about 2 (depth - LCA depth) wavelets.
 //!
 //! **Soundness.** The factorisation bounds lambda_min(M - mu I) from below for the computed
-//! M = Q^T L Q (Higham's slack, [`psd_lower_bound_sparse`]); M differs from the exact
+//! M = Q^T L Q (Higham's slack, [`SymbolicChol::psd_lower_bound`]); M differs from the exact
 //! Q'^T L Q' of the stored basis Q' by at most gamma_K times the sums of |terms| (K the edges
 //! adding to the row plus the weights' own evaluation), bounded in 2-norm by its largest row
 //! sum. Q' is not exactly
@@ -22,7 +22,7 @@
 //! if x^T L x >= g |x|^2 on H with g >= 0, then any y = x + s 1 (x in H) has
 //! y^T L y = x^T L x >= g |x|^2 >= g |P y|^2 (P the projection on ker(1^T)), so lambda_2 >= g.
 
-use crate::sparse_chol::{psd_lower_bound_sparse, SparseSym};
+use crate::sparse_chol::{SymbolicChol, UpperPattern};
 
 /// The Haar basis over N agents.
 #[derive(Clone, Debug)]
@@ -71,40 +71,101 @@ impl Haar {
         out
     }
 
-    /// A verified lower bound on lambda_2 of the Laplacian with `weights` (i, j, w), `sizes`
-    /// bounding each weight's evaluation error by `extra_ops` u size (module docs), near
-    /// `mu` > 0; None when the factorisation of Q^T L Q - mu I fails for every shift or the
-    /// bound is not positive.
+    /// The check of the graph with `edges` (i, j): the pattern of Q^T L Q, analysed once for
+    /// every weighting of those edges (every vertex of one graph's cells).
+    pub fn check(&self, edges: &[(usize, usize)]) -> Option<HaarCheck> {
+        let dim = self.len();
+        let jumps: Vec<Vec<(usize, f64)>> = edges.iter().map(|&(i, j)| self.jumps(i, j)).collect();
+        let pairs = jumps.iter().flat_map(|js| {
+            js.iter()
+                .enumerate()
+                .flat_map(move |(x, &(c, _))| js[x..].iter().map(move |&(d, _)| (c, d)))
+        });
+        let chol = SymbolicChol::analyse(UpperPattern::from_entries(dim, pairs))?;
+        let mut terms = vec![0usize; dim];
+        let mut offsets = vec![0];
+        let mut contributions = Vec::new();
+        for js in &jumps {
+            for &(c, _) in js {
+                terms[c] += 1;
+            }
+            for (x, &(c, dc)) in js.iter().enumerate() {
+                for &(d, dd) in &js[x..] {
+                    let slot = chol.pattern().slot(c, d)?;
+                    contributions.push(Contribution {
+                        slot,
+                        c,
+                        d,
+                        coefficient: dc * dd,
+                    });
+                }
+            }
+            offsets.push(contributions.len());
+        }
+        let diag_slots = (0..dim)
+            .map(|k| chol.pattern().slot(k, k))
+            .collect::<Option<_>>()?;
+        Some(HaarCheck {
+            n: self.n,
+            contributions,
+            offsets,
+            terms,
+            diag_slots,
+            chol,
+        })
+    }
+}
+
+/// One edge's term w (h_c(i) - h_c(j)) (h_d(i) - h_d(j)) of (Q^T L Q)_cd, c <= d in its jumps'
+/// order, without w.
+#[derive(Clone, Copy, Debug)]
+struct Contribution {
+    slot: usize,
+    c: usize,
+    d: usize,
+    coefficient: f64,
+}
+
+/// The Haar check of one graph (module docs): where each edge adds to Q^T L Q, and the
+/// symbolic factorisation of that pattern.
+pub struct HaarCheck {
+    n: usize,
+    contributions: Vec<Contribution>,
+    /// Edge e's contributions are `contributions[offsets[e]..offsets[e + 1]]`.
+    offsets: Vec<usize>,
+    /// Edges adding to row c: a bound on the terms of each of its entries.
+    terms: Vec<usize>,
+    diag_slots: Vec<usize>,
+    chol: SymbolicChol,
+}
+
+impl HaarCheck {
+    /// A verified lower bound on lambda_2 of the Laplacian with `weights` (one per edge of
+    /// [`Haar::check`], in its order), `sizes` bounding each weight's evaluation error by
+    /// `extra_ops` u size (module docs), near `mu` > 0; None when the factorisation of
+    /// Q^T L Q - mu I fails for every shift or the bound is not positive.
     pub fn lambda2_at_least(
         &self,
-        weights: &[(usize, usize, f64)],
+        weights: &[f64],
         sizes: &[f64],
         extra_ops: usize,
         mu: f64,
     ) -> Option<f64> {
-        let dim = self.len();
-        let mut m = SparseSym::new(dim);
+        let dim = self.terms.len();
+        let mut values = vec![0.0; self.chol.pattern().row_idx.len()];
         let mut abs_rows = vec![0.0; dim];
-        // Edges adding to row c: a bound on the terms of each of its entries.
-        let mut terms = vec![0usize; dim];
-        for (&(i, j, w), &size) in weights.iter().zip(sizes) {
-            let jumps = self.jumps(i, j);
-            for &(c, _) in &jumps {
-                terms[c] += 1;
-            }
-            for (x, &(c, dc)) in jumps.iter().enumerate() {
-                for &(d, dd) in &jumps[x..] {
-                    m.add(c, d, w * dc * dd);
-                    let t = size * (dc * dd).abs();
-                    abs_rows[c] += t;
-                    if c != d {
-                        abs_rows[d] += t;
-                    }
+        for (e, (&w, &size)) in weights.iter().zip(sizes).enumerate() {
+            for t in &self.contributions[self.offsets[e]..self.offsets[e + 1]] {
+                values[t.slot] += w * t.coefficient;
+                let a = size * t.coefficient.abs();
+                abs_rows[t.c] += a;
+                if t.c != t.d {
+                    abs_rows[t.d] += a;
                 }
             }
         }
-        for k in 0..dim {
-            m.diag[k] -= mu;
+        for &k in &self.diag_slots {
+            values[k] -= mu;
         }
         let u = f64::EPSILON / 2.0;
         let gamma = |terms: usize| {
@@ -113,13 +174,14 @@ impl Haar {
         };
         // Row c's entries err by at most gamma(terms of c) times their sums of |terms|; the
         // largest row sum of those bounds the error's 2-norm.
-        let rounding = terms
+        let rounding = self
+            .terms
             .iter()
             .zip(&abs_rows)
             .map(|(&t, &a)| gamma(t) * a)
             .fold(0.0, f64::max)
             + u * mu;
-        let bound = mu + psd_lower_bound_sparse(&m)? - rounding;
+        let bound = mu + self.chol.psd_lower_bound(&values)? - rounding;
         // The hyperplane argument needs g >= 0 (module docs).
         (bound > 0.0).then(|| bound / (1.0 + 7.0 * u * (self.n as f64).sqrt()))
     }
@@ -192,14 +254,16 @@ mod tests {
         }
         for w in [ring, chords] {
             let exact = restricted_min_eigenvalue(&laplacian(40, w.clone()));
-            let sizes: Vec<f64> = w.iter().map(|e| e.2).collect();
+            // Exact weights: each one's size is its value.
+            let weights: Vec<f64> = w.iter().map(|e| e.2).collect();
             for order in [
                 (0..40).collect::<Vec<_>>(),
                 (0..40).map(|i| (i * 17) % 40).collect(),
             ] {
-                let h = Haar::new(&order);
-                let bound = h
-                    .lambda2_at_least(&w, &sizes, 0, exact * (1.0 - 1e-10))
+                let pairs: Vec<(usize, usize)> = w.iter().map(|e| (e.0, e.1)).collect();
+                let check = Haar::new(&order).check(&pairs).expect("analysed");
+                let bound = check
+                    .lambda2_at_least(&weights, &weights, 0, exact * (1.0 - 1e-10))
                     .unwrap();
                 assert!(bound <= exact, "{bound} > {exact}");
                 assert!(bound >= exact * (1.0 - 1e-9), "{bound} vs {exact}");

@@ -1,20 +1,38 @@
 //! A certified lower bound on the smallest eigenvalue of a sparse symmetric matrix: a sparse
-//! Cholesky factorisation (minimum-degree elimination, fill allowed) of A + tau I with a
-//! backward-error slack, for the assembled Gram matrix of a clique decomposition.
+//! Cholesky factorisation of A + tau I with a backward-error slack, for the assembled Gram
+//! matrix of a clique decomposition and for the Haar vertex checks of module `haar`.
 //!
 //! Why: S = sum_C E_C^T X_C E_C is what must be PSD for the SOS identity, not every X_C (the
 //! split of a shared entry across cliques is arbitrary); bounding S by the negative parts of
 //! the X_C paid for each clique's share of the solver's residual on its own (the lifted
 //! lambda_2 program at N = 1,000: X_C down to -1.6e-8, 3.5e-3 of its bound).
 //!
-//! Soundness (Higham, Accuracy and Stability of Numerical Algorithms, Thm 10.3): the computed
-//! factor satisfies L L^T = A + tau I + dA with |dA| <= gamma_(c+1) |L| |L^T| entrywise, c the
-//! most nonzeros in a row of L, gamma_k = k u / (1 - k u). So ||dA||_2 <= gamma_(c+1) max_i
-//! sum_k |L_ik| sum_j |L_jk|, and A >= -(tau + ||dA||_2 + u (max |A_ii| + tau)) I (the last
-//! term for rounding the shift into the diagonal).
+//! **Symbolic once, numeric many times.** The fill-reducing ordering (faer's approximate
+//! minimum degree) and the factor's pattern depend on A's pattern only; [`SymbolicChol`] finds
+//! them once, and each factorisation of a matrix of that pattern (every shift of the bisection
+//! below, every vertex of one graph's cells) is numeric only (faer's simplicial up-looking
+//! Cholesky). The minimum-degree elimination on ordered maps this replaces found both again
+//! for every factorisation: 69% of a 1,000-agent margin event (docs/performance.md).
+//!
+//! Soundness (Higham, Accuracy and Stability of Numerical Algorithms, Thm 10.3, which holds
+//! for any order of the inner products and so for any symmetric permutation P): the computed
+//! factor satisfies L L^T = P (A + tau I) P^T + dA with |dA| <= gamma_(c+1) |L| |L^T|
+//! entrywise, c the most nonzeros in a row of L, gamma_k = k u / (1 - k u). So ||dA||_2 <=
+//! gamma_(c+1) max_i sum_k |L_ik| sum_j |L_jk| (|L| |L^T| is symmetric and nonnegative), and
+//! A >= -(tau + ||dA||_2 + u (max |A_ii| + tau)) I (the last term for rounding the shift into
+//! the diagonal). The simplicial factor is forced: the supernodal one's dense blocks would be
+//! factored by blocked kernels this bound was not checked for.
 
-use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap};
+use std::collections::BTreeMap;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Par, Side};
 
 /// A symmetric matrix by rows: `rows[i]` holds the entries (j, A_ij) of row i, j != i, and
 /// `diag[i]` = A_ii.
@@ -41,97 +59,231 @@ impl SparseSym {
             *self.rows[j].entry(i).or_default() += v;
         }
     }
-}
 
-/// A lower bound on lambda_min(a) that is <= 0: minus the smallest shift tau for which the
-/// factorisation of a + tau I succeeds (0, else the first decade in 1e-14..1e-4 * max|a_ii|
-/// that works, refined by ten bisections of its logarithm), minus its backward-error slack
-/// (module docs). None when no shift up to 1e-4 max|a_ii| works.
-pub fn psd_lower_bound_sparse(a: &SparseSym) -> Option<f64> {
-    let d = a
-        .diag
-        .iter()
-        .map(|x| x.abs())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    let bound = |tau: f64, slack: f64| -(tau + slack + f64::EPSILON * (d + tau));
-    if let Some(slack) = factor_slack(a, 0.0) {
-        return Some(bound(0.0, slack));
-    }
-    let mut failed = -16.0;
-    for e in [-14.0, -12.0, -10.0, -8.0, -6.0, -4.0] {
-        let Some(mut slack) = factor_slack(a, d * 10f64.powf(e)) else {
-            failed = e;
-            continue;
+    /// The upper triangle by columns, each column's diagonal last: (pattern, values).
+    fn upper_by_columns(&self) -> (UpperPattern, Vec<f64>) {
+        let n = self.diag.len();
+        let mut pattern = UpperPattern {
+            col_ptr: Vec::with_capacity(n + 1),
+            row_idx: Vec::new(),
         };
-        let mut works = e;
-        for _ in 0..10 {
-            let mid = 0.5 * (failed + works);
-            match factor_slack(a, d * 10f64.powf(mid)) {
-                Some(s) => (works, slack) = (mid, s),
-                None => failed = mid,
+        let mut values = Vec::new();
+        pattern.col_ptr.push(0);
+        for (j, row) in self.rows.iter().enumerate() {
+            for (&i, &v) in row.range(..j) {
+                pattern.row_idx.push(i);
+                values.push(v);
             }
+            pattern.row_idx.push(j);
+            values.push(self.diag[j]);
+            pattern.col_ptr.push(pattern.row_idx.len());
         }
-        return Some(bound(d * 10f64.powf(works), slack));
+        (pattern, values)
     }
-    None
 }
 
-/// Factors a + tau I by minimum-degree elimination; the slack bound on ||dA||_2, or None if
-/// a pivot is not positive.
-fn factor_slack(a: &SparseSym, tau: f64) -> Option<f64> {
-    let n = a.diag.len();
-    let mut diag: Vec<f64> = a.diag.iter().map(|x| x + tau).collect();
-    let mut rows = a.rows.clone();
-    let mut eliminated = vec![false; n];
-    // |L| by rows (k, |L_ik|) and the column sums of |L|.
-    let mut l_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-    let mut col_sum = vec![0.0; n];
-    // The node of smallest (degree, index) next: a heap with stale entries skipped (an entry
-    // is current when the node is not eliminated and its degree is what was pushed).
-    let mut queue: BinaryHeap<Reverse<(usize, usize)>> =
-        (0..n).map(|v| Reverse((rows[v].len(), v))).collect();
-    for _ in 0..n {
-        let v = loop {
-            let Reverse((degree, v)) = queue.pop()?;
-            if !eliminated[v] && rows[v].len() == degree {
-                break v;
-            }
+/// The pattern of a symmetric matrix's upper triangle by columns (compressed sparse columns,
+/// row indices ascending, every diagonal entry present).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UpperPattern {
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+}
+
+impl UpperPattern {
+    /// The pattern of the entries `(i, j)` (either triangle, repeats allowed) and every
+    /// diagonal of an n x n matrix.
+    pub fn from_entries(n: usize, entries: impl IntoIterator<Item = (usize, usize)>) -> Self {
+        let mut columns: Vec<Vec<usize>> = (0..n).map(|j| vec![j]).collect();
+        for (i, j) in entries {
+            columns[i.max(j)].push(i.min(j));
+        }
+        let mut pattern = UpperPattern {
+            col_ptr: vec![0],
+            row_idx: Vec::new(),
         };
-        let pivot = diag[v];
-        // A NaN pivot fails too.
-        if pivot.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        for mut column in columns {
+            column.sort_unstable();
+            column.dedup();
+            pattern.row_idx.extend(column);
+            pattern.col_ptr.push(pattern.row_idx.len());
+        }
+        pattern
+    }
+
+    pub fn dim(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+
+    /// The position of entry (i, j) (either triangle) in the values, if it is in the pattern.
+    pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        let (row, col) = (i.min(j), i.max(j));
+        let start = self.col_ptr[col];
+        self.row_idx[start..self.col_ptr[col + 1]]
+            .binary_search(&row)
+            .ok()
+            .map(|k| start + k)
+    }
+}
+
+/// The symbolic analysis of one pattern, for numeric factorisations of any matrix that has it
+/// (module docs).
+pub struct SymbolicChol {
+    pattern: UpperPattern,
+    /// The diagonal's positions in the values (where a shift goes).
+    diag_slots: Vec<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    /// The factor's pattern: column k of L holds rows `l_row_idx[l_col_ptr[k]..l_col_ptr[k +
+    /// 1]]`, its diagonal first.
+    l_col_ptr: Vec<usize>,
+    l_row_idx: Vec<usize>,
+    /// c of the slack: the most nonzeros in a row of L.
+    max_row_len: usize,
+}
+
+impl SymbolicChol {
+    /// The ordering and the factor's pattern for `pattern`; None if faer cannot allocate them.
+    pub fn analyse(pattern: UpperPattern) -> Option<Self> {
+        let n = pattern.dim();
+        let diag_slots: Vec<usize> = (0..n).map(|j| pattern.col_ptr[j + 1] - 1).collect();
+        let symbolic = factorize_symbolic_cholesky(
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx),
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold:
+                    faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
+                ..Default::default()
+            },
+        )
+        .ok()?;
+        let SymbolicCholeskyRaw::Simplicial(simplicial) = symbolic.raw() else {
             return None;
+        };
+        let (l_col_ptr, l_row_idx) = (simplicial.col_ptr().to_vec(), simplicial.row_idx().to_vec());
+        let mut row_len = vec![0usize; n];
+        for &i in &l_row_idx {
+            row_len[i] += 1;
         }
-        let lvv = pivot.sqrt();
-        let column: Vec<(usize, f64)> = std::mem::take(&mut rows[v])
-            .into_iter()
-            .map(|(i, x)| (i, x / lvv))
-            .collect();
-        eliminated[v] = true;
-        l_rows[v].push((v, lvv));
-        col_sum[v] = lvv + column.iter().map(|&(_, x)| x.abs()).sum::<f64>();
-        for (x, &(i, li)) in column.iter().enumerate() {
-            l_rows[i].push((v, li.abs()));
-            rows[i].remove(&v);
-            diag[i] -= li * li;
-            for &(j, lj) in &column[x + 1..] {
-                *rows[i].entry(j).or_default() -= li * lj;
-                *rows[j].entry(i).or_default() -= li * lj;
+        let max_row_len = row_len.into_iter().max().unwrap_or(1);
+        Some(SymbolicChol {
+            pattern,
+            diag_slots,
+            symbolic,
+            l_col_ptr,
+            l_row_idx,
+            max_row_len,
+        })
+    }
+
+    pub fn pattern(&self) -> &UpperPattern {
+        &self.pattern
+    }
+
+    /// A lower bound on lambda_min of the matrix with these `values` (in the pattern's order)
+    /// that is <= 0: minus the smallest shift tau for which the factorisation of a + tau I
+    /// succeeds (0, else the first decade in 1e-14..1e-4 * max|a_ii| that works, refined by
+    /// ten bisections of its logarithm), minus its backward-error slack (module docs). None
+    /// when no shift up to 1e-4 max|a_ii| works.
+    pub fn psd_lower_bound(&self, values: &[f64]) -> Option<f64> {
+        let d = self
+            .diag_slots
+            .iter()
+            .map(|&k| values[k].abs())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let bound = |tau: f64, slack: f64| -(tau + slack + f64::EPSILON * (d + tau));
+        let mut work = Workspace::new(self, values);
+        if let Some(slack) = work.factor_slack(self, 0.0) {
+            return Some(bound(0.0, slack));
+        }
+        let mut failed = -16.0;
+        for e in [-14.0, -12.0, -10.0, -8.0, -6.0, -4.0] {
+            let Some(mut slack) = work.factor_slack(self, d * 10f64.powf(e)) else {
+                failed = e;
+                continue;
+            };
+            let mut works = e;
+            for _ in 0..10 {
+                let mid = 0.5 * (failed + works);
+                match work.factor_slack(self, d * 10f64.powf(mid)) {
+                    Some(s) => (works, slack) = (mid, s),
+                    None => failed = mid,
+                }
             }
+            return Some(bound(d * 10f64.powf(works), slack));
         }
-        for &(i, _) in &column {
-            queue.push(Reverse((rows[i].len(), i)));
+        None
+    }
+}
+
+/// The buffers of one bound: the shifted values, the factor and faer's scratch memory.
+struct Workspace<'v> {
+    values: &'v [f64],
+    shifted: Vec<f64>,
+    l_values: Vec<f64>,
+    memory: MemBuffer,
+}
+
+impl<'v> Workspace<'v> {
+    fn new(chol: &SymbolicChol, values: &'v [f64]) -> Self {
+        let scratch = chol
+            .symbolic
+            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        Workspace {
+            values,
+            shifted: values.to_vec(),
+            l_values: vec![0.0; chol.symbolic.len_val()],
+            memory: MemBuffer::new(scratch),
         }
     }
-    let c = l_rows.iter().map(Vec::len).max().unwrap_or(1);
-    let ku = (c + 1) as f64 * f64::EPSILON * 0.5;
-    let gamma = ku / (1.0 - ku);
-    let worst = l_rows
-        .iter()
-        .map(|r| r.iter().map(|&(k, x)| x * col_sum[k]).sum::<f64>())
-        .fold(0.0, f64::max);
-    Some(gamma * worst)
+
+    /// Factors a + tau I; the slack bound on ||dA||_2, or None if a pivot is not positive (a
+    /// NaN pivot fails too).
+    fn factor_slack(&mut self, chol: &SymbolicChol, tau: f64) -> Option<f64> {
+        let n = chol.pattern.dim();
+        self.shifted.copy_from_slice(self.values);
+        for &k in &chol.diag_slots {
+            self.shifted[k] += tau;
+        }
+        let pattern = &chol.pattern;
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx),
+            &self.shifted,
+        );
+        chol.symbolic
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                a,
+                Side::Upper,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut self.memory),
+                Default::default(),
+            )
+            .ok()?;
+        // The column sums of |L|, then each row's sum_k |L_ik| colsum_k.
+        let col_sum: Vec<f64> = chol
+            .l_col_ptr
+            .windows(2)
+            .map(|w| self.l_values[w[0]..w[1]].iter().map(|x| x.abs()).sum())
+            .collect();
+        let mut row_sum = vec![0.0; n];
+        for (k, w) in chol.l_col_ptr.windows(2).enumerate() {
+            for p in w[0]..w[1] {
+                row_sum[chol.l_row_idx[p]] += self.l_values[p].abs() * col_sum[k];
+            }
+        }
+        let ku = (chol.max_row_len + 1) as f64 * f64::EPSILON * 0.5;
+        let gamma = ku / (1.0 - ku);
+        Some(gamma * row_sum.into_iter().fold(0.0, f64::max))
+    }
+}
+
+/// [`SymbolicChol::psd_lower_bound`] of one matrix (its pattern analysed for it alone).
+pub fn psd_lower_bound_sparse(a: &SparseSym) -> Option<f64> {
+    let (pattern, values) = a.upper_by_columns();
+    SymbolicChol::analyse(pattern)?.psd_lower_bound(&values)
 }
 
 #[cfg(test)]
@@ -179,5 +331,29 @@ mod tests {
         }
         let (s, _) = ring_matrix(10, -1.0);
         assert_eq!(psd_lower_bound_sparse(&s), None);
+    }
+
+    /// One analysis serves every matrix of its pattern: the bounds of differently shifted
+    /// rings through one [`SymbolicChol`] equal those of a fresh analysis each, and a NaN
+    /// fails the factorisation rather than passing it.
+    #[test]
+    fn one_analysis_serves_every_matrix_of_its_pattern() {
+        let (s, _) = ring_matrix(80, 0.0);
+        let (pattern, _) = s.upper_by_columns();
+        let entries = (0..80).flat_map(|i| [(i, (i + 1) % 80), ((i + 2) % 80, i)]);
+        assert_eq!(UpperPattern::from_entries(80, entries), pattern);
+        let chol = SymbolicChol::analyse(pattern.clone()).expect("analysed");
+        for shift in [1e-2, 0.0, -1e-8, -1e-5] {
+            let (s, dense) = ring_matrix(80, shift);
+            let (_, values) = s.upper_by_columns();
+            let reused = chol.psd_lower_bound(&values).expect("a shift works");
+            assert_eq!(Some(reused), psd_lower_bound_sparse(&s));
+            assert!(reused <= dense.symmetric_eigenvalues().min());
+        }
+        let (s, _) = ring_matrix(80, 1.0);
+        let (_, mut values) = s.upper_by_columns();
+        values[pattern.slot(3, 4).expect("in the ring")] = f64::NAN;
+        assert_eq!(chol.psd_lower_bound(&values), None);
+        assert_eq!(pattern.slot(0, 40), None);
     }
 }
