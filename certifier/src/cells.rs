@@ -39,6 +39,7 @@
 //! ring's near-degenerate lambda_2, lambda_3 pair where single-vector Lanczos returned
 //! lambda_3) never enter the bound.
 
+use std::cell::RefCell;
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
@@ -254,6 +255,9 @@ pub(crate) struct Evaluator<'a> {
     case: &'a AffineCase,
     plan: Option<GroundedPlan>,
     haar: Option<HaarCheck>,
+    /// The block iteration's last basis, the start of the next one (the next vertex is
+    /// usually a neighbour of the last: a split cell's midpoints).
+    block_start: RefCell<Vec<Vec<f64>>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -281,14 +285,23 @@ impl<'a> Evaluator<'a> {
                 let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
                 Haar::new(&p.order()).check(&pairs)
             });
-        Evaluator { case, plan, haar }
+        Evaluator {
+            case,
+            plan,
+            haar,
+            block_start: RefCell::new(Vec::new()),
+        }
     }
 
     /// f(theta) up to rounding (never below it in exact arithmetic: a Ritz value).
     pub(crate) fn approx(&self, theta: &[f64]) -> f64 {
         let w = self.case.weights_at(theta);
         if let Some(f) = self.plan.as_ref().and_then(|p| p.factor(&w)) {
-            return f.restricted_min_block(BLOCK, MAX_ROUNDS);
+            return f.restricted_min_block_from(
+                BLOCK,
+                MAX_ROUNDS,
+                &mut self.block_start.borrow_mut(),
+            );
         }
         // L_g is not positive definite here (the value is <= 0 up to rounding): dense where
         // that is affordable, as the sampling does.

@@ -287,6 +287,20 @@ impl GroundedFactor<'_> {
     /// of 400 at its minimiser has lambda_2 and lambda_3 7.6e-5 apart, and Lanczos returned
     /// lambda_3). A block holding the pair converges at the rate lambda_2 / lambda_(p+2).
     pub fn restricted_min_block(&self, p: usize, max_rounds: usize) -> f64 {
+        self.restricted_min_block_from(p, max_rounds, &mut Vec::new())
+    }
+
+    /// [`Self::restricted_min_block`] started from `basis` (node-indexed vectors) where it
+    /// holds `p` vectors of the right length, else from the fixed pseudo-random start; its
+    /// final basis is left there. Started from the basis of a nearby weighting (the
+    /// neighbouring vertex of the cells), it needs fewer rounds: any start gives a Ritz value,
+    /// so the value stays >= the true one.
+    pub fn restricted_min_block_from(
+        &self,
+        p: usize,
+        max_rounds: usize,
+        basis: &mut Vec<Vec<f64>>,
+    ) -> f64 {
         let n = self.plan.n;
         let p = p.min(n - 1).max(1);
         let apply = |v: &[f64]| -> Vec<f64> {
@@ -294,17 +308,10 @@ impl GroundedFactor<'_> {
             self.pseudo_inverse(v, &mut out);
             out
         };
-        // Start: a splitmix64 sequence (no structure a ring's eigenvectors could be
-        // orthogonal to), projected on the complement of 1.
-        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut basis: Vec<Vec<f64>> = (0..p)
-            .map(|_| {
-                let mut v: Vec<f64> = (0..n).map(|_| splitmix(&mut state)).collect();
-                project(&mut v);
-                v
-            })
-            .collect();
-        orthonormalise(&mut basis);
+        if basis.len() != p || basis.iter().any(|v| v.len() != n) {
+            *basis = pseudo_random_start(n, p);
+        }
+        orthonormalise(basis);
         let mut best = f64::NEG_INFINITY;
         for _ in 0..max_rounds {
             let images: Vec<Vec<f64>> = basis.iter().map(|v| apply(v)).collect();
@@ -318,14 +325,27 @@ impl GroundedFactor<'_> {
                 .fold(f64::NEG_INFINITY, f64::max);
             let done = (top - best).abs() <= RITZ_TOL * top.abs();
             best = best.max(top);
+            *basis = images;
+            orthonormalise(basis);
             if done {
                 break;
             }
-            basis = images;
-            orthonormalise(&mut basis);
         }
         1.0 / best
     }
+}
+
+/// `p` vectors of a splitmix64 sequence (no structure a ring's eigenvectors could be
+/// orthogonal to), projected on the complement of 1.
+fn pseudo_random_start(n: usize, p: usize) -> Vec<Vec<f64>> {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    (0..p)
+        .map(|_| {
+            let mut v: Vec<f64> = (0..n).map(|_| splitmix(&mut state)).collect();
+            project(&mut v);
+            v
+        })
+        .collect()
 }
 
 /// A uniform value in [-0.5, 0.5) from a splitmix64 state.
@@ -556,6 +576,33 @@ mod tests {
             let block = f.restricted_min_block(4, 200);
             assert!(block >= dense * (1.0 - 1e-12), "{block} < {dense}");
             assert!(block <= dense * (1.0 + 1e-10), "N {n}: {block} vs {dense}");
+        }
+    }
+
+    /// Started from the basis of a nearby weighting (the next vertex of the cells), the block
+    /// iteration gives the value of a cold start: a near-degenerate ring's lambda_2 within
+    /// 1e-10, never below it.
+    #[test]
+    fn a_warm_started_block_iteration_gives_the_cold_value() {
+        let n = 120;
+        let weighted = |t: f64| -> Weights {
+            let mut w = ring(n, 0.0);
+            for (k, e) in w.iter_mut().enumerate() {
+                e.2 = 2.0 + 1e-3 * (k as f64 * 0.37 + t).sin();
+            }
+            w
+        };
+        let pairs: Vec<(usize, usize)> = ring(n, 0.0).iter().map(|&(i, j, _)| (i, j)).collect();
+        let plan = GroundedPlan::new(n, &pairs, 0);
+        let mut basis = Vec::new();
+        for t in [0.0, 0.01, 0.02, 1.5] {
+            let w = weighted(t);
+            let f = plan.factor(&w).expect("positive definite");
+            let dense = restricted_min_eigenvalue(&laplacian(n, w.clone()));
+            let warm = f.restricted_min_block_from(4, 200, &mut basis);
+            assert_eq!(basis.len(), 4);
+            assert!(warm >= dense * (1.0 - 1e-12), "{warm} < {dense}");
+            assert!(warm <= dense * (1.0 + 1e-10), "t {t}: {warm} vs {dense}");
         }
     }
 
