@@ -83,6 +83,12 @@ const DENSE_CHECK_MAX_N: usize = 3_000;
 const BLOCK: usize = 4;
 const MAX_ROUNDS: usize = 200;
 
+/// The block iteration's stopping change, relative: a value this close above lambda_2 leaves
+/// the check at mu = value (1 - 1e-9) below it, and the cells refine to 1e-5 at most
+/// (Example 3's 200 seeded events: the same gaps as with 1e-13, median 7.9e-6, in 25% fewer
+/// rounds).
+const RITZ_TOL: f64 = 1e-10;
+
 /// The shape of Omega the method handles.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -300,6 +306,7 @@ impl<'a> Evaluator<'a> {
             return f.restricted_min_block_from(
                 BLOCK,
                 MAX_ROUNDS,
+                RITZ_TOL,
                 &mut self.block_start.borrow_mut(),
             );
         }

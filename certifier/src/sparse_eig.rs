@@ -267,12 +267,16 @@ impl GroundedFactor<'_> {
 
     /// out = L^+ v for v in 1-perp (node indexed), module docs.
     fn pseudo_inverse(&self, v: &[f64], out: &mut [f64]) {
+        self.pseudo_inverse_in(v, out, &mut vec![0.0; self.plan.n - 1]);
+    }
+
+    /// [`Self::pseudo_inverse`] with the position-ordered right-hand side in `b` (N - 1).
+    fn pseudo_inverse_in(&self, v: &[f64], out: &mut [f64], b: &mut [f64]) {
         let p = self.plan;
-        let mut b = vec![0.0; p.n - 1];
         for (q, &node) in p.node.iter().enumerate() {
             b[q] = v[node];
         }
-        self.solve_in_place(&mut b);
+        self.solve_in_place(b);
         out[p.ground] = 0.0;
         for (q, &node) in p.node.iter().enumerate() {
             out[node] = b[q];
@@ -287,45 +291,47 @@ impl GroundedFactor<'_> {
     /// of 400 at its minimiser has lambda_2 and lambda_3 7.6e-5 apart, and Lanczos returned
     /// lambda_3). A block holding the pair converges at the rate lambda_2 / lambda_(p+2).
     pub fn restricted_min_block(&self, p: usize, max_rounds: usize) -> f64 {
-        self.restricted_min_block_from(p, max_rounds, &mut Vec::new())
+        self.restricted_min_block_from(p, max_rounds, RITZ_TOL, &mut Vec::new())
     }
 
     /// [`Self::restricted_min_block`] started from `basis` (node-indexed vectors) where it
     /// holds `p` vectors of the right length, else from the fixed pseudo-random start; its
-    /// final basis is left there. Started from the basis of a nearby weighting (the
+    /// final basis is left there; it stops when the largest Ritz value of L^+ changes by at
+    /// most `rel_tol` of itself in a round. Started from the basis of a nearby weighting (the
     /// neighbouring vertex of the cells), it needs fewer rounds: any start gives a Ritz value,
     /// so the value stays >= the true one.
     pub fn restricted_min_block_from(
         &self,
         p: usize,
         max_rounds: usize,
+        rel_tol: f64,
         basis: &mut Vec<Vec<f64>>,
     ) -> f64 {
         let n = self.plan.n;
         let p = p.min(n - 1).max(1);
-        let apply = |v: &[f64]| -> Vec<f64> {
-            let mut out = vec![0.0; n];
-            self.pseudo_inverse(v, &mut out);
-            out
-        };
         if basis.len() != p || basis.iter().any(|v| v.len() != n) {
             *basis = pseudo_random_start(n, p);
         }
         orthonormalise(basis);
+        let mut images = vec![vec![0.0; n]; basis.len()];
+        let mut rhs = vec![0.0; n - 1];
         let mut best = f64::NEG_INFINITY;
         for _ in 0..max_rounds {
-            let images: Vec<Vec<f64>> = basis.iter().map(|v| apply(v)).collect();
+            images.truncate(basis.len());
+            for (v, image) in basis.iter().zip(images.iter_mut()) {
+                self.pseudo_inverse_in(v, image, &mut rhs);
+            }
             let h = DMatrix::from_fn(basis.len(), basis.len(), |a, b| {
                 0.5 * (dot(&basis[a], &images[b]) + dot(&basis[b], &images[a]))
             });
-            let top = SymmetricEigen::new(h)
-                .eigenvalues
+            let top = h
+                .symmetric_eigenvalues()
                 .iter()
                 .copied()
                 .fold(f64::NEG_INFINITY, f64::max);
-            let done = (top - best).abs() <= RITZ_TOL * top.abs();
+            let done = (top - best).abs() <= rel_tol * top.abs();
             best = best.max(top);
-            *basis = images;
+            std::mem::swap(basis, &mut images);
             orthonormalise(basis);
             if done {
                 break;
@@ -358,24 +364,27 @@ fn splitmix(state: &mut u64) -> f64 {
     (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
 }
 
-/// Modified Gram-Schmidt, twice; vectors that vanish are dropped.
+/// Modified Gram-Schmidt, twice, in place; vectors that vanish are dropped.
 fn orthonormalise(basis: &mut Vec<Vec<f64>>) {
     for _ in 0..2 {
-        let mut out: Vec<Vec<f64>> = Vec::with_capacity(basis.len());
-        for mut v in basis.drain(..) {
-            let before = dot(&v, &v).sqrt();
-            for q in &out {
-                let c = dot(q, &v);
+        let mut kept = 0;
+        for k in 0..basis.len() {
+            let (done, rest) = basis.split_at_mut(k);
+            let v = &mut rest[0];
+            let before = dot(v, v).sqrt();
+            for q in &done[..kept] {
+                let c = dot(q, v);
                 v.iter_mut().zip(q).for_each(|(x, y)| *x -= c * y);
             }
-            let norm = dot(&v, &v).sqrt();
+            let norm = dot(v, v).sqrt();
             // A vector that all but vanished is rounding noise, in any direction (1's too).
             if norm > 1e-10 * before {
                 v.iter_mut().for_each(|x| *x /= norm);
-                out.push(v);
+                basis.swap(kept, k);
+                kept += 1;
             }
         }
-        *basis = out;
+        basis.truncate(kept);
     }
 }
 
@@ -599,7 +608,7 @@ mod tests {
             let w = weighted(t);
             let f = plan.factor(&w).expect("positive definite");
             let dense = restricted_min_eigenvalue(&laplacian(n, w.clone()));
-            let warm = f.restricted_min_block_from(4, 200, &mut basis);
+            let warm = f.restricted_min_block_from(4, 200, 1e-10, &mut basis);
             assert_eq!(basis.len(), 4);
             assert!(warm >= dense * (1.0 - 1e-12), "{warm} < {dense}");
             assert!(warm <= dense * (1.0 + 1e-10), "t {t}: {warm} vs {dense}");

@@ -78,8 +78,9 @@ fn run_events(s: &Scenario, count: usize) -> Vec<Event> {
     events
 }
 
-/// Seconds per event (t0 excluded) of the monitor through `events`.
-fn per_event(s: &Scenario, events: &[Event], warm: bool) -> (f64, Vec<f64>, Vec<f64>) {
+/// Seconds per event (t0 excluded) of the monitor through `events`, the certified lower
+/// bounds and the relative gaps (upper - lower) / upper.
+fn per_event(s: &Scenario, events: &[Event], warm: bool) -> (f64, Vec<f64>, Vec<f64>, Vec<f64>) {
     let options = MarginOptions {
         warm_from_agents: if warm { 0 } else { usize::MAX },
         rel_gap: rel_gap(),
@@ -92,13 +93,16 @@ fn per_event(s: &Scenario, events: &[Event], warm: bool) -> (f64, Vec<f64>, Vec<
     assert!(first.lower.is_some_and(|l| l > 0.0), "{first:?}");
     let mut seconds = Vec::new();
     let mut lowers = Vec::new();
+    let mut gaps = Vec::new();
     for (added, removed) in events {
         let start = Instant::now();
         let margin = m.apply(added, removed);
         seconds.push(start.elapsed().as_secs_f64());
-        lowers.push(margin.lower.unwrap_or(f64::NAN));
+        let lower = margin.lower.unwrap_or(f64::NAN);
+        lowers.push(lower);
+        gaps.push((margin.upper - lower) / margin.upper);
     }
-    (t0, seconds, lowers)
+    (t0, seconds, lowers, gaps)
 }
 
 /// The cells' refinement target (`MARGIN_BENCH_GAP`, default the monitor's).
@@ -122,7 +126,7 @@ fn load() -> String {
 }
 
 fn report(label: &str, s: &Scenario, events: &[Event], cold_events: usize) {
-    let (t0, warm, warm_lower) = per_event(s, events, true);
+    let (t0, warm, warm_lower, warm_gaps) = per_event(s, events, true);
     let additions: Vec<f64> = events
         .iter()
         .zip(&warm)
@@ -137,14 +141,14 @@ fn report(label: &str, s: &Scenario, events: &[Event], cold_events: usize) {
             1e3 * quantile(&additions, 0.9)
         );
     }
-    let (_, cold, cold_lower) = per_event(s, &events[..cold_events.min(events.len())], false);
+    let (_, cold, cold_lower, _) = per_event(s, &events[..cold_events.min(events.len())], false);
     let worst = warm_lower
         .iter()
         .zip(&cold_lower)
         .map(|(a, b)| ((a - b) / b).abs())
         .fold(0.0, f64::max);
     println!(
-        "{label}: N = {}, {} events; t0 (cold) {:.2} ms; warm median {:.2} ms, p90 {:.2} ms; cold median {:.2} ms, p90 {:.2} ms ({} events); largest relative difference of the bounds {worst:.1e}; load {}",
+        "{label}: N = {}, {} events; t0 (cold) {:.2} ms; warm median {:.2} ms, p90 {:.2} ms; cold median {:.2} ms, p90 {:.2} ms ({} events); largest relative difference of the bounds {worst:.1e}; warm (upper - lower) / upper median {:.1e}, largest {:.1e}; load {}",
         s.n_agents(),
         events.len(),
         1e3 * t0,
@@ -153,6 +157,8 @@ fn report(label: &str, s: &Scenario, events: &[Event], cold_events: usize) {
         1e3 * quantile(&cold, 0.5),
         1e3 * quantile(&cold, 0.9),
         cold.len(),
+        quantile(&warm_gaps, 0.5),
+        quantile(&warm_gaps, 1.0),
         load()
     );
 }
