@@ -87,7 +87,7 @@ const MAX_ROUNDS: usize = 200;
 /// the check at mu = value (1 - 1e-9) below it, and the cells refine to 1e-5 at most
 /// (Example 3's 200 seeded events: the same gaps as with 1e-13, median 7.9e-6, in 25% fewer
 /// rounds).
-const RITZ_TOL: f64 = 1e-10;
+const APPROX_RITZ_TOL: f64 = 1e-10;
 
 /// The shape of Omega the method handles.
 #[derive(Clone, Debug, PartialEq)]
@@ -274,8 +274,8 @@ impl<'a> Evaluator<'a> {
     /// [`Self::new`], with the sparse factor's approximate values from `sparse_min_n`
     /// agents on (dense eigenvalues below).
     pub(crate) fn with_sparse_from(case: &'a AffineCase, sparse_min_n: usize) -> Self {
+        let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
         let plan = (case.n >= sparse_min_n).then(|| {
-            let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
             let mut degree = vec![0usize; case.n];
             for &(i, j) in &pairs {
                 degree[i] += 1;
@@ -287,10 +287,7 @@ impl<'a> Evaluator<'a> {
         let haar = plan
             .as_ref()
             .filter(|_| case.n >= HAAR_MIN_N)
-            .and_then(|p| {
-                let pairs: Vec<(usize, usize)> = case.edges.iter().map(|e| (e.0, e.1)).collect();
-                Haar::new(&p.order()).check(&pairs)
-            });
+            .and_then(|p| Haar::new(&p.order()).check(&pairs));
         Evaluator {
             case,
             plan,
@@ -306,7 +303,7 @@ impl<'a> Evaluator<'a> {
             return f.restricted_min_block_from(
                 BLOCK,
                 MAX_ROUNDS,
-                RITZ_TOL,
+                APPROX_RITZ_TOL,
                 &mut self.block_start.borrow_mut(),
             );
         }

@@ -102,15 +102,11 @@ impl Haar {
             }
             offsets.push(contributions.len());
         }
-        let diag_slots = (0..dim)
-            .map(|k| chol.pattern().slot(k, k))
-            .collect::<Option<_>>()?;
         Some(HaarCheck {
             n: self.n,
             contributions,
             offsets,
             terms,
-            diag_slots,
             chol,
         })
     }
@@ -135,7 +131,6 @@ pub struct HaarCheck {
     offsets: Vec<usize>,
     /// Edges adding to row c: a bound on the terms of each of its entries.
     terms: Vec<usize>,
-    diag_slots: Vec<usize>,
     chol: SymbolicChol,
 }
 
@@ -164,7 +159,7 @@ impl HaarCheck {
                 }
             }
         }
-        for &k in &self.diag_slots {
+        for &k in self.chol.diag_slots() {
             values[k] -= mu;
         }
         let u = f64::EPSILON / 2.0;

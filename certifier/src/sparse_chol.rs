@@ -142,10 +142,18 @@ pub struct SymbolicChol {
 }
 
 impl SymbolicChol {
-    /// The ordering and the factor's pattern for `pattern`; None if faer cannot allocate them.
+    /// The ordering and the factor's pattern for `pattern`; None if a column does not end
+    /// with its diagonal (the pattern's rule) or faer cannot allocate them.
     pub fn analyse(pattern: UpperPattern) -> Option<Self> {
         let n = pattern.dim();
         let diag_slots: Vec<usize> = (0..n).map(|j| pattern.col_ptr[j + 1] - 1).collect();
+        if diag_slots
+            .iter()
+            .enumerate()
+            .any(|(j, &k)| pattern.row_idx.get(k) != Some(&j))
+        {
+            return None;
+        }
         let symbolic = factorize_symbolic_cholesky(
             SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx),
             Side::Upper,
@@ -178,6 +186,11 @@ impl SymbolicChol {
 
     pub fn pattern(&self) -> &UpperPattern {
         &self.pattern
+    }
+
+    /// The diagonal's positions in the values.
+    pub fn diag_slots(&self) -> &[usize] {
+        &self.diag_slots
     }
 
     /// A lower bound on lambda_min of the matrix with these `values` (in the pattern's order)
@@ -355,5 +368,10 @@ mod tests {
         values[pattern.slot(3, 4).expect("in the ring")] = f64::NAN;
         assert_eq!(chol.psd_lower_bound(&values), None);
         assert_eq!(pattern.slot(0, 40), None);
+        // A column without its diagonal last breaks the pattern's rule: refused.
+        let mut broken = pattern.clone();
+        let (a, b) = (broken.col_ptr[1], broken.col_ptr[2] - 1);
+        broken.row_idx.swap(a, b);
+        assert!(SymbolicChol::analyse(broken).is_none());
     }
 }
