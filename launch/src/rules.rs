@@ -11,7 +11,8 @@
 //! - The world's end ends the run: the others get a moment to leave on its final status,
 //!   then they are stopped; the run's code is the world's.
 //! - A lockstep world stalled on agents (its heartbeat names them) gets them killed, once per
-//!   step and agent, so that they restart.
+//!   step and agent, so that they restart; one that has already left on its own is started
+//!   again (within the same restart limits).
 //! - The linger cut: once the world has written its files and every agent has left, the
 //!   world's wait for late subscribers is cut with SIGTERM.
 //! - A certifier that died without a verdict ends the run with [`Exit::Lost`].
@@ -360,7 +361,8 @@ impl Supervisor {
         if self.phase != Phase::Running {
             return;
         }
-        if crashed(code) && self.restart(name, code, frozen, now, out) {
+        let how = if frozen { "was frozen" } else { "crashed" };
+        if crashed(code) && self.restart(name, code, how, now, out) {
             return;
         }
         match role {
@@ -383,12 +385,13 @@ impl Supervisor {
         }
     }
 
-    /// Restarts a crashed process if the policy allows it; true if it did.
+    /// Restarts a process that ended (`how` says why, for the log) if the policy allows it;
+    /// true if it did.
     fn restart(
         &mut self,
         name: &str,
         code: i32,
-        frozen: bool,
+        how: &str,
         now: f64,
         out: &mut Vec<Action>,
     ) -> bool {
@@ -413,13 +416,12 @@ impl Supervisor {
         p.exit = None;
         p.started_at = now;
         p.last_beat = None;
-        p.frozen = false;
+        let frozen = std::mem::take(&mut p.frozen);
         let resume = p.role == Role::World;
         let window = match policy.restart_window_seconds {
             w if w > 0.0 => format!(" within {w} s"),
             _ => String::new(),
         };
-        let how = if frozen { "was frozen" } else { "crashed" };
         out.push(Action::Say(format!(
             "{name} {how} (exit {code}); restart {} of {}{window}",
             recent + 1,
@@ -460,13 +462,16 @@ impl Supervisor {
             self.overdue_since.entry(id).or_insert(now);
         }
         if let Some(stalled) = &beat.stalled {
-            self.kill_stalled(stalled.step, &stalled.agents, out);
+            self.restart_stalled(stalled.step, &stalled.agents, now, out);
         }
     }
 
     /// A lockstep world waited for `agents` at `step` past its step timeout: they are frozen
-    /// or stuck, so kill them (once per step and agent); respawn restarts them.
-    fn kill_stalled(&mut self, step: u64, agents: &[u32], out: &mut Vec<Action>) {
+    /// or stuck, so kill them (once per step and agent); respawn restarts them. One that has
+    /// already left on its own (an agent that got no state within its LOST timeout, say,
+    /// while the world's start-up timeout is longer) is started again at once: the world
+    /// still waits for it, and nothing else would bring it back.
+    fn restart_stalled(&mut self, step: u64, agents: &[u32], now: f64, out: &mut Vec<Action>) {
         if !self.policy.respawn || self.phase != Phase::Running {
             return;
         }
@@ -475,14 +480,21 @@ impl Supervisor {
                 continue;
             }
             let name = format!("agent_{id}");
-            if self.running(&name) {
-                out.push(Action::Say(format!(
-                    "the world waits for {name} at step {step}; SIGKILL to restart it"
-                )));
-                out.push(Action::Signal {
-                    name,
-                    sig: Sig::Kill,
-                });
+            match self.proc(&name).map(|p| p.exit) {
+                Some(None) => {
+                    out.push(Action::Say(format!(
+                        "the world waits for {name} at step {step}; SIGKILL to restart it"
+                    )));
+                    out.push(Action::Signal {
+                        name,
+                        sig: Sig::Kill,
+                    });
+                }
+                Some(Some(code)) => {
+                    let how = format!("left while the world waits for it at step {step}");
+                    self.restart(&name, code, &how, now, out);
+                }
+                None => {}
             }
         }
     }

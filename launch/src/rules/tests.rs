@@ -395,6 +395,38 @@ fn stalled_agents_are_killed_once_per_step() {
 }
 
 #[test]
+fn a_stalled_agent_that_already_left_is_started_again() {
+    let mut s = sup(5);
+    let stall = |step, agents: &[u32]| Heartbeat {
+        seq: step,
+        step,
+        phase: "stall".into(),
+        stalled: Some(Stalled {
+            step,
+            agents: agents.to_vec(),
+        }),
+        ..Heartbeat::default()
+    };
+    // Agent 3 left LOST (its own end, not restarted) before the world's step timeout.
+    assert!(spawns(&exit(&mut s, "agent_3", 5, 60.0)).is_empty());
+    let a = beat(&mut s, "world", 120.0, stall(0, &[3, 4]));
+    assert_eq!(spawns(&a), [("agent_3".to_string(), false)]);
+    assert_eq!(signals(&a), [("agent_4".to_string(), Sig::Kill)]);
+    assert!(said(&a).contains("agent_3 left while the world waits for it at step 0 (exit 5)"));
+    assert_eq!(s.restarts().len(), 1);
+    // Read again: nothing more.
+    assert!(spawns(&beat(&mut s, "world", 120.5, stall(0, &[3]))).is_empty());
+    // The restart limit holds for it too.
+    let limited = Policy {
+        max_restarts: 0,
+        ..base()
+    };
+    let (mut s, _) = run(limited, 5);
+    exit(&mut s, "agent_3", 5, 60.0);
+    assert!(spawns(&beat(&mut s, "world", 120.0, stall(0, &[3]))).is_empty());
+}
+
+#[test]
 fn the_linger_is_cut_once_the_world_has_its_files_and_the_agents_left() {
     let done = Files {
         certificate: true,
