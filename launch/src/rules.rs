@@ -11,8 +11,8 @@
 //! - The world's end ends the run: the others get a moment to leave on its final status,
 //!   then they are stopped; the run's code is the world's.
 //! - A lockstep world stalled on agents (its heartbeat names them) gets them killed, once per
-//!   step and agent, so that they restart; one that has already left on its own is started
-//!   again (within the same restart limits).
+//!   step and agent, so that they restart; one that has already left as lost (exit 5) is
+//!   started again (within the same restart limits).
 //! - The linger cut: once the world has written its files and every agent has left, the
 //!   world's wait for late subscribers is cut with SIGTERM.
 //! - A certifier that died without a verdict ends the run with [`Exit::Lost`].
@@ -468,9 +468,9 @@ impl Supervisor {
 
     /// A lockstep world waited for `agents` at `step` past its step timeout: they are frozen
     /// or stuck, so kill them (once per step and agent); respawn restarts them. One that has
-    /// already left on its own (an agent that got no state within its LOST timeout, say,
-    /// while the world's start-up timeout is longer) is started again at once: the world
-    /// still waits for it, and nothing else would bring it back.
+    /// already left as lost (no state from the world within its LOST timeout, which is
+    /// shorter than the world's start-up timeout) is started again at once: the world still
+    /// waits for it, and nothing else would bring it back.
     fn restart_stalled(&mut self, step: u64, agents: &[u32], now: f64, out: &mut Vec<Action>) {
         if !self.policy.respawn || self.phase != Phase::Running {
             return;
@@ -490,11 +490,12 @@ impl Supervisor {
                         sig: Sig::Kill,
                     });
                 }
-                Some(Some(code)) => {
-                    let how = format!("left while the world waits for it at step {step}");
+                Some(Some(code)) if code == i32::from(Exit::Lost.code()) => {
+                    let how = format!("left as lost while the world waits for it at step {step}");
                     self.restart(&name, code, &how, now, out);
                 }
-                None => {}
+                // Other own ends (bad input, refused) would only repeat themselves.
+                _ => {}
             }
         }
     }

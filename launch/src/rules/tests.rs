@@ -395,7 +395,7 @@ fn stalled_agents_are_killed_once_per_step() {
 }
 
 #[test]
-fn a_stalled_agent_that_already_left_is_started_again() {
+fn a_stalled_agent_that_already_left_lost_is_started_again() {
     let mut s = sup(5);
     let stall = |step, agents: &[u32]| Heartbeat {
         seq: step,
@@ -412,10 +412,13 @@ fn a_stalled_agent_that_already_left_is_started_again() {
     let a = beat(&mut s, "world", 120.0, stall(0, &[3, 4]));
     assert_eq!(spawns(&a), [("agent_3".to_string(), false)]);
     assert_eq!(signals(&a), [("agent_4".to_string(), Sig::Kill)]);
-    assert!(said(&a).contains("agent_3 left while the world waits for it at step 0 (exit 5)"));
+    assert!(said(&a).contains("agent_3 left as lost while the world waits for it at step 0 (exit 5)"));
     assert_eq!(s.restarts().len(), 1);
     // Read again: nothing more.
     assert!(spawns(&beat(&mut s, "world", 120.5, stall(0, &[3]))).is_empty());
+    // An agent that refused the run (exit 4) would refuse again: it stays ended.
+    exit(&mut s, "agent_5", 4, 121.0);
+    assert!(spawns(&beat(&mut s, "world", 122.0, stall(1, &[5]))).is_empty());
     // The restart limit holds for it too.
     let limited = Policy {
         max_restarts: 0,
