@@ -412,7 +412,9 @@ fn a_stalled_agent_that_already_left_lost_is_started_again() {
     let a = beat(&mut s, "world", 120.0, stall(0, &[3, 4]));
     assert_eq!(spawns(&a), [("agent_3".to_string(), false)]);
     assert_eq!(signals(&a), [("agent_4".to_string(), Sig::Kill)]);
-    assert!(said(&a).contains("agent_3 left as lost while the world waits for it at step 0 (exit 5)"));
+    assert!(
+        said(&a).contains("agent_3 left as lost while the world waits for it at step 0 (exit 5)")
+    );
     assert_eq!(s.restarts().len(), 1);
     // Read again: nothing more.
     assert!(spawns(&beat(&mut s, "world", 120.5, stall(0, &[3]))).is_empty());
