@@ -361,10 +361,9 @@ fn a_crashed_agent_after_the_worlds_end_is_not_restarted() {
     assert!(spawns(&exit(&mut s, "agent_1", SIGKILL, 10.5)).is_empty());
 }
 
-#[test]
-fn stalled_agents_are_killed_once_per_step() {
-    let mut s = sup(5);
-    let stall = |step, agents: &[u32]| Heartbeat {
+/// The heartbeat of a lockstep world stalled at `step` on `agents`.
+fn stall(step: u64, agents: &[u32]) -> Heartbeat {
+    Heartbeat {
         seq: step,
         step,
         phase: "stall".into(),
@@ -373,7 +372,12 @@ fn stalled_agents_are_killed_once_per_step() {
             agents: agents.to_vec(),
         }),
         ..Heartbeat::default()
-    };
+    }
+}
+
+#[test]
+fn stalled_agents_are_killed_once_per_step() {
+    let mut s = sup(5);
     let a = beat(&mut s, "world", 5.0, stall(40, &[4]));
     assert_eq!(signals(&a), [("agent_4".to_string(), Sig::Kill)]);
     assert!(said(&a).contains("the world waits for agent_4 at step 40; SIGKILL to restart it"));
@@ -397,16 +401,6 @@ fn stalled_agents_are_killed_once_per_step() {
 #[test]
 fn a_stalled_agent_that_already_left_lost_is_started_again() {
     let mut s = sup(5);
-    let stall = |step, agents: &[u32]| Heartbeat {
-        seq: step,
-        step,
-        phase: "stall".into(),
-        stalled: Some(Stalled {
-            step,
-            agents: agents.to_vec(),
-        }),
-        ..Heartbeat::default()
-    };
     // Agent 3 left LOST (its own end, not restarted) before the world's step timeout.
     assert!(spawns(&exit(&mut s, "agent_3", 5, 60.0)).is_empty());
     let a = beat(&mut s, "world", 120.0, stall(0, &[3, 4]));
