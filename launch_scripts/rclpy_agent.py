@@ -270,7 +270,7 @@ def main():
     if not 1 <= args.id <= n:
         print(f"error: --id: {args.id} is not an agent of the scenario (1..={n})", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(design["exit_codes"]["EXIT_SIGTERM"]))
+    signal.signal(signal.SIGTERM, lambda *_: leave(design["exit_codes"]["EXIT_SIGTERM"]))
     rclpy.init()
     agent = Agent(design, args.id, args)
     executor = SingleThreadedExecutor()
@@ -279,11 +279,24 @@ def main():
         while agent.outcome is None:
             executor.spin_once(timeout_sec=0.5)
     except KeyboardInterrupt:
-        return design["exit_codes"]["EXIT_SIGINT"]
-    finally:
-        agent.destroy_node()
-        rclpy.try_shutdown()
-    return agent.outcome
+        leave(design["exit_codes"]["EXIT_SIGINT"])
+    leave(agent.outcome)
+
+
+def leave(code):
+    """Ends the process with `code` at once, without deleting the node's DDS endpoints.
+
+    Deleting a reader can deadlock in Fast DDS 2.14 (the Jazzy wheels' RMW): the deleting
+    thread waits in ResourceEvent::unregister_timer for the event thread, which is in a timer
+    callback (a remote participant's removal, a heartbeat) that needs a mutex the deleting
+    thread holds (open upstream: Fast-DDS issues 6193, 6502). The main thread never returns to
+    Python, so SIGTERM is ignored too, until SIGKILL. Seen once in CI: an agent that had the
+    world's final status (its subscriptions were gone) still there 15 s later. Nothing is left
+    to send when an agent leaves; the others notice its end by the lease, as after a crash.
+    See docs/decisions.md."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -435,8 +435,9 @@ pub fn assert_all_exit(l: &Launch, expect: &[(&str, i64)], default: i64) {
         assert_eq!(
             code.as_i64(),
             Some(want),
-            "process {name} exited {code}, expected {want}\n{}",
-            l.describe()
+            "process {name} exited {code}, expected {want}\n{}\n{name}.log (tail):\n{}",
+            l.describe(),
+            tail(&l.log(name), 40)
         );
     }
 }
