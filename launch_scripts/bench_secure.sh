@@ -1,22 +1,24 @@
 #!/usr/bin/env bash
-# What DDS Security costs (issue 10): Example 2 in lockstep, plain and `--secure` in turn,
+# What DDS Security costs: a scenario (default Example 2) in lockstep, plain and `--secure` in turn,
 # ROUNDS times in one invocation (so that the machine's load falls on both alike), each run in
 # a network namespace of its own (launch.sh --isolated). One markdown table: steps/s after
 # start-up and start-up to the first step (world_run.json "startup"), whether trajectory.csv
 # is `world_node simulate`'s byte for byte, then the medians and their ratio. The secured runs
 # share one keystore (launch_scripts/keystore.sh), made before the first round. Needs root.
 #
-# Usage: launch_scripts/bench_secure.sh [--rounds N] [--t-final T] [--no-build]
-#   --rounds N    plain/secure pairs (default 3)
-#   --t-final T   simulated seconds per run (default 10: 1,000 steps)
+# Usage: launch_scripts/bench_secure.sh [--scenario FILE] [--rounds N] [--t-final T] [--no-build]
+#   --scenario FILE  the scenario (default scenarios/example2.toml)
+#   --rounds N       plain/secure pairs (default 3)
+#   --t-final T      simulated seconds per run (default 10: 1,000 steps)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ROUNDS=3 T_FINAL=10 BUILD=1
+ROUNDS=3 T_FINAL=10 BUILD=1 SCENARIO="$ROOT/scenarios/example2.toml"
 die() { echo "bench_secure.sh: error: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --rounds) [[ "${2:-}" =~ ^[1-9][0-9]*$ ]] || die "--rounds: expected a positive integer, got '${2:-}'"; ROUNDS="$2"; shift 2 ;;
     --t-final) [[ "${2:-}" =~ ^[0-9]+(\.[0-9]+)?$ ]] || die "--t-final: expected seconds, got '${2:-}'"; T_FINAL="$2"; shift 2 ;;
+    --scenario) [[ -f "${2:-}" ]] || die "--scenario: no such file '${2:-}'"; SCENARIO="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
@@ -25,7 +27,6 @@ done
 [[ $(id -u) -eq 0 ]] || die "needs root (launch.sh --isolated)"
 BIN="$ROOT/target/release"
 [[ $BUILD -eq 0 ]] || cargo build --release -q -p formation_nodes --manifest-path "$ROOT/Cargo.toml"
-SCENARIO="$ROOT/scenarios/example2.toml"
 OUT="$ROOT/target/bench_secure"
 rm -rf "$OUT" && mkdir -p "$OUT"
 WORLD_NODE="$BIN/world_node" "$ROOT/launch_scripts/keystore.sh" "$OUT/keystore" "$SCENARIO" >/dev/null
@@ -36,7 +37,7 @@ startup() { # world_run.json key: a number of its "startup" record
   python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["startup"][sys.argv[2]])' "$1" "$2"
 }
 
-echo "| round | Example 2 lockstep, $T_FINAL s | steps/s after start-up | start-up to the first step (s) | trajectory.csv = simulate |"
+echo "| round | $(basename "$SCENARIO") lockstep, $T_FINAL s | steps/s after start-up | start-up to the first step (s) | trajectory.csv = simulate |"
 echo "|---|---|---|---|---|"
 : >"$OUT/rates"
 for ((r = 1; r <= ROUNDS; r++)); do

@@ -555,8 +555,18 @@ touch "$O.left"
 /// field of summary.json but the wall time and the rejected commands (which only the
 /// distributed world has), and trajectory.csv byte for byte. Returns simulate's summary.
 pub fn assert_equals_simulate(out: &Path, sim_name: &str, extra: &[&str]) -> Value {
+    assert_equals_simulate_of("scenarios/example2.toml", out, sim_name, extra)
+}
+
+/// [`assert_equals_simulate`] for another scenario than Example 2.
+pub fn assert_equals_simulate_of(
+    scenario: &str,
+    out: &Path,
+    sim_name: &str,
+    extra: &[&str],
+) -> Value {
     let sim_out = out_dir(sim_name);
-    let reference = simulate("scenarios/example2.toml", &sim_out, extra);
+    let reference = simulate(scenario, &sim_out, extra);
     let s = read_json(&out.join("summary.json"));
     let fields = reference
         .as_object()

@@ -2,7 +2,8 @@
 //! authenticated with its own enclave, access control per topic, ENCRYPT governance) equals
 //! `world_node simulate` bit for bit; a tampered enclave (a flipped byte in permissions.p7s,
 //! an identity or permissions signed by another CA) is refused at start, exit 2, naming the
-//! file, by the node itself and by launch.sh, with nothing started.
+//! file, by the node itself and by launch.sh, with nothing started. Example 3 (50 agents)
+//! under `--secure` equals `simulate` too.
 
 use std::path::Path;
 use std::time::Duration;
@@ -58,6 +59,47 @@ fn secure_lockstep_equals_simulate() {
         assert!(
             !log.contains("not allowed by security"),
             "{name}:\n{}",
+            tail(&log, 20)
+        );
+    }
+}
+
+/// Example 3 under `--secure` (52 participants, each authenticating the world and the
+/// certifier) equals `simulate`, every node ending on the world's final status, and no
+/// message failed to decrypt. It used to stall at step 0: the world's key-exchange reader
+/// kept 64 samples, read or not, and a team authenticating at once pushed some agents'
+/// crypto tokens out before Discovery read them (RustDDS patch 25), so the world never
+/// decoded those agents.
+#[test]
+fn secure_example3_lockstep_equals_simulate() {
+    let _machine = whole_machine();
+    let out = out_dir("secure_example3_lockstep");
+    let l = launch(
+        "scenarios/example3.toml",
+        &out,
+        &["--secure", "--t-final", T_FINAL, "--timeout", "900"],
+        Duration::from_secs(1200),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    let procs = l.json("processes.json");
+    assert_eq!(procs["secure"], true, "{}", l.describe());
+    assert_eq!(procs["processes"], 52, "{}", l.describe());
+    assert_all_exit(&l, &[], 0);
+    let summary = assert_equals_simulate_of(
+        "scenarios/example3.toml",
+        &out,
+        "secure_example3_lockstep_simulate",
+        &["--t-final", T_FINAL],
+    );
+    assert_eq!(summary["steps"], 100);
+    let names = std::iter::once("world".to_string())
+        .chain(std::iter::once("certifier".to_string()))
+        .chain((1..=50).map(|i| format!("agent_{i}")));
+    for name in names {
+        let log = l.log(&name);
+        assert!(
+            !log.contains("'Unspecified' error"),
+            "{name} failed to decrypt:\n{}",
             tail(&log, 20)
         );
     }
