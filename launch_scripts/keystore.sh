@@ -4,7 +4,7 @@
 #   DIR/public/{identity_ca,permissions_ca}.cert.pem     the two CA certificates
 #   DIR/private/{identity_ca,permissions_ca}.key.pem     their keys (separate keys)
 #   DIR/enclaves/governance.{xml,p7s}                     the domain governance, signed
-#   DIR/enclaves/formation/{certifier,world,agent_I}/     one enclave per node, each with
+#   DIR/enclaves/formation/{certifier,world,recorder,agent_I}/  one enclave per node, each with
 #       key.pem, cert.pem (CN = the enclave path), identity_ca.cert.pem,
 #       permissions_ca.cert.pem, governance.p7s, permissions.xml, permissions.p7s
 #
@@ -14,6 +14,11 @@
 # that exist are checked (each certificate against its CA and its dates, each signed document
 # against the permissions CA) and reused; only missing ones are created. A file that fails a
 # check is an error naming it (exit 2): the script never overwrites a key or a document.
+# No grant names how many agents there are (the world's and the recorder's read and write
+# every `rt/formation/agent_*/...` topic, an agent reads every agent's state and writes only
+# its own commands), so a keystore grows with its team: run it again with a scenario of more
+# agents and only the new agents' enclaves are created, none of the others reissued; and it
+# serves every scenario of a team of that size or smaller.
 #
 # Choices, each because of what RustDDS 0.15 (ros2-client's `security` feature) accepts:
 # - EC P-256 keys, ECDSA-SHA256 signatures: RustDDS verifies signed documents with
@@ -26,7 +31,7 @@
 #   allowed, but only as readers of the observation topics (OPEN_TOPICS below: the agents'
 #   states and neighbour sets, the graph and its edge events, the robust margins, the status,
 #   the markers, /clock, the ROS graph and /rosout), which have no read access control and no data protection but write access
-#   control; every other topic (the commands, the certificate, the parameter services) has
+#   control; every other topic (the commands, the certificate, the recorder's progress, the parameter services) has
 #   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 10
 #   and 11 (third_party/rustdds/PATCHES.md); the README's Security section says what this
 #   protects and what not. (AES-GCM with origin authentication is not used.)
@@ -165,6 +170,8 @@ topics_xml() { # DDS topic names, one <topic> each
 # (written). DDS names: a ROS topic /a/b is `rt/a/b`.
 permissions_xml() {
   local node="$1" pub="$2" sub="$3" nb na
+  local -
+  set -f # the topic lists hold patterns (rt/formation/agent_*/state): no pathname expansion
   nb="$(date -u +%Y-%m-%dT%H:%M:%S)"
   na="$(date -u -d "+$DAYS days" +%Y-%m-%dT%H:%M:%S)"
   # shellcheck disable=SC2086
@@ -198,8 +205,9 @@ $(topics_xml ros_discovery_info rt/clock "rq${node}/*Request" $sub)
 EOF
 }
 
-# The data flow (nodes/src/bin/*, topic table in ros/src/lib.rs `topics`).
-agent_topics() { local what="$1" i; for ((i = 1; i <= N; i++)); do printf 'rt/formation/agent_%d/%s ' "$i" "$what"; done; }
+# The data flow (nodes/src/bin/*, topic table in ros/src/lib.rs `topics`). An agent's topics
+# go by pattern, so that no grant depends on the team's size (see the top).
+AGENTS=rt/formation/agent_*
 pub_of() {
   case "$1" in
     # The certifier's robust margins (--margin), from the world's edge events.
@@ -207,17 +215,21 @@ pub_of() {
     # The world relays the certificate it accepted, latched (world_node run.rs), so it
     # publishes the certificate topic too; and the live markers (every run creates that
     # writer, whether or not anyone views them), with their transforms (/tf, /tf_static).
-    world) echo "$(agent_topics state)$(agent_topics neighbors)rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers rt/tf rt/tf_static rt/formation/edge_events" ;;
+    world) echo "$AGENTS/state $AGENTS/neighbors rt/formation/graph rt/formation/certificate rt/formation/status rt/clock rt/formation/markers rt/tf rt/tf_static rt/formation/edge_events" ;;
+    # The recorder reads (recorder_node subscribe_all) and writes only its progress, which
+    # the world waits for in lockstep.
+    recorder) echo "rt/formation/recorder/progress" ;;
     agent_*) echo "rt/formation/$1/cmd" ;;
   esac
 }
 sub_of() {
   case "$1" in
     certifier) echo "rt/formation/status rt/formation/edge_events" ;;
-    world) echo "$(agent_topics cmd)rt/formation/certificate rt/formation/margin" ;;
+    world) echo "$AGENTS/cmd rt/formation/certificate rt/formation/margin rt/formation/recorder/progress" ;;
+    recorder) echo "$AGENTS/state $AGENTS/neighbors $AGENTS/cmd rt/formation/certificate rt/formation/graph rt/formation/status rt/formation/markers rt/tf rt/tf_static rt/rosout" ;;
     # An agent reads its own state and neighbour set and the states of the agents of its
     # prefetch list, which can be any agent as the team moves.
-    agent_*) echo "$(agent_topics state)rt/formation/$1/neighbors rt/formation/certificate rt/formation/status" ;;
+    agent_*) echo "$AGENTS/state rt/formation/$1/neighbors rt/formation/certificate rt/formation/status" ;;
   esac
 }
 
@@ -273,6 +285,7 @@ fi
 ensure_signed "$DIR/enclaves/governance.xml" "$DIR/enclaves/governance.p7s"
 ensure_enclave certifier
 ensure_enclave world
+ensure_enclave recorder
 for ((i = 1; i <= N; i++)); do ensure_enclave "agent_$i"; done
 rm -f "$DIR/public/identity_ca.cert.srl"
-echo "keystore $DIR: $((N + 2)) enclaves (certifier, world, agent_1..agent_$N)"
+echo "keystore $DIR: enclaves certifier, world, recorder, agent_1..agent_$N ($((N + 3)) checked or created)"

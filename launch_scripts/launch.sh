@@ -175,8 +175,6 @@ if [[ -n "$NAMESPACE" ]]; then
   [[ $RCLPY_AGENTS -eq 0 ]] || die "--namespace: not available with --rclpy-agents (rclpy_agent.py uses the /formation topics)"
 fi
 [[ -z "$KEYSTORE" || $SECURE -eq 1 ]] || die "--keystore needs --secure"
-# The keystore has no enclave for the recorder yet (launch_scripts/keystore.sh).
-[[ $RECORD -eq 0 || $SECURE -eq 0 ]] || die "--record: not available with --secure yet (no recorder enclave)"
 # The Jazzy wheels' Fast DDS has no DDS Security plugins (README, Security).
 [[ $RCLPY_AGENTS -eq 0 || $SECURE -eq 0 ]] || die "--rclpy-agents: not available with --secure (rclpy's Fast DDS has no security plugins)"
 PYTHON="${FORMATION_VENV:-$ROOT/.venv}/bin/python"
@@ -314,7 +312,8 @@ echo "launch.sh: $N agents, mode $MODE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID$WHERE, logs
 # The recorder first: its readers exist before the first samples (the world's gate makes
 # the recording complete in lockstep anyway).
 if [[ $RECORD -eq 1 ]]; then
-  start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap" "${ROS_ARGS[@]}"
+  enclave recorder
+  start recorder "$BIN/recorder_node" --scenario "$SCENARIO" --out "$OUT/run.mcap" "${ENCLAVE[@]}" "${ROS_ARGS[@]}"
   WORLD_EXTRA+=(--record)
 fi
 if [[ $MARGIN -eq 1 ]]; then

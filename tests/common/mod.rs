@@ -160,19 +160,18 @@ pub fn list_waits(nodes: &[String], topics: &[&str]) -> String {
     nodes.chain(topics).collect()
 }
 
-/// A DDS Security keystore for `scenario` made by `launch_scripts/keystore.sh` in `dir`.
-pub fn keystore(dir: &Path, scenario: &str) {
+/// A DDS Security keystore for `scenario` made (or checked and grown) by
+/// `launch_scripts/keystore.sh` in `dir`; what the script said on stderr.
+pub fn keystore(dir: &Path, scenario: &str) -> String {
     ensure_built();
     let out = Command::new(root().join("launch_scripts/keystore.sh"))
         .arg(dir)
         .arg(root().join(scenario))
         .output()
         .expect("keystore.sh");
-    assert!(
-        out.status.success(),
-        "keystore.sh: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "keystore.sh: {stderr}");
+    stderr
 }
 
 /// The tests isolate every run in a network namespace, which needs root.

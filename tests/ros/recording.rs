@@ -7,7 +7,8 @@
 //! `trajectory.csv`'s rows exactly. A recorder frozen before it could match anyone, and
 //! continued 2 s after the world has its certificate, still records everything: the world
 //! waited for it (without that gate the run ends while it is frozen and the file is empty).
-//! `world_node simulate --mcap` records the same states and commands.
+//! `world_node simulate --mcap` records the same states and commands. Under `--secure` the
+//! recorder has an enclave of its own and records the secured run the same way.
 //!
 //! What `ros2 bag play` would offer, read with `rosbags` (which shares no code with the
 //! project nor with `mcap`): every channel carries its writers' `offered_qos_profiles`
@@ -345,20 +346,32 @@ fn a_bad_recorder_flag_is_refused_before_anything_starts() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).starts_with("error: --idle-timeout: "));
     assert!(!out.join("run.mcap").exists(), "nothing half-started");
-    // The keystore has no recorder enclave yet: launch.sh says so instead of starting.
-    let o = Command::new(root().join("launch_scripts/launch.sh"))
-        .args([
-            "--no-build",
-            "--scenario",
-            "scenarios/example2.toml",
-            "--record",
-            "--secure",
-            "--out",
-        ])
-        .arg(&out)
-        .current_dir(root())
-        .output()
-        .expect("run launch.sh");
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--record: not available with --secure"));
+}
+
+/// `launch.sh --record --secure`: the recorder runs with an enclave of its own (read grants
+/// on what it records, a write grant on its progress only) and records the secured run
+/// whole: every sample, states equal to `trajectory.csv`, and the run equals `simulate`.
+#[test]
+fn a_recorded_secure_run_holds_every_sample_and_equals_simulate() {
+    let Some(py) = venv_python() else { return };
+    let _machine = whole_machine();
+    let out = out_dir("recording_secure");
+    let l = launch(
+        "scenarios/example2.toml",
+        &out,
+        &["--record", "--secure", "--t-final", T_FINAL],
+        Duration::from_secs(300),
+    );
+    assert_eq!(l.code, 0, "{}", l.describe());
+    assert_all_exit(&l, &[], 0);
+    let commands = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
+    assert_eq!(commands.matches("--enclave").count(), 9, "{commands}");
+    assert!(
+        commands.contains("enclaves/formation/recorder"),
+        "{commands}"
+    );
+    assert_equals_simulate(&out, "recording_secure_simulate", &["--t-final", T_FINAL]);
+    let rec = read_recording(&py, &out, &l.describe());
+    assert_counts(&rec, &l.describe());
+    assert_states_equal_the_trajectory(&rec, &out.join("trajectory.csv"));
 }

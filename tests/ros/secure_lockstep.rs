@@ -3,9 +3,11 @@
 //! `world_node simulate` bit for bit; a tampered enclave (a flipped byte in permissions.p7s,
 //! an identity or permissions signed by another CA) is refused at start, exit 2, naming the
 //! file, by the node itself and by launch.sh, with nothing started. Example 3 (50 agents)
-//! under `--secure` equals `simulate` too.
+//! under `--secure` equals `simulate` too, and a keystore grows with its team without
+//! reissuing anything.
 
 use std::path::Path;
+use std::process::Command;
 use std::time::Duration;
 
 use crate::common::*;
@@ -103,6 +105,87 @@ fn secure_example3_lockstep_equals_simulate() {
             tail(&log, 20)
         );
     }
+}
+
+/// A keystore grows with its team: `keystore.sh` on a scenario of more agents creates only
+/// the new agents' enclaves (every file already there stays byte for byte, and nothing warns
+/// that a grant differs), and the grown keystore runs both the larger team and Example 2,
+/// each equal to `simulate`.
+#[test]
+fn a_keystore_grows_with_its_team_and_serves_each_scenario() {
+    let _machine = whole_machine();
+    let out = out_dir("secure_keystore_grows");
+    let ks = out.join("keystore");
+    keystore(&ks, "scenarios/example2.toml");
+    let before = files_under(&ks);
+    let team = out.join("team8.toml");
+    let g = Command::new(bin("world_node"))
+        .args(["generate", "--agents", "8", "--out"])
+        .arg(&team)
+        .output()
+        .expect("world_node generate");
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let team = team.to_str().expect("a UTF-8 path");
+    let said = keystore(&ks, team);
+    assert!(!said.contains("warning"), "{said}");
+    let after = files_under(&ks);
+    for (path, bytes) in &before {
+        assert!(after.get(path) == Some(bytes), "{path} changed");
+    }
+    for path in after.keys().filter(|p| !before.contains_key(*p)) {
+        assert!(
+            path.starts_with("enclaves/formation/agent_7/")
+                || path.starts_with("enclaves/formation/agent_8/"),
+            "{path} is new"
+        );
+    }
+    assert!(ks
+        .join("enclaves/formation/agent_8/permissions.p7s")
+        .is_file());
+
+    let ks = ks.to_str().expect("a UTF-8 path");
+    for (scenario, name, agents) in [(team, "team8", 8), ("scenarios/example2.toml", "ex2", 6)] {
+        let run = out_dir(&format!("secure_keystore_grows_{name}"));
+        let l = launch(
+            scenario,
+            &run,
+            &[
+                "--secure",
+                "--keystore",
+                ks,
+                "--t-final",
+                "0.5",
+                "--timeout",
+                "300",
+            ],
+            Duration::from_secs(600),
+        );
+        assert_eq!(l.code, 0, "{name}: {}", l.describe());
+        assert_eq!(l.json("processes.json")["agents"], agents, "{name}");
+        assert_all_exit(&l, &[], 0);
+        assert!(!l.stderr.contains("warning"), "{name}: {}", l.stderr);
+        let sim = format!("secure_keystore_grows_{name}_simulate");
+        assert_equals_simulate_of(scenario, &run, &sim, &["--t-final", "0.5"]);
+    }
+}
+
+/// Every file under `dir`, by its path relative to `dir`.
+fn files_under(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for entry in std::fs::read_dir(&d).expect("read_dir") {
+            let path = entry.expect("dir entry").path();
+            if path.is_dir() {
+                todo.push(path);
+            } else {
+                let rel = path.strip_prefix(dir).expect("under dir");
+                let bytes = std::fs::read(&path).expect("read");
+                files.insert(rel.to_string_lossy().into_owned(), bytes);
+            }
+        }
+    }
+    files
 }
 
 fn flip_byte_in(file: &Path, near: &str) {
