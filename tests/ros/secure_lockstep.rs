@@ -94,11 +94,8 @@ fn secure_example3_lockstep_equals_simulate() {
         &["--t-final", T_FINAL],
     );
     assert_eq!(summary["steps"], 100);
-    let names = std::iter::once("world".to_string())
-        .chain(std::iter::once("certifier".to_string()))
-        .chain((1..=50).map(|i| format!("agent_{i}")));
-    for name in names {
-        let log = l.log(&name);
+    for name in procs["exit_codes"].as_object().expect("exit_codes").keys() {
+        let log = l.log(name);
         assert!(
             !log.contains("'Unspecified' error"),
             "{name} failed to decrypt:\n{}",
@@ -171,21 +168,16 @@ fn a_keystore_grows_with_its_team_and_serves_each_scenario() {
 
 /// Every file under `dir`, by its path relative to `dir`.
 fn files_under(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
-    let mut files = std::collections::BTreeMap::new();
-    let mut todo = vec![dir.to_path_buf()];
-    while let Some(d) = todo.pop() {
-        for entry in std::fs::read_dir(&d).expect("read_dir") {
-            let path = entry.expect("dir entry").path();
-            if path.is_dir() {
-                todo.push(path);
-            } else {
-                let rel = path.strip_prefix(dir).expect("under dir");
-                let bytes = std::fs::read(&path).expect("read");
-                files.insert(rel.to_string_lossy().into_owned(), bytes);
-            }
-        }
-    }
-    files
+    walkdir::WalkDir::new(dir)
+        .into_iter()
+        .map(|e| e.expect("walk the keystore"))
+        .filter(|e| e.file_type().is_file())
+        .map(|e| {
+            let rel = e.path().strip_prefix(dir).expect("under dir");
+            let bytes = std::fs::read(e.path()).expect("read");
+            (rel.to_string_lossy().into_owned(), bytes)
+        })
+        .collect()
 }
 
 fn flip_byte_in(file: &Path, near: &str) {
