@@ -78,9 +78,12 @@ pub const HAAR_MIN_N: usize = 400;
 /// flops).
 const DENSE_CHECK_MAX_N: usize = 3_000;
 
-/// Vectors and most rounds of the block iteration for the approximate values (lambda_2 and
-/// lambda_3 of the ring are a near-degenerate pair, lambda_4 and lambda_5 the next one).
-const BLOCK: usize = 4;
+/// Vectors and most rounds of the block iteration for the approximate values. lambda_2 and
+/// lambda_3 of the ring are a near-degenerate pair, lambda_4 and lambda_5 the next one: three
+/// vectors hold the first pair and converge at the rate lambda_2 / lambda_5, about 1/4 on the
+/// ring; a fourth (rate lambda_2 / lambda_6, about 1/9) saved 5% of the rounds but cost a
+/// third more per round (Example 3's re-certification 25% slower, docs/performance.md).
+const BLOCK: usize = 3;
 const MAX_ROUNDS: usize = 200;
 
 /// The block iteration's stopping change, relative: a value this close above lambda_2 leaves

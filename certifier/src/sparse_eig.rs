@@ -55,6 +55,9 @@ pub struct GroundedFactor<'a> {
     plan: &'a GroundedPlan,
     /// Packed rows of C, row r holds columns first[r]..=r.
     c: Vec<f64>,
+    /// 1 / C_rr: the solves multiply by it rather than divide (each row's division sat on
+    /// the solve's dependency chain: Example 3's re-certification about 8% faster).
+    inv_diag: Vec<f64>,
 }
 
 impl GroundedPlan {
@@ -183,7 +186,14 @@ impl GroundedPlan {
             }
             c[sr + (r - fr)] = d.sqrt();
         }
-        Some(GroundedFactor { plan: self, c })
+        let inv_diag = (0..m)
+            .map(|r| 1.0 / c[self.start[r] + (r - self.first[r])])
+            .collect();
+        Some(GroundedFactor {
+            plan: self,
+            c,
+            inv_diag,
+        })
     }
 }
 
@@ -234,19 +244,16 @@ impl GroundedFactor<'_> {
         let m = p.n - 1;
         for r in 0..m {
             let (fr, sr) = (p.first[r], p.start[r]);
-            let mut s = x[r];
-            for k in fr..r {
-                s -= self.c[sr + (k - fr)] * x[k];
-            }
-            x[r] = s / self.c[sr + (r - fr)];
+            let row = &self.c[sr..sr + (r - fr)];
+            let s = row.iter().zip(&x[fr..r]).fold(x[r], |s, (c, y)| s - c * y);
+            x[r] = s * self.inv_diag[r];
         }
         for r in (0..m).rev() {
             let (fr, sr) = (p.first[r], p.start[r]);
-            x[r] /= self.c[sr + (r - fr)];
+            x[r] *= self.inv_diag[r];
             let xr = x[r];
-            for k in fr..r {
-                x[k] -= self.c[sr + (k - fr)] * xr;
-            }
+            let row = &self.c[sr..sr + (r - fr)];
+            x[fr..r].iter_mut().zip(row).for_each(|(y, c)| *y -= c * xr);
         }
     }
 
