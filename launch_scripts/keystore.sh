@@ -8,7 +8,16 @@
 #       key.pem, cert.pem (CN = the enclave path), identity_ca.cert.pem,
 #       permissions_ca.cert.pem, governance.p7s, permissions.xml, permissions.p7s
 #
-# Usage: launch_scripts/keystore.sh DIR SCENARIO
+# Usage: launch_scripts/keystore.sh DIR SCENARIO [--revoke ENCLAVE]...
+#
+# --revoke ENCLAVE (certifier, world, recorder or agent_I; repeatable): revokes that enclave's
+# certificate. The identity CA's revocation list, DIR/public/crl.pem (openssl ca's database in
+# DIR/private/identity_ca.db), is rewritten and copied into every enclave as crl.pem, where the
+# nodes find it (rmw_dds_common's optional file): each refuses a peer whose certificate it
+# lists at the handshake (RustDDS patch 26), and a node refuses its own at start. The revoked
+# enclave is moved to DIR/revoked/ENCLAVE-SERIAL and a new one is made in its place (a new key
+# and certificate: the replacement robot's); nothing else is reissued. Give every node the new
+# crl.pem: a node that has no list, or an older one, still accepts the revoked certificate.
 #
 # The agents are those of SCENARIO (`world_node info` prints `n_agents N`). Idempotent: files
 # that exist are checked (each certificate against its CA and its dates, each signed document
@@ -43,8 +52,23 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 die() { echo "keystore.sh: error: $*" >&2; exit 2; }
-[[ $# -eq 2 ]] || die "usage: keystore.sh DIR SCENARIO"
+usage="usage: keystore.sh DIR SCENARIO [--revoke ENCLAVE]..."
+[[ $# -ge 2 ]] || die "$usage"
 DIR="$1" SCENARIO="$2"
+shift 2
+REVOKE=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --revoke)
+      [[ $# -ge 2 ]] || die "--revoke: an enclave name is missing ($usage)"
+      [[ "$2" =~ ^(certifier|world|recorder|agent_[1-9][0-9]*)$ ]] \
+        || die "--revoke: '$2' is not an enclave of this keystore (certifier, world, recorder or agent_I)"
+      REVOKE+=("$2")
+      shift 2
+      ;;
+    *) die "$1: unknown argument ($usage)" ;;
+  esac
+done
 [[ -f "$SCENARIO" ]] || die "$SCENARIO: no such scenario file"
 command -v openssl >/dev/null || die "openssl not found (Debian package openssl)"
 
@@ -255,6 +279,8 @@ ensure_enclave() {
   cp_same "$DIR/public/identity_ca.cert.pem" "$e/identity_ca.cert.pem"
   cp_same "$DIR/public/permissions_ca.cert.pem" "$e/permissions_ca.cert.pem"
   cp_same "$DIR/enclaves/governance.p7s" "$e/governance.p7s"
+  # The revocation list only grows: the newest replaces what an enclave has.
+  if [[ -f "$DIR/public/crl.pem" ]]; then cp "$DIR/public/crl.pem" "$e/crl.pem"; fi
   if [[ ! -f "$e/permissions.p7s" ]]; then
     permissions_xml "$node" "$(pub_of "$name")" "$(sub_of "$name")" >"$e/permissions.xml"
   else
@@ -267,6 +293,40 @@ ensure_enclave() {
       || echo "keystore.sh: warning: $e/permissions.xml differs from this version's permissions for $node (reused as it is; remove $DIR to recreate the keystore)" >&2
   fi
   ensure_signed "$e/permissions.xml" "$e/permissions.p7s"
+}
+
+# --- revocation ----------------------------------------------------------------------------
+
+# openssl ca's configuration for the identity CA's revocation list (no certificate is issued
+# through it: its database holds the revoked ones only).
+CA_DB="$DIR/private/identity_ca.db"
+ca_config() {
+  printf '[ca]\ndefault_ca = identity\n[identity]\ndatabase = %s/index.txt\ncrlnumber = %s/crlnumber\ndefault_md = sha256\ndefault_crl_days = %s\n' \
+    "$CA_DB" "$CA_DB" "$DAYS"
+}
+
+ca_cmd() { # openssl ca ARGS... as the identity CA
+  openssl ca -config <(ca_config) -cert "$DIR/public/identity_ca.cert.pem" \
+    -keyfile "$DIR/private/identity_ca.key.pem" "$@"
+}
+
+# Revokes enclave NAME's certificate and moves the enclave aside (module comment, --revoke).
+revoke_enclave() {
+  local name="$1" e="$DIR/enclaves/formation/$1" serial
+  [[ -f "$e/cert.pem" ]] || die "--revoke $name: no enclave $e (nothing to revoke)"
+  serial="$(openssl x509 -in "$e/cert.pem" -noout -serial | cut -d= -f2)" \
+    || die "$e/cert.pem: unreadable"
+  mkdir -p "$CA_DB" "$DIR/revoked"
+  [[ -f "$CA_DB/index.txt" ]] || : >"$CA_DB/index.txt"
+  [[ -f "$CA_DB/crlnumber" ]] || echo 01 >"$CA_DB/crlnumber"
+  ca_cmd -revoke "$e/cert.pem" >/dev/null 2>&1 || die "$e/cert.pem: openssl ca could not revoke it"
+  mv "$e" "$DIR/revoked/$name-$serial"
+  echo "keystore.sh: revoked /formation/$name (serial $serial); its enclave is now $DIR/revoked/$name-$serial, a new one is made" >&2
+}
+
+write_crl() {
+  ca_cmd -gencrl -out "$DIR/public/crl.pem" 2>/dev/null \
+    || die "$DIR/public/crl.pem: openssl ca could not write it"
 }
 
 # Copies SRC to DST, or checks that DST is the same file already.
@@ -283,6 +343,8 @@ else
   governance_xml >"$DIR/enclaves/governance.xml"
 fi
 ensure_signed "$DIR/enclaves/governance.xml" "$DIR/enclaves/governance.p7s"
+for name in "${REVOKE[@]}"; do revoke_enclave "$name"; done
+[[ ${#REVOKE[@]} -eq 0 ]] || write_crl
 ensure_enclave certifier
 ensure_enclave world
 ensure_enclave recorder

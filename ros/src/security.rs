@@ -21,7 +21,8 @@
 //! validity period; `cert.pem` signed by `identity_ca.cert.pem`; `key.pem` the key of
 //! `cert.pem`; `governance.p7s` and `permissions.p7s` S/MIME documents whose signature and
 //! content verify against `permissions_ca.cert.pem`; a grant in the permissions for the
-//! certificate's subject, valid now.
+//! certificate's subject, valid now; with the optional `crl.pem`, a revocation list signed
+//! by the identity CA that does not list `cert.pem`.
 
 use std::path::{Path, PathBuf};
 
@@ -30,7 +31,7 @@ use openssl::pkcs7::{Pkcs7, Pkcs7Flags};
 use openssl::pkey::{PKey, Private};
 use openssl::stack::Stack;
 use openssl::x509::store::X509StoreBuilder;
-use openssl::x509::X509;
+use openssl::x509::{CrlStatus, X509Crl, X509};
 
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
 
@@ -41,6 +42,10 @@ pub const KEY: &str = "key.pem";
 pub const PERMISSIONS_CA: &str = "permissions_ca.cert.pem";
 pub const GOVERNANCE: &str = "governance.p7s";
 pub const PERMISSIONS: &str = "permissions.p7s";
+/// Optional (rmw_dds_common's name): the identity CA's revocation list, which RustDDS
+/// (patch 26) applies to every peer at its handshake, and [`check_enclave`] to the node's own
+/// certificate.
+pub const CRL: &str = "crl.pem";
 
 /// How a node joins the domain.
 #[derive(Debug, Clone, PartialEq)]
@@ -180,6 +185,7 @@ pub fn check_enclave(dir: &Path) -> Result<(), String> {
     if !matches {
         return Err(format!("{}: not the key of {}", file(KEY), file(CERT)));
     }
+    not_revoked(dir, &cert, &identity_ca)?;
     signed_document(dir, GOVERNANCE, &permissions_ca)?;
     let permissions = signed_document(dir, PERMISSIONS, &permissions_ca)?;
     check_grant(&permissions, &subject(&cert))
@@ -204,6 +210,45 @@ fn certificate(dir: &Path, name: &str) -> Result<X509, String> {
         return Err(format!("{path}: not valid before {}", cert.not_before()));
     }
     Ok(cert)
+}
+
+/// Without `crl.pem`, nothing to check; with it, a list the identity CA signed that does not
+/// revoke `cert` (its nextUpdate is not enforced, as RustDDS does not: a stale list still
+/// revokes what it lists).
+fn not_revoked(dir: &Path, cert: &X509, identity_ca: &X509) -> Result<(), String> {
+    let path = dir.join(CRL);
+    if !path.exists() {
+        return Ok(());
+    }
+    let shown = path.display().to_string();
+    let crl = X509Crl::from_pem(&read(dir, CRL)?)
+        .map_err(|e| format!("{shown}: not a PEM X.509 CRL: {e}"))?;
+    let signed = identity_ca
+        .public_key()
+        .and_then(|k| crl.verify(&k))
+        .map_err(|e| format!("{shown}: cannot verify its signature: {e}"))?;
+    if !signed {
+        return Err(format!(
+            "{shown}: not signed by the identity CA {}",
+            dir.join(IDENTITY_CA).display()
+        ));
+    }
+    if let CrlStatus::Revoked(entry) = crl.get_by_cert(cert) {
+        return Err(format!(
+            "{}: revoked on {} (serial {}, {shown})",
+            dir.join(CERT).display(),
+            entry.revocation_date(),
+            serial_hex(cert)
+        ));
+    }
+    Ok(())
+}
+
+fn serial_hex(cert: &X509) -> String {
+    cert.serial_number()
+        .to_bn()
+        .and_then(|b| b.to_hex_str().map(|h| h.to_string()))
+        .unwrap_or_else(|_| "?".into())
 }
 
 fn private_key(dir: &Path) -> Result<PKey<Private>, String> {

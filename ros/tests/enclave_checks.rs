@@ -21,6 +21,11 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Runs keystore.sh on DIR for a 2-agent team.
 fn keystore(dir: &Path) -> std::process::Output {
+    keystore_with(dir, &[])
+}
+
+/// [`keystore`] with further arguments (`--revoke NAME`).
+fn keystore_with(dir: &Path, args: &[&str]) -> std::process::Output {
     let fake = dir.with_extension("world_node");
     std::fs::write(&fake, "#!/bin/sh\necho 'name fake'\necho 'n_agents 2'\n").expect("fake");
     Command::new("chmod")
@@ -32,6 +37,7 @@ fn keystore(dir: &Path) -> std::process::Output {
         .arg(root().join("launch_scripts/keystore.sh"))
         .arg(dir)
         .arg(root().join("scenarios/example2.toml"))
+        .args(args)
         .env("WORLD_NODE", &fake)
         .output()
         .expect("keystore.sh runs")
@@ -179,6 +185,76 @@ fn broken_enclaves_are_refused_naming_the_file() {
     std::fs::write(dir.join("cert.pem"), expired_cert(&ks, &dir)).expect("write");
     refused(&dir, "cert.pem", "expired on");
 
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// `keystore.sh --revoke agent_1`: the list lands in every enclave, the revoked enclave is
+/// moved aside and a new agent 1 made; the new one and every other pass, the revoked
+/// certificate beside the list is refused naming the list, and a list that the identity CA did
+/// not sign is refused. Nothing but agent 1's identity changed.
+#[test]
+fn a_revoked_certificate_is_refused_and_its_replacement_passes() {
+    let base = scratch("revoked");
+    let ks = made(&base.join("ks"));
+    let before = all_files(&ks.join("enclaves/formation/world"));
+    let out = keystore_with(&ks, &["--revoke", "agent_1"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "keystore.sh --revoke: {stderr}");
+    assert!(
+        stderr.contains("revoked /formation/agent_1 (serial "),
+        "{stderr}"
+    );
+    let revoked = std::fs::read_dir(ks.join("revoked"))
+        .expect("revoked/")
+        .map(|e| e.expect("entry").path())
+        .find(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("agent_1-"))
+        })
+        .expect("the revoked enclave, moved aside");
+    for name in ["certifier", "world", "recorder", "agent_1", "agent_2"] {
+        let dir = ks.join("enclaves/formation").join(name);
+        assert!(dir.join("crl.pem").is_file(), "{name} has no crl.pem");
+        check_enclave(&dir).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    // The world's files are the same but for the new list.
+    let after: Vec<_> = all_files(&ks.join("enclaves/formation/world"))
+        .into_iter()
+        .filter(|(p, _)| !p.ends_with("crl.pem"))
+        .collect();
+    assert_eq!(after, before);
+    let old = std::fs::read(revoked.join("cert.pem")).expect("old cert");
+    let new = std::fs::read(ks.join("enclaves/formation/agent_1/cert.pem")).expect("new cert");
+    assert_ne!(old, new, "agent 1 was not given a new certificate");
+
+    // The revoked enclave as its holder has it, with the list beside it.
+    let dir = copy_enclave(&ks, "agent_2", &base.join("with_list"));
+    for f in ["cert.pem", "key.pem", "permissions.p7s"] {
+        std::fs::copy(revoked.join(f), dir.join(f)).expect("copy");
+    }
+    refused(&dir, "cert.pem", "revoked on");
+    let e = check_enclave(&dir).expect_err("revoked");
+    assert!(
+        e.contains(&dir.join("crl.pem").display().to_string()),
+        "{e}"
+    );
+
+    // Another keystore's list (another identity CA).
+    let other = made(&base.join("other"));
+    let out = keystore_with(&other, &["--revoke", "agent_2"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = copy_enclave(&ks, "agent_2", &base.join("foreign_list"));
+    std::fs::copy(other.join("public/crl.pem"), dir.join("crl.pem")).expect("copy");
+    refused(&dir, "crl.pem", "not signed by the identity CA");
+
+    // A name that is not an enclave.
+    let out = keystore_with(&ks, &["--revoke", "agent_x"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("'agent_x' is not an enclave"));
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -266,6 +266,29 @@ pub fn launch(scenario: &str, out: &Path, args: &[&str], timeout: Duration) -> L
     launch_with_env(scenario, out, args, &[], timeout)
 }
 
+/// `launch.sh --secure --keystore KEYSTORE --t-final T_FINAL` of `scenario` into `out`, with
+/// launch.sh's own timeout at `timeout`.
+pub fn launch_secured(
+    scenario: &str,
+    out: &Path,
+    keystore: &Path,
+    t_final: &str,
+    timeout: Duration,
+) -> Launch {
+    let seconds = timeout.as_secs().to_string();
+    let ks = keystore.to_str().expect("a UTF-8 keystore path");
+    let args = [
+        "--secure",
+        "--keystore",
+        ks,
+        "--t-final",
+        t_final,
+        "--timeout",
+        &seconds,
+    ];
+    launch(scenario, out, &args, timeout + Duration::from_secs(300))
+}
+
 /// [`launch`] with extra environment variables.
 pub fn launch_with_env(
     scenario: &str,

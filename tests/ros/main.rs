@@ -27,6 +27,7 @@ mod recording;
 mod ros_args;
 mod secure_lockstep;
 mod secure_outsiders;
+mod secure_revocation;
 mod six_agents_lockstep_equals_in_process;
 mod supervision;
 mod swarmbench;

@@ -140,23 +140,9 @@ fn a_keystore_grows_with_its_team_and_serves_each_scenario() {
         .join("enclaves/formation/agent_8/permissions.p7s")
         .is_file());
 
-    let ks = ks.to_str().expect("a UTF-8 path");
     for (scenario, name, agents) in [(team, "team8", 8), ("scenarios/example2.toml", "ex2", 6)] {
         let run = out_dir(&format!("secure_keystore_grows_{name}"));
-        let l = launch(
-            scenario,
-            &run,
-            &[
-                "--secure",
-                "--keystore",
-                ks,
-                "--t-final",
-                "0.5",
-                "--timeout",
-                "300",
-            ],
-            Duration::from_secs(600),
-        );
+        let l = launch_secured(scenario, &run, &ks, "0.5", Duration::from_secs(300));
         assert_eq!(l.code, 0, "{name}: {}", l.describe());
         assert_eq!(l.json("processes.json")["agents"], agents, "{name}");
         assert_all_exit(&l, &[], 0);
