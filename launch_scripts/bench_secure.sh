@@ -2,8 +2,9 @@
 # What DDS Security costs: a scenario (default Example 2) in lockstep, plain and `--secure` in turn,
 # ROUNDS times in one invocation (so that the machine's load falls on both alike), each run in
 # a network namespace of its own (launch.sh --isolated). One markdown table: steps/s after
-# start-up and start-up to the first step (world_run.json "startup"), whether trajectory.csv
-# is `world_node simulate`'s byte for byte, then the medians and their ratio. The secured runs
+# start-up and start-up to the first step (world_run.json "startup"), the CPU seconds of the
+# whole launch (user + system of every process it started, from bash's `time`), whether
+# trajectory.csv is `world_node simulate`'s byte for byte, then the medians and their ratios. The secured runs
 # share one keystore (launch_scripts/keystore.sh), made before the first round. Needs root.
 #
 # Usage: launch_scripts/bench_secure.sh [--scenario FILE] [--rounds N] [--t-final T] [--no-build]
@@ -37,36 +38,41 @@ startup() { # world_run.json key: a number of its "startup" record
   python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["startup"][sys.argv[2]])' "$1" "$2"
 }
 
-echo "| round | $(basename "$SCENARIO") lockstep, $T_FINAL s | steps/s after start-up | start-up to the first step (s) | trajectory.csv = simulate |"
-echo "|---|---|---|---|---|"
+echo "| round | $(basename "$SCENARIO") lockstep, $T_FINAL s | steps/s after start-up | start-up to the first step (s) | CPU s, all processes | trajectory.csv = simulate |"
+echo "|---|---|---|---|---|---|"
 : >"$OUT/rates"
 for ((r = 1; r <= ROUNDS; r++)); do
   for mode in plain secure; do
     o="$OUT/${mode}_$r"
     args=()
     [[ $mode == secure ]] && args=(--secure --keystore "$OUT/keystore")
-    if ! "$ROOT/launch_scripts/launch.sh" --isolated --no-build --quiet --scenario "$SCENARIO" \
-        --out "$o" --t-final "$T_FINAL" "${args[@]}" >"$o.log" 2>&1; then
-      echo "| $r | $mode | failed, see $o.log | | |"
+    TIMEFORMAT='%U %S'
+    if ! { time "$ROOT/launch_scripts/launch.sh" --isolated --no-build --quiet --scenario "$SCENARIO" \
+        --out "$o" --t-final "$T_FINAL" "${args[@]}" >"$o.log" 2>&1; } 2>"$o.cpu"; then
+      echo "| $r | $mode | failed, see $o.log | | | |"
       continue
     fi
     rate="$(startup "$o/world_run.json" steady_steps_per_second)"
     first="$(startup "$o/world_run.json" first_step_seconds)"
+    cpu="$(awk '{ print $1 + $2 }' "$o.cpu")"
     same=no
     cmp -s "$o/trajectory.csv" "$OUT/simulate/trajectory.csv" && same=yes
-    echo "$mode $rate" >>"$OUT/rates"
-    printf '| %d | %s | %.0f | %.2f | %s |\n' "$r" "$mode" "$rate" "$first" "$same"
+    echo "$mode $rate $first $cpu" >>"$OUT/rates"
+    printf '| %d | %s | %.0f | %.2f | %.1f | %s |\n' "$r" "$mode" "$rate" "$first" "$cpu" "$same"
   done
 done
 python3 - "$OUT/rates" <<'EOF'
 import statistics, sys
-rates = {"plain": [], "secure": []}
+runs = {"plain": [], "secure": []}
 for line in open(sys.argv[1]):
-    mode, rate = line.split()
-    rates[mode].append(float(rate))
-if not rates["plain"] or not rates["secure"]:
+    mode, *values = line.split()
+    runs[mode].append([float(v) for v in values])
+if not runs["plain"] or not runs["secure"]:
     sys.exit("no complete pair of runs")
-p, s = statistics.median(rates["plain"]), statistics.median(rates["secure"])
+med = {m: [statistics.median(r[k] for r in runs[m]) for k in range(3)] for m in runs}
+(p, pf, pc), (s, sf, sc) = med["plain"], med["secure"]
 print(f"\nmedian steps/s: plain {p:.0f}, secure {s:.0f}: secure runs at {s / p:.2f} of plain "
       f"({100 * (p / s - 1):.0f}% more time per step)")
+print(f"median start-up to the first step: plain {pf:.2f} s, secure {sf:.2f} s ({sf / pf:.1f}x); "
+      f"median CPU: plain {pc:.1f} s, secure {sc:.1f} s ({sc / pc:.1f}x)")
 EOF
