@@ -163,14 +163,20 @@ pub fn list_waits(nodes: &[String], topics: &[&str]) -> String {
 /// A DDS Security keystore for `scenario` made (or checked and grown) by
 /// `launch_scripts/keystore.sh` in `dir`; what the script said on stderr.
 pub fn keystore(dir: &Path, scenario: &str) -> String {
+    keystore_with(dir, scenario, &[])
+}
+
+/// [`keystore`] with further arguments (`--revoke NAME`).
+pub fn keystore_with(dir: &Path, scenario: &str, args: &[&str]) -> String {
     ensure_built();
     let out = Command::new(root().join("launch_scripts/keystore.sh"))
         .arg(dir)
         .arg(root().join(scenario))
+        .args(args)
         .output()
         .expect("keystore.sh");
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "keystore.sh: {stderr}");
+    assert!(out.status.success(), "keystore.sh {args:?}: {stderr}");
     stderr
 }
 

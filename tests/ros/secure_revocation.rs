@@ -15,19 +15,6 @@ fn text(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_default()
 }
 
-/// Runs keystore.sh on `ks` for Example 2 with `args`; its stderr.
-fn keystore_with(ks: &Path, args: &[&str]) -> String {
-    let out = Command::new(root().join("launch_scripts/keystore.sh"))
-        .arg(ks)
-        .arg(root().join(EX2))
-        .args(args)
-        .output()
-        .expect("keystore.sh");
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "keystore.sh {args:?}: {stderr}");
-    stderr
-}
-
 /// The enclave `keystore.sh --revoke NAME` moved aside: what the revoked robot still holds
 /// (without the revocation list, which it never got).
 fn revoked_enclave(ks: &Path, name: &str) -> PathBuf {
@@ -54,7 +41,7 @@ fn a_revoked_agent_is_refused_by_the_team_and_its_replacement_runs() {
     let ks = out.join("keystore");
     keystore(&ks, EX2);
     let world_cert = std::fs::read(ks.join("enclaves/formation/world/cert.pem")).expect("cert");
-    let said = keystore_with(&ks, &["--revoke", "agent_3"]);
+    let said = keystore_with(&ks, EX2, &["--revoke", "agent_3"]);
     assert!(
         said.contains("revoked /formation/agent_3 (serial "),
         "{said}"
