@@ -8,7 +8,16 @@
 #       key.pem, cert.pem (CN = the enclave path), identity_ca.cert.pem,
 #       permissions_ca.cert.pem, governance.p7s, permissions.xml, permissions.p7s
 #
-# Usage: launch_scripts/keystore.sh DIR SCENARIO [--revoke ENCLAVE]...
+# Usage: launch_scripts/keystore.sh DIR SCENARIO [--origin-authentication on|off] [--revoke ENCLAVE]...
+#
+# --origin-authentication on|off (default off): the governance's RTPS protection,
+# ENCRYPT_WITH_ORIGIN_AUTHENTICATION or ENCRYPT. With it, every RTPS-protected message carries
+# a MAC for each participant it is for, made with a key only the sender and that participant
+# hold, so no member of the team can pass a message of its own off as another member's (an
+# agent forging the world's states to another agent); without it a participant's key is one
+# key shared with every receiver (docs/security.md, Insiders). The governance is domain-wide
+# and signed once: given for an existing keystore whose governance says otherwise, it is an
+# error (remove the keystore to recreate it).
 #
 # --revoke ENCLAVE (certifier, world, recorder or agent_I; repeatable): revokes that enclave's
 # certificate. The identity CA's revocation list, DIR/public/crl.pem (openssl ca's database in
@@ -43,7 +52,8 @@
 #   control; every other topic (the commands, the certificate, the recorder's progress, the parameter services) has
 #   read and write access control and data and metadata ENCRYPT. Needs RustDDS patches 10
 #   and 11 (third_party/rustdds/PATCHES.md); the README's Security section says what this
-#   protects and what not. (AES-GCM with origin authentication is not used.)
+#   protects and what not. RTPS protection with or without origin authentication: see
+#   --origin-authentication above.
 #   An existing governance.xml is reused as it is; one that differs from this script's is
 #   named on stderr (remove the keystore to recreate it).
 # - Permissions follow the data flow of the nodes (nodes/src/bin/*) exactly, plus what
@@ -52,13 +62,20 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 die() { echo "keystore.sh: error: $*" >&2; exit 2; }
-usage="usage: keystore.sh DIR SCENARIO [--revoke ENCLAVE]..."
+usage="usage: keystore.sh DIR SCENARIO [--origin-authentication on|off] [--revoke ENCLAVE]..."
 [[ $# -ge 2 ]] || die "$usage"
 DIR="$1" SCENARIO="$2"
 shift 2
 REVOKE=()
+ORIGIN_AUTHENTICATION="" # empty: not given (the default, or what an existing keystore has)
 while [[ $# -gt 0 ]]; do
   case "$1" in
+    --origin-authentication)
+      [[ "${2:-}" == on || "${2:-}" == off ]] \
+        || die "--origin-authentication: expected on or off, got '${2:-}' ($usage)"
+      ORIGIN_AUTHENTICATION="$2"
+      shift 2
+      ;;
     --revoke)
       [[ $# -ge 2 ]] || die "--revoke: an enclave name is missing ($usage)"
       [[ "$2" =~ ^(certifier|world|recorder|agent_[1-9][0-9]*)$ ]] \
@@ -79,6 +96,7 @@ N="$("$WORLD_NODE" info --scenario "$SCENARIO" | awk '$1 == "n_agents" { print $
 [[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "$SCENARIO: world_node info printed no n_agents"
 
 DAYS=3650 # certificates and grants: ten years from creation
+ORIGIN_DEFAULT=off # --origin-authentication when not given (docs/security.md, Origin authentication)
 umask 077
 mkdir -p "$DIR/public" "$DIR/private" "$DIR/enclaves"
 
@@ -153,8 +171,8 @@ OPEN_TOPICS=('rt/formation/agent_*/state' 'rt/formation/agent_*/neighbors' rt/fo
   rt/formation/status rt/formation/markers rt/formation/edge_events rt/formation/margin rt/tf
   rt/tf_static rt/clock ros_discovery_info rt/rosout)
 
-governance_xml() {
-  cat <<'EOF'
+governance_xml() { # RTPS_PROTECTION: ENCRYPT or ENCRYPT_WITH_ORIGIN_AUTHENTICATION
+  cat <<EOF
 <?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-Security/20170801/omg_shared_ca_domain_governance.xsd">
   <domain_access_rules>
@@ -166,7 +184,7 @@ governance_xml() {
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
-      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
+      <rtps_protection_kind>$RTPS_PROTECTION</rtps_protection_kind>
       <topic_access_rules>
 EOF
   local t
@@ -336,7 +354,26 @@ cp_same() {
 
 ensure_ca identity_ca "formation identity CA"
 ensure_ca permissions_ca "formation permissions CA"
+# The RTPS protection: as asked, else as the existing governance has it, else the default.
+rtps_protection_of() { # GOVERNANCE_XML
+  sed -n 's:.*<rtps_protection_kind>\(.*\)</rtps_protection_kind>.*:\1:p' "$1"
+}
+case "$ORIGIN_AUTHENTICATION" in
+  on) RTPS_PROTECTION=ENCRYPT_WITH_ORIGIN_AUTHENTICATION ;;
+  off) RTPS_PROTECTION=ENCRYPT ;;
+  *)
+    RTPS_PROTECTION=ENCRYPT_WITH_ORIGIN_AUTHENTICATION
+    [[ "$ORIGIN_DEFAULT" == on ]] || RTPS_PROTECTION=ENCRYPT
+    if [[ -f "$DIR/enclaves/governance.xml" ]]; then
+      existing="$(rtps_protection_of "$DIR/enclaves/governance.xml")"
+      [[ -z "$existing" ]] || RTPS_PROTECTION="$existing"
+    fi
+    ;;
+esac
 if [[ -f "$DIR/enclaves/governance.xml" ]]; then
+  existing="$(rtps_protection_of "$DIR/enclaves/governance.xml")"
+  [[ "$existing" == "$RTPS_PROTECTION" ]] \
+    || die "--origin-authentication $ORIGIN_AUTHENTICATION: $DIR/enclaves/governance.xml has rtps_protection_kind '$existing', not $RTPS_PROTECTION (the governance is signed once for the whole keystore; remove $DIR to recreate it)"
   governance_xml | cmp -s - "$DIR/enclaves/governance.xml" \
     || echo "keystore.sh: warning: $DIR/enclaves/governance.xml differs from this version's governance (reused as it is; remove $DIR to recreate the keystore)" >&2
 else

@@ -258,6 +258,69 @@ fn a_revoked_certificate_is_refused_and_its_replacement_passes() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// The governance's RTPS protection, as `keystore.sh` wrote it.
+fn rtps_protection(ks: &Path) -> String {
+    let xml = std::fs::read_to_string(ks.join("enclaves/governance.xml")).expect("governance.xml");
+    let from = xml
+        .find("<rtps_protection_kind>")
+        .expect("rtps_protection_kind")
+        + 22;
+    let to = from + xml[from..].find('<').expect("closing tag");
+    xml[from..to].to_string()
+}
+
+/// `keystore.sh --origin-authentication on|off` writes the governance's RTPS protection and
+/// signs it; run again it keeps what the keystore has, and asking the other value of an
+/// existing keystore is refused naming the governance (it is signed once, for every
+/// enclave), changing nothing.
+#[test]
+fn origin_authentication_is_chosen_when_the_keystore_is_made() {
+    let base = scratch("origin");
+    for (value, kind) in [
+        ("on", "ENCRYPT_WITH_ORIGIN_AUTHENTICATION"),
+        ("off", "ENCRYPT"),
+    ] {
+        let ks = base.join(value);
+        let out = keystore_with(&ks, &["--origin-authentication", value]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(rtps_protection(&ks), kind);
+        for name in ["world", "agent_2"] {
+            check_enclave(&ks.join("enclaves/formation").join(name))
+                .unwrap_or_else(|e| panic!("{value} {name}: {e}"));
+        }
+        // Run again without the option: reused as it is, no warning.
+        let out = keystore(&ks);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success() && !stderr.contains("warning"),
+            "{stderr}"
+        );
+        assert_eq!(rtps_protection(&ks), kind);
+        // The other value: refused, the governance untouched.
+        let before = std::fs::read(ks.join("enclaves/governance.p7s")).expect("p7s");
+        let other = if value == "on" { "off" } else { "on" };
+        let out = keystore_with(&ks, &["--origin-authentication", other]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("governance.xml has rtps_protection_kind") && stderr.contains(kind),
+            "{stderr}"
+        );
+        assert_eq!(
+            std::fs::read(ks.join("enclaves/governance.p7s")).expect("p7s"),
+            before
+        );
+    }
+    let out = keystore_with(&base.join("bad"), &["--origin-authentication", "yes"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected on or off, got 'yes'"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 /// The world's certificate again, valid from 2020-01-01 to 2020-01-02.
 fn expired_cert(ks: &Path, dir: &Path) -> Vec<u8> {
     use openssl::asn1::Asn1Time;
