@@ -4,29 +4,30 @@
 # a network namespace of its own (launch.sh --isolated). One markdown table: steps/s after
 # start-up and start-up to the first step (world_run.json "startup"), the CPU seconds of the
 # whole launch (user + system of every process it started, from bash's `time`), whether
-# trajectory.csv is `world_node simulate`'s byte for byte, then the medians and their ratios. The secured runs
-# share one keystore (launch_scripts/keystore.sh), made before the first round; `origin` runs
-# share another, whose governance has origin authentication (keystore.sh --origin-authentication
-# on; `secure` is off). Needs root.
+# trajectory.csv is `world_node simulate`'s byte for byte, then the medians and their ratios. The
+# secured runs of a mode share one keystore (launch_scripts/keystore.sh), made before the first
+# round: `origin` is what `launch.sh --secure` makes by default (RTPS protection
+# ENCRYPT_WITH_ORIGIN_AUTHENTICATION, keystore.sh --origin-authentication on), `encrypt` the same
+# without origin authentication (ENCRYPT, --origin-authentication off). Needs root.
 #
 # Usage: launch_scripts/bench_secure.sh [--scenario FILE] [--rounds N] [--t-final T]
 #          [--modes LIST] [--no-build]
 #   --scenario FILE  the scenario (default scenarios/example2.toml)
 #   --rounds N       rounds, each one run of every mode in turn (default 3)
-#   --modes LIST     comma-separated, from plain, secure and origin (default plain,secure); the
+#   --modes LIST     comma-separated, from plain, encrypt and origin (default plain,origin); the
 #                    ratios are to the first
 #   --t-final T      simulated seconds per run (default 10: 1,000 steps)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ROUNDS=3 T_FINAL=10 BUILD=1 SCENARIO="$ROOT/scenarios/example2.toml" MODES=plain,secure
+ROUNDS=3 T_FINAL=10 BUILD=1 SCENARIO="$ROOT/scenarios/example2.toml" MODES=plain,origin
 die() { echo "bench_secure.sh: error: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --rounds) [[ "${2:-}" =~ ^[1-9][0-9]*$ ]] || die "--rounds: expected a positive integer, got '${2:-}'"; ROUNDS="$2"; shift 2 ;;
     --t-final) [[ "${2:-}" =~ ^[0-9]+(\.[0-9]+)?$ ]] || die "--t-final: expected seconds, got '${2:-}'"; T_FINAL="$2"; shift 2 ;;
     --scenario) [[ -f "${2:-}" ]] || die "--scenario: no such file '${2:-}'"; SCENARIO="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
-    --modes) [[ "${2:-}" =~ ^(plain|secure|origin)(,(plain|secure|origin))*$ ]] \
-        || die "--modes: expected a comma-separated list of plain, secure and origin, got '${2:-}'"
+    --modes) [[ "${2:-}" =~ ^(plain|encrypt|origin)(,(plain|encrypt|origin))*$ ]] \
+        || die "--modes: expected a comma-separated list of plain, encrypt and origin, got '${2:-}'"
       MODES="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
@@ -39,7 +40,7 @@ BIN="$ROOT/target/release"
 OUT="$ROOT/target/bench_secure"
 rm -rf "$OUT" && mkdir -p "$OUT"
 IFS=, read -r -a modes <<<"$MODES"
-for k in secure origin; do
+for k in encrypt origin; do
   [[ ",$MODES," == *",$k,"* ]] || continue
   on=off; [[ $k == origin ]] && on=on
   WORLD_NODE="$BIN/world_node" "$ROOT/launch_scripts/keystore.sh" "$OUT/keystore_$k" "$SCENARIO" \

@@ -10,7 +10,7 @@
 #
 # Usage: launch_scripts/keystore.sh DIR SCENARIO [--origin-authentication on|off] [--revoke ENCLAVE]...
 #
-# --origin-authentication on|off (default off): the governance's RTPS protection,
+# --origin-authentication on|off (default on): the governance's RTPS protection,
 # ENCRYPT_WITH_ORIGIN_AUTHENTICATION or ENCRYPT. With it, every RTPS-protected message carries
 # a MAC for each participant it is for, made with a key only the sender and that participant
 # hold, so no member of the team can pass a message of its own off as another member's (an
@@ -96,7 +96,7 @@ N="$("$WORLD_NODE" info --scenario "$SCENARIO" | awk '$1 == "n_agents" { print $
 [[ "$N" =~ ^[0-9]+$ && "$N" -ge 1 ]] || die "$SCENARIO: world_node info printed no n_agents"
 
 DAYS=3650 # certificates and grants: ten years from creation
-ORIGIN_DEFAULT=off # --origin-authentication when not given (docs/security.md, Origin authentication)
+ORIGIN_DEFAULT=on # --origin-authentication when not given (docs/decisions.md, Origin authentication by default)
 umask 077
 mkdir -p "$DIR/public" "$DIR/private" "$DIR/enclaves"
 

@@ -270,12 +270,23 @@ fn rtps_protection(ks: &Path) -> String {
 }
 
 /// `keystore.sh --origin-authentication on|off` writes the governance's RTPS protection and
-/// signs it; run again it keeps what the keystore has, and asking the other value of an
-/// existing keystore is refused naming the governance (it is signed once, for every
-/// enclave), changing nothing.
+/// signs it (on when not given: docs/decisions.md, Origin authentication by default); run
+/// again it keeps what the keystore has, and asking the other value of an existing keystore
+/// is refused naming the governance (it is signed once, for every enclave), changing nothing.
 #[test]
 fn origin_authentication_is_chosen_when_the_keystore_is_made() {
     let base = scratch("origin");
+    let default = base.join("default");
+    let out = keystore(&default);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        rtps_protection(&default),
+        "ENCRYPT_WITH_ORIGIN_AUTHENTICATION"
+    );
     for (value, kind) in [
         ("on", "ENCRYPT_WITH_ORIGIN_AUTHENTICATION"),
         ("off", "ENCRYPT"),

@@ -1,8 +1,8 @@
 //! DDS Security (issue 10): Example 2 in lockstep with `launch.sh --secure` (every node
-//! authenticated with its own enclave, access control per topic, ENCRYPT governance) equals
-//! `world_node simulate` bit for bit; a tampered enclave (a flipped byte in permissions.p7s,
-//! an identity or permissions signed by another CA) is refused at start, exit 2, naming the
-//! file, by the node itself and by launch.sh, with nothing started. Example 3 (50 agents)
+//! authenticated with its own enclave, access control per topic, RTPS protection with origin
+//! authentication) equals `world_node simulate` bit for bit; a tampered enclave (a flipped
+//! byte in permissions.p7s, an identity or permissions signed by another CA) is refused at
+//! start, exit 2, naming the file, by the node itself and by launch.sh, with nothing started. Example 3 (50 agents)
 //! under `--secure` equals `simulate` too, and a keystore grows with its team without
 //! reissuing anything.
 
@@ -32,6 +32,13 @@ fn secure_lockstep_equals_simulate() {
     assert_eq!(l.code, 0, "{}", l.describe());
     let procs = l.json("processes.json");
     assert_eq!(procs["secure"], true, "{}", l.describe());
+    // The keystore launch.sh made has the default protection, origin authentication.
+    let governance =
+        std::fs::read_to_string(out.join("keystore/enclaves/governance.xml")).expect("xml");
+    assert!(
+        governance.contains("ENCRYPT_WITH_ORIGIN_AUTHENTICATION"),
+        "{governance}"
+    );
     // The final status reached everyone: each node ended on it, none was stopped by launch.sh.
     for name in [
         "world",
@@ -107,13 +114,24 @@ fn secure_example3_lockstep_equals_simulate() {
 /// A keystore grows with its team: `keystore.sh` on a scenario of more agents creates only
 /// the new agents' enclaves (every file already there stays byte for byte, and nothing warns
 /// that a grant differs), and the grown keystore runs both the larger team and Example 2,
-/// each equal to `simulate`.
+/// each equal to `simulate`. This keystore is made without origin authentication (ENCRYPT
+/// only), so the suite also runs the protection a keystore made before it became the default
+/// has; every other secured test runs the default.
 #[test]
 fn a_keystore_grows_with_its_team_and_serves_each_scenario() {
     let _machine = whole_machine();
     let out = out_dir("secure_keystore_grows");
     let ks = out.join("keystore");
-    keystore(&ks, "scenarios/example2.toml");
+    keystore_with(
+        &ks,
+        "scenarios/example2.toml",
+        &["--origin-authentication", "off"],
+    );
+    let governance = std::fs::read_to_string(ks.join("enclaves/governance.xml")).expect("xml");
+    assert!(
+        governance.contains("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"),
+        "{governance}"
+    );
     let before = files_under(&ks);
     let team = out.join("team8.toml");
     let g = Command::new(bin("world_node"))
