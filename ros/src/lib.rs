@@ -170,20 +170,28 @@ fn die_with_parent() {
 pub enum Peers {
     /// Every participant of the domain.
     All,
-    /// All but the agents of a namespace (`/formation/agent_J` for `NAMESPACE`): an agent
-    /// reads only what the world, the certifier and the recorder write (the world publishes
-    /// every agent's state), so matching the agents with each other is N (N - 1) / 2 pairs of
-    /// discovery for nothing (issue 11: Example 3's start-up).
+    /// All but the agents of a namespace (`/formation/agent_J` for `NAMESPACE`): what the
+    /// certifier uses. It reads only the world's topics, and the agents take its certificate
+    /// from the world's relay, so matching it with each agent would be N pairs of discovery
+    /// (and, under `--secure`, N PKI-DH handshakes with their key exchange) for nothing.
     NotAgentsIn(&'static str),
+    /// All but the agents of a namespace and its certifier (`NAMESPACE/certifier`): what an
+    /// agent uses. An agent reads only what the world writes (every agent's state, and the
+    /// certificate the world accepted, relayed), so matching the agents with each other is
+    /// N (N - 1) / 2 pairs of discovery for nothing (Example 3's start-up), and matching the
+    /// certifier N more.
+    NotAgentsNorCertifierIn(&'static str),
 }
 
 impl Peers {
     /// The same filter for a node whose namespace `--ros-args` moved to `namespace`.
     fn in_namespace(self, namespace: &str) -> Peers {
+        // One small string for the process's one node.
+        let moved = || -> &'static str { Box::leak(namespace.to_string().into_boxed_str()) };
         match self {
-            Peers::NotAgentsIn(ns) if ns != namespace => {
-                // One small string for the process's one node.
-                Peers::NotAgentsIn(Box::leak(namespace.to_string().into_boxed_str()))
+            Peers::NotAgentsIn(ns) if ns != namespace => Peers::NotAgentsIn(moved()),
+            Peers::NotAgentsNorCertifierIn(ns) if ns != namespace => {
+                Peers::NotAgentsNorCertifierIn(moved())
             }
             other => other,
         }
@@ -194,12 +202,19 @@ impl Peers {
     pub fn ignores(self, name: &str) -> bool {
         match self {
             Peers::All => false,
-            Peers::NotAgentsIn(namespace) => name
-                .strip_prefix(namespace)
-                .and_then(|rest| rest.strip_prefix("/agent_"))
-                .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit())),
+            Peers::NotAgentsIn(namespace) => is_agent_in(namespace, name),
+            Peers::NotAgentsNorCertifierIn(namespace) => {
+                is_agent_in(namespace, name) || name.strip_prefix(namespace) == Some("/certifier")
+            }
         }
     }
+}
+
+/// Whether `name` is an agent node's of `namespace` (`NAMESPACE/agent_J`).
+fn is_agent_in(namespace: &str, name: &str) -> bool {
+    name.strip_prefix(namespace)
+        .and_then(|rest| rest.strip_prefix("/agent_"))
+        .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// A started ROS 2 node: the context and the node, with its discovery task (the readers its
@@ -928,24 +943,34 @@ mod tests {
     }
 
     #[test]
-    fn agents_ignore_the_other_agents_only() {
-        let agents = Peers::NotAgentsIn(NAMESPACE);
+    fn the_certifier_ignores_the_agents_and_an_agent_the_agents_and_the_certifier() {
+        let certifier = Peers::NotAgentsIn(NAMESPACE);
+        let agent = Peers::NotAgentsNorCertifierIn(NAMESPACE);
         for name in ["/formation/agent_1", "/formation/agent_50"] {
-            assert!(agents.ignores(name), "{name}");
+            assert!(certifier.ignores(name), "{name}");
+            assert!(agent.ignores(name), "{name}");
             assert!(!Peers::All.ignores(name), "{name}");
         }
+        assert!(agent.ignores("/formation/certifier"));
+        assert!(!certifier.ignores("/formation/certifier"));
         for name in [
             "/formation/world",
-            "/formation/certifier",
             "/formation/recorder",
             "/formation/agent_",
             "/formation/agent_1x",
+            "/formation/certifier_2",
             "/other/agent_1",
+            "/other/certifier",
             "/formation/bench/agent_1",
             "",
         ] {
-            assert!(!agents.ignores(name), "{name}");
+            assert!(!certifier.ignores(name), "{name}");
+            assert!(!agent.ignores(name), "{name}");
         }
+        // A namespace moved by --ros-args moves what is ignored with it.
+        let moved = agent.in_namespace("/team_b");
+        assert!(moved.ignores("/team_b/certifier") && moved.ignores("/team_b/agent_3"));
+        assert!(!moved.ignores("/formation/certifier"));
     }
 
     #[test]

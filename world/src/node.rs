@@ -136,11 +136,10 @@ pub enum Action {
     /// `/formation/edge_events` (`Config::edge_events`): E(t) changed in the step before,
     /// or the incarnation starts.
     PublishEdgeEvent(GraphState),
-    /// Relay the accepted certificate (latched); a failure ends the run when `required`,
-    /// else it is a warning.
+    /// Relay the certificate (latched). The agents take it from the world only (they do
+    /// not discover the certifier: `formation_ros::Peers`), so a failure ends the run.
     RelayCertificate {
         certificate: Box<Certificate>,
-        required: bool,
     },
     /// Write the certificate's report to `OUT/certificate.json` (after the relay).
     WriteCertificateReport(String),
@@ -473,7 +472,6 @@ impl WorldNode {
             self.verdict = c.verdict.clone();
             out.push(Action::RelayCertificate {
                 certificate: Box::new(c),
-                required: true,
             });
         }
         let resumed = self.limits.incarnation > 0;
@@ -500,8 +498,9 @@ impl WorldNode {
         Ok(())
     }
 
-    /// A certificate while waiting for one: one for another scenario is ignored; a refusal
-    /// ends the run with its verdict; an accepted one is relayed and the run begins.
+    /// A certificate while waiting for one: one for another scenario is ignored; any other is
+    /// relayed (the agents hear the verdict from the world only), then a refusal ends the run
+    /// with its verdict and an accepted one begins it.
     fn on_certificate(
         &mut self,
         now: Instant,
@@ -517,7 +516,6 @@ impl WorldNode {
         let report = c.report_json.clone();
         out.push(Action::RelayCertificate {
             certificate: Box::new(c.clone()),
-            required: false,
         });
         // After the relay: launch.sh takes this file for "the world has its certificate".
         out.push(Action::WriteCertificateReport(report));

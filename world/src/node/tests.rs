@@ -284,13 +284,7 @@ fn nothing_is_integrated_before_the_certificate_and_early_commands_count_for_ste
     assert_eq!(h.step(), 0, "commands before the certificate: {early:?}");
     assert!(published_steps(&early).is_empty());
     let accepted = h.send(Event::Certificate(certificate(&h.scenario, "certified")));
-    assert!(matches!(
-        accepted[0],
-        Action::RelayCertificate {
-            required: false,
-            ..
-        }
-    ));
+    assert!(matches!(accepted[0], Action::RelayCertificate { .. }));
     assert!(matches!(accepted[1], Action::WriteCertificateReport(_)));
     assert_eq!(h.step(), 1, "the kept commands made step 0");
     assert_eq!(published_steps(&accepted), vec![1]);
@@ -308,7 +302,14 @@ fn a_refused_certificate_ends_the_run_with_its_verdict_and_no_control() {
         h.answer(&[]);
         let mut c = certificate(&h.scenario, verdict);
         c.witness_theta = vec![0.5, -0.5];
-        let f = finished(&h.send(Event::Certificate(c)));
+        let actions = h.send(Event::Certificate(c));
+        // Relayed first: the agents hear the verdict from the world only.
+        let relayed = actions.iter().position(|a| {
+            matches!(a, Action::RelayCertificate { certificate } if certificate.verdict == verdict)
+        });
+        let finish = actions.iter().position(|a| matches!(a, Action::Finish(_)));
+        assert!(relayed.is_some() && relayed < finish, "{actions:#?}");
+        let f = finished(&actions);
         assert_eq!(f.code, code);
         assert_eq!(f.graph.status, GraphState::STATUS_REFUSED);
         assert_eq!(f.status.expect("status changed").verdict, verdict);
@@ -618,7 +619,7 @@ fn a_resumed_world_goes_on_from_its_checkpoint_as_the_next_incarnation() {
         start
             .iter()
             .find(|a| matches!(a, Action::RelayCertificate { .. })),
-        Some(Action::RelayCertificate { required: true, .. })
+        Some(Action::RelayCertificate { .. })
     ));
     let Some(Action::PublishStep { states, .. }) = start
         .iter()

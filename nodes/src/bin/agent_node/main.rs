@@ -144,10 +144,11 @@ impl Shell {
         id: usize,
         security: &Security,
     ) -> Result<(Shell, mpsc::UnboundedReceiver<Input>), RosError> {
-        // The other agents are never read: not discovered (formation_ros::Peers).
+        // Everything read is the world's (the certificate too, relayed): the other agents
+        // and the certifier are not discovered (formation_ros::Peers).
         let name = ros::agent_node_name(id);
-        let mut ros =
-            RosNode::start_with(NAMESPACE, &name, security, Peers::NotAgentsIn(NAMESPACE))?;
+        let peers = Peers::NotAgentsNorCertifierIn(NAMESPACE);
+        let mut ros = RosNode::start_with(NAMESPACE, &name, security, peers)?;
         let (tx, rx) = mpsc::unbounded_channel();
         let own = ros.subscription(&topics::agent_state(id))?;
         let nbrs = ros.subscription(&topics::neighbor_set(id))?;

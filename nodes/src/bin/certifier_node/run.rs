@@ -22,7 +22,7 @@ use formation_msgs::RobustMargin;
 use formation_msgs::{Certificate, GraphState, RunStatus};
 use formation_ros::cli;
 use formation_ros::security::Security;
-use formation_ros::{self as ros, topics, RosNode, NAMESPACE};
+use formation_ros::{self as ros, topics, Peers, RosNode, NAMESPACE};
 use formation_world::margin::MarginRow;
 use tokio::sync::mpsc;
 
@@ -149,12 +149,15 @@ pub fn main(args: RunArgs) -> ExitCode {
 
 async fn run(args: RunArgs, scenario: Scenario, security: Security) -> Exit {
     let pulse = Pulse::start(args.heartbeat.clone(), "certifying");
-    let started = RosNode::start_secured(NAMESPACE, "certifier", &security).and_then(|mut n| {
-        if args.parameter_services {
-            n.serve_parameters()?;
-        }
-        Ok(n)
-    });
+    // The agents take the certificate from the world's relay: not discovered (Peers).
+    let peers = Peers::NotAgentsIn(NAMESPACE);
+    let started =
+        RosNode::start_with(NAMESPACE, "certifier", &security, peers).and_then(|mut n| {
+            if args.parameter_services {
+                n.serve_parameters()?;
+            }
+            Ok(n)
+        });
     let mut node = match started {
         Ok(n) => n,
         Err(e) => {

@@ -393,16 +393,9 @@ impl Shell<'_> {
                     self.io.publish_edge_event(graph).await;
                     Ok(())
                 }
-                Action::RelayCertificate {
-                    certificate,
-                    required,
-                } => match ros::publish(&self.io.certificate, *certificate).await {
-                    Err(e) if !required => {
-                        tracing::warn!("world: the certificate is not relayed: {e}");
-                        Ok(())
-                    }
-                    sent => sent,
-                },
+                Action::RelayCertificate { certificate } => {
+                    ros::publish(&self.io.certificate, *certificate).await
+                }
                 Action::WriteCertificateReport(text) => {
                     let _ = write_atomically(&self.args.out.join("certificate.json"), &text);
                     Ok(())
