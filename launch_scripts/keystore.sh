@@ -358,20 +358,18 @@ ensure_ca permissions_ca "formation permissions CA"
 rtps_protection_of() { # GOVERNANCE_XML
   sed -n 's:.*<rtps_protection_kind>\(.*\)</rtps_protection_kind>.*:\1:p' "$1"
 }
-case "$ORIGIN_AUTHENTICATION" in
-  on) RTPS_PROTECTION=ENCRYPT_WITH_ORIGIN_AUTHENTICATION ;;
-  off) RTPS_PROTECTION=ENCRYPT ;;
-  *)
-    RTPS_PROTECTION=ENCRYPT_WITH_ORIGIN_AUTHENTICATION
-    [[ "$ORIGIN_DEFAULT" == on ]] || RTPS_PROTECTION=ENCRYPT
-    if [[ -f "$DIR/enclaves/governance.xml" ]]; then
-      existing="$(rtps_protection_of "$DIR/enclaves/governance.xml")"
-      [[ -z "$existing" ]] || RTPS_PROTECTION="$existing"
-    fi
-    ;;
-esac
+existing=""
 if [[ -f "$DIR/enclaves/governance.xml" ]]; then
   existing="$(rtps_protection_of "$DIR/enclaves/governance.xml")"
+fi
+asked="$ORIGIN_AUTHENTICATION"
+[[ -n "$asked" || -n "$existing" ]] || asked="$ORIGIN_DEFAULT"
+case "$asked" in
+  on) RTPS_PROTECTION=ENCRYPT_WITH_ORIGIN_AUTHENTICATION ;;
+  off) RTPS_PROTECTION=ENCRYPT ;;
+  *) RTPS_PROTECTION="$existing" ;; # not asked: what the keystore has
+esac
+if [[ -f "$DIR/enclaves/governance.xml" ]]; then
   [[ "$existing" == "$RTPS_PROTECTION" ]] \
     || die "--origin-authentication $ORIGIN_AUTHENTICATION: $DIR/enclaves/governance.xml has rtps_protection_kind '$existing', not $RTPS_PROTECTION (the governance is signed once for the whole keystore; remove $DIR to recreate it)"
   governance_xml | cmp -s - "$DIR/enclaves/governance.xml" \

@@ -166,6 +166,17 @@ pub fn keystore(dir: &Path, scenario: &str) -> String {
     keystore_with(dir, scenario, &[])
 }
 
+/// The RTPS protection of a keystore's governance (`ENCRYPT` or
+/// `ENCRYPT_WITH_ORIGIN_AUTHENTICATION`), as `keystore.sh` wrote it.
+pub fn rtps_protection(keystore: &Path) -> String {
+    let xml =
+        std::fs::read_to_string(keystore.join("enclaves/governance.xml")).expect("governance.xml");
+    let tag = "<rtps_protection_kind>";
+    let from = xml.find(tag).expect("rtps_protection_kind") + tag.len();
+    let to = from + xml[from..].find('<').expect("closing tag");
+    xml[from..to].to_string()
+}
+
 /// [`keystore`] with further arguments (`--revoke NAME`).
 pub fn keystore_with(dir: &Path, scenario: &str, args: &[&str]) -> String {
     ensure_built();

@@ -2,9 +2,9 @@
 //! authenticated with its own enclave, access control per topic, RTPS protection with origin
 //! authentication) equals `world_node simulate` bit for bit; a tampered enclave (a flipped
 //! byte in permissions.p7s, an identity or permissions signed by another CA) is refused at
-//! start, exit 2, naming the file, by the node itself and by launch.sh, with nothing started. Example 3 (50 agents)
-//! under `--secure` equals `simulate` too, and a keystore grows with its team without
-//! reissuing anything.
+//! start, exit 2, naming the file, by the node itself and by launch.sh, with nothing
+//! started. Example 3 (50 agents) under `--secure` equals `simulate` too, and a keystore
+//! grows with its team without reissuing anything.
 
 use std::path::Path;
 use std::process::Command;
@@ -33,11 +33,9 @@ fn secure_lockstep_equals_simulate() {
     let procs = l.json("processes.json");
     assert_eq!(procs["secure"], true, "{}", l.describe());
     // The keystore launch.sh made has the default protection, origin authentication.
-    let governance =
-        std::fs::read_to_string(out.join("keystore/enclaves/governance.xml")).expect("xml");
-    assert!(
-        governance.contains("ENCRYPT_WITH_ORIGIN_AUTHENTICATION"),
-        "{governance}"
+    assert_eq!(
+        rtps_protection(&out.join("keystore")),
+        "ENCRYPT_WITH_ORIGIN_AUTHENTICATION"
     );
     // The final status reached everyone: each node ended on it, none was stopped by launch.sh.
     for name in [
@@ -127,11 +125,7 @@ fn a_keystore_grows_with_its_team_and_serves_each_scenario() {
         "scenarios/example2.toml",
         &["--origin-authentication", "off"],
     );
-    let governance = std::fs::read_to_string(ks.join("enclaves/governance.xml")).expect("xml");
-    assert!(
-        governance.contains("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"),
-        "{governance}"
-    );
+    assert_eq!(rtps_protection(&ks), "ENCRYPT");
     let before = files_under(&ks);
     let team = out.join("team8.toml");
     let g = Command::new(bin("world_node"))
