@@ -69,6 +69,27 @@ fn secure_lockstep_equals_simulate() {
             tail(&log, 20)
         );
     }
+    assert_no_first_message_dropped(&l);
+}
+
+/// No node's writer dropped a message addressed to a reader it had not matched yet. A
+/// handshake message written at discovery used to race the match of the peer's stateless
+/// reader, now and then lose it, and wait a second for its resend (RustDDS patch 29).
+fn assert_no_first_message_dropped(l: &Launch) {
+    assert_no_log_has(
+        l,
+        "a proxy for this reader was not provided",
+        "dropped a message for an unmatched reader",
+    );
+}
+
+/// No node of the launch logged `needle`.
+fn assert_no_log_has(l: &Launch, needle: &str, what: &str) {
+    let procs = l.json("processes.json");
+    for name in procs["exit_codes"].as_object().expect("exit_codes").keys() {
+        let log = l.log(name);
+        assert!(!log.contains(needle), "{name} {what}:\n{}", tail(&log, 20));
+    }
 }
 
 /// Example 3 under `--secure` (52 participants, each authenticating the world and the
@@ -99,14 +120,8 @@ fn secure_example3_lockstep_equals_simulate() {
         &["--t-final", T_FINAL],
     );
     assert_eq!(summary["steps"], 100);
-    for name in procs["exit_codes"].as_object().expect("exit_codes").keys() {
-        let log = l.log(name);
-        assert!(
-            !log.contains("'Unspecified' error"),
-            "{name} failed to decrypt:\n{}",
-            tail(&log, 20)
-        );
-    }
+    assert_no_log_has(&l, "'Unspecified' error", "failed to decrypt");
+    assert_no_first_message_dropped(&l);
 }
 
 /// A keystore grows with its team: `keystore.sh` on a scenario of more agents creates only
