@@ -210,8 +210,9 @@ wait $L; echo $? >"$O/launch.rc"
 /// The printed Example 2 (refuted by the certifier) under `--secure`, with two outsiders
 /// publishing a forged certificate (`certified = true`, the scenario's own digest) before the
 /// launch: the run stays refused, 0 steps, every process exits 4, and the certificate the
-/// world accepted is the certifier's. The outsiders' writers matched no reader, although they
-/// saw the world's final REFUSED status (an observation topic).
+/// world accepted is the certifier's. The outsiders' writers matched no reader, although the
+/// Rust one saw the world's final REFUSED status (an observation topic); the rclpy one sees it
+/// when it discovers the world in time (below).
 ///
 /// Control: the same Rust outsider beside a plain launch without a certifier starts the run.
 #[test]
@@ -226,7 +227,7 @@ O={out}
 S="$ROOT/scenarios/example2_printed.toml"
 {outsider} --timeout 200 certificate --scenario "$S" >"$O/rust.json" 2>"$O/rust.err" &
 R=$!
-{py} "$ROOT/launch_scripts/inspect.py" --timeout 200 publish-certificate --scenario example2_printed \
+{py} "$ROOT/launch_scripts/inspect.py" --timeout 30 publish-certificate --scenario example2_printed \
     --scenario-file "$S" --marker rclpy-outsider >"$O/rclpy.json" 2>"$O/rclpy.err" &
 P=$!
 # The rclpy outsider must be up before the run: a refused secured run is over within a second
@@ -266,10 +267,19 @@ wait $C; echo $? >"$O/control.rc"
 
     assert_eq!(code(&out, "rust"), "0", "{ctx}");
     assert_refused_outsider(&outsider_report(&out, "rust"), 4, &ctx);
-    assert_eq!(code(&out, "rclpy"), "0", "{ctx}");
     let r = outsider_report(&out, "rclpy");
     assert_eq!(r["matched_readers"], 0, "{r}\n{ctx}");
-    assert_eq!(r["world_final_status"], 4, "{r}\n{ctx}");
+    // A refused secured run is over within a second, and the world lingers for its agents,
+    // not for observers: beside the suite, the Python outsider may not have discovered the
+    // world before it left (2 of 2 full-suite runs), and then it saw no final status (exit 1).
+    // If it saw one, it is the refusal. The Rust outsider above always sees it.
+    match r["world_final_status"].as_i64() {
+        Some(status) => {
+            assert_eq!(status, 4, "{r}\n{ctx}");
+            assert_eq!(code(&out, "rclpy"), "0", "{ctx}");
+        }
+        None => assert_eq!(code(&out, "rclpy"), "1", "{r}\n{ctx}"),
+    }
 
     // The control: the forgery works where there is no DDS Security.
     assert_eq!(code(&out, "plain"), "0", "{}", read(&out.join("plain.log")));
