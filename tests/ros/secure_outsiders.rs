@@ -230,8 +230,8 @@ R=$!
 {py} "$ROOT/launch_scripts/inspect.py" --timeout 30 publish-certificate --scenario example2_printed \
     --scenario-file "$S" --marker rclpy-outsider >"$O/rclpy.json" 2>"$O/rclpy.err" &
 P=$!
-# The rclpy outsider must be up before the run: a refused secured run is over within a second
-# (the world lingers for its agents, not for observers), and Python takes about that to start.
+# The rclpy forgery is published before the run starts, as the Rust one (Python takes about
+# as long to start as a refused secured run takes to end).
 until grep -q '^published' "$O/rclpy.err" 2>/dev/null || ! kill -0 $P 2>/dev/null; do sleep 0.05; done
 "$ROOT/launch_scripts/launch.sh" --no-build --scenario "$S" --out "$O/run" --secure --timeout 200 \
     >"$O/launch.log" 2>&1; echo $? >"$O/launch.rc"
